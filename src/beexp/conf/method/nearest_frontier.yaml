@@ -1,0 +1,3 @@
+# The reachable candidate with the shortest planned path.
+scorers: [nearest]
+policy: constant

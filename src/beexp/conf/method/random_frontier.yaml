@@ -1,0 +1,3 @@
+# A uniformly random reachable candidate.
+scorers: [random]
+policy: constant

@@ -1,0 +1,571 @@
+"""The exploration environment: one ``step`` is one frontier decision (thesis §4.1, §4.3).
+
+See :class:`ExplorationEnv` for the spaces, rewards and episode end, and :class:`EnvConfig`
+for every setting.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import gymnasium as gym
+import numpy as np
+from scipy import ndimage
+
+from beexp import maps
+from beexp.errors import BeexpError
+from beexp.frontiers import (
+    FrontierConfig,
+    Thresholds,
+    frontier_candidates,
+    frontier_mask,
+    is_frontier_cell,
+    percent_to_log_odds,
+)
+from beexp.information import BEHAVIORAL, NEAREST, RANDOM, InformationGain, Scorer
+from beexp.planning import PlannerConfig, costmap, dijkstra, disk_offsets, obstacle_distance
+from beexp.planning import trace_path
+from beexp.sensing import Lidar, SensorModel, build_ray_trie, probability, visible_union
+
+LAYOUTS = ("fixed", "office", "classroom", "random")
+REWARD_MODES = ("coverage", "shannon")
+ANALYSIS_ALPHAS = (0.2, 0.5, 0.8, 1.0, 2.0, 3.0, 5.0)  # the α set of thesis Fig. 4.2
+COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5.3
+
+
+@dataclass
+class EnvConfig:
+    """Every setting of :class:`ExplorationEnv` (each is a keyword argument of the env).
+
+    World:
+        layout: ``fixed`` (the one office map of Fig. 5.1), ``office``, ``classroom`` or
+            ``random`` (office or classroom): a new synthetic map per episode seed.
+        map_path: a ROS ``map_server`` YAML or a PNG/PGM image; overrides ``layout``.
+        map_rows, map_cols: size of synthetic maps in cells.
+        resolution_m: cell size in metres (loaded maps are resampled to it).
+        start_clearance_m: starts are drawn among reachable cells at least this far from
+            any obstacle (falls back to any reachable cell).
+    Sensing (Eq. 3.2–3.4):
+        n_beams, sensor_range_m: the LiDAR.
+        p_occ, p_free, log_odds_min, log_odds_max: inverse sensor model and clamp.
+        free_tol, unknown_lo, unknown_hi, obs_tol: belief classes in percent (§4.3.1).
+    Frontiers (§4.3.1): strict_frontiers, min_clearance_cells, min_component_cells,
+        border_cells, clustering, dbscan_eps_cells, dbscan_min_samples,
+        candidate_spacing_cells (see :class:`beexp.frontiers.FrontierConfig`).
+    Information (§4.3.2): visibility_beams, visibility_range_m.
+    Planning (Eq. 3.14): robot_radius_m, inflation_radius_m, w_inflation, w_unknown, w_unit,
+        plan_through_unknown (see :class:`beexp.planning.PlannerConfig`).
+    Motion: motion_step_m (path per motion step, a scan after each), stop_at_seen_goal (end
+        a decision as soon as its goal stops being a frontier; False: only on arrival),
+        max_steps (motion steps before truncation).
+    Reward (Eq. 4.1–4.2): reward_mode (``coverage`` or ``shannon``), coverage_weight λ_C
+        (per unit coverage), entropy_weight λ_S (per nat), step_penalty λ_L (per motion
+        step), failure_penalty (subtracted when the episode terminates below
+        success_coverage), success_coverage.
+    Decisions: scorers (one per action, e.g. ``behavioral:0.2``, ``shannon``, ``renyi:2``,
+        ``nearest``, ``random``), analysis_alphas (α whose choice is recorded each decision,
+        Fig. 4.2), frame_stack (k of §4.4).
+    """
+
+    layout: str = "fixed"
+    map_path: str | None = None
+    map_rows: int = 100
+    map_cols: int = 100
+    resolution_m: float = 0.1
+    start_clearance_m: float = 0.3
+    n_beams: int = 360
+    sensor_range_m: float = 2.0
+    p_occ: float = 0.85
+    p_free: float = 0.30
+    log_odds_min: float = -4.0
+    log_odds_max: float = 4.0
+    free_tol: float = 35.0
+    unknown_lo: float = 45.0
+    unknown_hi: float = 55.0
+    obs_tol: float = 70.0
+    strict_frontiers: bool = True
+    min_clearance_cells: int = 1
+    min_component_cells: int = 3
+    border_cells: int = 1
+    clustering: str = "label"
+    dbscan_eps_cells: float = 1.5
+    dbscan_min_samples: int = 1
+    candidate_spacing_cells: int = 10
+    visibility_beams: int = 360
+    visibility_range_m: float = 2.0
+    robot_radius_m: float = 0.15
+    inflation_radius_m: float = 0.5
+    w_inflation: float = 1.0
+    w_unknown: float = 5.0
+    w_unit: float = 1.0
+    plan_through_unknown: bool = False
+    motion_step_m: float = 0.5
+    stop_at_seen_goal: bool = True
+    max_steps: int = 500
+    reward_mode: str = "coverage"
+    coverage_weight: float = 1000.0
+    entropy_weight: float = 0.1
+    step_penalty: float = 1.0
+    failure_penalty: float = 50.0
+    success_coverage: float = 0.95
+    scorers: tuple = ("behavioral:0.2", "behavioral:5.0")
+    analysis_alphas: tuple = ANALYSIS_ALPHAS
+    frame_stack: int = 3
+
+    def __post_init__(self):
+        self.scorers = tuple(Scorer.parse(s) for s in self.scorers)
+        self.analysis_alphas = tuple(float(a) for a in self.analysis_alphas)
+        if self.map_path is None and self.layout not in LAYOUTS:
+            raise BeexpError(f"layout {self.layout!r}: allowed {', '.join(LAYOUTS)}")
+        if self.reward_mode not in REWARD_MODES:
+            raise BeexpError(f"reward_mode {self.reward_mode!r}: allowed {', '.join(REWARD_MODES)}")
+        if not self.scorers:
+            raise BeexpError("scorers is empty: give at least one, e.g. ['behavioral:0.2']")
+        for a in self.analysis_alphas:
+            Scorer(BEHAVIORAL, a)  # validates α > 0
+        positive = ("resolution_m", "sensor_range_m", "visibility_range_m", "motion_step_m")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise BeexpError(f"{name}={getattr(self, name)}: must be > 0")
+        at_least_one = ("n_beams", "visibility_beams", "max_steps", "frame_stack")
+        for name in at_least_one:
+            if getattr(self, name) < 1:
+                raise BeexpError(f"{name}={getattr(self, name)}: must be >= 1")
+        if min(self.map_rows, self.map_cols) < 40:
+            raise BeexpError(f"map size {self.map_rows}x{self.map_cols}: each side must be >= 40")
+        if not 0 < self.success_coverage <= 1:
+            raise BeexpError(f"success_coverage={self.success_coverage}: must lie in (0, 1]")
+        if self.motion_step_m < self.resolution_m * math.sqrt(2):
+            raise BeexpError(
+                f"motion_step_m={self.motion_step_m}: must be >= one diagonal cell "
+                f"({self.resolution_m * math.sqrt(2):.3f} m)"
+            )
+        # Build the parts once so that every part validates its own fields now.
+        _ = self.sensor, self.thresholds, self.frontier, self.planner
+
+    @property
+    def sensor(self) -> SensorModel:
+        return SensorModel(self.p_occ, self.p_free, self.log_odds_min, self.log_odds_max)
+
+    @property
+    def thresholds(self) -> Thresholds:
+        return Thresholds(self.free_tol, self.unknown_lo, self.unknown_hi, self.obs_tol)
+
+    @property
+    def frontier(self) -> FrontierConfig:
+        return FrontierConfig(
+            self.strict_frontiers, self.min_clearance_cells, self.min_component_cells,
+            self.border_cells, self.clustering, self.dbscan_eps_cells,
+            self.dbscan_min_samples, self.candidate_spacing_cells,
+        )
+
+    @property
+    def planner(self) -> PlannerConfig:
+        return PlannerConfig(
+            self.robot_radius_m, self.inflation_radius_m, self.w_inflation,
+            self.w_unknown, self.w_unit, self.plan_through_unknown,
+        )
+
+    def to_dict(self) -> dict:
+        """Plain values (scorers as strings), e.g. for run metadata."""
+        out = dataclasses.asdict(self)
+        out["scorers"] = [str(s) for s in self.scorers]
+        out["analysis_alphas"] = list(self.analysis_alphas)
+        return out
+
+
+@dataclass(frozen=True)
+class World:
+    """A ground-truth map with what the metrics need, computed once per map.
+
+    Attributes:
+        occupied: (rows, cols) bool ground truth.
+        reachable: (rows, cols) bool, cells the robot can stand on in the main free
+            component (farther than the robot radius from obstacles, 4-connected, which is
+            the planner's connectivity since diagonal moves may not cut corners).
+        observable: (k,) int64 flat indices of free cells visible from some reachable cell;
+            coverage is the known share of these (DESIGN.md §2).
+        starts: (m, 2) int64 candidate start cells.
+    """
+
+    occupied: np.ndarray
+    reachable: np.ndarray
+    observable: np.ndarray
+    starts: np.ndarray
+
+    @classmethod
+    def build(cls, occupied: np.ndarray, config: EnvConfig, lidar: Lidar) -> World:
+        res = config.resolution_m
+        dist = obstacle_distance(occupied)
+        standable = ~occupied & (dist > config.robot_radius_m / res)
+        labels, n = ndimage.label(standable)
+        if n == 0:
+            raise BeexpError(
+                f"map has no cell farther than robot_radius_m={config.robot_radius_m} from "
+                "obstacles: nowhere to start"
+            )
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        reachable = labels == int(np.argmax(sizes))
+        poses = np.argwhere(reachable).astype(np.int64)
+        stamp = np.zeros(occupied.size, np.int64)
+        out = np.empty(occupied.size, np.int64)
+        t = lidar.trie
+        count = visible_union(occupied, poses, t.d_row, t.d_col, t.parent, stamp, 1, out)
+        seen = np.sort(out[:count])
+        observable = seen[~occupied.reshape(-1)[seen]]
+        clear = reachable & (dist >= config.start_clearance_m / res)
+        starts = np.argwhere(clear if clear.any() else reachable).astype(np.int64)
+        return cls(occupied, reachable, observable, starts)
+
+
+@dataclass
+class _Decision:
+    """What the env prepared for the next decision: feasible candidates and their scores."""
+
+    candidates: np.ndarray  # (n, 2) int64, reachable frontier candidates
+    path_m: np.ndarray  # (n,) float64 planned path length
+    utility: np.ndarray  # (K, n) float64, IG / path length per entropy scorer
+    parent: np.ndarray  # (rows * cols,) int64 shortest-path tree from the robot
+    alpha_choices: dict = field(default_factory=dict)  # α → candidate (row, col)
+
+
+class ExplorationEnv(gym.Env):
+    """Frontier exploration of an unknown occupancy grid with a learned risk attitude.
+
+    A robot with a 360° LiDAR explores a 2-D grid. Each ``step(action)`` is one *decision*:
+    the scorer chosen by ``action`` ranks the frontier candidates (behavioral-entropy
+    information gain per metre for ``behavioral:α``, Eq. 4.6), A* plans to the best reachable
+    one, and the robot moves in *motion steps* of at most ``motion_step_m`` of path, scanning
+    after each, until it reaches the goal or the goal stops being a frontier.
+
+    ## Action space
+    ``Discrete(len(scorers))``: index into ``scorers``; by default ``Discrete(2)`` over
+    α ∈ {0.2, 5.0} (thesis §4.2).
+
+    ## Observation space
+    ``Box(0, 1, (2k, rows, cols), float32)``, k = ``frame_stack`` = 3: the last k decision
+    frames, oldest first, each as (occupancy probability, robot mask), so channel 2i is the
+    probability and 2i + 1 the robot mask of frame i (§4.4). The robot mask marks the cells
+    within ``robot_radius_m`` of the robot. After ``reset`` the first frame fills the stack.
+
+    ## Rewards (per decision)
+    | ``reward_mode`` | reward |
+    | --- | --- |
+    | ``coverage`` | ``coverage_weight · Δcoverage − step_penalty · Δsteps`` (Eq. 4.1) |
+    | ``shannon`` | ``entropy_weight · (H_map before − after) − step_penalty · Δsteps`` (Eq. 4.2) |
+    Both subtract ``failure_penalty`` when the episode terminates below ``success_coverage``.
+
+    ## Episode end
+    Terminated when no reachable frontier candidate is left (success if coverage ≥
+    ``success_coverage``); truncated after ``max_steps`` motion steps.
+
+    ## Info
+    | key | meaning |
+    | --- | --- |
+    | ``coverage`` | known share (0–1) of the free cells observable from reachable poses |
+    | ``steps`` / ``decision_steps`` | motion / decision steps so far |
+    | ``path_m`` | path driven so far, metres |
+    | ``map_entropy`` | Shannon map entropy, nats (Eq. 3.7) |
+    | ``scorer``, ``alpha`` | the scorer used (α, NaN for non-BE; Shannon is α = 1) |
+    | ``candidate``, ``utility`` | the goal chosen and its utility (None / NaN if none) |
+    | ``n_candidates`` | reachable candidates at this decision |
+    | ``alpha_choices`` | α → the candidate BE(α) would have chosen, α in analysis_alphas |
+    | ``step_coverage``, ``step_entropy`` | coverage, map entropy after each motion step |
+    | ``goal_reached`` | the decision ended at its goal (not by the goal ceasing to be a frontier) |
+    | ``robot`` | robot cell (row, col) |
+    | ``outcome`` | ``running``, ``success``, ``incomplete`` (terminated below success), ``truncated`` |
+
+    ## Arguments
+    Every field of :class:`EnvConfig` as a keyword argument, plus ``render_mode``
+    (``rgb_array``). ``reset(options={"start": (row, col)})`` sets the start cell.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, render_mode: str | None = None, **kwargs):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise BeexpError(f"render_mode {render_mode!r}: allowed None, 'rgb_array'")
+        unknown = set(kwargs) - {f.name for f in dataclasses.fields(EnvConfig)}
+        if unknown:
+            raise BeexpError(f"unknown env setting(s) {sorted(unknown)}: see beexp.env.EnvConfig")
+        self.config = EnvConfig(**kwargs)
+        self.render_mode = render_mode
+        c = self.config
+        self._fixed_map = maps.load_map(c.map_path, c.resolution_m) if c.map_path else None
+        self.shape = self._fixed_map.shape if c.map_path else (c.map_rows, c.map_cols)
+        self.action_space = gym.spaces.Discrete(len(c.scorers))
+        self.observation_space = gym.spaces.Box(
+            0.0, 1.0, (2 * c.frame_stack, *self.shape), np.float32
+        )
+        self._world: World | None = None
+        self._decision: _Decision | None = None
+        self._done = True
+
+    # ----------------------------------------------------------------- construction helpers
+    @cached_property
+    def _lidar(self) -> Lidar:
+        c = self.config
+        cells = self.shape[0] * self.shape[1]
+        return Lidar(c.n_beams, c.sensor_range_m / c.resolution_m, c.sensor, cells)
+
+    @cached_property
+    def _gain(self) -> InformationGain:
+        c = self.config
+        trie = (
+            self._lidar.trie
+            if (c.visibility_beams, c.visibility_range_m) == (c.n_beams, c.sensor_range_m)
+            else build_ray_trie(c.visibility_beams, c.visibility_range_m / c.resolution_m)
+        )
+        return InformationGain(self._entropy_scorers, trie, self.shape)
+
+    @cached_property
+    def _entropy_scorers(self) -> tuple[Scorer, ...]:
+        """Entropy scorers of the actions, then the analysis α not already among them."""
+        out = [s for s in self.config.scorers if s.uses_information]
+        out += [Scorer(BEHAVIORAL, a) for a in self.config.analysis_alphas]
+        return tuple(dict.fromkeys(out))
+
+    @cached_property
+    def _robot_footprint(self) -> np.ndarray:
+        offsets = disk_offsets(self.config.robot_radius_m / self.config.resolution_m)
+        return offsets[:, :2].astype(np.int64)
+
+    @cached_property
+    def _log_odds_thresholds(self) -> tuple[float, float, float]:
+        c = self.config
+        return tuple(percent_to_log_odds(v) for v in (c.free_tol, c.unknown_lo, c.unknown_hi))
+
+    def _make_world(self) -> World:
+        c = self.config
+        if self._fixed_map is not None or c.layout == "fixed":
+            if self._world is None:
+                grid = self._fixed_map if c.map_path else maps.default_office(self.shape)
+                self._world = World.build(np.asarray(grid, bool), c, self._lidar)
+            return self._world
+        layout = c.layout
+        if layout == "random":
+            layout = maps.LAYOUTS[int(self.np_random.integers(len(maps.LAYOUTS)))]
+        grid = maps.generate(layout, self.np_random, self.shape)
+        return World.build(grid, c, self._lidar)
+
+    # ------------------------------------------------------------------------- gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._world = world = self._make_world()
+        start = (options or {}).get("start")
+        if start is None:
+            start = world.starts[int(self.np_random.integers(len(world.starts)))]
+        else:
+            start = np.asarray(start, np.int64)
+            inside = start.shape == (2,) and all(0 <= v < n for v, n in zip(start, self.shape))
+            if not (inside and world.reachable[start[0], start[1]]):
+                raise BeexpError(
+                    f"start {tuple(start)}: must be a reachable free cell (row, col) of the map"
+                )
+        self._robot = (int(start[0]), int(start[1]))
+        self._log_odds = np.zeros(self.shape, np.float64)
+        self._map_entropy = self._log_odds.size * math.log(2.0)
+        self._steps = 0
+        self._decisions = 0
+        self._path_m = 0.0
+        self._path = np.array([self._robot], np.int64)
+        self._goal = None
+        self._map_entropy += self._scan()
+        self._coverage = self._compute_coverage()
+        self._done = False
+        self._prepare_decision()
+        frame = self._frame()
+        self._frames = deque([frame] * self.config.frame_stack, maxlen=self.config.frame_stack)
+        return self._observation(), self._info(start_info=True)
+
+    def step(self, action):
+        if self._done:
+            raise BeexpError("step() called after the episode ended: call reset() first")
+        if not self.action_space.contains(action):
+            raise BeexpError(f"action {action!r}: allowed integers 0..{self.action_space.n - 1}")
+        c = self.config
+        scorer = c.scorers[int(action)]
+        decision = self._decision
+        coverage_before, entropy_before, steps_before = (
+            self._coverage, self._map_entropy, self._steps
+        )
+        pick = self._choose(scorer, decision)
+        self._decisions += 1
+        step_coverage, step_entropy = [], []
+        goal_reached = False
+        if pick is not None:
+            goal = decision.candidates[pick]
+            self._goal = (int(goal[0]), int(goal[1]))
+            cols = self.shape[1]
+            self._path = trace_path(decision.parent, self._goal[0] * cols + self._goal[1], cols)
+            goal_reached = self._drive(self._path, step_coverage, step_entropy)
+        self._prepare_decision()
+        terminated = len(self._decision.candidates) == 0 or pick is None
+        truncated = not terminated and self._steps >= c.max_steps
+        self._done = terminated or truncated
+        if c.reward_mode == "coverage":
+            reward = c.coverage_weight * (self._coverage - coverage_before)
+        else:
+            reward = c.entropy_weight * (entropy_before - self._map_entropy)
+        reward -= c.step_penalty * (self._steps - steps_before)
+        if terminated and self._coverage < c.success_coverage:
+            reward -= c.failure_penalty
+        self._frames.append(self._frame())
+        info = self._info()
+        info.update(
+            scorer=str(scorer),
+            alpha=scorer.alpha,
+            action=int(action),
+            candidate=None if pick is None else self._goal,
+            utility=math.nan if pick is None else self._utility_of(scorer, decision, pick),
+            n_candidates=len(decision.candidates),
+            alpha_choices=decision.alpha_choices,
+            step_coverage=step_coverage,
+            step_entropy=step_entropy,
+            goal_reached=goal_reached,
+            outcome=self._outcome(terminated, truncated),
+        )
+        return self._observation(), float(reward), terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from beexp.render import render_panels
+
+        mask = frontier_mask(*self._classes(), self.config.frontier)
+        return render_panels(
+            self._world.occupied, probability(self._log_odds), mask, self._robot,
+            self._path, self._goal,
+        )
+
+    # ------------------------------------------------------------------------- internals
+    def _classes(self):
+        return self.config.thresholds.classify(probability(self._log_odds))
+
+    def _prepare_decision(self) -> None:
+        """Candidates, reachability, path lengths and utilities for the next decision."""
+        c = self.config
+        p = probability(self._log_odds)
+        free, unknown, occupied = c.thresholds.classify(p)
+        candidates = self._candidates(free, unknown, occupied)
+        cost = costmap(occupied, free, unknown, c.resolution_m, c.planner)
+        dist, length, parent = self._distances(cost, candidates)
+        flat = candidates[:, 0] * self.shape[1] + candidates[:, 1]
+        robot_flat = self._robot[0] * self.shape[1] + self._robot[1]
+        feasible = np.isfinite(dist[flat]) & (flat != robot_flat)
+        candidates = candidates[feasible]
+        path_m = length[flat[feasible]] * c.resolution_m
+        gain = self._information(occupied, candidates)
+        utility = gain / np.maximum(path_m, c.resolution_m)
+        choices = {}
+        if len(candidates):
+            rows = {s.param: k for k, s in enumerate(self._entropy_scorers) if s.kind == BEHAVIORAL}
+            for a in c.analysis_alphas:
+                best = candidates[int(np.argmax(utility[rows[a]]))]
+                choices[a] = (int(best[0]), int(best[1]))
+        self._decision = _Decision(candidates, path_m, utility, parent, choices)
+        self._probability = p
+
+    # The four kernels of a decision and a motion step; beexp.reference swaps in plain twins.
+    def _candidates(self, free, unknown, occupied) -> np.ndarray:
+        return frontier_candidates(free, unknown, occupied, self.config.frontier)
+
+    def _distances(self, cost, candidates):
+        return dijkstra(cost, self._robot, candidates)
+
+    def _information(self, occupied, candidates) -> np.ndarray:
+        return self._gain(self._log_odds, occupied, candidates)
+
+    def _scan(self) -> float:
+        """Scan at the robot and fuse it; returns the map-entropy change (nats)."""
+        return self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
+
+    def _choose(self, scorer: Scorer, decision: _Decision) -> int | None:
+        """Index of the candidate the scorer picks (Eq. 4.7), None if there is none."""
+        n = len(decision.candidates)
+        if n == 0:
+            return None
+        if scorer.kind == NEAREST:
+            return int(np.argmin(decision.path_m))
+        if scorer.kind == RANDOM:
+            return int(self.np_random.integers(n))
+        return int(np.argmax(decision.utility[self._entropy_scorers.index(scorer)]))
+
+    def _utility_of(self, scorer: Scorer, decision: _Decision, pick: int) -> float:
+        if scorer.kind == NEAREST:
+            return -float(decision.path_m[pick])
+        if scorer.kind == RANDOM:
+            return math.nan
+        return float(decision.utility[self._entropy_scorers.index(scorer), pick])
+
+    def _drive(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
+        """Follow ``path`` in motion steps, scanning after each (§4.3.4); True at the goal."""
+        c = self.config
+        free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
+        step_cells = c.motion_step_m / c.resolution_m
+        moves = np.where(np.abs(np.diff(path, axis=0)).sum(axis=1) == 2, math.sqrt(2), 1.0)
+        goal = path[-1]
+        i = 0
+        while True:
+            moved = 0.0
+            while i < len(moves) and moved + moves[i] <= step_cells + 1e-9:
+                moved += moves[i]
+                i += 1
+            self._robot = (int(path[i, 0]), int(path[i, 1]))
+            self._steps += 1
+            self._path_m += moved * c.resolution_m
+            self._map_entropy += self._scan()
+            self._coverage = self._compute_coverage()
+            step_coverage.append(self._coverage)
+            step_entropy.append(self._map_entropy)
+            if i == len(moves):
+                return True
+            if self._steps >= c.max_steps:
+                return False
+            if c.stop_at_seen_goal and not is_frontier_cell(
+                self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
+            ):
+                return False
+
+    def _compute_coverage(self) -> float:
+        world = self._world
+        if len(world.observable) == 0:
+            return 1.0
+        _, lo, hi = self._log_odds_thresholds
+        known = self._log_odds.reshape(-1)[world.observable]
+        return float(np.count_nonzero((known < lo) | (known > hi))) / len(world.observable)
+
+    def _frame(self) -> np.ndarray:
+        frame = np.zeros((2, *self.shape), np.float32)
+        frame[0] = self._probability
+        cells = self._robot_footprint + np.array(self._robot)
+        inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=1)
+        frame[1][cells[inside, 0], cells[inside, 1]] = 1.0
+        return frame
+
+    def _observation(self) -> np.ndarray:
+        return np.concatenate(self._frames, axis=0)
+
+    def _outcome(self, terminated: bool, truncated: bool) -> str:
+        if terminated:
+            return "success" if self._coverage >= self.config.success_coverage else "incomplete"
+        return "truncated" if truncated else "running"
+
+    def _info(self, start_info: bool = False) -> dict:
+        info = {
+            "coverage": self._coverage,
+            "steps": self._steps,
+            "decision_steps": self._decisions,
+            "path_m": self._path_m,
+            "map_entropy": self._map_entropy,
+            "robot": self._robot,
+        }
+        if start_info:
+            info["n_candidates"] = len(self._decision.candidates)
+            info["outcome"] = "running"
+        return info

@@ -1,0 +1,371 @@
+"""Frontier detection, clustering and candidate generation (thesis §3.3, §4.3.1).
+
+Pipeline: threshold the belief into free / unknown / occupied → frontier mask
+``free ∧ (conv(unknown, k3) ≥ 1)`` → optional strict filtering → clustering → one
+representative candidate per cluster and grid block, snapped onto a frontier cell.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from beexp.errors import BeexpError
+
+NEIGHBOURS_3X3 = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.int32)  # k3 of §4.3.1
+CLUSTERINGS = ("label", "dbscan")
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Belief classes in percent of occupancy probability (§4.3.1, Eq. 3.5).
+
+    free: p·100 ≤ free_tol; unknown: unknown_lo ≤ p·100 ≤ unknown_hi; occupied: p·100 ≥ obs_tol.
+    Cells between the bands are none of the three.
+    """
+
+    free_tol: float = 35.0
+    unknown_lo: float = 45.0
+    unknown_hi: float = 55.0
+    obs_tol: float = 70.0
+
+    def __post_init__(self):
+        bands = (self.free_tol, self.unknown_lo, self.unknown_hi, self.obs_tol)
+        if not (0 <= self.free_tol < self.unknown_lo <= 50 <= self.unknown_hi < self.obs_tol <= 100):
+            raise BeexpError(
+                f"thresholds free_tol/unknown_lo/unknown_hi/obs_tol={bands}: need "
+                "0 <= free_tol < unknown_lo <= 50 <= unknown_hi < obs_tol <= 100"
+            )
+
+    def classify(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(free, unknown, occupied) bool masks of a probability grid ``p`` in [0, 1]."""
+        pct = p * 100.0
+        return (
+            pct <= self.free_tol,
+            (pct >= self.unknown_lo) & (pct <= self.unknown_hi),
+            pct >= self.obs_tol,
+        )
+
+
+@dataclass(frozen=True)
+class FrontierConfig:
+    """Frontier mask and candidate settings (§4.3.1).
+
+    Attributes:
+        strict: apply the strict filters (clearance, thinning, small components, border).
+        min_clearance_cells: strict: drop frontier cells within this Chebyshev distance of an
+            occupied cell.
+        min_component_cells: strict: drop 8-connected frontier components smaller than this.
+        border_cells: strict: drop this margin at the grid border.
+        clustering: ``label`` (8-connected labelling; identical to DBSCAN with
+            eps ∈ [√2, 2) cells and min_samples = 1) or ``dbscan`` (scikit-learn).
+        dbscan_eps_cells, dbscan_min_samples: DBSCAN parameters (noise points are dropped).
+        candidate_spacing_cells: each cluster yields one candidate per square grid block of
+            this size, the block's frontier cell nearest to the block's centroid.
+    """
+
+    strict: bool = True
+    min_clearance_cells: int = 1
+    min_component_cells: int = 3
+    border_cells: int = 1
+    clustering: str = "label"
+    dbscan_eps_cells: float = 1.5
+    dbscan_min_samples: int = 1
+    candidate_spacing_cells: int = 10
+
+    def __post_init__(self):
+        if self.clustering not in CLUSTERINGS:
+            raise BeexpError(f"clustering {self.clustering!r}: allowed {', '.join(CLUSTERINGS)}")
+        for name in ("min_clearance_cells", "min_component_cells", "border_cells"):
+            if getattr(self, name) < 0:
+                raise BeexpError(f"{name}={getattr(self, name)}: must be >= 0")
+        if self.candidate_spacing_cells < 1:
+            raise BeexpError(f"candidate_spacing_cells={self.candidate_spacing_cells}: must be >= 1")
+        if not self.dbscan_eps_cells > 0 or self.dbscan_min_samples < 1:
+            raise BeexpError(
+                f"dbscan eps={self.dbscan_eps_cells}, min_samples={self.dbscan_min_samples}: "
+                "need eps > 0 and min_samples >= 1"
+            )
+
+
+def frontier_mask(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
+    """Frontier cells: free with ≥ 1 unknown 8-neighbour, then strict filters (§4.3.1).
+
+    Args:
+        free, unknown, occupied: (rows, cols) bool belief classes.
+        config: strict-mode switches.
+
+    Returns:
+        (rows, cols) bool frontier mask.
+    """
+    return frontier_labels(free, unknown, occupied, config)[0]
+
+
+def frontier_labels(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
+    """Frontier mask and its 8-connected component labels (``-1`` off the frontier).
+
+    Labels number the components in row-major order of their first cell, as
+    ``scipy.ndimage.label`` does (minus one).
+    """
+    return _frontier_kernel(
+        free, unknown, occupied, config.strict, config.min_clearance_cells,
+        config.min_component_cells, config.border_cells,
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _label_components(mask, labels, stack):
+    """8-connected labelling of ``mask`` into ``labels`` (−1 elsewhere); returns the count."""
+    rows, cols = mask.shape
+    labels[:] = -1
+    n = 0
+    for r0 in range(rows):
+        for c0 in range(cols):
+            if not mask[r0, c0] or labels[r0, c0] >= 0:
+                continue
+            labels[r0, c0] = n
+            top = 0
+            stack[0] = r0 * cols + c0
+            top = 1
+            while top > 0:
+                top -= 1
+                r, c = stack[top] // cols, stack[top] % cols
+                for rr in range(max(r - 1, 0), min(r + 2, rows)):
+                    for cc in range(max(c - 1, 0), min(c + 2, cols)):
+                        if mask[rr, cc] and labels[rr, cc] < 0:
+                            labels[rr, cc] = n
+                            stack[top] = rr * cols + cc
+                            top += 1
+            n += 1
+    return n
+
+
+@numba.njit(cache=True, nogil=True)
+def _frontier_kernel(free, unknown, occupied, strict, clearance, min_cells, border):
+    rows, cols = free.shape
+    mask = np.zeros((rows, cols), np.bool_)
+    for r in range(rows):
+        for c in range(cols):
+            if not free[r, c]:
+                continue
+            for rr in range(max(r - 1, 0), min(r + 2, rows)):
+                for cc in range(max(c - 1, 0), min(c + 2, cols)):
+                    if unknown[rr, cc] and (rr != r or cc != c):
+                        mask[r, c] = True
+    labels = np.empty((rows, cols), np.int64)
+    stack = np.empty(rows * cols, np.int64)
+    if strict:
+        if clearance > 0:  # 1. hard-obstacle adjacency removal
+            for r in range(rows):
+                for c in range(cols):
+                    if not mask[r, c]:
+                        continue
+                    for rr in range(max(r - clearance, 0), min(r + clearance + 1, rows)):
+                        for cc in range(max(c - clearance, 0), min(c + clearance + 1, cols)):
+                            if occupied[rr, cc]:
+                                mask[r, c] = False
+        thinned = mask.copy()  # 2. one erosion: drop cells whose 8 neighbours are all frontier
+        for r in range(1, rows - 1):
+            for c in range(1, cols - 1):
+                if not mask[r, c]:
+                    continue
+                interior = True
+                for rr in range(r - 1, r + 2):
+                    for cc in range(c - 1, c + 2):
+                        if not mask[rr, cc]:
+                            interior = False
+                if interior:
+                    thinned[r, c] = False
+        mask = thinned
+        if min_cells > 1:  # 3. small-component removal
+            n = _label_components(mask, labels, stack)
+            sizes = np.zeros(n, np.int64)
+            for r in range(rows):
+                for c in range(cols):
+                    if labels[r, c] >= 0:
+                        sizes[labels[r, c]] += 1
+            for r in range(rows):
+                for c in range(cols):
+                    if labels[r, c] >= 0 and sizes[labels[r, c]] < min_cells:
+                        mask[r, c] = False
+        for r in range(rows):  # 4. border margin removal
+            for c in range(cols):
+                if r < border or c < border or r >= rows - border or c >= cols - border:
+                    mask[r, c] = False
+    _label_components(mask, labels, stack)
+    return mask, labels
+
+
+def frontier_mask_reference(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
+    """Plain twin of :func:`frontier_mask`: every rule written as a loop over cells."""
+    rows, cols = free.shape
+
+    def neighbours(r, c, radius=1):
+        for rr in range(max(r - radius, 0), min(r + radius + 1, rows)):
+            for cc in range(max(c - radius, 0), min(c + radius + 1, cols)):
+                if (rr, cc) != (r, c):
+                    yield rr, cc
+
+    mask = np.zeros_like(free)
+    for r in range(rows):
+        for c in range(cols):
+            mask[r, c] = free[r, c] and any(unknown[n] for n in neighbours(r, c))
+    if not config.strict:
+        return mask
+    k = config.min_clearance_cells
+    for r in range(rows):
+        for c in range(cols):
+            if k > 0 and mask[r, c] and any(occupied[n] for n in neighbours(r, c, k)):
+                mask[r, c] = False
+    thinned = mask.copy()
+    for r in range(rows):
+        for c in range(cols):
+            inside = 0 < r < rows - 1 and 0 < c < cols - 1
+            if mask[r, c] and inside and all(mask[n] for n in neighbours(r, c)):
+                thinned[r, c] = False
+    mask = thinned
+    seen = np.zeros_like(mask)
+    for r in range(rows):
+        for c in range(cols):
+            if mask[r, c] and not seen[r, c]:
+                component, stack = [], [(r, c)]
+                seen[r, c] = True
+                while stack:
+                    cell = stack.pop()
+                    component.append(cell)
+                    for n in neighbours(*cell):
+                        if mask[n] and not seen[n]:
+                            seen[n] = True
+                            stack.append(n)
+                if len(component) < config.min_component_cells:
+                    for cell in component:
+                        mask[cell] = False
+    b = config.border_cells
+    for r in range(rows):
+        for c in range(cols):
+            if r < b or c < b or r >= rows - b or c >= cols - b:
+                mask[r, c] = False
+    return mask
+
+
+def cluster_frontiers(mask, labels, config: FrontierConfig = FrontierConfig()):
+    """Group frontier cells into frontier regions (§4.3.1, clustering).
+
+    Args:
+        mask: (rows, cols) bool frontier mask; labels: its components (:func:`frontier_labels`).
+
+    Returns:
+        cells: (n, 2) int64 frontier cells (row, col) in row-major order.
+        labels: (n,) int64 cluster id ≥ 0 of each cell (DBSCAN noise cells are dropped).
+    """
+    cells = np.argwhere(mask).astype(np.int64)
+    if config.clustering == "label":
+        return cells, labels[mask]
+    if len(cells) == 0:
+        return cells, np.zeros(0, np.int64)
+    from sklearn.cluster import DBSCAN  # heavy import, only when asked for
+
+    labels = DBSCAN(eps=config.dbscan_eps_cells, min_samples=config.dbscan_min_samples).fit_predict(
+        cells
+    )
+    keep = labels >= 0
+    return cells[keep], labels[keep].astype(np.int64)
+
+
+def representative_candidates(cells, labels, spacing_cells: int) -> np.ndarray:
+    """One candidate per (cluster, grid block): the cell nearest the group's centroid.
+
+    Args:
+        cells: (n, 2) int64 frontier cells, row-major order.
+        labels: (n,) int64 cluster ids.
+        spacing_cells: grid block edge in cells.
+
+    Returns:
+        (m, 2) int64 candidate cells, ordered by (cluster, block row, block column); ties in
+        distance go to the first cell in row-major order.
+    """
+    if len(cells) == 0:
+        return np.zeros((0, 2), np.int64)
+    return _representatives(
+        np.ascontiguousarray(cells, np.int64), np.ascontiguousarray(labels, np.int64),
+        spacing_cells,
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _representatives(cells, labels, spacing):
+    n = cells.shape[0]
+    block_cols = cells[:, 1].max() // spacing + 1
+    blocks = (cells[:, 0].max() // spacing + 1) * block_cols
+    keys = labels * blocks + (cells[:, 0] // spacing) * block_cols + cells[:, 1] // spacing
+    size = np.zeros(keys.max() + 1, np.int64)
+    sum_r = np.zeros(keys.max() + 1)
+    sum_c = np.zeros(keys.max() + 1)
+    for i in range(n):
+        size[keys[i]] += 1
+        sum_r[keys[i]] += cells[i, 0]
+        sum_c[keys[i]] += cells[i, 1]
+    best = np.full(keys.max() + 1, -1, np.int64)
+    best_d2 = np.full(keys.max() + 1, np.inf)
+    for i in range(n):
+        k = keys[i]
+        d2 = (cells[i, 0] - sum_r[k] / size[k]) ** 2 + (cells[i, 1] - sum_c[k] / size[k]) ** 2
+        if d2 < best_d2[k]:
+            best_d2[k] = d2
+            best[k] = i
+    return cells[best[best >= 0]]
+
+
+def representative_candidates_reference(cells, labels, spacing_cells: int) -> np.ndarray:
+    """Vectorised-numpy twin of :func:`representative_candidates`."""
+    if len(cells) == 0:
+        return np.zeros((0, 2), np.int64)
+    blocks_per_row = int(cells[:, 1].max()) // spacing_cells + 1
+    block = (cells[:, 0] // spacing_cells) * blocks_per_row + cells[:, 1] // spacing_cells
+    keys = labels * (int(block.max()) + 1) + block
+    _, group = np.unique(keys, return_inverse=True)
+    size = np.bincount(group)
+    centre_r = np.bincount(group, cells[:, 0]) / size
+    centre_c = np.bincount(group, cells[:, 1]) / size
+    dist2 = (cells[:, 0] - centre_r[group]) ** 2 + (cells[:, 1] - centre_c[group]) ** 2
+    order = np.lexsort((dist2, group))
+    first = np.ones(len(order), bool)
+    first[1:] = group[order][1:] != group[order][:-1]
+    return cells[order[first]]
+
+
+def frontier_candidates(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
+    """The whole §4.3.1 chain: mask → clusters → representative candidates ((m, 2) int64)."""
+    mask, grid_labels = frontier_labels(free, unknown, occupied, config)
+    cells, labels = cluster_frontiers(mask, grid_labels, config)
+    return representative_candidates(cells, labels, config.candidate_spacing_cells)
+
+
+@numba.njit(cache=True, nogil=True)
+def is_frontier_cell(log_odds, row, col, free_log_odds, unknown_lo_log_odds, unknown_hi_log_odds):
+    """Loose frontier test of one cell: free and ≥ 1 unknown 8-neighbour (§3.3).
+
+    Thresholds are given as log odds (``logit(free_tol / 100)`` etc.), equivalent to the
+    percent thresholds because σ is monotone.
+    """
+    rows, cols = log_odds.shape
+    if log_odds[row, col] > free_log_odds:
+        return False
+    for r in range(max(row - 1, 0), min(row + 2, rows)):
+        for c in range(max(col - 1, 0), min(col + 2, cols)):
+            l = log_odds[r, c]
+            if (r != row or c != col) and unknown_lo_log_odds <= l <= unknown_hi_log_odds:
+                return True
+    return False
+
+
+def percent_to_log_odds(percent: float) -> float:
+    """logit(percent / 100), ±inf at 0 and 100."""
+    p = percent / 100.0
+    if p <= 0.0:
+        return -math.inf
+    if p >= 1.0:
+        return math.inf
+    return math.log(p / (1.0 - p))

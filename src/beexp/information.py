@@ -1,0 +1,250 @@
+"""Per-cell entropies and frontier information gain (thesis §3.4, §4.3.2–4.3.3).
+
+Three per-cell uncertainty measures of a Bernoulli cell with occupancy probability ``p``:
+
+* Shannon ``H_S(p) = -p ln p - (1-p) ln(1-p)`` (Eq. 3.10),
+* Rényi of order γ ``H_R(p) = ln(p^γ + (1-p)^γ) / (1 - γ)``,
+* behavioral ``H_B(p) = -w(p) ln w(p) - w(1-p) ln w(1-p)`` with the Prelec weighting
+  ``w(p) = exp(-β (-ln p)^α)`` and ``β = (ln 2)^(1-α)`` (Eq. 3.11–3.13).
+
+The information gain of a candidate ``f`` is ``I(f) = Σ_{c ∈ V(f)} H(p_c)`` over its
+occlusion-aware visible set (Eq. 4.3), and its utility is ``I(f) / |η(x, f)|`` (Eq. 4.6).
+:func:`information_gain` evaluates many entropies (e.g. seven α) in one pass over the visible
+cells, with a per-cell cache so a cell's entropies are recomputed only when its belief changed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from beexp.errors import BeexpError
+from beexp.sensing import probability, trace_visible, trace_visible_reference
+
+LN2 = math.log(2.0)
+
+# Scorer kinds. The first three rank candidates by an entropy's information gain per metre.
+SHANNON, BEHAVIORAL, RENYI, NEAREST, RANDOM = "shannon", "behavioral", "renyi", "nearest", "random"
+ENTROPY_KINDS = (SHANNON, BEHAVIORAL, RENYI)
+SCORER_KINDS = (*ENTROPY_KINDS, NEAREST, RANDOM)
+_KIND_CODE = {SHANNON: 0, BEHAVIORAL: 1, RENYI: 2}
+
+
+def prelec_beta(alpha):
+    """β(α) = (ln 2)^(1-α), the fixed point w(½) = ½ of the Bernoulli case (Eq. 3.13)."""
+    return LN2 ** (1.0 - np.asarray(alpha, np.float64))
+
+
+def prelec_weight(p, alpha):
+    """Prelec probability weighting w(p) = exp(-β (-ln p)^α) (Eq. 3.12)."""
+    p = np.asarray(p, np.float64)
+    with np.errstate(divide="ignore"):
+        return np.exp(-prelec_beta(alpha) * (-np.log(p)) ** alpha)
+
+
+def _plogp_weighted(p, alpha):
+    # -w(p) ln w(p) = w(p) · β (-ln p)^α, 0 at p = 0 and at p = 1.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = prelec_beta(alpha) * (-np.log(p)) ** alpha
+        return np.where(np.isfinite(t), np.exp(-t) * t, 0.0)
+
+
+def behavioral_entropy(p, alpha):
+    """Behavioral entropy of a Bernoulli cell, H_B(p) in nats (Eq. 3.11 with Eq. 3.12–3.13)."""
+    p = np.asarray(p, np.float64)
+    return _plogp_weighted(p, alpha) + _plogp_weighted(1.0 - p, alpha)
+
+
+def shannon_entropy(p):
+    """Shannon entropy of a Bernoulli cell, H_S(p) in nats (Eq. 3.10)."""
+    p = np.asarray(p, np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = -(p * np.log(p) + (1.0 - p) * np.log1p(-p))
+    return np.nan_to_num(h, nan=0.0)
+
+
+def renyi_entropy(p, gamma):
+    """Rényi entropy of order γ ≠ 1 of a Bernoulli cell, in nats."""
+    p = np.asarray(p, np.float64)
+    return np.log(p**gamma + (1.0 - p) ** gamma) / (1.0 - gamma)
+
+
+@dataclass(frozen=True)
+class Scorer:
+    """How candidates are ranked at a decision (DESIGN.md §3).
+
+    ``behavioral`` (param α), ``shannon`` and ``renyi`` (param γ) rank by information gain per
+    metre (Eq. 4.6); ``nearest`` by shortest path; ``random`` uniformly among feasible ones.
+    """
+
+    kind: str
+    param: float | None = None
+
+    def __post_init__(self):
+        if self.kind not in SCORER_KINDS:
+            raise BeexpError(f"scorer kind {self.kind!r}: allowed {', '.join(SCORER_KINDS)}")
+        if self.kind == BEHAVIORAL and not (self.param is not None and self.param > 0):
+            raise BeexpError(f"behavioral entropy alpha={self.param}: alpha must be > 0")
+        if self.kind == RENYI and not (
+            self.param is not None and self.param > 0 and self.param != 1
+        ):
+            raise BeexpError(f"renyi entropy order gamma={self.param}: must be > 0 and != 1")
+        if self.kind in (SHANNON, NEAREST, RANDOM) and self.param is not None:
+            raise BeexpError(f"scorer {self.kind!r} takes no parameter, got {self.param}")
+
+    @classmethod
+    def parse(cls, spec: str | Scorer) -> Scorer:
+        """Parse ``"behavioral:0.2"``, ``"renyi:2"``, ``"shannon"``, ``"nearest"``, ``"random"``."""
+        if isinstance(spec, Scorer):
+            return spec
+        kind, _, param = str(spec).partition(":")
+        try:
+            value = float(param) if param else None
+        except ValueError:
+            raise BeexpError(f"scorer {spec!r}: parameter {param!r} is not a number") from None
+        return cls(kind.strip(), value)
+
+    @property
+    def uses_information(self) -> bool:
+        return self.kind in ENTROPY_KINDS
+
+    @property
+    def alpha(self) -> float:
+        """The Prelec α this scorer stands for (Shannon is α = 1), NaN for the others."""
+        if self.kind == BEHAVIORAL:
+            return float(self.param)
+        return 1.0 if self.kind == SHANNON else math.nan
+
+    def __str__(self) -> str:
+        return self.kind if self.param is None else f"{self.kind}:{self.param:g}"
+
+    def entropy(self, p):
+        """The per-cell entropy this scorer sums (Eq. 4.3), vectorised over ``p``."""
+        if self.kind == SHANNON:
+            return shannon_entropy(p)
+        if self.kind == BEHAVIORAL:
+            return behavioral_entropy(p, self.param)
+        if self.kind == RENYI:
+            return renyi_entropy(p, self.param)
+        raise BeexpError(f"scorer {self} does not use an entropy")
+
+
+def entropy_codes(scorers) -> tuple[np.ndarray, np.ndarray]:
+    """Kernel encoding of entropy scorers: (kinds int64 (K,), params float64 (K,))."""
+    kinds = np.array([_KIND_CODE[s.kind] for s in scorers], np.int64)
+    params = np.array([1.0 if s.param is None else s.param for s in scorers], np.float64)
+    return kinds, params
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell_entropy(l, kind, param):
+    # Per-cell entropy from the log odds l; ln p = -log1p(e^-l), ln(1 - p) = -log1p(e^l).
+    neg_ln_p = math.log1p(math.exp(-l))
+    neg_ln_q = math.log1p(math.exp(l))
+    p = 1.0 / (1.0 + math.exp(-l))
+    if kind == 0:
+        return p * neg_ln_p + (1.0 - p) * neg_ln_q
+    if kind == 1:
+        beta = math.exp((1.0 - param) * math.log(LN2))
+        t1 = beta * neg_ln_p**param
+        t2 = beta * neg_ln_q**param
+        return math.exp(-t1) * t1 + math.exp(-t2) * t2
+    return math.log(p**param + (1.0 - p) ** param) / (1.0 - param)
+
+
+@numba.njit(cache=True, nogil=True)
+def cell_entropies(log_odds, kinds, params):
+    """(K, n) entropies of the cells with log odds ``log_odds`` (n,) under K entropy scorers."""
+    out = np.empty((kinds.shape[0], log_odds.shape[0]))
+    for j in range(log_odds.shape[0]):
+        for k in range(kinds.shape[0]):
+            out[k, j] = _cell_entropy(log_odds[j], kinds[k], params[k])
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _information_gain(
+    log_odds, blocked, cand_rows, cand_cols, d_row, d_col, parent, kinds, params,
+    cache_log_odds, cache_entropy, stamp, token0, scratch, gain,
+):
+    cols = blocked.shape[1]
+    n_kinds = kinds.shape[0]
+    for f in range(cand_rows.shape[0]):
+        # The occluding cell is not part of the visible set (§4.3.2).
+        n = trace_visible(
+            blocked, cand_rows[f], cand_cols[f], d_row, d_col, parent, False,
+            stamp, token0 + f, scratch,
+        )
+        for k in range(n_kinds):
+            gain[k, f] = 0.0
+        for i in range(n):
+            j = scratch[i]
+            r = j // cols
+            c = j - r * cols
+            l = log_odds[r, c]
+            if cache_log_odds[j] != l:  # NaN marks a cold cache entry
+                for k in range(n_kinds):
+                    cache_entropy[k, j] = _cell_entropy(l, kinds[k], params[k])
+                cache_log_odds[j] = l
+            for k in range(n_kinds):
+                gain[k, f] += cache_entropy[k, j]
+
+
+class InformationGain:
+    """Information gain I(f) (Eq. 4.3) of candidates under several entropies at once.
+
+    Keeps a per-cell entropy cache across calls (valid for one scorer set and any belief: an
+    entry is recomputed whenever the cell's log odds differ from the cached ones).
+
+    Args:
+        scorers: entropy scorers (``shannon``, ``behavioral``, ``renyi``), K of them.
+        trie: visibility beams (:class:`beexp.sensing.RayTrie`), B beams up to range R.
+        shape: (rows, cols) of the belief grid.
+    """
+
+    def __init__(self, scorers, trie, shape):
+        self.scorers = tuple(scorers)
+        self.kinds, self.params = entropy_codes(self.scorers)
+        self.trie = trie
+        cells = shape[0] * shape[1]
+        self._cache_log_odds = np.full(cells, np.nan)
+        self._cache_entropy = np.zeros((len(self.scorers), cells))
+        self._stamp = np.zeros(cells, np.int64)
+        self._token = 0
+        self._scratch = np.empty(len(trie.d_row), np.int64)
+
+    def __call__(self, log_odds, blocked, candidates) -> np.ndarray:
+        """IG of every candidate, (K, n) float64 nats.
+
+        Args:
+            log_odds: (rows, cols) float64 belief.
+            blocked: (rows, cols) bool, cells with p ≥ obs_tol that stop a visibility beam.
+            candidates: (n, 2) int64 candidate cells (row, col).
+        """
+        n = len(candidates)
+        gain = np.zeros((len(self.scorers), n))
+        if n == 0 or len(self.scorers) == 0:
+            return gain
+        t = self.trie
+        _information_gain(
+            log_odds, blocked, np.ascontiguousarray(candidates[:, 0]),
+            np.ascontiguousarray(candidates[:, 1]), t.d_row, t.d_col, t.parent,
+            self.kinds, self.params, self._cache_log_odds, self._cache_entropy,
+            self._stamp, self._token + 1, self._scratch, gain,
+        )
+        self._token += n
+        return gain
+
+
+def information_gain_reference(log_odds, blocked, candidates, scorers, trie) -> np.ndarray:
+    """Plain twin of :class:`InformationGain`: per-beam visibility, closed-form entropies."""
+    p = probability(log_odds)
+    gain = np.zeros((len(scorers), len(candidates)))
+    for f, (row, col) in enumerate(candidates):
+        cells = sorted(trace_visible_reference(blocked, int(row), int(col), trie, False))
+        for k, scorer in enumerate(scorers):
+            gain[k, f] = float(np.sum(scorer.entropy(p.flat[cells])))
+    return gain

@@ -1,0 +1,647 @@
+"""Ground-truth maps (thesis §5.1, Fig. 5.1): synthetic office/classroom layouts and map loaders.
+
+A ground truth is an ``np.ndarray`` of dtype bool and shape ``(rows, cols)``, indexed
+``(row, col)`` with row 0 at the top (image order), True = occupied. A cell is ``resolution_m``
+metres, 0.1 m by default: 100 x 100 cells is the thesis' 10 m x 10 m office.
+
+Generators take all randomness from the ``np.random.Generator`` they are given and re-draw until
+the map passes :func:`layout_problems`: axis-aligned walls with no diagonal-only contact (rays
+cannot slip through), the free space eroded by one cell (3x3) is ONE 8-connected component that,
+with its 8-neighbours, covers >= 90 % of the free cells, and 0.55 <= free fraction <= 0.85.
+
+Loaders read ROS ``map_server`` maps (YAML + PGM/PNG) and bare images with map_server's pixel
+semantics. Unknown cells of a real map count as occupied ground truth (DESIGN §2); the map is
+cropped to its known area, resampled to ``resolution_m`` (:func:`resample`) and closed with a
+1-cell occupied border.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections import namedtuple
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from beexp.errors import MapError
+
+LAYOUTS = ("office", "classroom")
+MODES = ("trinary", "scale", "raw")
+MAP_SUFFIXES = (".yaml", ".yml", ".png", ".pgm")
+REQUIRED_YAML_KEYS = ("image", "resolution", "occupied_thresh", "free_thresh")
+DEFAULT_OFFICE_SEED = 5  # the train/eval office of Fig. 5.1, see default_office()
+
+_MIN_SIDE_CELLS = 40  # smallest generated map side
+_DOOR_CELLS = (8, 12)  # door width, inclusive
+_CORRIDOR_CELLS = (12, 16)  # corridor width, inclusive
+_GAP_CELLS = 6  # free cells around furniture: 0.6 m, twice the 0.3 m robot diameter
+_MIN_ROOM_CELLS = 16  # narrowest room: a door, its jambs and one furniture block fit
+_MIN_BAND_CELLS = 12  # shallowest row of office rooms beside a corridor
+_MAX_DRAWS = 200
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+_Rect = namedtuple("_Rect", "r0 r1 c0 c1")  # free interior [r0, r1) x [c0, c1) of a room, cells
+
+
+# ----------------------------------------------------------------------------- checks
+
+
+def validate_ground_truth(occupied) -> np.ndarray:
+    """Check a ground truth and return it as a fresh bool array (rows, cols), True = occupied.
+
+    Args:
+        occupied: array-like (rows, cols), both >= 3: bool, or numbers that are all 0 or 1.
+
+    Raises:
+        MapError: not 2-D, smaller than 3x3, a value other than 0/1, or no free cell.
+    """
+    try:
+        arr = np.asarray(occupied)
+    except ValueError as exc:
+        raise MapError(f"ground truth is not a rectangular grid: {_one_line(exc)}") from exc
+    if arr.ndim != 2 or min(arr.shape) < 3:
+        raise MapError(f"ground truth of shape {arr.shape}: need a 2-D grid of at least 3x3")
+    if arr.dtype != bool:
+        if arr.dtype.kind not in "iuf":
+            raise MapError(f"ground truth of dtype {arr.dtype}: allowed bool, or numbers 0/1")
+        bad = ~np.isin(arr, (0, 1))
+        if bad.any():
+            raise MapError(
+                f"ground truth value {arr[bad][0].item()!r}: allowed 0/1 or bool (1 = occupied)"
+            )
+    grid = np.array(arr, dtype=bool)
+    if grid.all():
+        raise MapError(f"ground truth of shape {grid.shape} has no free cell: need at least one")
+    return grid
+
+
+def main_free_component(occupied) -> np.ndarray:
+    """The largest 8-connected set of cells whose whole 3x3 neighbourhood is free.
+
+    These are the cells a robot can stand on with one cell of clearance (e.g. start cells).
+
+    Args:
+        occupied: bool array (rows, cols), True = occupied.
+
+    Returns:
+        bool array (rows, cols); all False if no cell has a free 3x3 neighbourhood.
+    """
+    clear = ndimage.binary_erosion(~np.asarray(occupied, dtype=bool), _EIGHT, border_value=0)
+    labels, count = ndimage.label(clear, structure=_EIGHT)
+    if count == 0:
+        return clear
+    return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
+
+
+def layout_problems(occupied) -> list[str]:
+    """The generator's hard requirements that ``occupied`` (bool, rows x cols) breaks.
+
+    Checked: no 2x2 window whose occupied cells are exactly one diagonal; the eroded free space
+    (cells with a free 3x3 neighbourhood) is one 8-connected component; that component dilated
+    by 3x3 covers >= 90 % of the free cells (the component itself cannot: the outer wall alone
+    erodes ~4 % away); free fraction in [0.55, 0.85].
+
+    Returns:
+        one-line descriptions, empty if the map is fine.
+    """
+    occ = np.asarray(occupied, dtype=bool)
+    a, b, c, d = occ[:-1, :-1], occ[:-1, 1:], occ[1:, :-1], occ[1:, 1:]
+    problems = []
+    if ((a & d & ~b & ~c) | (b & c & ~a & ~d)).any():
+        problems.append("diagonal-only contact between occupied cells")
+    free = ~occ
+    clear = ndimage.binary_erosion(free, _EIGHT, border_value=0)
+    count = ndimage.label(clear, structure=_EIGHT)[1]
+    if count != 1:
+        problems.append(f"{count} eroded free components, need 1")
+    covered = (ndimage.binary_dilation(clear, _EIGHT) & free).sum() / max(free.sum(), 1)
+    if covered < 0.9:
+        problems.append(f"main component covers {covered:.2f} of the free cells, need 0.9")
+    if not 0.55 <= free.mean() <= 0.85:
+        problems.append(f"free fraction {free.mean():.3f} outside [0.55, 0.85]")
+    return problems
+
+
+# ----------------------------------------------------------------------------- generators
+
+
+def generate(layout: str, rng: np.random.Generator, shape=(100, 100)) -> np.ndarray:
+    """Draw a ground truth of ``layout`` ("office" or "classroom"), bool (rows, cols).
+
+    Raises:
+        MapError: unknown layout, or a shape side < 40.
+    """
+    builders = {"office": generate_office, "classroom": generate_classroom}
+    if layout not in builders:
+        raise MapError(f"map layout {layout!r}: allowed {', '.join(LAYOUTS)}")
+    return builders[layout](rng, shape)
+
+
+def generate_office(rng: np.random.Generator, shape=(100, 100)) -> np.ndarray:
+    """Draw an office (thesis Fig. 5.1): corridors with rooms along them.
+
+    A main corridor 12-16 cells wide crosses the map; on half of the maps wide enough a second
+    one branches off at right angles (a T or a cross). Rooms, >= 16 cells wide and split by
+    walls 1-2 cells thick, line both sides; each has a door 8-12 cells wide onto a corridor, some
+    a second one to a neighbour. In one in five runs of rooms the room at the outer wall is
+    left solid (a closed core, or a non-rectangular building). Rooms hold a grid of furniture
+    blocks (4-8 x 6-12 cells, one in ten left out) with >= 6 free cells to walls and each other.
+    The layout is randomly transposed and flipped.
+
+    Args:
+        rng: the only source of randomness.
+        shape: (rows, cols), each >= 40.
+
+    Returns:
+        bool array ``shape``, True = occupied, with a 1-cell outer wall.
+    """
+    return _draw(_office_once, rng, shape)
+
+
+def generate_classroom(rng: np.random.Generator, shape=(100, 100)) -> np.ndarray:
+    """Draw a classroom block: 2-4 large rooms with rows of desks.
+
+    Rooms come as 2-3 strips, a 2x2 grid, or 1-2 rooms on each side of a corridor; doors 8-12
+    cells wide join every room onto the corridor and along a random spanning tree, plus a few
+    extra. Desks are 3-5 x 5-10 cells in a grid with 6-7 free cells between desks and to the
+    walls; one in ten is left out.
+
+    Args:
+        rng: the only source of randomness.
+        shape: (rows, cols), each >= 40.
+
+    Returns:
+        bool array ``shape``, True = occupied, with a 1-cell outer wall.
+    """
+    return _draw(_classroom_once, rng, shape)
+
+
+def default_office(shape=(100, 100)) -> np.ndarray:
+    """The one office used for training and evaluation (thesis Fig. 5.1).
+
+    ``generate_office(np.random.default_rng(DEFAULT_OFFICE_SEED), shape)``; numpy's PCG64
+    stream is the same on every machine. At 100 x 100 (seed 5): a horizontal and a vertical
+    corridor crossing near the centre, with two furnished rooms in each quarter (8 rooms).
+
+    Returns:
+        read-only bool array ``shape``, True = occupied; cached, the same object every call.
+    """
+    return _default_office(_check_shape(shape))
+
+
+@functools.lru_cache(maxsize=8)
+def _default_office(shape: tuple[int, int]) -> np.ndarray:
+    grid = generate_office(np.random.default_rng(DEFAULT_OFFICE_SEED), shape)
+    grid.flags.writeable = False
+    return grid
+
+
+def _check_shape(shape) -> tuple[int, int]:
+    try:
+        rows, cols = (int(side) for side in shape)
+    except (TypeError, ValueError):
+        rows = cols = 0
+    if min(rows, cols) < _MIN_SIDE_CELLS:
+        raise MapError(f"map shape {shape!r}: need (rows, cols), each an int >= {_MIN_SIDE_CELLS}")
+    return rows, cols
+
+
+def _draw(build, rng: np.random.Generator, shape) -> np.ndarray:
+    """``build(rng, rows, cols)`` until its map has no :func:`layout_problems` (few re-draws)."""
+    rows, cols = _check_shape(shape)
+    for _ in range(_MAX_DRAWS):
+        grid = build(rng, rows, cols)
+        if not layout_problems(grid):
+            return validate_ground_truth(grid)
+    raise MapError(f"no valid layout of shape {shape!r} in {_MAX_DRAWS} draws")
+
+
+def _office_once(rng: np.random.Generator, rows: int, cols: int) -> np.ndarray:
+    if rng.random() < 0.5:  # main corridor along the columns: build transposed
+        return _orient(rng, _office_bands(rng, cols, rows).T)
+    return _orient(rng, _office_bands(rng, rows, cols))
+
+
+def _office_bands(rng: np.random.Generator, rows: int, cols: int) -> np.ndarray:
+    """An office whose main corridor runs along the rows, with an optional vertical branch."""
+    width = _corridor_width(rng)
+    t_top, t_bot = (int(t) for t in rng.integers(1, 3, size=2))
+    lo, hi = 1 + _MIN_BAND_CELLS + t_top, rows - 1 - _MIN_BAND_CELLS - t_bot - width
+    if hi >= lo:  # rooms on both sides, corridor in the middle half of the free range
+        top = int(rng.integers(lo + (hi - lo) // 4, hi - (hi - lo) // 4 + 1))
+        bands = [(1, top - t_top), (top + width + t_bot, rows - 1)]
+    else:  # small map: corridor along the outer wall, rooms on one side
+        top = 1
+        bands = [(top + width + t_bot, rows - 1)]
+    corridors, rooms, crossed = [_Rect(top, top + width, 1, cols - 1)], [], []
+    b_width = _corridor_width(rng)
+    if cols - 2 >= 2 * _MIN_ROOM_CELLS + b_width + 4 and rng.random() < 0.5:
+        t_l, t_r = (int(t) for t in rng.integers(1, 3, size=2))
+        lo, hi = 1 + _MIN_ROOM_CELLS + t_l, cols - 1 - _MIN_ROOM_CELLS - t_r - b_width
+        left = int(rng.integers(lo + (hi - lo) // 4, hi - (hi - lo) // 4 + 1))
+        crossed = [band for band in bands if rng.random() < 0.6] or bands[:1]
+    for r0, r1 in bands:
+        segments = [(1, cols - 1)]
+        if (r0, r1) in crossed:  # the branch splits this band; its wall row to the main opens
+            segments = [(1, left - t_l), (left + b_width + t_r, cols - 1)]
+            corridors.append(_Rect(r0, r1, left, left + b_width))
+            corridors.append(_Rect(min(r1, top + width), max(r0, top), left, left + b_width))
+        for c0, c1 in segments:
+            most = max(1, (c1 - c0 + 2) // (_MIN_ROOM_CELLS + 2))
+            count = int(rng.integers(min(math.ceil((c1 - c0) / 30), most), most + 1))
+            part = [_Rect(r0, r1, a, b) for a, b in _cuts(rng, c0, c1, count)]
+            if len(part) >= 2 and rng.random() < 0.2:  # solid block at the outer wall
+                part.pop(-1 if c1 == cols - 1 else 0)
+            rooms += part
+    grid = _carve(rows, cols, corridors + rooms)
+    _connect(grid, rng, corridors, rooms, extra_p=0.3)
+    for room in rooms:
+        _furnish(grid, rng, room, ((4, 8), (6, 12)), along_p=1.0, skip_p=0.1, jitter=True)
+    return grid
+
+
+def _classroom_once(rng: np.random.Generator, rows: int, cols: int) -> np.ndarray:
+    kind = ("strips", "grid", "corridor")[int(rng.integers(3))]
+    transpose = rng.random() < 0.5
+    if transpose:
+        rows, cols = cols, rows
+    corridors = []
+    if kind == "strips":
+        count = int(rng.integers(2, 4)) if cols >= 70 else 2
+        rooms = [_Rect(1, rows - 1, a, b) for a, b in _cuts(rng, 1, cols - 1, count)]
+    elif kind == "grid":
+        rooms = [
+            _Rect(r0, r1, c0, c1)
+            for r0, r1 in _cuts(rng, 1, rows - 1, 2)
+            for c0, c1 in _cuts(rng, 1, cols - 1, 2)
+        ]
+    else:
+        width = _corridor_width(rng)
+        t_top, t_bot = (int(t) for t in rng.integers(1, 3, size=2))
+        top = (rows - width) // 2 + int(rng.integers(-(rows // 10), rows // 10 + 1))
+        corridors, rooms = [_Rect(top, top + width, 1, cols - 1)], []
+        for r0, r1 in ((1, top - t_top), (top + width + t_bot, rows - 1)):
+            count = int(rng.integers(1, 3)) if cols >= 50 else 1
+            rooms += [_Rect(r0, r1, a, b) for a, b in _cuts(rng, 1, cols - 1, count)]
+    grid = _carve(rows, cols, corridors + rooms)
+    _connect(grid, rng, corridors, rooms, extra_p=0.25)
+    for room in rooms:
+        _furnish(grid, rng, room, ((3, 5), (5, 10)), along_p=0.5, skip_p=0.1, jitter=False)
+    return _orient(rng, grid.T if transpose else grid)
+
+
+def _corridor_width(rng: np.random.Generator) -> int:
+    return int(rng.integers(_CORRIDOR_CELLS[0], _CORRIDOR_CELLS[1] + 1))
+
+
+def _orient(rng: np.random.Generator, grid: np.ndarray) -> np.ndarray:
+    if rng.random() < 0.5:
+        grid = grid[::-1]
+    if rng.random() < 0.5:
+        grid = grid[:, ::-1]
+    return np.ascontiguousarray(grid)
+
+
+def _cuts(rng: np.random.Generator, lo: int, hi: int, count: int) -> list[tuple[int, int]]:
+    """Split ``[lo, hi)`` into ``count`` parts of random size (>= 16 where they fit) with
+    walls 1-2 cells thick between them."""
+    walls = [int(w) for w in rng.integers(1, 3, size=count - 1)]
+    spare = hi - lo - sum(walls)
+    least = min(_MIN_ROOM_CELLS, spare // count)
+    weights = rng.uniform(0.2, 1.0, size=count)
+    sizes = least + np.floor((spare - count * least) * weights / weights.sum()).astype(int)
+    sizes[-1] = spare - sizes[:-1].sum()
+    parts, start = [], lo
+    for size, wall in zip(sizes.tolist(), [*walls, 0], strict=True):
+        parts.append((start, start + size))
+        start += size + wall
+    return parts
+
+
+def _carve(rows: int, cols: int, rects: list[_Rect]) -> np.ndarray:
+    grid = np.ones((rows, cols), dtype=bool)
+    for r in rects:
+        grid[r.r0 : r.r1, r.c0 : r.c1] = False
+    return grid
+
+
+def _shared_wall(a: _Rect, b: _Rect):
+    """``(axis, wall_lo, wall_hi, span_lo, span_hi)`` of the 1-2 cell wall between a and b."""
+    for p, q in ((a, b), (b, a)):
+        span = max(p.c0, q.c0), min(p.c1, q.c1)
+        if 1 <= q.r0 - p.r1 <= 2 and span[1] > span[0]:
+            return 0, p.r1, q.r0, *span
+        span = max(p.r0, q.r0), min(p.r1, q.r1)
+        if 1 <= q.c0 - p.c1 <= 2 and span[1] > span[0]:
+            return 1, p.c1, q.c0, *span
+    return None
+
+
+def _door(grid: np.ndarray, rng: np.random.Generator, a: _Rect, b: _Rect) -> bool:
+    """Carve a door 8-12 cells wide, with >= 1 cell of wall each side, between a and b."""
+    wall = _shared_wall(a, b)
+    if wall is None:
+        return False
+    axis, w0, w1, lo, hi = wall
+    width = min(int(rng.integers(_DOOR_CELLS[0], _DOOR_CELLS[1] + 1)), hi - lo - 2)
+    if width < _DOOR_CELLS[0]:
+        return False
+    start = int(rng.integers(lo + 1, hi - width))
+    if axis == 0:
+        grid[w0:w1, start : start + width] = False
+    else:
+        grid[start : start + width, w0:w1] = False
+    return True
+
+
+def _connect(grid, rng, corridors: list[_Rect], rooms: list[_Rect], extra_p: float) -> None:
+    """Doors: every room onto an adjacent corridor, then a random spanning tree, then extras
+    between already-joined rooms with probability ``extra_p``."""
+    rects = corridors + rooms
+    parent = list(range(len(rects)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    for i in range(1, len(corridors)):  # corridor pieces touch or overlap
+        parent[find(i)] = find(0)
+    for j in range(len(corridors), len(rects)):
+        for i in rng.permutation(len(corridors)).tolist():
+            if _door(grid, rng, rects[i], rects[j]):
+                parent[find(j)] = find(i)
+                break
+    pairs = [
+        (i, j) for j in range(len(rects)) for i in range(j) if _shared_wall(rects[i], rects[j])
+    ]
+    for k in rng.permutation(len(pairs)).tolist():
+        i, j = pairs[k]
+        if find(i) != find(j):
+            if _door(grid, rng, rects[i], rects[j]):
+                parent[find(i)] = find(j)
+        elif i >= len(corridors) and rng.random() < extra_p:
+            _door(grid, rng, rects[i], rects[j])
+
+
+def _furnish(grid, rng, room: _Rect, sizes, along_p: float, skip_p: float, jitter: bool) -> None:
+    """A grid of blocks in ``room`` with >= 6 free cells between blocks and to the walls.
+
+    ``sizes`` = ((least, most), (least, most)): cells along a block's short and long side; the
+    long side follows the room's long side with probability ``along_p``. Blocks grow within the
+    range to fill the room; each is left out with ``skip_p``; with ``jitter`` each shrinks by up
+    to 2 cells and moves inside its slot.
+    """
+    if (room.r1 - room.r0 > room.c1 - room.c0) == (rng.random() < along_p):
+        sizes = sizes[::-1]
+    axes = []
+    for lo, hi, (least, most) in zip((room.r0, room.c0), (room.r1, room.c1), sizes, strict=True):
+        gap, size = (
+            int(rng.integers(_GAP_CELLS, _GAP_CELLS + 2)),
+            int(rng.integers(least, most + 1)),
+        )
+        room_for = hi - lo - gap
+        count = max(0, room_for // (size + gap)) or max(0, room_for // (least + gap))
+        if count:  # grow the blocks into the spare room
+            size = min(most, room_for // count - gap)
+        first = lo + gap + (room_for - count * (size + gap)) // 2
+        axes.append(([first + k * (size + gap) for k in range(count)], least, size))
+    (rows, h_least, h), (cols, w_least, w) = axes
+    for r in rows:
+        for c in cols:
+            if rng.random() < skip_p:
+                continue
+            bh, bw, dr, dc = h, w, 0, 0
+            if jitter:
+                bh = int(rng.integers(max(h_least, h - 2), h + 1))
+                bw = int(rng.integers(max(w_least, w - 2), w + 1))
+                dr, dc = int(rng.integers(h - bh + 1)), int(rng.integers(w - bw + 1))
+            grid[r + dr : r + dr + bh, c + dc : c + dc + bw] = True
+
+
+# ----------------------------------------------------------------------------- resampling
+
+
+def resample(occupied, from_resolution_m: float, to_resolution_m: float) -> np.ndarray:
+    """Resample a ground truth to another cell size, keeping thin walls.
+
+    Coarsening (``to > from``): a target cell is occupied if ANY source cell it overlaps is, so
+    a 1-pixel wall survives. Refining: the source cell under the target cell's centre (nearest).
+    Each axis gets ``ceil(n * from / to)`` cells, aligned at the top-left corner. A ratio of 1
+    returns an equal copy.
+
+    Args:
+        occupied: bool array (rows, cols), True = occupied.
+        from_resolution_m, to_resolution_m: metres per source / target cell, > 0.
+
+    Returns:
+        bool array (ceil(rows * from / to), ceil(cols * from / to)).
+    """
+    grid = np.array(occupied, dtype=bool)
+    from_m = _number(from_resolution_m, "from_resolution_m")
+    ratio = _number(to_resolution_m, "to_resolution_m") / from_m
+    if math.isclose(ratio, 1.0, rel_tol=1e-9):
+        return grid
+    for axis in (0, 1):
+        n = grid.shape[axis]
+        m = max(1, math.ceil(n / ratio - 1e-9))
+        if ratio > 1:  # cumulative counts give "any occupied" over overlapping source ranges
+            edges = np.arange(m + 1) * ratio
+            start = np.floor(edges[:-1] + 1e-9).astype(int)
+            stop = np.minimum(np.ceil(edges[1:] - 1e-9).astype(int), n)
+            counts = np.cumsum(np.insert(grid, 0, False, axis=axis), axis=axis, dtype=np.int64)
+            grid = np.take(counts, stop, axis=axis) > np.take(counts, start, axis=axis)
+        else:
+            index = np.minimum(np.floor((np.arange(m) + 0.5) * ratio).astype(int), n - 1)
+            grid = np.take(grid, index, axis=axis)
+    return grid
+
+
+# ----------------------------------------------------------------------------- loaders
+
+
+def load_map(path, resolution_m: float = 0.1) -> np.ndarray:
+    """Load a map file by suffix: .yaml/.yml with :func:`load_ros_map`; .png/.pgm with
+    :func:`load_image_map` at one pixel per cell (``image_resolution_m = resolution_m``).
+
+    Raises:
+        MapError: another suffix, or whatever the loader raises.
+    """
+    suffix = Path(path).suffix.lower()
+    if suffix in (".yaml", ".yml"):
+        return load_ros_map(path, resolution_m)
+    if suffix in (".png", ".pgm"):
+        return load_image_map(path, resolution_m, resolution_m)
+    raise MapError(f"map file '{path}' has suffix {suffix!r}: allowed {', '.join(MAP_SUFFIXES)}")
+
+
+def load_ros_map(yaml_path, resolution_m: float = 0.1) -> np.ndarray:
+    """Load a ROS ``map_server`` map (YAML + image) as a ground truth at ``resolution_m``.
+
+    YAML keys: ``image`` (relative to the YAML's folder, or absolute), ``resolution`` (m per
+    pixel), ``occupied_thresh``, ``free_thresh``; optional ``negate`` (0/1, default 0) and
+    ``mode`` (default trinary); ``origin`` and others are ignored. Modes, with the gray value v
+    and p as in :func:`load_image_map`:
+
+    - ``trinary``: occupied if p > occupied_thresh, free if p < free_thresh, else unknown.
+    - ``scale``: as trinary, but in-between pixels are known with occupancy
+      (p - free_thresh) / (occupied_thresh - free_thresh); we count them occupied when that
+      is >= 0.5, i.e. when p >= (free_thresh + occupied_thresh) / 2.
+    - ``raw``: v is the occupancy in percent: v > 100 is unknown, else p = v / 100 is classified
+      as in ``scale``. As in ROS 2's nav2_map_server, negate and alpha do not apply.
+
+    Returns:
+        bool array, True = occupied: cropped to the known pixels, unknown = occupied, resampled
+        to ``resolution_m``, with a 1-cell occupied border. Rows stay in image order (row 0 at
+        the top), not flipped as in a ROS OccupancyGrid.
+
+    Raises:
+        MapError: missing or unparsable YAML, a missing or bad key, a missing or unreadable
+            image, or no free pixel.
+    """
+    import yaml  # only the loaders need it
+
+    path = Path(yaml_path)
+    if not path.is_file():
+        raise MapError(f"map YAML '{path}' does not exist")
+    try:
+        meta = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise MapError(f"map YAML '{path}' does not parse: {_one_line(exc)}") from exc
+    if not isinstance(meta, dict):
+        raise MapError(f"map YAML '{path}' holds a {type(meta).__name__}, need a mapping of keys")
+    missing = [key for key in REQUIRED_YAML_KEYS if key not in meta]
+    if missing:
+        raise MapError(
+            f"map YAML '{path}' lacks {', '.join(missing)}: need {', '.join(REQUIRED_YAML_KEYS)}"
+        )
+    where = f" in '{path}'"
+    image = meta["image"]
+    if not isinstance(image, str) or not image.strip():
+        raise MapError(f"image {image!r}{where}: need an image file name")
+    image_path = Path(image) if Path(image).is_absolute() else path.parent / image
+    if not image_path.is_file():
+        raise MapError(f"map image '{image}' named in '{path}' does not exist")
+    mode, negate = meta.get("mode", "trinary"), meta.get("negate", 0)
+    if mode not in MODES:
+        raise MapError(f"mode {mode!r}{where}: allowed {', '.join(MODES)}")
+    if isinstance(negate, bool) or negate not in (0, 1):
+        raise MapError(f"negate {negate!r}{where}: allowed 0, 1")
+    image_resolution_m = _number(meta["resolution"], "resolution", where)
+    thresholds = (meta["occupied_thresh"], meta["free_thresh"])
+    return _load_image(
+        image_path, image_resolution_m, resolution_m, bool(negate), thresholds, mode, where
+    )
+
+
+def load_image_map(
+    path,
+    image_resolution_m: float,
+    resolution_m: float = 0.1,
+    negate: bool = False,
+    occupied_thresh: float = 0.65,
+    free_thresh: float = 0.196,
+) -> np.ndarray:
+    """Load a bare PNG/PGM occupancy image with ROS map_server ``trinary`` semantics.
+
+    The gray value v (0-255) is the mean of the color channels (8-bit gray, gray+alpha, RGB,
+    RGBA, palette or 1-bit images); p = (255 - v) / 255, or v / 255 when ``negate``. Occupied if
+    p > occupied_thresh, free if p < free_thresh, else unknown; a fully transparent pixel
+    (alpha 0) is unknown. The defaults read ROS' 254 free / 0 occupied / 205 unknown.
+
+    Args:
+        path: .png or .pgm file.
+        image_resolution_m: metres per pixel, > 0.
+        resolution_m: metres per output cell, > 0.
+        negate: True if dark pixels are free.
+        occupied_thresh, free_thresh: in [0, 1], free_thresh < occupied_thresh.
+
+    Returns:
+        bool array, True = occupied: cropped to the known pixels, unknown = occupied, resampled
+        to ``resolution_m``, with a 1-cell occupied border.
+    """
+    if not isinstance(negate, bool | int | np.bool_) or negate not in (0, 1):
+        raise MapError(f"negate {negate!r}: allowed False, True")
+    path = Path(path)
+    if not path.is_file():
+        raise MapError(f"map image '{path}' does not exist")
+    image_resolution_m = _number(image_resolution_m, "image_resolution_m")
+    thresholds = (occupied_thresh, free_thresh)
+    return _load_image(
+        path, image_resolution_m, resolution_m, bool(negate), thresholds, "trinary", ""
+    )
+
+
+def _load_image(path, image_res, res, negate, thresholds, mode, where) -> np.ndarray:
+    """Classify pixels (see :func:`load_ros_map`), crop, resample, pad and validate."""
+    res = _number(res, "resolution_m")
+    occ_th = _number(thresholds[0], "occupied_thresh", where, unit=True)
+    free_th = _number(thresholds[1], "free_thresh", where, unit=True)
+    if free_th >= occ_th:
+        raise MapError(
+            f"free_thresh {thresholds[1]!r} >= occupied_thresh {thresholds[0]!r}{where}: "
+            "need free_thresh < occupied_thresh"
+        )
+    gray, alpha = _read_gray(path)
+    if mode == "raw":
+        known, occupied = gray <= 100, gray / 100 >= 0.5 * (free_th + occ_th)
+    else:
+        p = gray / 255 if negate else (255 - gray) / 255
+        if mode == "scale":
+            known, occupied = np.ones(p.shape, dtype=bool), p >= 0.5 * (free_th + occ_th)
+        else:
+            occupied = p > occ_th
+            known = occupied | (p < free_th)
+        if alpha is not None:
+            known &= alpha > 0
+    free = known & ~occupied
+    if not free.any():
+        raise MapError(f"map image '{path}'{where} has no free pixel after thresholding")
+    rows, cols = np.flatnonzero(known.any(axis=1)), np.flatnonzero(known.any(axis=0))
+    crop = ~free[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]  # unknown counts as occupied
+    return validate_ground_truth(np.pad(resample(crop, image_res, res), 1, constant_values=True))
+
+
+def _read_gray(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """Gray value (H, W) float64 in [0, 255], the mean of the color channels; alpha or None."""
+    from PIL import Image  # only the loaders need it
+
+    try:
+        with Image.open(path) as img:
+            img.load()
+            if img.mode in ("P", "PA"):
+                img = img.convert(
+                    "RGBA" if "A" in img.mode or "transparency" in img.info else "RGB"
+                )
+            elif img.mode in ("1", "CMYK", "YCbCr", "RGBX"):
+                img = img.convert("L" if img.mode == "1" else "RGB")
+            mode, data = img.mode, np.asarray(img, dtype=np.float64)
+    except (OSError, ValueError, Image.DecompressionBombError) as exc:
+        raise MapError(f"map image '{path}' is unreadable: {_one_line(exc)}") from exc
+    if mode not in ("L", "LA", "RGB", "RGBA"):
+        raise MapError(
+            f"map image '{path}' has pixel mode {mode!r}: allowed 8-bit L, LA, RGB, RGBA, P, 1"
+        )
+    if data.ndim == 2:
+        return data, None
+    if mode in ("LA", "RGBA"):
+        return data[..., :-1].mean(axis=2), data[..., -1]
+    return data.mean(axis=2), None
+
+
+def _number(value, name: str, where: str = "", unit: bool = False) -> float:
+    """``value`` as a float: finite and > 0, or in [0, 1] with ``unit``; else MapError."""
+    ok = not isinstance(value, bool) and isinstance(value, int | float | np.integer | np.floating)
+    number = float(value) if ok else math.nan
+    if unit and not 0 <= number <= 1:
+        raise MapError(f"{name} {value!r}{where}: need a number in [0, 1]")
+    if not unit and not (number > 0 and math.isfinite(number)):
+        raise MapError(f"{name} {value!r}{where}: need a finite number > 0")
+    return number
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__

@@ -1,0 +1,95 @@
+"""Exploration methods as (scorers, policy) pairs (DESIGN.md §3, thesis §5.1.1).
+
+A method's scorers become the env's action list; its policy picks an action at every
+decision. The built-in methods are the YAML files of ``beexp/conf/method`` (``scorers`` and
+``policy``); a new method is a new file there (or in a user's Hydra config dir), not code.
+
+| policy | picks |
+| --- | --- |
+| ``constant`` | always action 0 (one scorer: fixed α, Shannon, Rényi, nearest, random frontier) |
+| ``uniform`` | an action uniformly at random at every decision (``random_alpha``) |
+| ``model`` | the greedy action of a trained DQN (``beexp train``, later issue) |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+import yaml
+
+from beexp.errors import BeexpError
+from beexp.information import Scorer
+
+POLICIES = ("constant", "uniform", "model")
+
+
+@dataclass(frozen=True)
+class Method:
+    """A method: the scorers it may use (one per action) and the policy choosing among them."""
+
+    name: str
+    scorers: tuple[str, ...]
+    policy: str = "constant"
+
+    def __post_init__(self):
+        object.__setattr__(self, "scorers", tuple(str(Scorer.parse(s)) for s in self.scorers))
+        if self.policy not in POLICIES:
+            raise BeexpError(
+                f"method {self.name!r}: policy {self.policy!r}, allowed {', '.join(POLICIES)}"
+            )
+        if not self.scorers:
+            raise BeexpError(f"method {self.name!r}: scorers is empty")
+        if self.policy == "constant" and len(self.scorers) != 1:
+            raise BeexpError(
+                f"method {self.name!r}: policy 'constant' needs exactly one scorer, "
+                f"got {len(self.scorers)}"
+            )
+
+
+def _method_files():
+    return resources.files("beexp") / "conf" / "method"
+
+
+def available_methods() -> list[str]:
+    """Names of the built-in methods (the files of ``beexp/conf/method``), sorted."""
+    return sorted(p.name[: -len(".yaml")] for p in _method_files().iterdir() if p.name.endswith(".yaml"))
+
+
+def load_method(name: str) -> Method:
+    """The built-in method ``name``; an unknown name raises a one-line BeexpError."""
+    path = _method_files() / f"{name}.yaml"
+    if not path.is_file():
+        raise BeexpError(f"unknown method {name!r}: available {', '.join(available_methods())}")
+    spec = yaml.safe_load(path.read_text()) or {}
+    return Method(name, tuple(spec.get("scorers", ())), spec.get("policy", "constant"))
+
+
+class ConstantPolicy:
+    """Always the first (only) scorer."""
+
+    def __call__(self, observation, info) -> int:
+        return 0
+
+
+class UniformPolicy:
+    """A uniformly random action at every decision, from a seeded generator."""
+
+    def __init__(self, n_actions: int, rng: np.random.Generator):
+        self.n_actions = n_actions
+        self.rng = rng
+
+    def __call__(self, observation, info) -> int:
+        return int(self.rng.integers(self.n_actions))
+
+
+def make_policy(method: Method, rng: np.random.Generator):
+    """The policy of ``method``; ``rng`` feeds its random draws (the episode's policy stream)."""
+    if method.policy == "constant":
+        return ConstantPolicy()
+    if method.policy == "uniform":
+        return UniformPolicy(len(method.scorers), rng)
+    raise BeexpError(
+        f"method {method.name!r} uses a trained model: train one with `beexp train` first"
+    )

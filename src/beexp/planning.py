@@ -1,0 +1,391 @@
+"""Costmap and 8-connected shortest paths (thesis §3.5, Eq. 3.14).
+
+The costmap charges each cell ``C(c) = ∞·[occupied or within the robot radius]
++ w_inflation·(falling with obstacle distance) + w_unknown·[unknown] + w_unit``; moving onto
+a neighbour ``n'`` costs ``C(n')``, times √2 for a diagonal move, and diagonal moves may not
+cut the corner of an impassable cell. :func:`astar` (octile heuristic) finds one path;
+:func:`dijkstra` finds the costs from the robot to many goals in one search — the same costs
+A* gives, which the tests check — and the chosen goal's path is traced from its parents.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from beexp.errors import BeexpError
+
+SQRT2 = math.sqrt(2.0)
+_MOVES = np.array(
+    [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)], np.int64
+)
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Costmap weights of Eq. 3.14.
+
+    Attributes:
+        robot_radius_m: cells within this distance of an occupied cell are impassable.
+        inflation_radius_m: the soft inflation cost falls linearly from ``w_inflation`` at the
+            robot radius to 0 at this distance.
+        w_inflation: weight of the soft inflation cost.
+        w_unknown: extra cost of an unknown cell (only when ``plan_through_unknown``).
+        w_unit: cost of every passable cell (> 0; also scales the octile heuristic).
+        plan_through_unknown: allow unknown cells in paths (default: known-free cells only).
+    """
+
+    robot_radius_m: float = 0.15
+    inflation_radius_m: float = 0.5
+    w_inflation: float = 1.0
+    w_unknown: float = 5.0
+    w_unit: float = 1.0
+    plan_through_unknown: bool = False
+
+    def __post_init__(self):
+        if self.robot_radius_m < 0 or self.inflation_radius_m < self.robot_radius_m:
+            raise BeexpError(
+                f"robot_radius_m={self.robot_radius_m}, inflation_radius_m="
+                f"{self.inflation_radius_m}: need 0 <= robot radius <= inflation radius"
+            )
+        if not self.w_unit > 0 or self.w_inflation < 0 or self.w_unknown < 0:
+            raise BeexpError(
+                f"costmap weights w_unit={self.w_unit}, w_inflation={self.w_inflation}, "
+                f"w_unknown={self.w_unknown}: need w_unit > 0 and the others >= 0"
+            )
+
+
+@numba.njit(cache=True, nogil=True)
+def _squared_distance_1d(f, out, v, z):
+    """1-D squared distance transform (Felzenszwalb & Huttenlocher, 2012) of ``f`` into ``out``."""
+    n = f.shape[0]
+    k = -1
+    for q in range(n):
+        if f[q] == np.inf:
+            continue
+        while True:
+            if k < 0:
+                k = 0
+                v[0] = q
+                z[0] = -np.inf
+                break
+            s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * (q - v[k]))
+            if s <= z[k]:
+                k -= 1
+                continue
+            k += 1
+            v[k] = q
+            z[k] = s
+            break
+    if k < 0:
+        out[:] = np.inf
+        return
+    z[k + 1] = np.inf
+    j = 0
+    for q in range(n):
+        while z[j + 1] < q:
+            j += 1
+        out[q] = (q - v[j]) ** 2 + f[v[j]]
+
+
+@numba.njit(cache=True, nogil=True)
+def obstacle_distance(occupied):
+    """Exact Euclidean distance (cells) from every cell to the nearest occupied cell.
+
+    Two separable passes of the 1-D squared distance transform; ``inf`` everywhere when
+    nothing is occupied.
+
+    Args:
+        occupied: (rows, cols) bool.
+
+    Returns:
+        (rows, cols) float64 distances, 0 on occupied cells.
+    """
+    rows, cols = occupied.shape
+    size = max(rows, cols)
+    f = np.empty(size)
+    out = np.empty(size)
+    v = np.empty(size, np.int64)
+    z = np.empty(size + 1)
+    d2 = np.empty((rows, cols))
+    for c in range(cols):
+        for r in range(rows):
+            f[r] = 0.0 if occupied[r, c] else np.inf
+        _squared_distance_1d(f[:rows], out[:rows], v, z)
+        d2[:, c] = out[:rows]
+    for r in range(rows):
+        f[:cols] = d2[r]
+        _squared_distance_1d(f[:cols], out[:cols], v, z)
+        d2[r] = out[:cols]
+    return np.sqrt(d2)
+
+
+def disk_offsets(radius_cells: float) -> np.ndarray:
+    """(n, 3) float64 rows (d_row, d_col, distance) of all offsets within ``radius_cells``."""
+    k = int(math.floor(radius_cells))
+    d = np.arange(-k, k + 1)
+    dr, dc = np.meshgrid(d, d, indexing="ij")
+    dist = np.sqrt(dr**2 + dc**2)
+    keep = dist <= radius_cells
+    return np.stack([dr[keep], dc[keep], dist[keep]], axis=1).astype(np.float64)
+
+
+def costmap(occupied, free, unknown, resolution_m: float, config: PlannerConfig) -> np.ndarray:
+    """Cell costs of Eq. 3.14, (rows, cols) float64, ``inf`` for impassable cells.
+
+    Args:
+        occupied, free, unknown: (rows, cols) bool belief classes.
+        resolution_m: cell size in metres.
+        config: weights.
+    """
+    radius = config.robot_radius_m / resolution_m
+    reach = config.inflation_radius_m / resolution_m
+    dist = obstacle_distance(occupied)
+    passable = free | unknown if config.plan_through_unknown else free.copy()
+    passable &= ~occupied & (dist > radius)
+    cost = np.full(occupied.shape, config.w_unit)
+    if reach > radius and config.w_inflation > 0:
+        soft = np.clip((reach - dist) / (reach - radius), 0.0, 1.0)
+        cost += config.w_inflation * soft
+    if config.plan_through_unknown:
+        cost += config.w_unknown * unknown
+    cost[~passable] = np.inf
+    return cost
+
+
+@numba.njit(cache=True, nogil=True)
+def _sift_up(heap, pos, key, i):
+    node = heap[i]
+    while i > 0:
+        up = (i - 1) >> 1
+        if key[heap[up]] <= key[node]:
+            break
+        heap[i] = heap[up]
+        pos[heap[i]] = i
+        i = up
+    heap[i] = node
+    pos[node] = i
+
+
+@numba.njit(cache=True, nogil=True)
+def _pop(heap, pos, key, size):
+    """Remove and return the node of least key from an indexed binary heap of ``size``."""
+    top = heap[0]
+    pos[top] = -1
+    size -= 1
+    if size == 0:
+        return top, 0
+    node = heap[size]
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= size:
+            break
+        if child + 1 < size and key[heap[child + 1]] < key[heap[child]]:
+            child += 1
+        if key[node] <= key[heap[child]]:
+            break
+        heap[i] = heap[child]
+        pos[heap[i]] = i
+        i = child
+    heap[i] = node
+    pos[node] = i
+    return top, size
+
+
+@numba.njit(cache=True, nogil=True)
+def _search(cost, start, goals, target, h_weight):
+    """Shared Dijkstra / A* loop; A* when ``target >= 0`` (octile heuristic × ``h_weight``).
+
+    An indexed binary heap (decrease-key, each cell at most once in the heap) over a copy of
+    ``cost`` padded with an impassable border, so neighbours need no bounds checks; returns
+    unpadded flat arrays.
+    """
+    rows, cols = cost.shape
+    width = cols + 2
+    padded = np.full((rows + 2) * width, np.inf)
+    for r in range(rows):
+        for c in range(cols):
+            padded[(r + 1) * width + c + 1] = cost[r, c]
+    n = padded.shape[0]
+    offsets = np.empty(8, np.int64)
+    for m in range(8):
+        offsets[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
+    dist = np.full(n, np.inf)
+    key = np.full(n, np.inf)
+    length = np.full(n, np.inf)
+    parent = np.full(n, -1, np.int64)
+    done = np.zeros(n, np.bool_)
+    is_goal = np.zeros(n, np.bool_)
+    remaining = 0
+    for g in goals:
+        gp = (g // cols + 1) * width + g % cols + 1
+        if not is_goal[gp]:
+            is_goal[gp] = True
+            remaining += 1
+    heap = np.empty(n, np.int64)
+    pos = np.full(n, -1, np.int64)
+    tr, tc = (target // cols, target % cols) if target >= 0 else (0, 0)
+    s = (start // cols + 1) * width + start % cols + 1
+    dist[s] = 0.0
+    key[s] = 0.0
+    length[s] = 0.0
+    heap[0] = s
+    pos[s] = 0
+    size = 1
+    while size > 0 and remaining > 0:
+        node, size = _pop(heap, pos, key, size)
+        done[node] = True
+        if is_goal[node]:
+            remaining -= 1
+        base = dist[node]
+        for m in range(8):
+            nxt = node + offsets[m]
+            step_cost = padded[nxt]
+            if step_cost == np.inf or done[nxt]:
+                continue
+            step = 1.0
+            if m >= 4:
+                # No corner cutting: both orthogonal cells of a diagonal move must be passable.
+                if padded[nxt - _MOVES[m, 1]] == np.inf or padded[node + _MOVES[m, 1]] == np.inf:
+                    continue
+                step = SQRT2
+            new = base + step_cost * step
+            if new < dist[nxt]:
+                dist[nxt] = new
+                length[nxt] = length[node] + step
+                parent[nxt] = node
+                h = 0.0
+                if target >= 0:
+                    a, b = abs(nxt // width - 1 - tr), abs(nxt % width - 1 - tc)
+                    h = h_weight * (max(a, b) + (SQRT2 - 1.0) * min(a, b))
+                key[nxt] = new + h
+                if pos[nxt] < 0:
+                    heap[size] = nxt
+                    size += 1
+                    _sift_up(heap, pos, key, size - 1)
+                else:
+                    _sift_up(heap, pos, key, pos[nxt])
+    out_dist = np.empty(rows * cols)
+    out_length = np.empty(rows * cols)
+    out_parent = np.empty(rows * cols, np.int64)
+    for r in range(rows):
+        for c in range(cols):
+            i = (r + 1) * width + c + 1
+            out_dist[r * cols + c] = dist[i]
+            out_length[r * cols + c] = length[i]
+            p = parent[i]
+            out_parent[r * cols + c] = -1 if p < 0 else (p // width - 1) * cols + p % width - 1
+    return out_dist, out_length, out_parent
+
+
+def dijkstra(cost: np.ndarray, start, goals: np.ndarray):
+    """Path costs from ``start`` to every goal in one search (stops when all are settled).
+
+    Args:
+        cost: (rows, cols) float64 costmap from :func:`costmap`.
+        start: (row, col) start cell (its own cost is not charged).
+        goals: (m, 2) int64 goal cells.
+
+    Returns:
+        dist: (rows * cols,) float64 path cost (∞ where unreached), exact at every goal.
+        length: (rows * cols,) float64 length in cells of the path found to each cell.
+        parent: (rows * cols,) int64 predecessor on that path (-1 for none).
+    """
+    cols = cost.shape[1]
+    flat_goals = np.asarray(goals, np.int64).reshape(-1, 2) @ np.array([cols, 1])
+    return _search(cost, int(start[0]) * cols + int(start[1]), flat_goals, -1, 0.0)
+
+
+def astar(cost: np.ndarray, start, goal):
+    """A* from ``start`` to ``goal`` with the octile heuristic (admissible: every cell ≥ w_min).
+
+    Returns:
+        (cost, path): path cost (∞ if unreachable) and the (k, 2) int64 cells from start to
+        goal (empty if unreachable).
+    """
+    cols = cost.shape[1]
+    s = int(start[0]) * cols + int(start[1])
+    g = int(goal[0]) * cols + int(goal[1])
+    finite = cost[np.isfinite(cost)]
+    h_weight = float(finite.min()) if finite.size else 0.0
+    dist, _, parent = _search(cost, s, np.array([g], np.int64), g, h_weight)
+    if not np.isfinite(dist[g]):
+        return math.inf, np.zeros((0, 2), np.int64)
+    return float(dist[g]), trace_path(parent, g, cols)
+
+
+def trace_path(parent: np.ndarray, goal_flat: int, cols: int) -> np.ndarray:
+    """Cells (k, 2) int64 from the search start to ``goal_flat`` by following ``parent``."""
+    chain = [goal_flat]
+    while parent[chain[-1]] >= 0:
+        chain.append(int(parent[chain[-1]]))
+    flat = np.array(chain[::-1], np.int64)
+    return np.stack([flat // cols, flat % cols], axis=1)
+
+
+def path_length_cells(path: np.ndarray) -> float:
+    """Geometric length of a cell path in cells (1 per straight, √2 per diagonal move)."""
+    steps = np.abs(np.diff(path, axis=0))
+    return float(np.sum(np.where(steps.sum(axis=1) == 2, SQRT2, 1.0)))
+
+
+def grid_graph(cost: np.ndarray):
+    """The costmap as a ``scipy.sparse`` directed graph, the reference the kernels must equal."""
+    from scipy.sparse import csr_matrix
+
+    rows, cols = cost.shape
+    finite = np.isfinite(cost)
+    src, dst, weight = [], [], []
+    for r in range(rows):
+        for c in range(cols):
+            if not finite[r, c]:
+                continue
+            for m, (dr, dc) in enumerate(_MOVES):
+                rr, cc = r + dr, c + dc
+                if not (0 <= rr < rows and 0 <= cc < cols and finite[rr, cc]):
+                    continue
+                if m >= 4 and not (finite[r + dr, c] and finite[r, c + dc]):
+                    continue
+                src.append(r * cols + c)
+                dst.append(rr * cols + cc)
+                weight.append(cost[rr, cc] * (SQRT2 if m >= 4 else 1.0))
+    n = rows * cols
+    return csr_matrix((weight, (src, dst)), shape=(n, n))
+
+
+def astar_reference(cost: np.ndarray, start, goal) -> float:
+    """Plain ``heapq`` A* twin of :func:`astar`; returns the path cost."""
+    rows, cols = cost.shape
+    finite = cost[np.isfinite(cost)]
+    w = float(finite.min()) if finite.size else 0.0
+
+    def h(r, c):
+        a, b = abs(r - goal[0]), abs(c - goal[1])
+        return w * (max(a, b) + (SQRT2 - 1) * min(a, b))
+
+    best = {tuple(start): 0.0}
+    heap = [(h(*start), 0.0, tuple(start))]
+    closed = set()
+    while heap:
+        _, g, (r, c) = heapq.heappop(heap)
+        if (r, c) in closed:
+            continue
+        if (r, c) == tuple(goal):
+            return g
+        closed.add((r, c))
+        for m, (dr, dc) in enumerate(_MOVES):
+            rr, cc = r + dr, c + dc
+            if not (0 <= rr < rows and 0 <= cc < cols and np.isfinite(cost[rr, cc])):
+                continue
+            if m >= 4 and not (np.isfinite(cost[r + dr, c]) and np.isfinite(cost[r, c + dc])):
+                continue
+            new = g + cost[rr, cc] * (SQRT2 if m >= 4 else 1.0)
+            if new < best.get((rr, cc), math.inf):
+                best[(rr, cc)] = new
+                heapq.heappush(heap, (new + h(rr, cc), new, (rr, cc)))
+    return math.inf

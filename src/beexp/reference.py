@@ -1,0 +1,62 @@
+"""The env with every hot kernel replaced by its plain reference twin.
+
+``ReferenceExplorationEnv`` runs the same decision and motion loop as
+:class:`beexp.env.ExplorationEnv`, but scans with per-beam marching and Eq. 3.3 written out,
+finds frontiers with cell loops and ``scipy.ndimage.label``, plans with
+``scipy.sparse.csgraph.dijkstra`` and scores with closed-form entropies. It exists to measure
+what the kernels buy (``make bench``) and as a readable statement of the pipeline; equal-cost
+path ties may be broken differently, so trajectories need not match step for step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
+
+from beexp.env import ExplorationEnv
+from beexp.frontiers import frontier_mask_reference, representative_candidates_reference
+from beexp.information import information_gain_reference
+from beexp.planning import grid_graph, path_length_cells, trace_path
+from beexp.sensing import integrate_scan_reference, shannon_map_entropy, trace_visible_reference
+
+
+class ReferenceExplorationEnv(ExplorationEnv):
+    """:class:`~beexp.env.ExplorationEnv` on the reference twins of its kernels."""
+
+    def _candidates(self, free, unknown, occupied):
+        c = self.config.frontier
+        mask = frontier_mask_reference(free, unknown, occupied, c)
+        labels, _ = ndimage.label(mask, np.ones((3, 3), bool))
+        cells = np.argwhere(mask).astype(np.int64)
+        return representative_candidates_reference(
+            cells, labels[mask].astype(np.int64) - 1, c.candidate_spacing_cells
+        )
+
+    def _distances(self, cost, candidates):
+        cols = cost.shape[1]
+        start = self._robot[0] * cols + self._robot[1]
+        dist, predecessors = csgraph_dijkstra(
+            grid_graph(cost), indices=start, return_predecessors=True
+        )
+        parent = np.where(predecessors < 0, -1, predecessors).astype(np.int64)
+        length = np.full(dist.shape, np.inf)
+        for row, col in candidates:
+            goal = int(row) * cols + int(col)
+            if np.isfinite(dist[goal]):
+                length[goal] = path_length_cells(trace_path(parent, goal, cols))
+        return dist, length, parent
+
+    def _information(self, occupied, candidates):
+        return information_gain_reference(
+            self._log_odds, occupied, candidates, self._entropy_scorers, self._gain.trie
+        )
+
+    def _scan(self) -> float:
+        occupied = self._world.occupied
+        cells = trace_visible_reference(occupied, *self._robot, self._lidar.trie, True)
+        before = shannon_map_entropy(self._log_odds)
+        self._log_odds[...] = integrate_scan_reference(
+            self._log_odds, sorted(cells), occupied, self._lidar.model
+        )
+        return shannon_map_entropy(self._log_odds) - before

@@ -1,0 +1,108 @@
+"""Run one episode of a method through the env and summarise it (metrics of thesis §5.1.1)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+
+from beexp import ENV_ID
+from beexp.env import COVERAGE_THRESHOLDS
+from beexp.methods import Method, make_policy
+
+
+@dataclass
+class EpisodeResult:
+    """One episode's outcome.
+
+    Attributes:
+        seed: the episode seed given to ``env.reset``.
+        return_: sum of decision rewards.
+        steps, decision_steps: motion steps and decisions.
+        path_m: path driven, metres.
+        final_coverage: coverage (0–1) at the end.
+        time_to_coverage: threshold → first motion step with coverage ≥ threshold, NaN if
+            never reached (censored).
+        entropy_gain_per_step: Shannon map-entropy reduction per motion step, nats.
+        outcome: ``success``, ``incomplete`` or ``truncated``.
+        decisions: one dict per decision (action, scorer, α, candidate, utility, coverage…).
+        step_coverage, step_entropy: coverage and map entropy after every motion step.
+        wall_s: wall time of the episode.
+    """
+
+    seed: int
+    return_: float = 0.0
+    steps: int = 0
+    decision_steps: int = 0
+    path_m: float = 0.0
+    final_coverage: float = 0.0
+    time_to_coverage: dict = field(default_factory=dict)
+    entropy_gain_per_step: float = 0.0
+    outcome: str = "running"
+    decisions: list = field(default_factory=list)
+    step_coverage: list = field(default_factory=list)
+    step_entropy: list = field(default_factory=list)
+    wall_s: float = 0.0
+
+    @property
+    def return_per_decision(self) -> float:
+        return self.return_ / self.decision_steps if self.decision_steps else math.nan
+
+
+def make_env(method: Method, **env_kwargs) -> gym.Env:
+    """The exploration env with ``method``'s scorers as its actions."""
+    return gym.make(ENV_ID, scorers=list(method.scorers), **env_kwargs)
+
+
+def policy_rng(seed: int) -> np.random.Generator:
+    """The policy's random stream of episode ``seed``, independent of the env's."""
+    return np.random.default_rng([int(seed), 0x5EED])
+
+
+def run_episode(env: gym.Env, method: Method, seed: int) -> EpisodeResult:
+    """Reset ``env`` with ``seed`` and let ``method`` decide until the episode ends."""
+    start = time.perf_counter()
+    policy = make_policy(method, policy_rng(seed))
+    observation, info = env.reset(seed=int(seed))
+    entropy_start = info["map_entropy"]
+    result = EpisodeResult(seed=int(seed))
+    done = False
+    while not done:
+        action = policy(observation, info)
+        observation, reward, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+        result.return_ += reward
+        result.step_coverage += info["step_coverage"]
+        result.step_entropy += info["step_entropy"]
+        result.decisions.append(
+            {
+                "action": info["action"],
+                "scorer": info["scorer"],
+                "alpha": info["alpha"],
+                "candidate": info["candidate"],
+                "utility": info["utility"],
+                "n_candidates": info["n_candidates"],
+                "reward": reward,
+                "coverage": info["coverage"],
+                "steps": info["steps"],
+                "map_entropy": info["map_entropy"],
+                "alpha_choices": info["alpha_choices"],
+            }
+        )
+    coverage = np.asarray(result.step_coverage)
+    for threshold in COVERAGE_THRESHOLDS:
+        reached = np.flatnonzero(coverage >= threshold)
+        result.time_to_coverage[threshold] = float(reached[0] + 1) if len(reached) else math.nan
+    result.steps = info["steps"]
+    result.decision_steps = info["decision_steps"]
+    result.path_m = float(info["path_m"])
+    result.final_coverage = float(info["coverage"])
+    result.outcome = info["outcome"]
+    result.entropy_gain_per_step = (
+        (entropy_start - info["map_entropy"]) / result.steps if result.steps else 0.0
+    )
+    result.wall_s = time.perf_counter() - start
+    return result

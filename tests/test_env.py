@@ -1,0 +1,238 @@
+"""The exploration env end to end: gymnasium contract, determinism, episode semantics, errors."""
+
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from PIL import Image
+
+import beexp
+from beexp.env import ANALYSIS_ALPHAS, ExplorationEnv
+from beexp.errors import BeexpError
+from beexp.methods import available_methods, load_method
+from beexp.rollout import make_env, run_episode
+from beexp.sensing import shannon_map_entropy
+
+
+def run(env, seed, action=0):
+    _, info = env.reset(seed=seed)
+    infos, rewards, done = [info], [], False
+    while not done:
+        _, reward, terminated, truncated, info = env.step(action)
+        rewards.append(reward)
+        infos.append(info)
+        done = terminated or truncated
+    return infos, rewards, terminated, truncated
+
+
+@pytest.fixture(scope="module")
+def alpha_episode():
+    env = gym.make(beexp.ENV_ID, scorers=["behavioral:0.2"]).unwrapped
+    return env, *run(env, seed=3)
+
+
+def test_registered_and_passes_check_env():
+    env = gym.make(beexp.ENV_ID)
+    assert env.action_space == gym.spaces.Discrete(2)
+    assert env.observation_space.shape == (6, 100, 100)
+    assert env.observation_space.dtype == np.float32
+    check_env(env.unwrapped, skip_render_check=False)
+
+
+def test_check_env_for_random_layouts_and_every_scorer_kind():
+    env = gym.make(
+        beexp.ENV_ID, layout="random", render_mode="rgb_array",
+        scorers=["shannon", "renyi:2", "nearest", "random", "behavioral:3"],
+    )
+    check_env(env.unwrapped)
+
+
+def test_fixed_alpha_episode_explores_the_default_map(alpha_episode):
+    env, infos, rewards, terminated, truncated = alpha_episode
+    final = infos[-1]
+    assert terminated and not truncated
+    assert final["outcome"] == "success"
+    assert final["coverage"] >= 0.95
+    # Plausible effort on a 10 m x 10 m office: more than a straight sweep, far below max_steps.
+    assert 50 <= final["steps"] <= 400
+    assert 10 <= final["decision_steps"] <= final["steps"]
+    assert final["path_m"] <= final["steps"] * env.config.motion_step_m + 1e-9
+    assert final["path_m"] >= 0.5 * final["steps"] * env.config.resolution_m
+
+
+def test_coverage_reward_is_eq_4_1(alpha_episode):
+    env, infos, rewards, *_ = alpha_episode
+    c = env.config
+    for before, after, reward in zip(infos, infos[1:], rewards):
+        expected = c.coverage_weight * (after["coverage"] - before["coverage"])
+        expected -= c.step_penalty * (after["steps"] - before["steps"])
+        assert reward == pytest.approx(expected)
+
+
+def test_shannon_reward_is_eq_4_2_and_map_entropy_is_tracked_exactly():
+    env = ExplorationEnv(reward_mode="shannon", scorers=["behavioral:5.0"], max_steps=40)
+    infos, rewards, terminated, truncated = run(env, seed=1)
+    c = env.config
+    assert truncated and not terminated
+    for before, after, reward in zip(infos, infos[1:], rewards):
+        expected = c.entropy_weight * (before["map_entropy"] - after["map_entropy"])
+        assert reward == pytest.approx(expected - c.step_penalty * (after["steps"] - before["steps"]))
+    assert infos[-1]["map_entropy"] == pytest.approx(shannon_map_entropy(env._log_odds), rel=1e-9)
+    assert infos[-1]["steps"] == 40 and infos[-1]["outcome"] == "truncated"
+
+
+def test_info_records_every_decision(alpha_episode):
+    env, infos, *_ = alpha_episode
+    steps = 0
+    for info in infos[1:]:
+        assert set(info["alpha_choices"]) == set(ANALYSIS_ALPHAS)
+        assert info["alpha"] == 0.2 and info["scorer"] == "behavioral:0.2"
+        # The chosen candidate is what BE(0.2) picks among the analysis choices.
+        assert info["candidate"] == info["alpha_choices"][0.2]
+        assert len(info["step_coverage"]) == info["steps"] - steps
+        steps = info["steps"]
+        assert np.all(np.diff(info["step_coverage"]) >= 0)
+        assert 0 <= info["coverage"] <= 1
+
+
+def test_same_seed_same_episode_and_other_seed_differs():
+    env = ExplorationEnv(scorers=["random"], layout="random", max_steps=60)
+    a = run(env, seed=11)
+    b = run(env, seed=11)
+    c = run(env, seed=12)
+    trace = lambda r: [(i["robot"], i["coverage"], i["steps"]) for i in r[0]]  # noqa: E731
+    assert trace(a) == trace(b)
+    assert trace(a) != trace(c)
+
+
+def test_episode_seed_fixes_map_and_start_for_every_method():
+    starts = set()
+    for method in ("alpha_0.2", "random_frontier", "random_alpha"):
+        env = make_env(load_method(method), layout="random").unwrapped
+        env.reset(seed=5)
+        starts.add((env._robot, env._world.occupied.tobytes()))
+    assert len(starts) == 1
+
+
+def test_observation_stacks_probability_and_robot_mask():
+    env = ExplorationEnv(frame_stack=3)
+    obs, info = env.reset(seed=0)
+    assert np.array_equal(obs[0], obs[2]) and np.array_equal(obs[2], obs[4])
+    robot = info["robot"]
+    assert obs[5][robot] == 1.0 and obs[5].sum() <= 9
+    assert obs[4][robot] < 0.35  # the robot stands on known-free space
+    obs2, *_ = env.step(0)
+    assert np.array_equal(obs2[:4], obs[2:])  # the stack shifts by one frame
+    assert not np.array_equal(obs2[4], obs[4])
+
+
+def test_render_shows_three_panels():
+    env = ExplorationEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(0)
+    image = env.render()
+    assert image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3
+    assert image.shape[1] > 3 * image.shape[0] * 0.95
+
+
+def test_every_builtin_method_runs_through_the_same_loop():
+    names = set(available_methods())
+    assert {"alpha_0.2", "alpha_5.0", "shannon", "renyi", "random_alpha"} <= names
+    for name in sorted(names):
+        method = load_method(name)
+        env = make_env(method, max_steps=15)
+        result = run_episode(env, method, seed=2)
+        assert result.steps >= 1 and result.decision_steps == len(result.decisions)
+        assert all(d["action"] < len(method.scorers) for d in result.decisions)
+
+
+def test_shannon_method_equals_alpha_one():
+    a = run_episode(make_env(load_method("shannon")), load_method("shannon"), seed=4)
+    b = run_episode(make_env(load_method("alpha_1.0")), load_method("alpha_1.0"), seed=4)
+    assert [d["candidate"] for d in a.decisions] == [d["candidate"] for d in b.decisions]
+
+
+def test_start_option_and_its_validation():
+    env = ExplorationEnv()
+    env.reset(seed=0)
+    cell = tuple(int(v) for v in env._world.starts[0])
+    _, info = env.reset(seed=0, options={"start": cell})
+    assert info["robot"] == cell
+    with pytest.raises(BeexpError, match="start"):
+        env.reset(seed=0, options={"start": (0, 0)})
+
+
+def one_line(exc_info):
+    message = str(exc_info.value)
+    assert "\n" not in message
+    return message
+
+
+@pytest.mark.parametrize(
+    "kwargs, named",
+    [
+        ({"scorers": ["behavioral:0"]}, "alpha=0"),
+        ({"scorers": ["behavioral:-1"]}, "alpha=-1"),
+        ({"analysis_alphas": [0.5, -2]}, "alpha=-2"),
+        ({"n_beams": 0}, "n_beams=0"),
+        ({"layout": "maze"}, "'maze'"),
+        ({"reward_mode": "joy"}, "'joy'"),
+        ({"p_free": 0.7}, "p_free=0.7"),
+        ({"max_steps": 0}, "max_steps=0"),
+        ({"clustering": "kmeans"}, "'kmeans'"),
+        ({"bogus_setting": 1}, "bogus_setting"),
+    ],
+)
+def test_bad_settings_raise_one_line_errors(kwargs, named):
+    with pytest.raises(BeexpError) as exc_info:
+        ExplorationEnv(**kwargs)
+    assert named in one_line(exc_info)
+
+
+def test_bad_map_files_raise_one_line_errors(tmp_path):
+    black = tmp_path / "black.pgm"
+    Image.fromarray(np.zeros((50, 50), np.uint8)).save(black)
+    garbage = tmp_path / "garbage.png"
+    garbage.write_bytes(b"not an image")
+    no_image = tmp_path / "no_image.yaml"
+    no_image.write_text("image: missing.pgm\nresolution: 0.05\noccupied_thresh: 0.65\nfree_thresh: 0.2\n")
+    for path in (black, garbage, no_image, tmp_path / "absent.yaml"):
+        with pytest.raises(BeexpError) as exc_info:
+            ExplorationEnv(map_path=str(path))
+        one_line(exc_info)
+
+
+def test_ros_map_runs_as_an_env(tmp_path):
+    grid = np.full((120, 120), 254, np.uint8)  # 6 m x 6 m at 0.05 m, one wall with a gap
+    grid[:2, :] = grid[-2:, :] = grid[:, :2] = grid[:, -2:] = 0
+    grid[60:62, :80] = 0
+    Image.fromarray(grid).save(tmp_path / "room.pgm")
+    (tmp_path / "room.yaml").write_text(
+        "image: room.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    env = ExplorationEnv(map_path=str(tmp_path / "room.yaml"), scorers=["behavioral:0.2"])
+    assert env.observation_space.shape[1:] == env.shape
+    infos, _, terminated, _ = run(env, seed=0)
+    assert terminated and infos[-1]["coverage"] >= 0.95
+
+
+def test_demo_cli_end_to_end(tmp_path):
+    out = tmp_path / "demo"
+    done = subprocess.run(
+        [sys.executable, "-m", "beexp.cli", "demo", "--episodes", "1", "--methods",
+         "alpha_0.2", "nearest_frontier", "--out", str(out)],
+        capture_output=True, text=True, check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "alpha_0.2" in done.stdout and "nearest_frontier" in done.stdout
+    assert (out / "final_alpha_0.2.png").stat().st_size > 0
+    bad = subprocess.run(
+        [sys.executable, "-m", "beexp.cli", "demo", "--methods", "alpha_9"],
+        capture_output=True, text=True, check=False,
+    )
+    assert bad.returncode == 2
+    assert bad.stderr.count("\n") == 1 and "alpha_9" in bad.stderr and "Traceback" not in bad.stderr

@@ -1,0 +1,431 @@
+"""Tests of beexp.maps: generators, resampling, validation and the ROS / image map loaders.
+
+Every map file is written here into ``tmp_path`` with Pillow; nothing outside the repo is read.
+Pixel convention of the hand-made ROS maps (negate 0): 254 free, 0 occupied, 205 unknown.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+from PIL import Image
+from scipy import ndimage
+
+from beexp import maps
+from beexp.errors import MapError
+
+F, X, U = 254, 0, 205  # free, occupied (X), unknown pixel values
+SEEDS = range(30)
+EIGHT = np.ones((3, 3), dtype=bool)
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def write_image(path, pixels):
+    """Write ``pixels`` (uint8, (H, W) gray or (H, W, 4) RGBA) to ``path``; .pgm is binary P5."""
+    Image.fromarray(np.asarray(pixels, dtype=np.uint8)).save(path)
+    return path
+
+
+def write_ros_map(tmp_path, pixels, name="map", **keys):
+    """Write ``name``.pgm and a ROS map YAML naming it; ``keys`` override or add YAML keys."""
+    write_image(tmp_path / f"{name}.pgm", pixels)
+    meta = {
+        "image": f"{name}.pgm",
+        "resolution": 0.1,
+        "origin": [-1.0, -2.0, 0.0],
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+        **keys,
+    }
+    meta = {key: value for key, value in meta.items() if value is not None}
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(meta))
+    return path
+
+
+def padded(inner):
+    """``inner`` (rows of 0/1) with the 1-cell occupied border the loaders add, as bool."""
+    return np.pad(np.array(inner, dtype=bool), 1, constant_values=True)
+
+
+def eroded_components(grid):
+    """Labels and count of the 8-connected components of cells with a free 3x3 neighbourhood."""
+    clear = ndimage.binary_erosion(~grid, EIGHT, border_value=0)
+    return clear, *ndimage.label(clear, structure=EIGHT)
+
+
+def diagonal_leaks(grid):
+    """Number of 2x2 windows whose occupied cells are exactly one diagonal."""
+    a, b, c, d = grid[:-1, :-1], grid[:-1, 1:], grid[1:, :-1], grid[1:, 1:]
+    return int(((a & d & ~b & ~c) | (b & c & ~a & ~d)).sum())
+
+
+# ----------------------------------------------------------------------------- generators
+
+
+@pytest.mark.parametrize("layout", maps.LAYOUTS)
+def test_generator_is_deterministic_and_seed_dependent(layout):
+    first = maps.generate(layout, np.random.default_rng(3))
+    again = maps.generate(layout, np.random.default_rng(3))
+    np.testing.assert_array_equal(first, again)
+    others = {maps.generate(layout, np.random.default_rng(s)).tobytes() for s in range(6)}
+    assert len(others) == 6
+
+
+@pytest.mark.parametrize("layout", maps.LAYOUTS)
+def test_generator_leaves_global_numpy_random_alone(layout):
+    state = np.random.get_state()
+    maps.generate(layout, np.random.default_rng(0))
+    after = np.random.get_state()
+    assert state[0] == after[0]
+    np.testing.assert_array_equal(state[1], after[1])
+
+
+@pytest.mark.parametrize("layout", maps.LAYOUTS)
+def test_generated_maps_are_closed_connected_and_leak_free(layout):
+    for seed in SEEDS:
+        grid = maps.generate(layout, np.random.default_rng(seed))
+        assert grid.dtype == bool and grid.shape == (100, 100), seed
+        border = np.concatenate([grid[0], grid[-1], grid[:, 0], grid[:, -1]])
+        assert border.all(), f"seed {seed}: outer wall open"
+        assert diagonal_leaks(grid) == 0, f"seed {seed}: diagonal wall contact"
+        free = ~grid
+        assert 0.55 <= free.mean() <= 0.85, f"seed {seed}: free fraction {free.mean()}"
+        clear, labels, count = eroded_components(grid)
+        assert count == 1, f"seed {seed}: {count} eroded free components"
+        reach = ndimage.binary_dilation(clear, EIGHT) & free
+        assert reach.sum() >= 0.9 * free.sum(), f"seed {seed}: main component too small"
+        np.testing.assert_array_equal(maps.main_free_component(grid), clear)
+        assert maps.layout_problems(grid) == []
+
+
+@pytest.mark.parametrize("layout", maps.LAYOUTS)
+def test_furniture_keeps_six_free_cells_to_everything(layout):
+    for seed in range(10):
+        grid = maps.generate(layout, np.random.default_rng(seed))
+        labels, count = ndimage.label(grid, structure=EIGHT)
+        wall = labels[0, 0]  # the outer wall and every wall joined to it
+        islands = [k for k in range(1, count + 1) if k != wall]
+        assert islands, f"seed {seed}: no furniture"
+        for k in islands:
+            near = ndimage.binary_dilation(labels == k, np.ones((13, 13), dtype=bool))
+            others = grid & (labels != k)
+            assert not (near & others).any(), f"seed {seed}: furniture {k} closer than 6 cells"
+
+
+@pytest.mark.parametrize("layout", maps.LAYOUTS)
+@pytest.mark.parametrize("shape", [(40, 40), (60, 130), (130, 50)])
+def test_generators_take_other_shapes(layout, shape):
+    for seed in range(5):
+        grid = maps.generate(layout, np.random.default_rng(seed), shape)
+        assert grid.shape == shape
+        assert maps.layout_problems(grid) == []
+
+
+def test_generate_dispatches_and_names_allowed_layouts():
+    np.testing.assert_array_equal(
+        maps.generate("classroom", np.random.default_rng(1)),
+        maps.generate_classroom(np.random.default_rng(1)),
+    )
+    with pytest.raises(MapError, match="'hall'.*office, classroom"):
+        maps.generate("hall", np.random.default_rng(1))
+
+
+@pytest.mark.parametrize("shape", [(39, 100), (100, 12), (100,), "big", None])
+def test_generator_rejects_bad_shapes(shape):
+    with pytest.raises(MapError) as info:
+        maps.generate_office(np.random.default_rng(0), shape)
+    assert "\n" not in str(info.value) and repr(shape) in str(info.value)
+
+
+def test_default_office_is_fixed_cached_and_read_only():
+    office = maps.default_office()
+    assert office is maps.default_office()
+    assert office.shape == (100, 100) and not office.flags.writeable
+    with pytest.raises(ValueError):
+        office[50, 50] = True
+    expected = maps.generate_office(np.random.default_rng(maps.DEFAULT_OFFICE_SEED))
+    np.testing.assert_array_equal(office, expected)
+    # The train/eval map of Fig. 5.1: a change here changes every reproduced number.
+    assert hashlib.sha256(np.packbits(office).tobytes()).hexdigest()[:16] == "29659ebc0cef4dba"
+
+
+# ----------------------------------------------------------------------------- validation
+
+
+def test_validate_ground_truth_accepts_bool_and_0_1_numbers():
+    grid = maps.validate_ground_truth([[1, 1, 1], [1, 0, 1], [1, 1, 1]])
+    assert grid.dtype == bool and grid.sum() == 8
+    source = np.zeros((3, 4), dtype=bool)
+    assert maps.validate_ground_truth(source) is not source
+
+
+@pytest.mark.parametrize(
+    ("grid", "named"),
+    [
+        (np.zeros(9, dtype=bool), "(9,)"),
+        (np.zeros((2, 5), dtype=bool), "(2, 5)"),
+        (np.ones((4, 4), dtype=bool), "no free cell"),
+        (np.full((3, 3), 2), "2"),
+        (np.full((3, 3), 0.5), "0.5"),
+        (np.full((3, 3), "a"), "<U1"),
+        ([[0, 0, 0], [0, 0]], "rectangular"),
+    ],
+)
+def test_validate_ground_truth_rejects(grid, named):
+    with pytest.raises(MapError) as info:
+        maps.validate_ground_truth(grid)
+    assert named in str(info.value) and "\n" not in str(info.value)
+
+
+# ----------------------------------------------------------------------------- resampling
+
+
+grids = hnp.arrays(bool, hnp.array_shapes(min_dims=2, max_dims=2, min_side=1, max_side=12))
+
+
+@settings(max_examples=60, deadline=None)
+@given(grid=grids, resolution=st.floats(0.01, 1.0))
+def test_resample_at_ratio_one_is_identity(grid, resolution):
+    out = maps.resample(grid, resolution, resolution)
+    np.testing.assert_array_equal(out, grid)
+    assert out.dtype == bool and out is not grid
+
+
+@settings(max_examples=60, deadline=None)
+@given(grid=grids, factor=st.integers(2, 4))
+def test_resample_coarsens_with_any_and_refines_with_nearest(grid, factor):
+    rows, cols = grid.shape
+    coarse = maps.resample(grid, 0.05, 0.05 * factor)
+    padded_grid = np.zeros((-(-rows // factor) * factor, -(-cols // factor) * factor), bool)
+    padded_grid[:rows, :cols] = grid
+    blocks = padded_grid.reshape(coarse.shape[0], factor, coarse.shape[1], factor)
+    np.testing.assert_array_equal(coarse, blocks.any(axis=(1, 3)))
+    fine = maps.resample(grid, 0.05 * factor, 0.05)
+    np.testing.assert_array_equal(fine, np.kron(grid, np.ones((factor, factor), dtype=bool)))
+    np.testing.assert_array_equal(maps.resample(fine, 0.05, 0.05 * factor), grid)
+
+
+def test_resample_non_integer_ratio_keeps_a_thin_wall():
+    grid = np.zeros((10, 10), dtype=bool)
+    grid[:, 7] = True
+    out = maps.resample(grid, 0.05, 0.12)
+    assert out.shape == (5, 5)  # ceil(10 * 0.05 / 0.12)
+    assert out[:, 2].all() and out[:, 3].all() and not out[:, :2].any()
+
+
+@pytest.mark.parametrize("bad", [0, -0.1, float("nan"), "0.1", True])
+def test_resample_rejects_bad_resolutions(bad):
+    with pytest.raises(MapError, match="from_resolution_m"):
+        maps.resample(np.zeros((3, 3), bool), bad, 0.1)
+
+
+# ----------------------------------------------------------------------------- loaders
+
+PIXELS = [
+    [U, U, U, U, U, U, U],
+    [U, F, F, F, F, X, U],
+    [U, F, X, F, F, F, U],
+    [U, F, F, U, F, F, U],
+    [U, U, U, U, U, U, U],
+    [U, U, U, U, U, U, U],
+]
+EXPECTED = padded([[0, 0, 0, 0, 1], [0, 1, 0, 0, 0], [0, 0, 1, 0, 0]])  # crop, unknown = occ
+
+
+def test_ros_map_trinary_exact(tmp_path):
+    path = write_ros_map(tmp_path, PIXELS)
+    assert (tmp_path / "map.pgm").read_bytes().startswith(b"P5")
+    np.testing.assert_array_equal(maps.load_ros_map(path), EXPECTED)
+    np.testing.assert_array_equal(maps.load_ros_map(str(path), resolution_m=0.1), EXPECTED)
+    np.testing.assert_array_equal(maps.load_map(path), EXPECTED)
+
+
+def test_ros_map_negate(tmp_path):
+    path = write_ros_map(tmp_path, 255 - np.array(PIXELS), negate=1)
+    np.testing.assert_array_equal(maps.load_ros_map(path), EXPECTED)
+
+
+def test_ros_map_scale_counts_occupancy_over_one_half_as_occupied(tmp_path):
+    # p = (255 - v) / 255: v=100 -> p=0.61, ratio 0.91 -> occupied; v=180 -> p=0.29, ratio
+    # 0.22 -> free; v=205 -> ratio ~0 -> free (scale mode has no unknown without alpha).
+    pixels = [[F, 100, F], [180, X, U], [F, F, F]]
+    path = write_ros_map(tmp_path, pixels, mode="scale")
+    expected = padded([[0, 1, 0], [0, 1, 0], [0, 0, 0]])
+    np.testing.assert_array_equal(maps.load_ros_map(path), expected)
+    trinary = maps.load_ros_map(write_ros_map(tmp_path, pixels, name="tri"))
+    np.testing.assert_array_equal(trinary, padded([[0, 1, 0], [1, 1, 1], [0, 0, 0]]))
+
+
+def test_ros_map_raw_reads_percent_and_unknown_above_100(tmp_path):
+    # occupancy v/100 vs the midpoint (0.196 + 0.65) / 2 = 0.42; v > 100 is unknown (cropped)
+    pixels = [[255, 255, 255, 255], [255, 0, 30, 255], [255, 60, 100, 255], [255, 0, 200, 255]]
+    path = write_ros_map(tmp_path, pixels, mode="raw", negate=1)  # negate ignored in raw
+    np.testing.assert_array_equal(maps.load_ros_map(path), padded([[0, 0], [1, 1], [0, 1]]))
+
+
+def test_ros_map_at_005_is_resampled_to_01_keeping_a_thin_wall(tmp_path):
+    pixels = np.full((10, 12), F)
+    pixels[:, 5] = X  # 1-pixel wall
+    pixels[7, 2] = X
+    path = write_ros_map(tmp_path, pixels, resolution=0.05)
+    grid = maps.load_ros_map(path, resolution_m=0.1)
+    inner = np.zeros((5, 6), dtype=bool)
+    inner[:, 2] = True
+    inner[3, 1] = True
+    np.testing.assert_array_equal(grid, padded(inner))
+    assert maps.load_ros_map(path, resolution_m=0.05).shape == (12, 14)
+
+
+def test_unknown_inside_counts_as_occupied_and_outside_is_cropped(tmp_path):
+    pixels = np.full((20, 30), U)
+    pixels[5:9, 10:15] = F
+    pixels[6, 12] = U
+    grid = maps.load_ros_map(write_ros_map(tmp_path, pixels))
+    assert grid.shape == (6, 7)
+    inner = np.zeros((4, 5), dtype=bool)
+    inner[1, 2] = True
+    np.testing.assert_array_equal(grid, padded(inner))
+
+
+def test_image_map_png_rgba_with_transparent_unknown(tmp_path):
+    rgba = np.zeros((4, 5, 4), dtype=np.uint8)
+    rgba[...] = (254, 254, 254, 0)  # transparent white: unknown
+    rgba[1:3, 1:4] = (254, 254, 254, 255)  # opaque white: free
+    rgba[1, 3] = (0, 0, 0, 255)  # black: occupied
+    rgba[2, 1] = (255, 255, 0, 255)  # yellow, gray mean 170, p = 0.33: unknown
+    rgba[2, 2, 3] = 0  # transparent inside: unknown
+    path = write_image(tmp_path / "m.png", rgba)
+    expected = padded([[0, 0, 1], [1, 1, 0]])
+    np.testing.assert_array_equal(maps.load_image_map(path, 0.1), expected)
+    np.testing.assert_array_equal(maps.load_map(path), expected)
+
+
+def test_image_map_gray_alpha_palette_and_1bit(tmp_path):
+    gray = np.array([[F, F, X], [F, F, F], [X, F, F]], dtype=np.uint8)
+    expected = padded(gray == X)
+    la = np.dstack([gray, np.full_like(gray, 255)])
+    for name, image in [
+        ("la.png", Image.fromarray(la)),
+        ("p.png", Image.fromarray(gray, mode="L").convert("P")),
+        ("bit.png", Image.fromarray(gray, mode="L").convert("1")),
+    ]:
+        image.save(tmp_path / name)
+        np.testing.assert_array_equal(maps.load_image_map(tmp_path / name, 0.1), expected)
+
+
+def test_image_map_negate_thresholds_and_resolution(tmp_path):
+    # negate: p = v / 255, so 10 is free and 100 (p = 0.39) is in-between: unknown by default
+    path = write_image(tmp_path / "m.pgm", [[10, 10, 10, 10], [10, 10, 10, 100]])
+    grid = maps.load_image_map(path, 0.1, negate=True)
+    np.testing.assert_array_equal(grid, padded([[0, 0, 0, 0], [0, 0, 0, 1]]))
+    coarse = maps.load_image_map(path, 0.05, resolution_m=0.1, negate=True)
+    np.testing.assert_array_equal(coarse, padded([[0, 1]]))
+    loose = maps.load_image_map(path, 0.1, negate=True, occupied_thresh=0.9, free_thresh=0.5)
+    np.testing.assert_array_equal(loose, padded(np.zeros((2, 4))))
+
+
+def test_ros_map_absolute_image_path_and_yml_suffix(tmp_path):
+    write_image(tmp_path / "abs.pgm", PIXELS)
+    path = tmp_path / "sub" / "m.yml"
+    path.parent.mkdir()
+    meta = {"image": str(tmp_path / "abs.pgm"), "resolution": 0.1}
+    path.write_text(yaml.safe_dump({**meta, "occupied_thresh": 0.65, "free_thresh": 0.196}))
+    np.testing.assert_array_equal(maps.load_map(path), EXPECTED)
+
+
+# ----------------------------------------------------------------------------- loader errors
+
+
+def yaml_error(tmp_path, **keys):
+    return lambda: maps.load_ros_map(write_ros_map(tmp_path, PIXELS, **keys))
+
+
+def yaml_text(tmp_path, text):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    return lambda: maps.load_ros_map(path)
+
+
+ERROR_CASES = {
+    "missing yaml": (lambda t: lambda: maps.load_ros_map(t / "nope.yaml"), "nope.yaml"),
+    "unparsable yaml": (lambda t: yaml_text(t, "image: [unclosed\n  x: {"), "bad.yaml"),
+    "yaml not a mapping": (lambda t: yaml_text(t, "- a\n- b\n"), "list"),
+    "no image key": (lambda t: yaml_error(t, image=None), "image"),
+    "no resolution key": (lambda t: yaml_error(t, resolution=None), "resolution"),
+    "no occupied_thresh": (lambda t: yaml_error(t, occupied_thresh=None), "occupied_thresh"),
+    "no free_thresh": (lambda t: yaml_error(t, free_thresh=None), "free_thresh"),
+    "resolution zero": (lambda t: yaml_error(t, resolution=0), "resolution 0"),
+    "resolution negative": (lambda t: yaml_error(t, resolution=-0.05), "-0.05"),
+    "resolution text": (lambda t: yaml_error(t, resolution="fine"), "'fine'"),
+    "occupied_thresh > 1": (lambda t: yaml_error(t, occupied_thresh=1.5), "1.5"),
+    "free_thresh < 0": (lambda t: yaml_error(t, free_thresh=-0.1), "-0.1"),
+    "free >= occupied": (lambda t: yaml_error(t, free_thresh=0.7), "0.7"),
+    "negate 2": (lambda t: yaml_error(t, negate=2), "negate 2"),
+    "negate text": (lambda t: yaml_error(t, negate="yes"), "'yes'"),
+    "mode unknown": (lambda t: yaml_error(t, mode="foo"), "'foo'"),
+    "image missing": (lambda t: yaml_error(t, image="gone.pgm"), "gone.pgm"),
+    "image empty name": (lambda t: yaml_error(t, image=""), "''"),
+    "image garbage": (
+        lambda t: (
+            (t / "junk.pgm").write_bytes(b"not an image\x00\xff"),
+            yaml_error(t, image="junk.pgm"),
+        )[1],
+        "junk.pgm",
+    ),
+    "image no free cell": (
+        lambda t: lambda: maps.load_ros_map(write_ros_map(t, np.full((4, 4), X), name="full")),
+        "full.pgm",
+    ),
+    "image 16-bit": (
+        lambda t: (
+            Image.fromarray(np.zeros((3, 3), np.uint16)).save(t / "deep.png"),
+            lambda: maps.load_image_map(t / "deep.png", 0.1),
+        )[1],
+        "I;16",
+    ),
+    "bare image missing": (lambda t: lambda: maps.load_image_map(t / "x.png", 0.1), "x.png"),
+    "bare image resolution": (
+        lambda t: lambda: maps.load_image_map(write_image(t / "a.png", PIXELS), -1),
+        "image_resolution_m -1",
+    ),
+    "bare image negate": (
+        lambda t: lambda: maps.load_image_map(write_image(t / "a.png", PIXELS), 0.1, negate=3),
+        "negate 3",
+    ),
+    "target resolution": (
+        lambda t: lambda: maps.load_map(write_ros_map(t, PIXELS), 0),
+        "resolution_m 0",
+    ),
+    "suffix": (lambda t: lambda: maps.load_map(t / "map.jpg"), "'.jpg'"),
+}
+
+
+@pytest.mark.parametrize("case", ERROR_CASES)
+def test_loader_errors_are_one_line_map_errors_naming_the_value(tmp_path, case):
+    make, named = ERROR_CASES[case]
+    with pytest.raises(MapError) as info:
+        make(tmp_path)()
+    message = str(info.value)
+    assert "\n" not in message and named in message, message
+
+
+def test_unreadable_image_error_chains_the_pillow_error(tmp_path):
+    (tmp_path / "junk.png").write_bytes(b"\x89PNG garbage")
+    with pytest.raises(MapError) as info:
+        maps.load_image_map(tmp_path / "junk.png", 0.1)
+    assert isinstance(info.value.__cause__, OSError)
+
+
+def test_load_map_names_allowed_suffixes(tmp_path):
+    with pytest.raises(MapError, match=r"\.yaml, \.yml, \.png, \.pgm"):
+        maps.load_map(tmp_path / "map.bmp")
