@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sensing import probability, trace_visible, trace_visible_reference
+from beexp.sensing import probability, trace_visible_reference
 
 LN2 = math.log(2.0)
 
@@ -167,30 +167,45 @@ def cell_entropies(log_odds, kinds, params):
 
 @numba.njit(cache=True, nogil=True)
 def _information_gain(
-    log_odds, blocked, cand_rows, cand_cols, d_row, d_col, parent, kinds, params,
-    cache_log_odds, cache_entropy, stamp, token0, scratch, gain,
+    code, log_odds, cand_flat, offset, corner_a, corner_b, parent, kinds, params,
+    cache_log_odds, cache_entropy, stamp, token0, gain,
 ):
-    cols = blocked.shape[1]
+    """IG of candidates on a padded grid (``code``: 0 passes, 1 blocks, 2 outside).
+
+    The visibility trace of :func:`beexp.sensing.trace_visible` with flat offsets into the
+    padded grid, so it needs no bounds checks; the occluding cell is not visible (§4.3.2).
+    """
+    n_nodes = offset.shape[0]
     n_kinds = kinds.shape[0]
-    for f in range(cand_rows.shape[0]):
-        # The occluding cell is not part of the visible set (§4.3.2).
-        n = trace_visible(
-            blocked, cand_rows[f], cand_cols[f], d_row, d_col, parent, False,
-            stamp, token0 + f, scratch,
-        )
+    passes = np.empty(n_nodes, np.bool_)
+    for f in range(cand_flat.shape[0]):
+        origin = cand_flat[f]
+        token = token0 + f
         for k in range(n_kinds):
             gain[k, f] = 0.0
-        for i in range(n):
-            j = scratch[i]
-            r = j // cols
-            c = j - r * cols
-            l = log_odds[r, c]
+        for i in range(n_nodes):
+            p = parent[i]
+            if p >= 0 and not passes[p]:
+                passes[i] = False
+                continue
+            j = origin + offset[i]
+            if code[j] != 0 or (
+                corner_a[i] != 0 and code[origin + corner_a[i]] == 1
+                and code[origin + corner_b[i]] == 1
+            ):
+                passes[i] = False  # blocked, outside, or a sealed diagonal corner
+                continue
+            passes[i] = True
+            if stamp[j] == token:
+                continue
+            stamp[j] = token
+            l = log_odds[j]
             if cache_log_odds[j] != l:  # NaN marks a cold cache entry
                 for k in range(n_kinds):
-                    cache_entropy[k, j] = _cell_entropy(l, kinds[k], params[k])
+                    cache_entropy[j, k] = _cell_entropy(l, kinds[k], params[k])
                 cache_log_odds[j] = l
             for k in range(n_kinds):
-                gain[k, f] += cache_entropy[k, j]
+                gain[k, f] += cache_entropy[j, k]
 
 
 class InformationGain:
@@ -209,12 +224,22 @@ class InformationGain:
         self.scorers = tuple(scorers)
         self.kinds, self.params = entropy_codes(self.scorers)
         self.trie = trie
-        cells = shape[0] * shape[1]
-        self._cache_log_odds = np.full(cells, np.nan)
-        self._cache_entropy = np.zeros((len(self.scorers), cells))
-        self._stamp = np.zeros(cells, np.int64)
+        self.shape = tuple(shape)
+        self.pad = int(max(np.abs(trie.d_row).max(), np.abs(trie.d_col).max())) + 1
+        rows, cols = self.shape[0] + 2 * self.pad, self.shape[1] + 2 * self.pad
+        self._width = cols
+        self._offset = trie.d_row * cols + trie.d_col
+        parent_row = np.where(trie.parent >= 0, trie.d_row[trie.parent], trie.d_row)
+        parent_col = np.where(trie.parent >= 0, trie.d_col[trie.parent], trie.d_col)
+        diagonal = (parent_row != trie.d_row) & (parent_col != trie.d_col)
+        self._corner_a = np.where(diagonal, parent_row * cols + trie.d_col, 0)
+        self._corner_b = np.where(diagonal, trie.d_row * cols + parent_col, 0)
+        self._cache_log_odds = np.full(rows * cols, np.nan)
+        self._cache_entropy = np.zeros((rows * cols, len(self.scorers)))
+        self._stamp = np.zeros(rows * cols, np.int64)
         self._token = 0
-        self._scratch = np.empty(len(trie.d_row), np.int64)
+        self._code = np.full((rows, cols), 2, np.int8)
+        self._log_odds = np.zeros((rows, cols))
 
     def __call__(self, log_odds, blocked, candidates) -> np.ndarray:
         """IG of every candidate, (K, n) float64 nats.
@@ -228,12 +253,16 @@ class InformationGain:
         gain = np.zeros((len(self.scorers), n))
         if n == 0 or len(self.scorers) == 0:
             return gain
-        t = self.trie
+        pad = self.pad
+        inner = (slice(pad, pad + self.shape[0]), slice(pad, pad + self.shape[1]))
+        self._code[inner] = blocked
+        self._log_odds[inner] = log_odds
+        cand_flat = (candidates[:, 0] + pad) * self._width + candidates[:, 1] + pad
         _information_gain(
-            log_odds, blocked, np.ascontiguousarray(candidates[:, 0]),
-            np.ascontiguousarray(candidates[:, 1]), t.d_row, t.d_col, t.parent,
+            self._code.reshape(-1), self._log_odds.reshape(-1), cand_flat.astype(np.int64),
+            self._offset, self._corner_a, self._corner_b, self.trie.parent,
             self.kinds, self.params, self._cache_log_odds, self._cache_entropy,
-            self._stamp, self._token + 1, self._scratch, gain,
+            self._stamp, self._token + 1, gain,
         )
         self._token += n
         return gain

@@ -3,7 +3,9 @@
 The costmap charges each cell ``C(c) = ∞·[occupied or within the robot radius]
 + w_inflation·(falling with obstacle distance) + w_unknown·[unknown] + w_unit``; moving onto
 a neighbour ``n'`` costs ``C(n')``, times √2 for a diagonal move, and diagonal moves may not
-cut the corner of an impassable cell. :func:`astar` (octile heuristic) finds one path;
+cut the corner of an impassable cell — except moves out of the start: the robot may stand in a
+cell that became impassable when an obstacle next to it was first seen, and must be able to
+leave it (it may always leave, even diagonally, and its own cell's cost is not charged). :func:`astar` (octile heuristic) finds one path;
 :func:`dijkstra` finds the costs from the robot to many goals in one search — the same costs
 A* gives, which the tests check — and the chosen goal's path is traced from its parents.
 """
@@ -250,8 +252,10 @@ def _search(cost, start, goals, target, h_weight):
                 continue
             step = 1.0
             if m >= 4:
-                # No corner cutting: both orthogonal cells of a diagonal move must be passable.
-                if padded[nxt - _MOVES[m, 1]] == np.inf or padded[node + _MOVES[m, 1]] == np.inf:
+                # No corner cutting (except out of the start, see module docstring).
+                if node != s and (
+                    padded[nxt - _MOVES[m, 1]] == np.inf or padded[node + _MOVES[m, 1]] == np.inf
+                ):
                     continue
                 step = SQRT2
             new = base + step_cost * step
@@ -283,6 +287,106 @@ def _search(cost, start, goals, target, h_weight):
     return out_dist, out_length, out_parent
 
 
+@numba.njit(cache=True, nogil=True)
+def _bucket_dijkstra(cost, start, goals, bucket_width):
+    """Multi-goal Dijkstra with a bucket queue (Dial's algorithm for real weights).
+
+    Buckets are ``bucket_width`` wide, no wider than the least edge cost, so no cell can be
+    improved by another cell of its own bucket: every cell of the current bucket is final and
+    buckets need no ordering inside (exact costs, no heap). Stops once every goal is settled.
+    """
+    rows, cols = cost.shape
+    width = cols + 2
+    padded = np.full((rows + 2) * width, np.inf)
+    for r in range(rows):
+        for c in range(cols):
+            padded[(r + 1) * width + c + 1] = cost[r, c]
+    n = padded.shape[0]
+    offsets = np.empty(8, np.int64)
+    for m in range(8):
+        offsets[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
+    dist = np.full(n, np.inf)
+    length = np.full(n, np.inf)
+    parent = np.full(n, -1, np.int64)
+    done = np.zeros(n, np.bool_)
+    is_goal = np.zeros(n, np.bool_)
+    remaining = 0
+    for g in goals:
+        gp = (g // cols + 1) * width + g % cols + 1
+        if not is_goal[gp]:
+            is_goal[gp] = True
+            remaining += 1
+    # Bucket b holds a singly linked list of the cells pushed with a key in [b, b + 1) widths.
+    # Keys in the queue span less than one longest edge, so a ring of buckets suffices.
+    longest_edge = 0.0
+    for i in range(n):
+        if padded[i] < np.inf and padded[i] > longest_edge:
+            longest_edge = padded[i]
+    ring = int(longest_edge * SQRT2 / bucket_width) + 2
+    head = np.full(ring, -1, np.int64)
+    entry_cell = np.empty(8 * n + 1, np.int64)
+    entry_next = np.empty(8 * n + 1, np.int64)
+    s = (start // cols + 1) * width + start % cols + 1
+    dist[s] = 0.0
+    length[s] = 0.0
+    entry_cell[0] = s
+    entry_next[0] = -1
+    head[0] = 0
+    entries = 1
+    pending = 1
+    b = 0
+    while pending > 0 and remaining > 0:
+        e = head[b % ring]
+        head[b % ring] = -1
+        while e >= 0:
+            node = entry_cell[e]
+            e = entry_next[e]
+            pending -= 1
+            if done[node]:  # a stale entry: the cell was settled from an earlier bucket
+                continue
+            done[node] = True
+            if is_goal[node]:
+                remaining -= 1
+            base = dist[node]
+            for m in range(8):
+                nxt = node + offsets[m]
+                step_cost = padded[nxt]
+                if step_cost == np.inf or done[nxt]:
+                    continue
+                step = 1.0
+                if m >= 4:
+                    # No corner cutting (except out of the start, see module docstring).
+                    if node != s and (
+                        padded[nxt - _MOVES[m, 1]] == np.inf
+                        or padded[node + _MOVES[m, 1]] == np.inf
+                    ):
+                        continue
+                    step = SQRT2
+                new = base + step_cost * step
+                if new < dist[nxt]:
+                    dist[nxt] = new
+                    length[nxt] = length[node] + step
+                    parent[nxt] = node
+                    k = max(int(new / bucket_width), b + 1)  # > b as width <= least edge
+                    entry_cell[entries] = nxt
+                    entry_next[entries] = head[k % ring]
+                    head[k % ring] = entries
+                    entries += 1
+                    pending += 1
+        b += 1
+    out_dist = np.empty(rows * cols)
+    out_length = np.empty(rows * cols)
+    out_parent = np.empty(rows * cols, np.int64)
+    for r in range(rows):
+        for c in range(cols):
+            i = (r + 1) * width + c + 1
+            out_dist[r * cols + c] = dist[i]
+            out_length[r * cols + c] = length[i]
+            p = parent[i]
+            out_parent[r * cols + c] = -1 if p < 0 else (p // width - 1) * cols + p % width - 1
+    return out_dist, out_length, out_parent
+
+
 def dijkstra(cost: np.ndarray, start, goals: np.ndarray):
     """Path costs from ``start`` to every goal in one search (stops when all are settled).
 
@@ -298,7 +402,12 @@ def dijkstra(cost: np.ndarray, start, goals: np.ndarray):
     """
     cols = cost.shape[1]
     flat_goals = np.asarray(goals, np.int64).reshape(-1, 2) @ np.array([cols, 1])
-    return _search(cost, int(start[0]) * cols + int(start[1]), flat_goals, -1, 0.0)
+    finite = cost[np.isfinite(cost)]
+    if finite.size == 0:
+        n = cost.size
+        return np.full(n, np.inf), np.full(n, np.inf), np.full(n, -1, np.int64)
+    start_flat = int(start[0]) * cols + int(start[1])
+    return _bucket_dijkstra(cost, start_flat, flat_goals, float(finite.min()))
 
 
 def astar(cost: np.ndarray, start, goal):
@@ -334,22 +443,28 @@ def path_length_cells(path: np.ndarray) -> float:
     return float(np.sum(np.where(steps.sum(axis=1) == 2, SQRT2, 1.0)))
 
 
-def grid_graph(cost: np.ndarray):
-    """The costmap as a ``scipy.sparse`` directed graph, the reference the kernels must equal."""
+def grid_graph(cost: np.ndarray, start=None):
+    """The costmap as a ``scipy.sparse`` directed graph, the reference the kernels must equal.
+
+    With ``start`` (row, col), that cell gets the kernels' escape edges: out of it even when it
+    is impassable itself, and diagonally without the corner rule.
+    """
     from scipy.sparse import csr_matrix
 
     rows, cols = cost.shape
     finite = np.isfinite(cost)
+    start = None if start is None else (int(start[0]), int(start[1]))
     src, dst, weight = [], [], []
     for r in range(rows):
         for c in range(cols):
-            if not finite[r, c]:
+            escape = (r, c) == start
+            if not (finite[r, c] or escape):
                 continue
             for m, (dr, dc) in enumerate(_MOVES):
                 rr, cc = r + dr, c + dc
                 if not (0 <= rr < rows and 0 <= cc < cols and finite[rr, cc]):
                     continue
-                if m >= 4 and not (finite[r + dr, c] and finite[r, c + dc]):
+                if m >= 4 and not escape and not (finite[r + dr, c] and finite[r, c + dc]):
                     continue
                 src.append(r * cols + c)
                 dst.append(rr * cols + cc)
@@ -382,7 +497,8 @@ def astar_reference(cost: np.ndarray, start, goal) -> float:
             rr, cc = r + dr, c + dc
             if not (0 <= rr < rows and 0 <= cc < cols and np.isfinite(cost[rr, cc])):
                 continue
-            if m >= 4 and not (np.isfinite(cost[r + dr, c]) and np.isfinite(cost[r, c + dc])):
+            corner_ok = np.isfinite(cost[r + dr, c]) and np.isfinite(cost[r, c + dc])
+            if m >= 4 and (r, c) != tuple(start) and not corner_ok:
                 continue
             new = g + cost[rr, cc] * (SQRT2 if m >= 4 else 1.0)
             if new < best.get((rr, cc), math.inf):

@@ -37,7 +37,7 @@ class ReferenceExplorationEnv(ExplorationEnv):
         cols = cost.shape[1]
         start = self._robot[0] * cols + self._robot[1]
         dist, predecessors = csgraph_dijkstra(
-            grid_graph(cost), indices=start, return_predecessors=True
+            grid_graph(cost, self._robot), indices=start, return_predecessors=True
         )
         parent = np.where(predecessors < 0, -1, predecessors).astype(np.int64)
         length = np.full(dist.shape, np.inf)
