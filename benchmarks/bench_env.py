@@ -132,7 +132,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--no-reference", action="store_true")
     args = parser.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}"
+    )
     rate, summary = episodes_per_second(args.repeats, args.episodes)
     rate_arrive, summary_arrive = episodes_per_second(
         args.repeats, args.episodes, stop_at_seen_goal=False

@@ -44,7 +44,9 @@ def test_registered_and_passes_check_env():
 
 def test_check_env_for_random_layouts_and_every_scorer_kind():
     env = gym.make(
-        beexp.ENV_ID, layout="random", render_mode="rgb_array",
+        beexp.ENV_ID,
+        layout="random",
+        render_mode="rgb_array",
         scorers=["shannon", "renyi:2", "nearest", "random", "behavioral:3"],
     )
     check_env(env.unwrapped)
@@ -66,7 +68,7 @@ def test_fixed_alpha_episode_explores_the_default_map(alpha_episode):
 def test_coverage_reward_is_eq_4_1(alpha_episode):
     env, infos, rewards, *_ = alpha_episode
     c = env.config
-    for before, after, reward in zip(infos, infos[1:], rewards):
+    for before, after, reward in zip(infos[:-1], infos[1:], rewards, strict=True):
         expected = c.coverage_weight * (after["coverage"] - before["coverage"])
         expected -= c.step_penalty * (after["steps"] - before["steps"])
         assert reward == pytest.approx(expected)
@@ -77,9 +79,11 @@ def test_shannon_reward_is_eq_4_2_and_map_entropy_is_tracked_exactly():
     infos, rewards, terminated, truncated = run(env, seed=1)
     c = env.config
     assert truncated and not terminated
-    for before, after, reward in zip(infos, infos[1:], rewards):
+    for before, after, reward in zip(infos[:-1], infos[1:], rewards, strict=True):
         expected = c.entropy_weight * (before["map_entropy"] - after["map_entropy"])
-        assert reward == pytest.approx(expected - c.step_penalty * (after["steps"] - before["steps"]))
+        assert reward == pytest.approx(
+            expected - c.step_penalty * (after["steps"] - before["steps"])
+        )
     assert infos[-1]["map_entropy"] == pytest.approx(shannon_map_entropy(env._log_odds), rel=1e-9)
     assert infos[-1]["steps"] == 40 and infos[-1]["outcome"] == "truncated"
 
@@ -198,7 +202,9 @@ def test_bad_map_files_raise_one_line_errors(tmp_path):
     garbage = tmp_path / "garbage.png"
     garbage.write_bytes(b"not an image")
     no_image = tmp_path / "no_image.yaml"
-    no_image.write_text("image: missing.pgm\nresolution: 0.05\noccupied_thresh: 0.65\nfree_thresh: 0.2\n")
+    no_image.write_text(
+        "image: missing.pgm\nresolution: 0.05\noccupied_thresh: 0.65\nfree_thresh: 0.2\n"
+    )
     for path in (black, garbage, no_image, tmp_path / "absent.yaml"):
         with pytest.raises(BeexpError) as exc_info:
             ExplorationEnv(map_path=str(path))
@@ -223,16 +229,31 @@ def test_ros_map_runs_as_an_env(tmp_path):
 def test_demo_cli_end_to_end(tmp_path):
     out = tmp_path / "demo"
     done = subprocess.run(
-        [sys.executable, "-m", "beexp.cli", "demo", "--episodes", "1", "--methods",
-         "alpha_0.2", "nearest_frontier", "--out", str(out)],
-        capture_output=True, text=True, check=False,
+        [
+            sys.executable,
+            "-m",
+            "beexp.cli",
+            "demo",
+            "--episodes",
+            "1",
+            "--methods",
+            "alpha_0.2",
+            "nearest_frontier",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert done.returncode == 0, done.stderr
     assert "alpha_0.2" in done.stdout and "nearest_frontier" in done.stdout
     assert (out / "final_alpha_0.2.png").stat().st_size > 0
     bad = subprocess.run(
         [sys.executable, "-m", "beexp.cli", "demo", "--methods", "alpha_9"],
-        capture_output=True, text=True, check=False,
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert bad.returncode == 2
     assert bad.stderr.count("\n") == 1 and "alpha_9" in bad.stderr and "Traceback" not in bad.stderr

@@ -30,7 +30,9 @@ def _demo(args) -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     header = f"{'method':<18}{'steps':>14}{'decisions':>14}{'path m':>14}{'coverage':>10}{'ok':>6}"
-    print(f"{args.episodes} paired episodes per method on the default office map (seed {args.seed})")
+    print(
+        f"{args.episodes} paired episodes per method on the default office map (seed {args.seed})"
+    )
     print(header)
     for method in methods:
         env = make_env(method, render_mode="rgb_array")
@@ -42,7 +44,8 @@ def _demo(args) -> None:
         ok = sum(r.outcome == "success" for r in results)
         print(
             f"{method.name:<18}{stat([r.steps for r in results]):>14}"
-            f"{stat([r.decision_steps for r in results]):>14}{stat([r.path_m for r in results]):>14}"
+            f"{stat([r.decision_steps for r in results]):>14}"
+            f"{stat([r.path_m for r in results]):>14}"
             f"{np.mean([r.final_coverage for r in results]):>10.3f}{ok:>4}/{len(results)}"
         )
         Image.fromarray(env.unwrapped.render()).save(out / f"final_{method.name}.png")

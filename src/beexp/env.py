@@ -27,8 +27,14 @@ from beexp.frontiers import (
     percent_to_log_odds,
 )
 from beexp.information import BEHAVIORAL, NEAREST, RANDOM, InformationGain, Scorer
-from beexp.planning import PlannerConfig, costmap, dijkstra, disk_offsets, obstacle_distance
-from beexp.planning import trace_path
+from beexp.planning import (
+    PlannerConfig,
+    costmap,
+    dijkstra,
+    disk_offsets,
+    obstacle_distance,
+    trace_path,
+)
 from beexp.sensing import Lidar, SensorModel, build_ray_trie, probability, visible_union
 
 LAYOUTS = ("fixed", "office", "classroom", "random")
@@ -158,16 +164,25 @@ class EnvConfig:
     @property
     def frontier(self) -> FrontierConfig:
         return FrontierConfig(
-            self.strict_frontiers, self.min_clearance_cells, self.min_component_cells,
-            self.border_cells, self.clustering, self.dbscan_eps_cells,
-            self.dbscan_min_samples, self.candidate_spacing_cells,
+            self.strict_frontiers,
+            self.min_clearance_cells,
+            self.min_component_cells,
+            self.border_cells,
+            self.clustering,
+            self.dbscan_eps_cells,
+            self.dbscan_min_samples,
+            self.candidate_spacing_cells,
         )
 
     @property
     def planner(self) -> PlannerConfig:
         return PlannerConfig(
-            self.robot_radius_m, self.inflation_radius_m, self.w_inflation,
-            self.w_unknown, self.w_unit, self.plan_through_unknown,
+            self.robot_radius_m,
+            self.inflation_radius_m,
+            self.w_inflation,
+            self.w_unknown,
+            self.w_unit,
+            self.plan_through_unknown,
         )
 
     def to_dict(self) -> dict:
@@ -278,7 +293,7 @@ class ExplorationEnv(gym.Env):
     | ``step_coverage``, ``step_entropy`` | coverage, map entropy after each motion step |
     | ``goal_reached`` | the decision ended at its goal (not by the goal ceasing to be a frontier) |
     | ``robot`` | robot cell (row, col) |
-    | ``outcome`` | ``running``, ``success``, ``incomplete`` (terminated below success), ``truncated`` |
+    | ``outcome`` | ``running``, ``success``, ``incomplete`` (ended below success), ``truncated`` |
 
     ## Arguments
     Every field of :class:`EnvConfig` as a keyword argument, plus ``render_mode``
@@ -362,7 +377,9 @@ class ExplorationEnv(gym.Env):
             start = world.starts[int(self.np_random.integers(len(world.starts)))]
         else:
             start = np.asarray(start, np.int64)
-            inside = start.shape == (2,) and all(0 <= v < n for v, n in zip(start, self.shape))
+            inside = start.shape == (2,) and all(
+                0 <= v < n for v, n in zip(start, self.shape, strict=True)
+            )
             if not (inside and world.reachable[start[0], start[1]]):
                 raise BeexpError(
                     f"start {tuple(start)}: must be a reachable free cell (row, col) of the map"
@@ -392,7 +409,9 @@ class ExplorationEnv(gym.Env):
         scorer = c.scorers[int(action)]
         decision = self._decision
         coverage_before, entropy_before, steps_before = (
-            self._coverage, self._map_entropy, self._steps
+            self._coverage,
+            self._map_entropy,
+            self._steps,
         )
         pick = self._choose(scorer, decision)
         self._decisions += 1
@@ -439,8 +458,12 @@ class ExplorationEnv(gym.Env):
 
         mask = frontier_mask(*self._classes(), self.config.frontier)
         return render_panels(
-            self._world.occupied, probability(self._log_odds), mask, self._robot,
-            self._path, self._goal,
+            self._world.occupied,
+            probability(self._log_odds),
+            mask,
+            self._robot,
+            self._path,
+            self._goal,
         )
 
     # ------------------------------------------------------------------------- internals

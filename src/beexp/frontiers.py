@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+
 from beexp.errors import BeexpError
 
 NEIGHBOURS_3X3 = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.int32)  # k3 of §4.3.1
@@ -33,7 +34,9 @@ class Thresholds:
 
     def __post_init__(self):
         bands = (self.free_tol, self.unknown_lo, self.unknown_hi, self.obs_tol)
-        if not (0 <= self.free_tol < self.unknown_lo <= 50 <= self.unknown_hi < self.obs_tol <= 100):
+        if not (
+            0 <= self.free_tol < self.unknown_lo <= 50 <= self.unknown_hi < self.obs_tol <= 100
+        ):
             raise BeexpError(
                 f"thresholds free_tol/unknown_lo/unknown_hi/obs_tol={bands}: need "
                 "0 <= free_tol < unknown_lo <= 50 <= unknown_hi < obs_tol <= 100"
@@ -82,7 +85,9 @@ class FrontierConfig:
             if getattr(self, name) < 0:
                 raise BeexpError(f"{name}={getattr(self, name)}: must be >= 0")
         if self.candidate_spacing_cells < 1:
-            raise BeexpError(f"candidate_spacing_cells={self.candidate_spacing_cells}: must be >= 1")
+            raise BeexpError(
+                f"candidate_spacing_cells={self.candidate_spacing_cells}: must be >= 1"
+            )
         if not self.dbscan_eps_cells > 0 or self.dbscan_min_samples < 1:
             raise BeexpError(
                 f"dbscan eps={self.dbscan_eps_cells}, min_samples={self.dbscan_min_samples}: "
@@ -110,8 +115,13 @@ def frontier_labels(free, unknown, occupied, config: FrontierConfig = FrontierCo
     ``scipy.ndimage.label`` does (minus one).
     """
     return _frontier_kernel(
-        free, unknown, occupied, config.strict, config.min_clearance_cells,
-        config.min_component_cells, config.border_cells,
+        free,
+        unknown,
+        occupied,
+        config.strict,
+        config.min_clearance_cells,
+        config.min_component_cells,
+        config.border_cells,
     )
 
 
@@ -178,6 +188,8 @@ def _frontier_kernel(free, unknown, occupied, strict, clearance, min_cells, bord
                             interior = False
                 if interior:
                     thinned[r, c] = False
+        # With disjoint classes this never removes a cell (a frontier cell has an unknown, so
+        # non-frontier, neighbour); kept because the thesis lists it, for overlapping inputs.
         mask = thinned
         if min_cells > 1:  # 3. small-component removal
             n = _label_components(mask, labels, stack)
@@ -289,7 +301,8 @@ def representative_candidates(cells, labels, spacing_cells: int) -> np.ndarray:
     if len(cells) == 0:
         return np.zeros((0, 2), np.int64)
     return _representatives(
-        np.ascontiguousarray(cells, np.int64), np.ascontiguousarray(labels, np.int64),
+        np.ascontiguousarray(cells, np.int64),
+        np.ascontiguousarray(labels, np.int64),
         spacing_cells,
     )
 
@@ -355,8 +368,8 @@ def is_frontier_cell(log_odds, row, col, free_log_odds, unknown_lo_log_odds, unk
         return False
     for r in range(max(row - 1, 0), min(row + 2, rows)):
         for c in range(max(col - 1, 0), min(col + 2, cols)):
-            l = log_odds[r, c]
-            if (r != row or c != col) and unknown_lo_log_odds <= l <= unknown_hi_log_odds:
+            lo = log_odds[r, c]
+            if (r != row or c != col) and unknown_lo_log_odds <= lo <= unknown_hi_log_odds:
                 return True
     return False
 

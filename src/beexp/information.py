@@ -119,7 +119,7 @@ class Scorer:
         return 1.0 if self.kind == SHANNON else math.nan
 
     def __str__(self) -> str:
-        return self.kind if self.param is None else f"{self.kind}:{self.param:g}"
+        return self.kind if self.param is None else f"{self.kind}:{float(self.param)!r}"
 
     def entropy(self, p):
         """The per-cell entropy this scorer sums (Eq. 4.3), vectorised over ``p``."""
@@ -140,11 +140,11 @@ def entropy_codes(scorers) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _cell_entropy(l, kind, param):
-    # Per-cell entropy from the log odds l; ln p = -log1p(e^-l), ln(1 - p) = -log1p(e^l).
-    neg_ln_p = math.log1p(math.exp(-l))
-    neg_ln_q = math.log1p(math.exp(l))
-    p = 1.0 / (1.0 + math.exp(-l))
+def _cell_entropy(lo, kind, param):
+    # Per-cell entropy from the log odds lo; ln p = -log1p(e^-lo), ln(1 - p) = -log1p(e^lo).
+    neg_ln_p = math.log1p(math.exp(-lo))
+    neg_ln_q = math.log1p(math.exp(lo))
+    p = 1.0 / (1.0 + math.exp(-lo))
     if kind == 0:
         return p * neg_ln_p + (1.0 - p) * neg_ln_q
     if kind == 1:
@@ -167,8 +167,20 @@ def cell_entropies(log_odds, kinds, params):
 
 @numba.njit(cache=True, nogil=True)
 def _information_gain(
-    code, log_odds, cand_flat, offset, corner_a, corner_b, parent, kinds, params,
-    cache_log_odds, cache_entropy, stamp, token0, gain,
+    code,
+    log_odds,
+    cand_flat,
+    offset,
+    corner_a,
+    corner_b,
+    parent,
+    kinds,
+    params,
+    cache_log_odds,
+    cache_entropy,
+    stamp,
+    token0,
+    gain,
 ):
     """IG of candidates on a padded grid (``code``: 0 passes, 1 blocks, 2 outside).
 
@@ -190,7 +202,8 @@ def _information_gain(
                 continue
             j = origin + offset[i]
             if code[j] != 0 or (
-                corner_a[i] != 0 and code[origin + corner_a[i]] == 1
+                corner_a[i] != 0
+                and code[origin + corner_a[i]] == 1
                 and code[origin + corner_b[i]] == 1
             ):
                 passes[i] = False  # blocked, outside, or a sealed diagonal corner
@@ -199,11 +212,11 @@ def _information_gain(
             if stamp[j] == token:
                 continue
             stamp[j] = token
-            l = log_odds[j]
-            if cache_log_odds[j] != l:  # NaN marks a cold cache entry
+            lo = log_odds[j]
+            if cache_log_odds[j] != lo:  # NaN marks a cold cache entry
                 for k in range(n_kinds):
-                    cache_entropy[j, k] = _cell_entropy(l, kinds[k], params[k])
-                cache_log_odds[j] = l
+                    cache_entropy[j, k] = _cell_entropy(lo, kinds[k], params[k])
+                cache_log_odds[j] = lo
             for k in range(n_kinds):
                 gain[k, f] += cache_entropy[j, k]
 
@@ -259,10 +272,20 @@ class InformationGain:
         self._log_odds[inner] = log_odds
         cand_flat = (candidates[:, 0] + pad) * self._width + candidates[:, 1] + pad
         _information_gain(
-            self._code.reshape(-1), self._log_odds.reshape(-1), cand_flat.astype(np.int64),
-            self._offset, self._corner_a, self._corner_b, self.trie.parent,
-            self.kinds, self.params, self._cache_log_odds, self._cache_entropy,
-            self._stamp, self._token + 1, gain,
+            self._code.reshape(-1),
+            self._log_odds.reshape(-1),
+            cand_flat.astype(np.int64),
+            self._offset,
+            self._corner_a,
+            self._corner_b,
+            self.trie.parent,
+            self.kinds,
+            self.params,
+            self._cache_log_odds,
+            self._cache_entropy,
+            self._stamp,
+            self._token + 1,
+            gain,
         )
         self._token += n
         return gain

@@ -54,7 +54,9 @@ def _method_files():
 
 def available_methods() -> list[str]:
     """Names of the built-in methods (the files of ``beexp/conf/method``), sorted."""
-    return sorted(p.name[: -len(".yaml")] for p in _method_files().iterdir() if p.name.endswith(".yaml"))
+    return sorted(
+        p.name[: -len(".yaml")] for p in _method_files().iterdir() if p.name.endswith(".yaml")
+    )
 
 
 def load_method(name: str) -> Method:

@@ -5,9 +5,11 @@ The costmap charges each cell ``C(c) = ∞·[occupied or within the robot radius
 a neighbour ``n'`` costs ``C(n')``, times √2 for a diagonal move, and diagonal moves may not
 cut the corner of an impassable cell — except moves out of the start: the robot may stand in a
 cell that became impassable when an obstacle next to it was first seen, and must be able to
-leave it (it may always leave, even diagonally, and its own cell's cost is not charged). :func:`astar` (octile heuristic) finds one path;
-:func:`dijkstra` finds the costs from the robot to many goals in one search — the same costs
-A* gives, which the tests check — and the chosen goal's path is traced from its parents.
+leave it (it may always leave, even diagonally, and its own cell's cost is not charged).
+
+:func:`astar` (octile heuristic) finds one path; :func:`dijkstra` finds the costs from the
+robot to many goals in one search — the same costs A* gives, which the tests check — and the
+chosen goal's path is traced from its parents.
 """
 
 from __future__ import annotations
@@ -22,9 +24,8 @@ import numpy as np
 from beexp.errors import BeexpError
 
 SQRT2 = math.sqrt(2.0)
-_MOVES = np.array(
-    [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)], np.int64
-)
+_MAX_BUCKET_SPREAD = 64.0  # largest/least cell cost up to which dijkstra uses buckets
+_MOVES = np.array([(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)], np.int64)
 
 
 @dataclass(frozen=True)
@@ -144,18 +145,39 @@ def costmap(occupied, free, unknown, resolution_m: float, config: PlannerConfig)
         resolution_m: cell size in metres.
         config: weights.
     """
-    radius = config.robot_radius_m / resolution_m
-    reach = config.inflation_radius_m / resolution_m
-    dist = obstacle_distance(occupied)
-    passable = free | unknown if config.plan_through_unknown else free.copy()
-    passable &= ~occupied & (dist > radius)
-    cost = np.full(occupied.shape, config.w_unit)
-    if reach > radius and config.w_inflation > 0:
-        soft = np.clip((reach - dist) / (reach - radius), 0.0, 1.0)
-        cost += config.w_inflation * soft
-    if config.plan_through_unknown:
-        cost += config.w_unknown * unknown
-    cost[~passable] = np.inf
+    return _costmap(
+        obstacle_distance(occupied),
+        free,
+        unknown,
+        occupied,
+        config.robot_radius_m / resolution_m,
+        config.inflation_radius_m / resolution_m,
+        config.w_inflation,
+        config.w_unknown,
+        config.w_unit,
+        config.plan_through_unknown,
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _costmap(
+    dist, free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown
+):
+    rows, cols = dist.shape
+    cost = np.empty((rows, cols))
+    for r in range(rows):
+        for c in range(cols):
+            d = dist[r, c]
+            passable = free[r, c] or (through_unknown and unknown[r, c])
+            if not passable or occupied[r, c] or d <= radius:
+                cost[r, c] = np.inf
+                continue
+            value = w_unit
+            if reach > radius and d < reach:
+                value += w_inflation * (reach - d) / (reach - radius)
+            if through_unknown and unknown[r, c]:
+                value += w_unknown
+            cost[r, c] = value
     return cost
 
 
@@ -403,11 +425,11 @@ def dijkstra(cost: np.ndarray, start, goals: np.ndarray):
     cols = cost.shape[1]
     flat_goals = np.asarray(goals, np.int64).reshape(-1, 2) @ np.array([cols, 1])
     finite = cost[np.isfinite(cost)]
-    if finite.size == 0:
-        n = cost.size
-        return np.full(n, np.inf), np.full(n, np.inf), np.full(n, -1, np.int64)
     start_flat = int(start[0]) * cols + int(start[1])
-    return _bucket_dijkstra(cost, start_flat, flat_goals, float(finite.min()))
+    if finite.size and finite.max() <= _MAX_BUCKET_SPREAD * finite.min():
+        return _bucket_dijkstra(cost, start_flat, flat_goals, float(finite.min()))
+    # Nothing passable, or costs so spread that buckets would be many and mostly empty.
+    return _search(cost, start_flat, flat_goals, -1, 0.0)
 
 
 def astar(cost: np.ndarray, start, goal):

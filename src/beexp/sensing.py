@@ -108,7 +108,8 @@ def trace_visible(blocked, row, col, d_row, d_col, parent, include_blocker, stam
     """Occlusion-aware visible set from ``(row, col)`` (Eq. 3.2 ray casting, §4.3.2 visibility).
 
     A beam passes a cell that is not ``blocked``; it stops at the first blocked cell, at the
-    grid border, or at a diagonal step between two blocked cells touching at a corner. Each cell is reported once (``stamp`` marks reported cells with ``token``).
+    grid border, or at a diagonal step between two blocked cells touching at a corner. Each
+    cell is reported once (``stamp`` marks reported cells with ``token``).
 
     Args:
         blocked: (rows, cols) bool, cells that stop a beam.
@@ -220,10 +221,10 @@ def probability(log_odds: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True, fastmath=False)
-def _shannon_from_log_odds(l):
-    # H(p) = -p ln p - (1-p) ln(1-p), with ln p = -log1p(e^-l), ln(1-p) = -log1p(e^l).
-    p = 1.0 / (1.0 + math.exp(-l))
-    return p * math.log1p(math.exp(-l)) + (1.0 - p) * math.log1p(math.exp(l))
+def _shannon_from_log_odds(lo):
+    # H(p) = -p ln p - (1-p) ln(1-p), with ln p = -log1p(e^-lo), ln(1-p) = -log1p(e^lo).
+    p = 1.0 / (1.0 + math.exp(-lo))
+    return p * math.log1p(math.exp(-lo)) + (1.0 - p) * math.log1p(math.exp(lo))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -293,18 +294,40 @@ class Lidar:
         self._token += 1
         t = self.trie
         n = trace_visible(
-            blocked, row, col, t.d_row, t.d_col, t.parent, include_blocker,
-            self._stamp, self._token, self._cells,
+            blocked,
+            row,
+            col,
+            t.d_row,
+            t.d_col,
+            t.parent,
+            include_blocker,
+            self._stamp,
+            self._token,
+            self._cells,
         )
         return self._cells[:n]
 
     def scan(self, occupied: np.ndarray, log_odds: np.ndarray, row: int, col: int) -> float:
-        """Cast one scan at ``(row, col)`` and fuse it; returns the map-entropy change (nats)."""
+        """Cast one scan at ``(row, col)`` and fuse it; returns the map-entropy change (nats).
+
+        ``log_odds`` is updated in place and must be a C-contiguous float64 array.
+        """
+        if not (log_odds.flags.c_contiguous and log_odds.dtype == np.float64):
+            raise BeexpError(
+                f"log_odds of dtype {log_odds.dtype}, C-contiguous={log_odds.flags.c_contiguous}: "
+                "the belief must be a C-contiguous float64 array to be updated in place"
+            )
         cells = self.visible(occupied, row, col, include_blocker=True)
         m = self.model
         return integrate_scan(
-            log_odds.reshape(-1), cells, len(cells), occupied.reshape(-1),
-            m.log_odds_occ, m.log_odds_free, m.log_odds_min, m.log_odds_max,
+            log_odds.reshape(-1),
+            cells,
+            len(cells),
+            occupied.reshape(-1),
+            m.log_odds_occ,
+            m.log_odds_free,
+            m.log_odds_min,
+            m.log_odds_max,
         )
 
 
@@ -321,7 +344,15 @@ def visible_union(occupied, poses, d_row, d_col, parent, stamp, token, out):
     for k in range(poses.shape[0]):
         # Cells already stamped with ``token`` are skipped, so each call adds only new cells.
         count += trace_visible(
-            occupied, poses[k, 0], poses[k, 1], d_row, d_col, parent, True,
-            stamp, token, out[count:],
+            occupied,
+            poses[k, 0],
+            poses[k, 1],
+            d_row,
+            d_col,
+            parent,
+            True,
+            stamp,
+            token,
+            out[count:],
         )
     return count

@@ -1,0 +1,372 @@
+"""Tests of beexp.information: per-cell entropies, Prelec weighting and information gain.
+
+Closed forms of Eq. 3.10–3.13 (H_B(½) = ln 2, α = 1 is Shannon, Rényi limits), the DESIGN.md
+table of H_B values recomputed from the formula, the numba kernels against their vectorised
+and reference twins, and the information-gain cache across changing beliefs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from beexp.errors import BeexpError
+from beexp.information import (
+    InformationGain,
+    Scorer,
+    behavioral_entropy,
+    cell_entropies,
+    entropy_codes,
+    information_gain_reference,
+    prelec_beta,
+    prelec_weight,
+    renyi_entropy,
+    shannon_entropy,
+)
+from beexp.sensing import build_ray_trie, logit, probability
+
+FAST = settings(max_examples=80, deadline=None, database=None)
+LN2 = math.log(2.0)
+ALPHAS = st.floats(0.05, 20.0)
+PROBS = st.floats(1e-6, 1.0 - 1e-6)
+
+
+def shannon_closed(p):
+    """H_S(p) = −p ln p − (1−p) ln(1−p), 0 at the ends (Eq. 3.10), written out in Python."""
+    return -sum(x * math.log(x) for x in (p, 1.0 - p) if x > 0)
+
+
+def behavioral_closed(p, alpha):
+    """H_B(p) = −w(p) ln w(p) − w(1−p) ln w(1−p), w(p) = exp(−β(−ln p)^α), β = (ln 2)^(1−α)."""
+    beta = LN2 ** (1.0 - alpha)
+    total = 0.0
+    for x in (p, 1.0 - p):
+        if 0.0 < x < 1.0:
+            w = math.exp(-beta * (-math.log(x)) ** alpha)
+            if w > 0.0:
+                total -= w * math.log(w)
+    return total
+
+
+# ----------------------------------------------------------------------------- closed forms
+
+
+@FAST
+@given(ALPHAS)
+def test_behavioral_entropy_at_one_half_is_ln2(alpha):
+    assert float(behavioral_entropy(0.5, alpha)) == pytest.approx(LN2, rel=1e-12)
+
+
+@FAST
+@given(ALPHAS)
+def test_prelec_fixed_point_at_one_half(alpha):
+    assert float(prelec_weight(0.5, alpha)) == pytest.approx(0.5, rel=1e-12)
+    assert float(prelec_beta(alpha)) == pytest.approx(LN2 ** (1.0 - alpha), rel=1e-12)
+
+
+@FAST
+@given(st.floats(1e-300, 1.0), ALPHAS)
+def test_prelec_weight_matches_formula(p, alpha):
+    beta = LN2 ** (1.0 - alpha)
+    expected = math.exp(-beta * (-math.log(p)) ** alpha)
+    assert float(prelec_weight(p, alpha)) == pytest.approx(expected, rel=1e-12, abs=1e-300)
+
+
+def test_prelec_weight_ends():
+    for alpha in (0.2, 1.0, 5.0):
+        assert float(prelec_weight(0.0, alpha)) == 0.0
+        assert float(prelec_weight(1.0, alpha)) == 1.0
+
+
+@FAST
+@given(st.floats(0.0, 1.0))
+def test_alpha_one_is_shannon(p):
+    expected = shannon_closed(p)
+    assert float(behavioral_entropy(p, 1.0)) == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    assert float(shannon_entropy(p)) == pytest.approx(expected, rel=1e-12, abs=1e-15)
+
+
+@FAST
+@given(PROBS, ALPHAS)
+def test_behavioral_entropy_matches_its_definition(p, alpha):
+    expected = behavioral_closed(p, alpha)
+    assert float(behavioral_entropy(p, alpha)) == pytest.approx(expected, rel=1e-9, abs=1e-15)
+    assert 0.0 <= float(behavioral_entropy(p, alpha)) <= LN2 + 1e-15
+
+
+@FAST
+@given(PROBS, ALPHAS, st.floats(0.05, 10.0).filter(lambda g: abs(g - 1.0) > 1e-3))
+def test_entropies_are_symmetric(p, alpha, gamma):
+    q = 1.0 - p
+    assert float(behavioral_entropy(q, alpha)) == pytest.approx(
+        float(behavioral_entropy(p, alpha)), rel=1e-9, abs=1e-14
+    )
+    assert float(shannon_entropy(q)) == pytest.approx(float(shannon_entropy(p)), rel=1e-9)
+    assert float(renyi_entropy(q, gamma)) == pytest.approx(
+        float(renyi_entropy(p, gamma)), rel=1e-9, abs=1e-14
+    )
+
+
+def test_entropies_vanish_at_certainty():
+    for p in (0.0, 1.0):
+        assert float(shannon_entropy(p)) == 0.0
+        for alpha in (0.2, 1.0, 5.0):
+            assert float(behavioral_entropy(p, alpha)) == 0.0
+
+
+# DESIGN.md §2 table, p_free = 0.3. "seen once" is σ(logit 0.3) = 0.3, the clamp is σ(−4).
+ALPHA_COLUMNS = (0.2, 0.5, 1.0, 2.0, 5.0)
+TABLE_SEEN_ONCE = (0.688, 0.669, 0.611, 0.411, 0.025)
+# The formula gives H_B(σ(−4); 2) = 0.000475, which rounds to 0.000; the DESIGN table prints 0.001.
+FORMULA_AT_CLAMP = (0.607, 0.415, 0.090, 0.000, 0.000)
+
+
+@pytest.mark.parametrize("alpha, value", list(zip(ALPHA_COLUMNS, TABLE_SEEN_ONCE, strict=True)))
+def test_design_table_free_seen_once(alpha, value):
+    p = float(probability(np.float64(logit(0.3))))
+    h = float(behavioral_entropy(p, alpha))
+    assert round(h, 3) == value
+    assert h == pytest.approx(behavioral_closed(p, alpha), rel=1e-12)
+
+
+@pytest.mark.parametrize("alpha, value", list(zip(ALPHA_COLUMNS, FORMULA_AT_CLAMP, strict=True)))
+def test_design_table_at_clamp(alpha, value):
+    p = float(probability(np.float64(-4.0)))
+    assert round(p, 3) == 0.018
+    h = float(behavioral_entropy(p, alpha))
+    assert round(h, 3) == value
+    assert h == pytest.approx(behavioral_closed(p, alpha), rel=1e-9, abs=1e-18)
+
+
+def test_design_table_clamp_alpha_2_printed_value_disagrees_with_formula():
+    """Documents the DESIGN.md table entry (clamp, α = 2) printed as 0.001."""
+    h = float(behavioral_entropy(float(probability(np.float64(-4.0))), 2.0))
+    assert h == pytest.approx(4.750e-4, rel=1e-3)
+    assert round(h, 3) != 0.001
+
+
+def test_design_table_seen_twice_row_uses_two_free_updates():
+    # "free seen twice, p = 0.155": the printed values are those of σ(2·logit 0.3) = 0.1552.
+    p = float(probability(np.float64(2 * logit(0.3))))
+    assert round(p, 3) == 0.155
+    got = [round(float(behavioral_entropy(p, a)), 3) for a in ALPHA_COLUMNS]
+    assert got == [0.673, 0.608, 0.432, 0.073, 0.001]
+
+
+@FAST
+@given(st.floats(1e-4, 1.0 - 1e-4))
+def test_renyi_tends_to_shannon(p):
+    h = shannon_closed(p)
+    for gamma in (1.0 - 1e-6, 1.0 + 1e-6):
+        assert float(renyi_entropy(p, gamma)) == pytest.approx(h, abs=1e-6)
+
+
+@FAST
+@given(st.floats(0.0, 1.0))
+def test_renyi_closed_forms(p):
+    assert float(renyi_entropy(p, 2.0)) == pytest.approx(
+        -math.log(p * p + (1 - p) * (1 - p)), rel=1e-12, abs=1e-15
+    )
+    assert float(renyi_entropy(p, 0.5)) == pytest.approx(
+        2.0 * math.log(math.sqrt(p) + math.sqrt(1 - p)), rel=1e-12, abs=1e-15
+    )
+
+
+def test_renyi_at_one_half_is_ln2():
+    for gamma in (0.3, 0.5, 2.0, 3.0, 10.0):
+        assert float(renyi_entropy(0.5, gamma)) == pytest.approx(LN2, rel=1e-12)
+
+
+# ----------------------------------------------------------------------------- kernels
+
+
+SCORER_SPECS = (
+    "shannon",
+    "behavioral:0.2",
+    "behavioral:0.5",
+    "behavioral:0.8",
+    "behavioral:1",
+    "behavioral:2",
+    "behavioral:3",
+    "behavioral:5",
+    "renyi:0.5",
+    "renyi:2",
+    "renyi:3",
+)
+
+
+def test_cell_entropies_match_vectorised_scorers():
+    rng = np.random.default_rng(42)
+    log_odds = np.concatenate([rng.uniform(-6.0, 6.0, 4000), [-6.0, 6.0, 0.0, 1e-9, -1e-9]])
+    scorers = [Scorer.parse(s) for s in SCORER_SPECS]
+    kinds, params = entropy_codes(scorers)
+    got = cell_entropies(log_odds, kinds, params)
+    assert got.shape == (len(scorers), len(log_odds))
+    p = probability(log_odds)
+    for k, scorer in enumerate(scorers):
+        np.testing.assert_allclose(
+            got[k], scorer.entropy(p), rtol=1e-12, atol=0, err_msg=str(scorer)
+        )
+
+
+def test_entropy_codes():
+    specs = ("shannon", "behavioral:0.2", "renyi:3")
+    kinds, params = entropy_codes([Scorer.parse(s) for s in specs])
+    np.testing.assert_array_equal(kinds, [0, 1, 2])
+    np.testing.assert_array_equal(params, [1.0, 0.2, 3.0])
+    assert kinds.dtype == np.int64 and params.dtype == np.float64
+
+
+def random_belief(rng, shape):
+    log_odds = rng.uniform(-4.0, 4.0, shape)
+    log_odds[rng.random(shape) < 0.3] = 0.0  # unknown cells
+    return log_odds
+
+
+def test_information_gain_matches_reference_across_changing_beliefs():
+    rng = np.random.default_rng(2024)
+    scorers = [Scorer.parse(s) for s in ("behavioral:0.2", "shannon", "behavioral:5", "renyi:2")]
+    trie = build_ray_trie(60, 8.0)
+    shape = (31, 43)
+    gain = InformationGain(scorers, trie, shape)
+    log_odds = random_belief(rng, shape)
+    for step in range(25):
+        # Mutate part of the belief between calls; sometimes revert cells to an earlier value.
+        changed = rng.random(shape) < rng.uniform(0.0, 0.3)
+        log_odds[changed] = rng.choice([-4.0, -0.85, 0.0, 1.7, rng.uniform(-4, 4)], changed.sum())
+        blocked = probability(log_odds) >= 0.7
+        n = int(rng.integers(0, 20))
+        candidates = np.stack(
+            [rng.integers(0, shape[0], n), rng.integers(0, shape[1], n)], axis=1
+        ).astype(np.int64)
+        got = gain(log_odds, blocked, candidates)
+        expected = information_gain_reference(log_odds, blocked, candidates, scorers, trie)
+        assert got.shape == (len(scorers), n)
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12, err_msg=f"step {step}")
+
+
+def test_information_gain_cache_follows_a_single_cell_change():
+    scorers = [Scorer.parse("behavioral:2"), Scorer.parse("shannon")]
+    trie = build_ray_trie(36, 5.0)
+    shape = (15, 15)
+    gain = InformationGain(scorers, trie, shape)
+    log_odds = np.zeros(shape)
+    blocked = np.zeros(shape, bool)
+    candidates = np.array([[7, 7], [7, 9]], np.int64)
+    first = gain(log_odds, blocked, candidates)
+    log_odds[7, 8] = -4.0  # a cell seen from both candidates
+    second = gain(log_odds, blocked, candidates)
+    p = float(probability(np.float64(-4.0)))
+    change = np.array([float(s.entropy(p)) - LN2 for s in scorers])
+    np.testing.assert_allclose(second - first, np.repeat(change[:, None], 2, axis=1), rtol=1e-12)
+    log_odds[7, 8] = 0.0  # back to the first belief
+    np.testing.assert_allclose(gain(log_odds, blocked, candidates), first, rtol=1e-14)
+
+
+def test_information_gain_on_an_unknown_empty_grid_is_ln2_per_visible_cell():
+    trie = build_ray_trie(90, 6.0)
+    rows, cols = 20, 25
+    scorers = [Scorer.parse(s) for s in ("behavioral:0.2", "behavioral:5", "shannon", "renyi:3")]
+    gain = InformationGain(scorers, trie, (rows, cols))
+    candidates = np.array([[0, 0], [10, 12], [19, 24], [3, 20]], np.int64)
+    got = gain(np.zeros((rows, cols)), np.zeros((rows, cols), bool), candidates)
+    for f, (row, col) in enumerate(candidates):
+        cells = {
+            (row + r, col + c)
+            for beam in trie.beams
+            for r, c in beam
+            if 0 <= row + r < rows and 0 <= col + c < cols
+        }
+        np.testing.assert_allclose(got[:, f], len(cells) * LN2, rtol=1e-12)
+
+
+def test_information_gain_excludes_the_occluding_cell():
+    trie = build_ray_trie(4, 5.0)  # right, up, left, down
+    scorers = [Scorer.parse("shannon")]
+    shape = (11, 11)
+    blocked = np.zeros(shape, bool)
+    blocked[5, 7] = True
+    log_odds = np.full(shape, -4.0)
+    log_odds[5, 6] = 0.0  # the only unknown cell right of the candidate
+    log_odds[5, 7] = 0.0  # the blocker: unknown too, but not part of V(f)
+    got = InformationGain(scorers, trie, shape)(log_odds, blocked, np.array([[5, 5]], np.int64))
+    h_free = float(shannon_entropy(float(probability(np.float64(-4.0)))))
+    # Seen: (5, 6) unknown; the candidate and 5 cells each up, left, down, all at -4.
+    assert got[0, 0] == pytest.approx(LN2 + 16 * h_free, rel=1e-12)
+
+
+def test_information_gain_empty_inputs():
+    trie = build_ray_trie(8, 3.0)
+    gain = InformationGain([Scorer.parse("shannon")], trie, (5, 5))
+    out = gain(np.zeros((5, 5)), np.zeros((5, 5), bool), np.zeros((0, 2), np.int64))
+    assert out.shape == (1, 0)
+    none = InformationGain([], trie, (5, 5))
+    assert none(np.zeros((5, 5)), np.zeros((5, 5), bool), np.array([[2, 2]])).shape == (0, 1)
+
+
+# ----------------------------------------------------------------------------- scorers
+
+
+@pytest.mark.parametrize(
+    "spec, kind, param",
+    [
+        ("behavioral:0.2", "behavioral", 0.2),
+        ("behavioral:5", "behavioral", 5.0),
+        ("renyi:2", "renyi", 2.0),
+        ("renyi:0.5", "renyi", 0.5),
+        ("shannon", "shannon", None),
+        ("nearest", "nearest", None),
+        ("random", "random", None),
+    ],
+)
+def test_scorer_parse_round_trip(spec, kind, param):
+    scorer = Scorer.parse(spec)
+    assert scorer.kind == kind and scorer.param == param
+    assert str(scorer) == (spec if param is None else f"{kind}:{param!r}")  # canonical form
+    assert Scorer.parse(str(scorer)) == scorer
+    assert Scorer.parse(scorer) is scorer
+    assert scorer.uses_information == (kind in ("shannon", "behavioral", "renyi"))
+
+
+def test_scorer_alpha():
+    assert Scorer.parse("behavioral:0.2").alpha == 0.2
+    assert Scorer.parse("shannon").alpha == 1.0
+    assert math.isnan(Scorer.parse("renyi:2").alpha)
+    assert math.isnan(Scorer.parse("nearest").alpha)
+
+
+@pytest.mark.parametrize(
+    "spec, named",
+    [
+        ("behavioral:0", "0.0"),
+        ("behavioral:-1", "-1.0"),
+        ("behavioral", "alpha"),
+        ("renyi:1", "1.0"),
+        ("renyi:0", "0.0"),
+        ("renyi", "gamma"),
+        ("foo", "foo"),
+        ("behavioral:abc", "abc"),
+        ("shannon:2", "2.0"),
+        ("nearest:1", "1.0"),
+    ],
+)
+def test_scorer_parse_rejects_bad_specs(spec, named):
+    with pytest.raises(BeexpError) as err:
+        Scorer.parse(spec)
+    message = str(err.value)
+    assert "\n" not in message
+    assert named in message
+
+
+def test_scorer_entropy_of_a_non_entropy_scorer_raises():
+    with pytest.raises(BeexpError):
+        Scorer.parse("nearest").entropy(np.array([0.5]))
+
+
+def test_scorer_str_round_trips_any_parameter():
+    scorer = Scorer("behavioral", 0.1234567)
+    assert Scorer.parse(str(scorer)) == scorer
