@@ -1,13 +1,16 @@
-"""The ``beexp`` command line.
+"""The ``beexp`` command line: ``beexp eval`` (Hydra) and ``beexp demo``.
 
-``beexp demo`` runs a small paired comparison of methods on the default office map, prints
-a summary table and writes a snapshot picture. (Hydra-based ``train``/``eval``/``figures``
-come with later issues.)
+``beexp eval [-m] [overrides]`` composes ``conf/eval.yaml`` with the env, method and ablation
+groups and runs each job into the result store. Before Hydra starts, every job the command
+line describes (each combination of swept values) is composed and validated, so a user
+mistake — an unknown method, ``episodes=-1``, α ≤ 0, a missing map — ends with one line and
+a non-zero exit before any episode runs or anything is written to the store.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 from pathlib import Path
 
@@ -15,32 +18,185 @@ import numpy as np
 
 from beexp.errors import BeexpError
 
+COMMANDS = ("eval", "demo")
 DEMO_METHODS = ("alpha_0.2", "alpha_5.0", "shannon", "nearest_frontier", "random_alpha")
+_HYDRA_FLAGS_WITH_VALUE = ("-cd", "--config-dir", "-cp", "--config-path", "-cn", "--config-name")
+_HYDRA_FLAGS = (
+    "-m",
+    "--multirun",
+    "--cfg",
+    "-c",
+    "--resolve",
+    "--info",
+    "-i",
+    "--help",
+    "-h",
+    "--hydra-help",
+    "--version",
+    "--shell-completion",
+    "-sc",
+    "--package",
+    "-p",
+)
 
 
-def _demo(args) -> None:
+def fail(message: str) -> int:
+    print(f"beexp: error: {message}", file=sys.stderr)
+    return 2
+
+
+# ------------------------------------------------------------------------------- eval
+def _split_hydra_args(args: list[str]) -> tuple[list[str], list[str], bool]:
+    """(overrides, config dirs, is_informational) from an ``eval`` command line."""
+    overrides, config_dirs, informational = [], [], False
+    i = 0
+    while i < len(args):
+        arg = args[i]
+        if arg in _HYDRA_FLAGS_WITH_VALUE and i + 1 < len(args):
+            if arg in ("-cd", "--config-dir"):
+                config_dirs.append(args[i + 1])
+            i += 2
+            continue
+        if arg.startswith("--config-dir="):
+            config_dirs.append(arg.split("=", 1)[1])
+        elif arg in ("--cfg", "-c", "--info", "-i", "--help", "-h", "--hydra-help"):
+            informational = True
+        elif arg not in _HYDRA_FLAGS and not arg.startswith("-"):
+            overrides.append(arg)
+        i += 1
+    return overrides, config_dirs, informational
+
+
+def _jobs(overrides: list[str]) -> list[list[str]]:
+    """Every job's override list: the cartesian product of the swept values."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    axes = []
+    for override in parsed:
+        key = override.get_key_element()
+        if override.is_sweep_override():
+            try:
+                values = list(override.sweep_string_iterator())
+            except Exception:  # glob() and other sweeps need Hydra's own sweeper: skip them
+                continue
+            axes.append([f"{key}={v}" for v in values])
+        else:
+            axes.append([override.input_line])
+    return [list(combo) for combo in itertools.product(*axes)]
+
+
+def _check_group_choices(job: list[str], config_dirs: list[str]) -> None:
+    from beexp.config import GROUPS, group_options
+
+    for item in job:
+        key, _, value = item.partition("=")
+        if key.lstrip("+") in GROUPS:
+            options = group_options(key.lstrip("+"), config_dirs)
+            if value not in options:
+                raise BeexpError(
+                    f"unknown {key.lstrip('+')} {value!r}: available {', '.join(options)}"
+                )
+
+
+def _validate_eval(overrides: list[str], config_dirs: list[str]) -> None:
+    """Compose and validate every job of the command line; raise BeexpError on the first bad."""
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from beexp.config import register_configs
+    from beexp.runner import EvalJob
+
+    register_configs()
+    search = [
+        f"hydra.searchpath=[{','.join('file://' + str(Path(d).resolve()) for d in config_dirs)}]"
+    ]
+    for job in _jobs(overrides):
+        _check_group_choices(job, config_dirs)
+        plain = [o for o in job if not o.lstrip("+~").startswith("hydra")]
+        choice = {k: v for k, _, v in (o.partition("=") for o in plain)}
+        GlobalHydra.instance().clear()
+        try:
+            with initialize_config_module("beexp.conf", version_base="1.3"):
+                cfg = compose("eval", overrides=plain + (search if config_dirs else []))
+        except (HydraException, OmegaConfBaseException) as exc:
+            raise BeexpError(" ".join(str(exc).split())) from None
+        finally:
+            GlobalHydra.instance().clear()
+        EvalJob.from_config(cfg, choice.get("method", "alpha_0.2"), choice.get("env", "default"))
+
+
+def _eval_task(cfg) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    from beexp.runner import EvalJob, run_eval, summary
+
+    choices = HydraConfig.get().runtime.choices
+    try:
+        job = EvalJob.from_config(cfg, choices["method"], choices["env"])
+        episodes = run_eval(job)
+    except BeexpError as exc:
+        sys.exit(fail(str(exc)))
+    print(f"{job.run_id}: {len(episodes)} episodes in {job.store_root}/")
+    print(summary(episodes))
+
+
+def _eval(args: list[str]) -> int:
+    import hydra
+
+    from beexp.config import register_configs
+
+    overrides, config_dirs, informational = _split_hydra_args(args)
+    if not informational:
+        try:
+            _validate_eval(overrides, config_dirs)
+        except BeexpError as exc:
+            return fail(str(exc))
+    register_configs()
+    app = hydra.main(config_path="pkg://beexp.conf", config_name="eval", version_base="1.3")(
+        _eval_task
+    )
+    sys.argv = ["beexp eval", *args]
+    app()
+    return 0
+
+
+# ------------------------------------------------------------------------------- demo
+def _demo(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(
+        prog="beexp demo", description="paired comparison of a few methods on the default map"
+    )
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--methods", nargs="+", default=list(DEMO_METHODS))
+    parser.add_argument("--out", default="analysis/out/demo")
+    args = parser.parse_args(argv)
     from PIL import Image
 
     from beexp.methods import load_method
     from beexp.rollout import make_env, run_episode
 
-    methods = [load_method(name) for name in args.methods]  # validate all names first
-    if args.episodes < 1:
-        raise BeexpError(f"--episodes={args.episodes}: must be >= 1")
+    try:
+        methods = [load_method(name) for name in args.methods]  # validate all names first
+        if args.episodes < 1:
+            raise BeexpError(f"--episodes={args.episodes}: must be >= 1")
+    except BeexpError as exc:
+        return fail(str(exc))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    header = f"{'method':<18}{'steps':>14}{'decisions':>14}{'path m':>14}{'coverage':>10}{'ok':>6}"
     print(
         f"{args.episodes} paired episodes per method on the default office map (seed {args.seed})"
     )
-    print(header)
+    print(f"{'method':<18}{'steps':>14}{'decisions':>14}{'path m':>14}{'coverage':>10}{'ok':>6}")
+
+    def stat(values):
+        return f"{np.mean(values):7.1f}±{np.std(values):<5.1f}"
+
     for method in methods:
         env = make_env(method, render_mode="rgb_array")
         results = [run_episode(env, method, args.seed + i) for i in range(args.episodes)]
-
-        def stat(values):
-            return f"{np.mean(values):7.1f}±{np.std(values):<5.1f}"
-
         ok = sum(r.outcome == "success" for r in results)
         print(
             f"{method.name:<18}{stat([r.steps for r in results]):>14}"
@@ -50,24 +206,20 @@ def _demo(args) -> None:
         )
         Image.fromarray(env.unwrapped.render()).save(out / f"final_{method.name}.png")
     print(f"final snapshots (ground truth | belief and frontiers | occupancy) in {out}/")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="beexp", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="paired comparison of a few methods on the default map")
-    demo.add_argument("--episodes", type=int, default=10)
-    demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument("--methods", nargs="+", default=list(DEMO_METHODS))
-    demo.add_argument("--out", default="analysis/out/demo")
-    args = parser.parse_args(argv)
-    try:
-        if args.command == "demo":
-            _demo(args)
-    except BeexpError as exc:
-        print(f"beexp: error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(f"usage: beexp {{{','.join(COMMANDS)}}} ...\n\n{__doc__}")
+        return 0 if argv else 2
+    command, rest = argv[0], argv[1:]
+    if command == "eval":
+        return _eval(rest)
+    if command == "demo":
+        return _demo(rest)
+    return fail(f"unknown command {command!r}: available {', '.join(COMMANDS)}")
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ from beexp.planning import (
 )
 from beexp.sensing import Lidar, SensorModel, build_ray_trie, probability, visible_union
 
-LAYOUTS = ("fixed", "office", "classroom", "random")
+LAYOUTS = ("fixed", "office", "classroom", "random", "file")
 REWARD_MODES = ("coverage", "shannon")
 ANALYSIS_ALPHAS = (0.2, 0.5, 0.8, 1.0, 2.0, 3.0, 5.0)  # the α set of thesis Fig. 4.2
 COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5.3
@@ -49,7 +49,8 @@ class EnvConfig:
 
     World:
         layout: ``fixed`` (the one office map of Fig. 5.1), ``office``, ``classroom`` or
-            ``random`` (office or classroom): a new synthetic map per episode seed.
+            ``random`` (office or classroom): a new synthetic map per episode seed; ``file``:
+            the map at ``map_path``.
         map_path: a ROS ``map_server`` YAML or a PNG/PGM image; overrides ``layout``.
         map_rows, map_cols: size of synthetic maps in cells.
         resolution_m: cell size in metres (loaded maps are resampled to it).
@@ -127,6 +128,10 @@ class EnvConfig:
         self.analysis_alphas = tuple(float(a) for a in self.analysis_alphas)
         if self.map_path is None and self.layout not in LAYOUTS:
             raise BeexpError(f"layout {self.layout!r}: allowed {', '.join(LAYOUTS)}")
+        if self.map_path is None and self.layout == "file":
+            raise BeexpError(
+                "layout 'file' needs map_path=PATH: a ROS map_server YAML or a PNG/PGM image"
+            )
         if self.reward_mode not in REWARD_MODES:
             raise BeexpError(f"reward_mode {self.reward_mode!r}: allowed {', '.join(REWARD_MODES)}")
         if not self.scorers:

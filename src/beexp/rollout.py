@@ -20,6 +20,7 @@ class EpisodeResult:
 
     Attributes:
         seed: the episode seed given to ``env.reset``.
+        start: the start cell (row, col).
         return_: sum of decision rewards.
         steps, decision_steps: motion steps and decisions.
         path_m: path driven, metres.
@@ -34,6 +35,7 @@ class EpisodeResult:
     """
 
     seed: int
+    start: tuple = (-1, -1)
     return_: float = 0.0
     steps: int = 0
     decision_steps: int = 0
@@ -68,7 +70,7 @@ def run_episode(env: gym.Env, method: Method, seed: int) -> EpisodeResult:
     policy = make_policy(method, policy_rng(seed))
     observation, info = env.reset(seed=int(seed))
     entropy_start = info["map_entropy"]
-    result = EpisodeResult(seed=int(seed))
+    result = EpisodeResult(seed=int(seed), start=tuple(int(v) for v in info["robot"]))
     done = False
     while not done:
         action = policy(observation, info)

@@ -1,0 +1,2 @@
+# A new synthetic office layout for every episode seed.
+layout: office

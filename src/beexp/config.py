@@ -1,0 +1,121 @@
+"""Hydra structured configs: the schemas every composed ``beexp`` config is checked against.
+
+Config groups mirror modules (``conf/env`` ↔ :mod:`beexp.env`, ``conf/method`` ↔
+:mod:`beexp.methods`, ``conf/ablation`` ↔ the DQN of a later issue). The env schema is derived
+from :class:`beexp.env.EnvConfig` itself, so a setting is declared once: a YAML key that is not
+an env setting, or a value of the wrong type, fails at composition.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+from beexp.env import ANALYSIS_ALPHAS, EnvConfig
+
+GROUPS = ("env", "method", "ablation")
+NOT_FROM_ENV_GROUP = ("scorers",)  # the method group supplies the env's scorers
+
+
+def _schema_type(annotation):
+    """An OmegaConf-friendly type: ``X | None`` → ``Optional[X]``, tuples → ``list``."""
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        return typing.Optional[args[0]]  # noqa: UP045 (OmegaConf wants typing.Optional)
+    return annotation
+
+
+def _env_schema():
+    hints = typing.get_type_hints(EnvConfig)
+    specs = []
+    for f in dataclasses.fields(EnvConfig):
+        if f.name in NOT_FROM_ENV_GROUP:
+            continue
+        if f.name == "analysis_alphas":
+            specs.append(
+                (f.name, list[float], field(default_factory=lambda: list(ANALYSIS_ALPHAS)))
+            )
+        else:
+            specs.append((f.name, _schema_type(hints[f.name]), field(default=f.default)))
+    return dataclasses.make_dataclass("EnvSchema", specs)
+
+
+EnvSchema = _env_schema()
+
+
+@dataclass
+class MethodSchema:
+    """A method (:class:`beexp.methods.Method`): its scorers, one per action, and its policy.
+
+    The method's name is its config file's name (the group choice), as for built-ins.
+    """
+
+    scorers: list[str] = MISSING
+    policy: str = "constant"
+
+
+@dataclass
+class AblationSchema:
+    """DQN variant of thesis §5.3.2 (used by ``beexp train``)."""
+
+    dueling: bool = True
+    prioritized: bool = True
+    reward_mode: str = "coverage"
+
+
+@dataclass
+class StoreSchema:
+    """Where the Parquet result store lives."""
+
+    root: str = "runs"
+
+
+@dataclass
+class EvalSchema:
+    """``beexp eval``: run ``episodes`` paired episodes of one method into the store.
+
+    Attributes:
+        episodes: episodes per method; episode *i* has the same map and start for every method.
+        seed: master seed; episode *i* is reset with a seed derived from (seed, i).
+        workers: parallel episode processes inside the job (results do not depend on it).
+        checkpoint: trained model for ``method=model`` (default: the newest best checkpoint).
+        progress: show a progress bar.
+    """
+
+    env: EnvSchema = field(default_factory=EnvSchema)
+    method: MethodSchema = field(default_factory=MethodSchema)
+    ablation: AblationSchema = field(default_factory=AblationSchema)
+    store: StoreSchema = field(default_factory=StoreSchema)
+    episodes: int = 500
+    seed: int = 0
+    workers: int = 1
+    checkpoint: typing.Optional[str] = None  # noqa: UP045
+    progress: bool = True
+
+
+def register_configs() -> None:
+    """Put the schemas into Hydra's ConfigStore (idempotent)."""
+    cs = ConfigStore.instance()
+    cs.store(name="eval_schema", node=EvalSchema)
+
+
+def builtin_config_dir() -> Path:
+    """The shipped config folder (``beexp/conf``), also reachable as ``conf/`` in a checkout."""
+    return Path(str(resources.files("beexp") / "conf"))
+
+
+def group_options(group: str, extra_dirs=()) -> list[str]:
+    """Names of a config group's options in the shipped configs and in ``extra_dirs``."""
+    names = set()
+    for root in (builtin_config_dir(), *map(Path, extra_dirs)):
+        folder = root / group
+        if folder.is_dir():
+            names.update(p.stem for p in folder.glob("*.yaml"))
+    return sorted(names)

@@ -1,0 +1,303 @@
+"""Eval jobs: paired episodes of one method, in parallel, into the result store.
+
+A job is identified by what determines its numbers — method, env settings, seed, checkpoint —
+hashed into its ``run_id``; ``episodes``, ``workers`` and the progress bar are not part of it.
+Re-running a job therefore resumes it: only episodes missing from the store are run.
+Episode *i* is reset with :func:`episode_seed` (seed, i), whatever ``workers`` is, so every
+method sees the same maps and starts.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import importlib.metadata
+import json
+import multiprocessing
+import os
+import platform
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+from beexp.env import COVERAGE_THRESHOLDS
+from beexp.errors import BeexpError
+from beexp.methods import Method, make_policy
+from beexp.rollout import EpisodeResult, make_env, policy_rng, run_episode
+from beexp.store import CHUNK_EPISODES, Store, chunk_of
+
+PACKAGES = ("beexp", "numpy", "scipy", "numba", "gymnasium", "scikit-learn", "hydra-core", "torch")
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """The env seed of episode ``episode`` of a job with master ``seed``."""
+    return int(np.random.SeedSequence([int(seed), int(episode)]).generate_state(1)[0])
+
+
+@dataclass(frozen=True)
+class EvalJob:
+    """A validated eval job (see :class:`beexp.config.EvalSchema` for the fields)."""
+
+    method: Method
+    env_kwargs: dict
+    env_choice: str
+    episodes: int
+    seed: int
+    workers: int
+    store_root: str
+    checkpoint: str | None
+    progress: bool
+    config_yaml: str
+
+    @classmethod
+    def from_config(cls, cfg: DictConfig, method_name: str, env_choice: str) -> EvalJob:
+        """Check every value and build the job; raises a one-line BeexpError before any work.
+
+        Args:
+            cfg: a composed :class:`beexp.config.EvalSchema` config.
+            method_name, env_choice: the names of the chosen method and env configs.
+        """
+        for name in ("episodes", "workers"):
+            if cfg[name] < 1:
+                raise BeexpError(f"{name}={cfg[name]}: must be >= 1")
+        method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
+        env_kwargs = OmegaConf.to_container(cfg.env, resolve=True)
+        # Building the env validates every setting (and loads a map file) now.
+        make_env(method, **env_kwargs).close()
+        make_policy(method, policy_rng(0))
+        return cls(
+            method=method,
+            env_kwargs=env_kwargs,
+            env_choice=env_choice,
+            episodes=int(cfg.episodes),
+            seed=int(cfg.seed),
+            workers=int(cfg.workers),
+            store_root=str(cfg.store.root),
+            checkpoint=cfg.checkpoint,
+            progress=bool(cfg.progress),
+            config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
+        )
+
+    @property
+    def identity(self) -> dict:
+        return {
+            "kind": "eval",
+            "method": {
+                "name": self.method.name,
+                "scorers": list(self.method.scorers),
+                "policy": self.method.policy,
+            },
+            "env": self.env_kwargs,
+            "seed": self.seed,
+            "checkpoint": self.checkpoint,
+        }
+
+    @property
+    def run_id(self) -> str:
+        digest = hashlib.sha1(json.dumps(self.identity, sort_keys=True).encode()).hexdigest()
+        return f"eval-{self.method.name}-{digest[:10]}"
+
+
+def episode_tables(job_run_id: str, method: str, episode: int, seed: int, result: EpisodeResult):
+    """The rows of one episode for the episodes, decisions and steps tables."""
+    t = result.time_to_coverage
+    episode_row = {
+        "run_id": job_run_id,
+        "method": method,
+        "episode": episode,
+        "seed": seed,
+        "start_row": result.start[0],
+        "start_col": result.start[1],
+        "return": result.return_,
+        "steps": result.steps,
+        "decision_steps": result.decision_steps,
+        "path_m": result.path_m,
+        "ent_per_step": result.entropy_gain_per_step,
+        "return_per_decision": result.return_per_decision,
+        "final_coverage": result.final_coverage,
+        **{f"t{round(100 * k)}": t[k] for k in COVERAGE_THRESHOLDS},
+        "outcome": result.outcome,
+        "wall_s": result.wall_s,
+    }
+    decisions = []
+    for index, d in enumerate(result.decisions):
+        row = {
+            "run_id": job_run_id,
+            "method": method,
+            "episode": episode,
+            "decision": index,
+            "step": d["steps"],
+            "action": d["action"],
+            "alpha": d["alpha"],
+            "scorer": d["scorer"],
+            "coverage": d["coverage"],
+            "map_entropy": d["map_entropy"],
+            "n_candidates": d["n_candidates"],
+            "chosen_row": -1 if d["candidate"] is None else d["candidate"][0],
+            "chosen_col": -1 if d["candidate"] is None else d["candidate"][1],
+            "utility": d["utility"],
+            "reward": d["reward"],
+        }
+        for alpha, cell in d["alpha_choices"].items():
+            row[f"best_row_alpha_{alpha}"] = cell[0]
+            row[f"best_col_alpha_{alpha}"] = cell[1]
+        decisions.append(row)
+    steps = {
+        "run_id": job_run_id,
+        "method": method,
+        "episode": episode,
+        "step": np.arange(1, result.steps + 1),
+        "coverage": result.step_coverage,
+        "map_entropy": result.step_entropy,
+    }
+    return episode_row, decisions, steps
+
+
+# -------------------------------------------------------------- episode workers (processes)
+_WORKER: dict = {}
+
+
+def _init_worker(method: Method, env_kwargs: dict, run_id: str) -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    _WORKER.update(env=make_env(method, **env_kwargs), method=method, run_id=run_id)
+
+
+def _run_one(task: tuple[int, int]):
+    episode, seed = task
+    env, method = _WORKER["env"], _WORKER["method"]
+    result = run_episode(env, method, seed)
+    return episode, episode_tables(_WORKER["run_id"], method.name, episode, seed, result)
+
+
+def _versions() -> dict:
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _git_commit() -> str | None:
+    """The checkout's commit (``-dirty`` with uncommitted changes); None outside a checkout."""
+
+    def git(*args):
+        return subprocess.run(
+            ["git", *args],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            cwd=Path(__file__).resolve().parent,
+            check=False,
+        )
+
+    try:
+        head, status = (
+            git("rev-parse", "HEAD"),
+            git("status", "--porcelain", "--untracked-files=no"),
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if head.returncode != 0:
+        return None
+    return head.stdout.strip() + ("-dirty" if status.stdout.strip() else "")
+
+
+def run_eval(job: EvalJob) -> pd.DataFrame:
+    """Run the job's missing episodes into the store; returns the job's episodes table."""
+    from tqdm import tqdm
+
+    store = Store(job.store_root)
+    run_id = job.run_id
+    done = store.done_episodes(run_id)
+    todo = [i for i in range(job.episodes) if i not in done]
+    # Chunks are re-run whole, so a partly written chunk is finished with the same file names.
+    todo_chunks = sorted({chunk_of(i) for i in todo})
+    tasks = [
+        (i, episode_seed(job.seed, i))
+        for c in todo_chunks
+        for i in range(c * CHUNK_EPISODES, min((c + 1) * CHUNK_EPISODES, job.episodes))
+    ]
+    run_row = {
+        "run_id": run_id,
+        "kind": "eval",
+        "method": job.method.name,
+        "env": job.env_choice,
+        "status": "running",
+        "episodes": job.episodes,
+        "seed": job.seed,
+        "config": job.config_yaml,
+        "versions": json.dumps(_versions()),
+        "git_commit": _git_commit() or "",
+        "host": platform.node(),
+        "updated_at": dt.datetime.now(dt.timezone.utc).isoformat(),
+    }
+    if tasks:
+        store.write_run(run_id, run_row)
+        pending: dict[int, dict] = {}
+        chunk_sizes = {
+            c: min((c + 1) * CHUNK_EPISODES, job.episodes) - c * CHUNK_EPISODES for c in todo_chunks
+        }
+        bar = tqdm(
+            total=len(tasks),
+            desc=job.method.name,
+            disable=not job.progress,
+            file=sys.stderr,
+            leave=False,
+        )
+        for episode, tables in _results(job, run_id, tasks):
+            chunk = chunk_of(episode)
+            pending.setdefault(chunk, {})[episode] = tables
+            if len(pending[chunk]) == chunk_sizes[chunk]:
+                store.write_chunk(run_id, chunk, _frames(pending.pop(chunk)))
+            bar.update()
+        bar.close()
+    run_row.update(status="complete", updated_at=dt.datetime.now(dt.timezone.utc).isoformat())
+    store.write_run(run_id, run_row)
+    episodes = store.load("episodes", run_id=run_id)
+    return episodes[episodes["episode"] < job.episodes].sort_values("episode")
+
+
+def _results(job: EvalJob, run_id: str, tasks):
+    if job.workers == 1:
+        _init_worker(job.method, job.env_kwargs, run_id)
+        yield from map(_run_one, tasks)
+        return
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(job.workers, _init_worker, (job.method, job.env_kwargs, run_id)) as pool:
+        yield from pool.imap(_run_one, tasks)
+
+
+def _frames(chunk: dict[int, tuple]) -> dict[str, pd.DataFrame]:
+    episodes = [chunk[i] for i in sorted(chunk)]
+    return {
+        "episodes": pd.DataFrame([e[0] for e in episodes]),
+        "decisions": pd.DataFrame([row for e in episodes for row in e[1]]),
+        "steps": pd.concat([pd.DataFrame(e[2]) for e in episodes], ignore_index=True),
+    }
+
+
+def summary(episodes: pd.DataFrame) -> str:
+    """Mean ± sd of steps, path, return and coverage, and the success rate, as a text table."""
+    columns = [
+        ("steps", "steps"),
+        ("path_m", "path m"),
+        ("return", "return"),
+        ("final_coverage", "coverage"),
+    ]
+    lines = []
+    header = f"{'method':<18}{'n':>5}" + "".join(f"{title:>18}" for _, title in columns)
+    lines.append(header + f"{'success':>9}")
+    for method, group in episodes.groupby("method", sort=False):
+        cells = "".join(
+            f"{group[c].mean():>10.2f} ± {group[c].std(ddof=0):<5.2f}" for c, _ in columns
+        )
+        success = (group["outcome"] == "success").mean()
+        lines.append(f"{method:<18}{len(group):>5}{cells}{success:>9.2f}")
+    return "\n".join(lines)

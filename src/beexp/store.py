@@ -1,0 +1,126 @@
+"""The Parquet result store (DESIGN.md §5).
+
+Layout under ``root`` (default ``runs/``): one folder per table, each holding Parquet part
+files, so ``pandas.read_parquet(f"{root}/episodes")`` (or pyarrow, duckdb, polars) loads a
+whole sweep at once. Every row carries ``run_id`` and ``method``.
+
+| table | one row per | written |
+| --- | --- | --- |
+| ``runs`` | job: kind, method, status, resolved config, package versions, git commit | job start and end |
+| ``episodes`` | episode: see :data:`EPISODE_COLUMNS` | per chunk |
+| ``decisions`` | decision: step, action, α, coverage, entropy, candidates, chosen, utility, best cell per analysis α | per chunk |
+| ``steps`` | motion step: coverage, map entropy | per chunk |
+
+Crash safety: a file is written under a hidden temporary name (readers skip names starting
+with ``.``) and renamed into place, so no reader ever sees half a file. Episodes are written in
+fixed chunks of :data:`CHUNK_EPISODES` by index; a chunk's ``episodes`` file is written last
+and marks the chunk done. A killed job leaves at most unfinished chunks, whose files the re-run
+overwrites under the same names: no row is lost or duplicated.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from beexp.errors import BeexpError
+
+TABLES = ("runs", "episodes", "decisions", "steps")
+CHUNK_EPISODES = 25
+
+# Column meanings of the episodes table (defined once; analysis reads these names).
+EPISODE_COLUMNS = {
+    "run_id": "job that produced the row",
+    "method": "method name",
+    "episode": "episode index i (0-based); same map and start for every method",
+    "seed": "seed given to env.reset",
+    "start_row": "start cell row",
+    "start_col": "start cell column",
+    "return": "sum of decision rewards (Eq. 4.1 or 4.2)",
+    "steps": "motion steps",
+    "decision_steps": "decisions",
+    "path_m": "path driven, metres",
+    "ent_per_step": "Shannon map-entropy reduction per motion step, nats",
+    "return_per_decision": "return / decision_steps",
+    "final_coverage": "coverage (0-1) at the end",
+    "t50": "first motion step with coverage >= 0.50 (NaN: never, censored)",
+    "t90": "same for 0.90",
+    "t95": "same for 0.95",
+    "t98": "same for 0.98",
+    "outcome": "success, incomplete (terminated below 95 %) or truncated",
+    "wall_s": "wall time of the episode, seconds",
+}
+
+
+def chunk_of(episode: int) -> int:
+    return episode // CHUNK_EPISODES
+
+
+def chunk_name(run_id: str, chunk: int) -> str:
+    return f"part-{run_id}-c{chunk:05d}.parquet"
+
+
+def write_atomic(path: Path, frame: pd.DataFrame) -> None:
+    """Write ``frame`` as Parquet to ``path`` so that ``path`` is either absent or complete."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.parent / f".tmp-{uuid.uuid4().hex}-{path.name}"
+    try:
+        pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), temporary)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+class Store:
+    """A result store rooted at ``root``."""
+
+    def __init__(self, root):
+        self.root = Path(root)
+
+    def table_dir(self, table: str) -> Path:
+        if table not in TABLES:
+            raise BeexpError(f"unknown table {table!r}: allowed {', '.join(TABLES)}")
+        return self.root / table
+
+    def write_run(self, run_id: str, row: dict) -> None:
+        write_atomic(self.table_dir("runs") / f"part-{run_id}.parquet", pd.DataFrame([row]))
+
+    def write_chunk(self, run_id: str, chunk: int, tables: dict[str, pd.DataFrame]) -> None:
+        """Write one chunk's rows; the ``episodes`` table goes last and marks it done."""
+        for name in ("decisions", "steps", "episodes"):
+            write_atomic(self.table_dir(name) / chunk_name(run_id, chunk), tables[name])
+
+    def done_episodes(self, run_id: str) -> set[int]:
+        """Episode indices of ``run_id`` whose chunk has been written completely."""
+        folder = self.table_dir("episodes")
+        done = set()
+        for path in folder.glob(f"part-{run_id}-c*.parquet"):
+            done.update(pq.read_table(path, columns=["episode"]).column(0).to_pylist())
+        return done
+
+    def load(self, table: str, method=None, run_id=None) -> pd.DataFrame:
+        """The whole ``table`` as a DataFrame, optionally only some methods and/or runs.
+
+        Args:
+            table: one of :data:`TABLES`.
+            method, run_id: a name or a list of names to keep.
+        """
+        folder = self.table_dir(table)
+        if not folder.is_dir() or not any(folder.glob("*.parquet")):
+            raise BeexpError(f"the store at {self.root} has no {table!r} table yet")
+        filters = []
+        for column, wanted in (("method", method), ("run_id", run_id)):
+            if wanted is not None:
+                wanted = [wanted] if isinstance(wanted, str) else list(wanted)
+                filters.append((column, "in", wanted))
+        return pd.read_parquet(folder, filters=filters or None)
+
+
+def load(root, table: str, method=None, run_id=None) -> pd.DataFrame:
+    """Shortcut for ``Store(root).load(table, method, run_id)``."""
+    return Store(root).load(table, method, run_id)
