@@ -158,15 +158,15 @@ class EnvConfig:
         # Build the parts once so that every part validates its own fields now.
         _ = self.sensor, self.thresholds, self.frontier, self.planner
 
-    @property
+    @cached_property
     def sensor(self) -> SensorModel:
         return SensorModel(self.p_occ, self.p_free, self.log_odds_min, self.log_odds_max)
 
-    @property
+    @cached_property
     def thresholds(self) -> Thresholds:
         return Thresholds(self.free_tol, self.unknown_lo, self.unknown_hi, self.obs_tol)
 
-    @property
+    @cached_property
     def frontier(self) -> FrontierConfig:
         return FrontierConfig(
             self.strict_frontiers,
@@ -179,7 +179,7 @@ class EnvConfig:
             self.candidate_spacing_cells,
         )
 
-    @property
+    @cached_property
     def planner(self) -> PlannerConfig:
         return PlannerConfig(
             self.robot_radius_m,
@@ -351,6 +351,12 @@ class ExplorationEnv(gym.Env):
         return tuple(dict.fromkeys(out))
 
     @cached_property
+    def _analysis_rows(self) -> dict[float, int]:
+        """Analysis α → its row in the IG / utility matrices."""
+        rows = {s.param: k for k, s in enumerate(self._entropy_scorers) if s.kind == BEHAVIORAL}
+        return {a: rows[a] for a in self.config.analysis_alphas}
+
+    @cached_property
     def _robot_footprint(self) -> np.ndarray:
         offsets = disk_offsets(self.config.robot_radius_m / self.config.resolution_m)
         return offsets[:, :2].astype(np.int64)
@@ -408,7 +414,7 @@ class ExplorationEnv(gym.Env):
     def step(self, action):
         if self._done:
             raise BeexpError("step() called after the episode ended: call reset() first")
-        if not self.action_space.contains(action):
+        if not (isinstance(action, (int, np.integer)) and 0 <= action < self.action_space.n):
             raise BeexpError(f"action {action!r}: allowed integers 0..{self.action_space.n - 1}")
         c = self.config
         scorer = c.scorers[int(action)]
@@ -492,9 +498,8 @@ class ExplorationEnv(gym.Env):
         utility = gain / np.maximum(path_m, c.resolution_m)
         choices = {}
         if len(candidates):
-            rows = {s.param: k for k, s in enumerate(self._entropy_scorers) if s.kind == BEHAVIORAL}
-            for a in c.analysis_alphas:
-                best = candidates[int(np.argmax(utility[rows[a]]))]
+            for a, row in self._analysis_rows.items():
+                best = candidates[int(np.argmax(utility[row]))]
                 choices[a] = (int(best[0]), int(best[1]))
         self._decision = _Decision(candidates, path_m, utility, parent, choices)
         self._probability = p

@@ -262,6 +262,25 @@ def frontier_mask_reference(free, unknown, occupied, config: FrontierConfig = Fr
     return mask
 
 
+@numba.njit(cache=True, nogil=True)
+def _cells_of(mask, labels):
+    """(n, 2) cells of ``mask`` in row-major order and their ``labels``."""
+    rows, cols = mask.shape
+    n = 0
+    for r in range(rows):
+        for c in range(cols):
+            n += mask[r, c]
+    cells = np.empty((n, 2), np.int64)
+    out = np.empty(n, np.int64)
+    k = 0
+    for r in range(rows):
+        for c in range(cols):
+            if mask[r, c]:
+                cells[k, 0], cells[k, 1], out[k] = r, c, labels[r, c]
+                k += 1
+    return cells, out
+
+
 def cluster_frontiers(mask, labels, config: FrontierConfig = FrontierConfig()):
     """Group frontier cells into frontier regions (§4.3.1, clustering).
 
@@ -272,9 +291,9 @@ def cluster_frontiers(mask, labels, config: FrontierConfig = FrontierConfig()):
         cells: (n, 2) int64 frontier cells (row, col) in row-major order.
         labels: (n,) int64 cluster id ≥ 0 of each cell (DBSCAN noise cells are dropped).
     """
-    cells = np.argwhere(mask).astype(np.int64)
+    cells, cell_labels = _cells_of(mask, labels)
     if config.clustering == "label":
-        return cells, labels[mask]
+        return cells, cell_labels
     if len(cells) == 0:
         return cells, np.zeros(0, np.int64)
     from sklearn.cluster import DBSCAN  # heavy import, only when asked for

@@ -409,6 +409,17 @@ def _bucket_dijkstra(cost, start, goals, bucket_width):
     return out_dist, out_length, out_parent
 
 
+@numba.njit(cache=True, nogil=True)
+def _finite_range(cost):
+    """(least, largest) finite cost; (inf, -inf) when no cell is passable."""
+    least, largest = np.inf, -np.inf
+    for value in cost.ravel():
+        if value < np.inf:
+            least = min(least, value)
+            largest = max(largest, value)
+    return least, largest
+
+
 def dijkstra(cost: np.ndarray, start, goals: np.ndarray):
     """Path costs from ``start`` to every goal in one search (stops when all are settled).
 
@@ -424,10 +435,10 @@ def dijkstra(cost: np.ndarray, start, goals: np.ndarray):
     """
     cols = cost.shape[1]
     flat_goals = np.asarray(goals, np.int64).reshape(-1, 2) @ np.array([cols, 1])
-    finite = cost[np.isfinite(cost)]
+    least, largest = _finite_range(cost)
     start_flat = int(start[0]) * cols + int(start[1])
-    if finite.size and finite.max() <= _MAX_BUCKET_SPREAD * finite.min():
-        return _bucket_dijkstra(cost, start_flat, flat_goals, float(finite.min()))
+    if np.isfinite(least) and largest <= _MAX_BUCKET_SPREAD * least:
+        return _bucket_dijkstra(cost, start_flat, flat_goals, least)
     # Nothing passable, or costs so spread that buckets would be many and mostly empty.
     return _search(cost, start_flat, flat_goals, -1, 0.0)
 

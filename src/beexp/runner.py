@@ -236,7 +236,7 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
         "versions": json.dumps(_versions()),
         "git_commit": _git_commit() or "",
         "host": platform.node(),
-        "updated_at": dt.datetime.now(dt.timezone.utc).isoformat(),
+        "updated_at": dt.datetime.now(dt.UTC).isoformat(),
     }
     if tasks:
         store.write_run(run_id, run_row)
@@ -258,7 +258,7 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
                 store.write_chunk(run_id, chunk, _frames(pending.pop(chunk)))
             bar.update()
         bar.close()
-    run_row.update(status="complete", updated_at=dt.datetime.now(dt.timezone.utc).isoformat())
+    run_row.update(status="complete", updated_at=dt.datetime.now(dt.UTC).isoformat())
     store.write_run(run_id, run_row)
     episodes = store.load("episodes", run_id=run_id)
     return episodes[episodes["episode"] < job.episodes].sort_values("episode")

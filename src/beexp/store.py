@@ -6,9 +6,9 @@ whole sweep at once. Every row carries ``run_id`` and ``method``.
 
 | table | one row per | written |
 | --- | --- | --- |
-| ``runs`` | job: kind, method, status, resolved config, package versions, git commit | job start and end |
+| ``runs`` | job: kind, method, status, resolved config, versions, git commit | start, end |
 | ``episodes`` | episode: see :data:`EPISODE_COLUMNS` | per chunk |
-| ``decisions`` | decision: step, action, α, coverage, entropy, candidates, chosen, utility, best cell per analysis α | per chunk |
+| ``decisions`` | decision: see :data:`DECISION_COLUMNS` | per chunk |
 | ``steps`` | motion step: coverage, map entropy | per chunk |
 
 Crash safety: a file is written under a hidden temporary name (readers skip names starting
@@ -54,6 +54,23 @@ EPISODE_COLUMNS = {
     "t98": "same for 0.98",
     "outcome": "success, incomplete (terminated below 95 %) or truncated",
     "wall_s": "wall time of the episode, seconds",
+}
+
+DECISION_COLUMNS = {
+    "decision": "decision index within the episode (0-based)",
+    "step": "motion steps so far, after this decision's motion",
+    "action": "action index into the method's scorers",
+    "alpha": "Prelec alpha of the scorer used (1 for Shannon, NaN for non-entropy scorers)",
+    "scorer": "scorer used, e.g. behavioral:0.2",
+    "coverage": "coverage after the decision",
+    "map_entropy": "Shannon map entropy after the decision, nats",
+    "n_candidates": "reachable frontier candidates at the decision",
+    "chosen_row": "row of the chosen candidate (-1: none)",
+    "chosen_col": "column of the chosen candidate (-1: none)",
+    "utility": "utility of the chosen candidate (Eq. 4.6; -path for nearest, NaN for random)",
+    "reward": "reward of the decision",
+    "best_row_alpha_<a>": "row of the candidate BE(a) would have chosen, a in the analysis set",
+    "best_col_alpha_<a>": "its column",
 }
 
 
