@@ -23,9 +23,16 @@ def main() -> None:
     for _ in range(args.repeats):
         with tempfile.TemporaryDirectory() as root:
             command = [
-                sys.executable, "-m", "beexp.cli", "eval", "method=alpha_0.2",
-                f"episodes={args.episodes}", f"workers={args.workers}", "progress=false",
-                f"store.root={root}/runs", f"hydra.run.dir={root}/outputs",
+                sys.executable,
+                "-m",
+                "beexp.cli",
+                "eval",
+                "method=alpha_0.2",
+                f"episodes={args.episodes}",
+                f"workers={args.workers}",
+                "progress=false",
+                f"store.root={root}/runs",
+                f"hydra.run.dir={root}/outputs",
             ]
             start = time.perf_counter()
             subprocess.run(command, check=True, capture_output=True)

@@ -1,10 +1,11 @@
-"""The ``beexp`` command line: ``beexp eval`` (Hydra) and ``beexp demo``.
+"""The ``beexp`` command line: ``beexp eval`` and ``beexp train`` (Hydra), ``beexp demo``.
 
-``beexp eval [-m] [overrides]`` composes ``conf/eval.yaml`` with the env, method and ablation
-groups and runs each job into the result store. Before Hydra starts, every job the command
-line describes (each combination of swept values) is composed and validated, so a user
-mistake — an unknown method, ``episodes=-1``, α ≤ 0, a missing map — ends with one line and
-a non-zero exit before any episode runs or anything is written to the store.
+``beexp eval|train [-m] [overrides]`` composes ``conf/eval.yaml`` or ``conf/train.yaml`` with
+the env, method and ablation groups and runs each job into the result store. Before Hydra
+starts, every job the command line describes (each combination of swept values) is composed
+and validated, so a user mistake — an unknown method, ``episodes=-1``, α ≤ 0, a missing map —
+ends with one line and a non-zero exit before any episode runs or anything is written to the
+store.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 
-COMMANDS = ("eval", "demo")
+COMMANDS = ("eval", "train", "demo")
 DEMO_METHODS = ("alpha_0.2", "alpha_5.0", "shannon", "nearest_frontier", "random_alpha")
 _HYDRA_FLAGS_WITH_VALUE = ("-cd", "--config-dir", "-cp", "--config-path", "-cn", "--config-name")
 _HYDRA_FLAGS = (
@@ -99,51 +100,77 @@ def _check_group_choices(job: list[str], config_dirs: list[str]) -> None:
                 )
 
 
-def _validate_eval(overrides: list[str], config_dirs: list[str]) -> None:
+def _build_job(app: str, cfg, choices: dict):
+    """The validated job of a composed config (raises BeexpError)."""
+    if app == "eval":
+        from beexp.runner import EvalJob
+
+        return EvalJob.from_config(cfg, choices["method"], choices["env"])
+    from beexp.agents.trainer import TrainJob
+
+    return TrainJob.from_config(cfg, choices["method"], choices["env"], choices["ablation"])
+
+
+def _validate(app: str, overrides: list[str], config_dirs: list[str]) -> None:
     """Compose and validate every job of the command line; raise BeexpError on the first bad."""
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
+    from omegaconf import open_dict
     from omegaconf.errors import OmegaConfBaseException
 
     from beexp.config import register_configs
-    from beexp.runner import EvalJob
 
     register_configs()
-    search = [
-        f"hydra.searchpath=[{','.join('file://' + str(Path(d).resolve()) for d in config_dirs)}]"
-    ]
+    dirs = ",".join("file://" + str(Path(d).resolve()) for d in config_dirs)
+    search = [f"hydra.searchpath=[{dirs}]"] if config_dirs else []
     for job in _jobs(overrides):
         _check_group_choices(job, config_dirs)
         plain = [o for o in job if not o.lstrip("+~").startswith("hydra")]
-        choice = {k: v for k, _, v in (o.partition("=") for o in plain)}
         GlobalHydra.instance().clear()
         try:
             with initialize_config_module("beexp.conf", version_base="1.3"):
-                cfg = compose("eval", overrides=plain + (search if config_dirs else []))
+                cfg = compose(app, overrides=plain + search, return_hydra_config=True)
         except (HydraException, OmegaConfBaseException) as exc:
             raise BeexpError(" ".join(str(exc).split())) from None
         finally:
             GlobalHydra.instance().clear()
-        EvalJob.from_config(cfg, choice.get("method", "alpha_0.2"), choice.get("env", "default"))
+        choices = dict(cfg.hydra.runtime.choices)
+        with open_dict(cfg):
+            del cfg["hydra"]
+        _build_job(app, cfg, choices)
 
 
-def _eval_task(cfg) -> None:
-    from hydra.core.hydra_config import HydraConfig
+def _task(app: str):
+    def task(cfg) -> None:
+        from hydra.core.hydra_config import HydraConfig
 
-    from beexp.runner import EvalJob, run_eval, summary
+        choices = HydraConfig.get().runtime.choices
+        try:
+            job = _build_job(app, cfg, choices)
+            if app == "eval":
+                from beexp.runner import run_eval, summary
 
-    choices = HydraConfig.get().runtime.choices
-    try:
-        job = EvalJob.from_config(cfg, choices["method"], choices["env"])
-        episodes = run_eval(job)
-    except BeexpError as exc:
-        sys.exit(fail(str(exc)))
-    print(f"{job.run_id}: {len(episodes)} episodes in {job.store_root}/")
-    print(summary(episodes))
+                episodes = run_eval(job)
+                print(f"{job.run_id}: {len(episodes)} episodes in {job.store_root}/")
+                print(summary(episodes))
+            else:
+                from beexp.agents.trainer import run_train
+
+                training = run_train(job)
+                last = training.tail(job.dqn.best_window)
+                print(
+                    f"{job.run_id}: {len(training)} training episodes; last {len(last)}: "
+                    f"steps {last['steps'].mean():.1f}, return {last['return'].mean():.1f}; "
+                    f"checkpoints in {job.checkpoint_dir()}/"
+                )
+        except BeexpError as exc:
+            sys.exit(fail(str(exc)))
+
+    return task
 
 
-def _eval(args: list[str]) -> int:
+def _hydra_app(app: str, args: list[str]) -> int:
     import hydra
 
     from beexp.config import register_configs
@@ -151,15 +178,13 @@ def _eval(args: list[str]) -> int:
     overrides, config_dirs, informational = _split_hydra_args(args)
     if not informational:
         try:
-            _validate_eval(overrides, config_dirs)
+            _validate(app, overrides, config_dirs)
         except BeexpError as exc:
             return fail(str(exc))
     register_configs()
-    app = hydra.main(config_path="pkg://beexp.conf", config_name="eval", version_base="1.3")(
-        _eval_task
-    )
-    sys.argv = ["beexp eval", *args]
-    app()
+    main = hydra.main(config_path="pkg://beexp.conf", config_name=app, version_base="1.3")
+    sys.argv = [f"beexp {app}", *args]
+    main(_task(app))()
     return 0
 
 
@@ -215,8 +240,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"usage: beexp {{{','.join(COMMANDS)}}} ...\n\n{__doc__}")
         return 0 if argv else 2
     command, rest = argv[0], argv[1:]
-    if command == "eval":
-        return _eval(rest)
+    if command in ("eval", "train"):
+        return _hydra_app(command, rest)
     if command == "demo":
         return _demo(rest)
     return fail(f"unknown command {command!r}: available {', '.join(COMMANDS)}")

@@ -18,6 +18,7 @@ from pathlib import Path
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
+from beexp.agents.config import DQNConfig
 from beexp.env import ANALYSIS_ALPHAS, EnvConfig
 
 GROUPS = ("env", "method", "ablation")
@@ -100,10 +101,29 @@ class EvalSchema:
     progress: bool = True
 
 
+@dataclass
+class TrainSchema:
+    """``beexp train``: train the DQN of ``method=model`` under one ablation.
+
+    Attributes:
+        train: learner settings (:class:`beexp.agents.dqn.DQNConfig`).
+        seed: master seed of the env episodes, the network and the replay sampling.
+    """
+
+    env: EnvSchema = field(default_factory=EnvSchema)
+    method: MethodSchema = field(default_factory=MethodSchema)
+    ablation: AblationSchema = field(default_factory=AblationSchema)
+    store: StoreSchema = field(default_factory=StoreSchema)
+    train: DQNConfig = field(default_factory=DQNConfig)
+    seed: int = 0
+    progress: bool = True
+
+
 def register_configs() -> None:
     """Put the schemas into Hydra's ConfigStore (idempotent)."""
     cs = ConfigStore.instance()
     cs.store(name="eval_schema", node=EvalSchema)
+    cs.store(name="train_schema", node=TrainSchema)
 
 
 def builtin_config_dir() -> Path:

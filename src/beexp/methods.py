@@ -13,6 +13,7 @@ decision. The built-in methods are the YAML files of ``beexp/conf/method`` (``sc
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from importlib import resources
 
@@ -86,12 +87,26 @@ class UniformPolicy:
         return int(self.rng.integers(self.n_actions))
 
 
-def make_policy(method: Method, rng: np.random.Generator):
-    """The policy of ``method``; ``rng`` feeds its random draws (the episode's policy stream)."""
+def make_policy(method: Method, rng: np.random.Generator, checkpoint=None, observation_shape=None):
+    """The policy of ``method``; ``rng`` feeds its random draws (the episode's policy stream).
+
+    A ``model`` policy needs the ``checkpoint`` of a trained network and the env's
+    ``observation_shape`` it must fit.
+    """
     if method.policy == "constant":
         return ConstantPolicy()
     if method.policy == "uniform":
         return UniformPolicy(len(method.scorers), rng)
-    raise BeexpError(
-        f"method {method.name!r} uses a trained model: train one with `beexp train` first"
-    )
+    if checkpoint is None:
+        raise BeexpError(
+            f"method {method.name!r} uses a trained model: pass checkpoint=PATH or train one "
+            "with `beexp train method=model`"
+        )
+    return _greedy_policy(str(checkpoint), tuple(observation_shape), method.scorers)
+
+
+@functools.lru_cache(maxsize=4)
+def _greedy_policy(checkpoint: str, observation_shape: tuple, scorers: tuple):
+    from beexp.agents.policy import GreedyQPolicy  # torch: only for trained models
+
+    return GreedyQPolicy(checkpoint, observation_shape, scorers)

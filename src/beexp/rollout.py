@@ -64,10 +64,13 @@ def policy_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), 0x5EED])
 
 
-def run_episode(env: gym.Env, method: Method, seed: int) -> EpisodeResult:
-    """Reset ``env`` with ``seed`` and let ``method`` decide until the episode ends."""
+def run_episode(env: gym.Env, method: Method, seed: int, checkpoint=None) -> EpisodeResult:
+    """Reset ``env`` with ``seed`` and let ``method`` decide until the episode ends.
+
+    ``checkpoint`` is the trained network of a ``model`` method.
+    """
     start = time.perf_counter()
-    policy = make_policy(method, policy_rng(seed))
+    policy = make_policy(method, policy_rng(seed), checkpoint, env.observation_space.shape)
     observation, info = env.reset(seed=int(seed))
     entropy_start = info["map_entropy"]
     result = EpisodeResult(seed=int(seed), start=tuple(int(v) for v in info["robot"]))

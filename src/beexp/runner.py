@@ -68,8 +68,14 @@ class EvalJob:
         method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
         env_kwargs = OmegaConf.to_container(cfg.env, resolve=True)
         # Building the env validates every setting (and loads a map file) now.
-        make_env(method, **env_kwargs).close()
-        make_policy(method, policy_rng(0))
+        env = make_env(method, **env_kwargs)
+        checkpoint = cfg.checkpoint
+        if method.policy == "model":
+            from beexp.agents.trainer import newest_best_checkpoint
+
+            checkpoint = str(checkpoint or newest_best_checkpoint(cfg.store.root))
+        make_policy(method, policy_rng(0), checkpoint, env.observation_space.shape)
+        env.close()
         return cls(
             method=method,
             env_kwargs=env_kwargs,
@@ -78,7 +84,7 @@ class EvalJob:
             seed=int(cfg.seed),
             workers=int(cfg.workers),
             store_root=str(cfg.store.root),
-            checkpoint=cfg.checkpoint,
+            checkpoint=checkpoint,
             progress=bool(cfg.progress),
             config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
         )
@@ -94,13 +100,22 @@ class EvalJob:
             },
             "env": self.env_kwargs,
             "seed": self.seed,
-            "checkpoint": self.checkpoint,
+            "checkpoint": None if self.checkpoint is None else _file_digest(self.checkpoint),
         }
 
     @property
     def run_id(self) -> str:
         digest = hashlib.sha1(json.dumps(self.identity, sort_keys=True).encode()).hexdigest()
         return f"eval-{self.method.name}-{digest[:10]}"
+
+
+def _file_digest(path) -> str:
+    """sha1 of a file: a retrained checkpoint at the same path is another job."""
+    digest = hashlib.sha1()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def episode_tables(job_run_id: str, method: str, episode: int, seed: int, result: EpisodeResult):
@@ -162,19 +177,21 @@ def episode_tables(job_run_id: str, method: str, episode: int, seed: int, result
 _WORKER: dict = {}
 
 
-def _init_worker(method: Method, env_kwargs: dict, run_id: str) -> None:
+def _init_worker(method: Method, env_kwargs: dict, run_id: str, checkpoint) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    _WORKER.update(env=make_env(method, **env_kwargs), method=method, run_id=run_id)
+    _WORKER.update(
+        env=make_env(method, **env_kwargs), method=method, run_id=run_id, checkpoint=checkpoint
+    )
 
 
 def _run_one(task: tuple[int, int]):
     episode, seed = task
     env, method = _WORKER["env"], _WORKER["method"]
-    result = run_episode(env, method, seed)
+    result = run_episode(env, method, seed, _WORKER["checkpoint"])
     return episode, episode_tables(_WORKER["run_id"], method.name, episode, seed, result)
 
 
-def _versions() -> dict:
+def package_versions() -> dict:
     out = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
@@ -184,7 +201,7 @@ def _versions() -> dict:
     return out
 
 
-def _git_commit() -> str | None:
+def git_commit() -> str | None:
     """The checkout's commit (``-dirty`` with uncommitted changes); None outside a checkout."""
 
     def git(*args):
@@ -229,12 +246,13 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
         "kind": "eval",
         "method": job.method.name,
         "env": job.env_choice,
+        "ablation": "",
         "status": "running",
         "episodes": job.episodes,
         "seed": job.seed,
         "config": job.config_yaml,
-        "versions": json.dumps(_versions()),
-        "git_commit": _git_commit() or "",
+        "versions": json.dumps(package_versions()),
+        "git_commit": git_commit() or "",
         "host": platform.node(),
         "updated_at": dt.datetime.now(dt.UTC).isoformat(),
     }
@@ -265,12 +283,13 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
 
 
 def _results(job: EvalJob, run_id: str, tasks):
+    arguments = (job.method, job.env_kwargs, run_id, job.checkpoint)
     if job.workers == 1:
-        _init_worker(job.method, job.env_kwargs, run_id)
+        _init_worker(*arguments)
         yield from map(_run_one, tasks)
         return
     context = multiprocessing.get_context("spawn")
-    with context.Pool(job.workers, _init_worker, (job.method, job.env_kwargs, run_id)) as pool:
+    with context.Pool(job.workers, _init_worker, arguments) as pool:
         yield from pool.imap(_run_one, tasks)
 
 

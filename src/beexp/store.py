@@ -10,6 +10,7 @@ whole sweep at once. Every row carries ``run_id`` and ``method``.
 | ``episodes`` | episode: see :data:`EPISODE_COLUMNS` | per chunk |
 | ``decisions`` | decision: see :data:`DECISION_COLUMNS` | per chunk |
 | ``steps`` | motion step: coverage, map entropy | per chunk |
+| ``training`` | training episode: see ``beexp.agents.trainer.TRAINING_COLUMNS`` | per checkpoint |
 
 Crash safety: a file is written under a hidden temporary name (readers skip names starting
 with ``.``) and renamed into place, so no reader ever sees half a file. Episodes are written in
@@ -30,7 +31,7 @@ import pyarrow.parquet as pq
 
 from beexp.errors import BeexpError
 
-TABLES = ("runs", "episodes", "decisions", "steps")
+TABLES = ("runs", "episodes", "decisions", "steps", "training")
 CHUNK_EPISODES = 25
 
 # Column meanings of the episodes table (defined once; analysis reads these names).

@@ -1,0 +1,67 @@
+"""DQN checkpoints: one torch file per checkpoint, loaded with ``weights_only=True``.
+
+A checkpoint is a dict of tensors and plain values (no pickled objects):
+``format``, ``architecture`` (in_channels, shape, n_actions, hidden, dueling), ``scorers``
+(the α set the actions stand for), ``network`` (state dict), ``run_id``, ``config`` (YAML);
+the *latest* checkpoint of a training run adds ``target``, ``optimizer``, counters, RNG states,
+the steps history and the replay position (the replay's arrays live beside it in
+``replay.npz``).
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from pathlib import Path
+
+import torch
+
+from beexp.errors import BeexpError
+
+FORMAT = "beexp-dqn/1"
+
+
+def save_checkpoint(path: Path, payload: dict) -> None:
+    """Write ``payload`` to ``path`` atomically (temporary name, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.parent / f".tmp-{uuid.uuid4().hex}-{path.name}"
+    try:
+        torch.save({"format": FORMAT, **payload}, temporary)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def load_checkpoint(path) -> dict:
+    """Load a checkpoint safely (``weights_only=True``); a bad file raises a one-line error."""
+    path = Path(path)
+    if not path.is_file():
+        raise BeexpError(f"checkpoint {str(path)!r} does not exist")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # truncated zip, foreign pickle, unsafe globals, ...
+        raise BeexpError(
+            f"checkpoint {str(path)!r} cannot be read safely ({type(exc).__name__}): it is "
+            "truncated, corrupt, or not a beexp checkpoint"
+        ) from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise BeexpError(f"checkpoint {str(path)!r} is not a beexp DQN checkpoint ({FORMAT})")
+    return payload
+
+
+def check_compatible(payload: dict, architecture: dict, scorers, path) -> None:
+    """Refuse a checkpoint whose network or α set differ from what the run needs."""
+    saved = payload.get("architecture", {})
+    if saved != architecture:
+        differences = ", ".join(
+            f"{k}={saved.get(k)!r} (need {v!r})"
+            for k, v in architecture.items()
+            if saved.get(k) != v
+        )
+        raise BeexpError(f"checkpoint {str(path)!r} has another architecture: {differences}")
+    if list(payload.get("scorers", [])) != list(scorers):
+        raise BeexpError(
+            f"checkpoint {str(path)!r} was trained for actions {payload.get('scorers')}, "
+            f"this run needs {list(scorers)}"
+        )

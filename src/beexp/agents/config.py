@@ -1,0 +1,92 @@
+"""Learner settings of the DQN (thesis §4.4), free of torch so configs load without it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from beexp.errors import BeexpError
+
+LOSSES = ("huber", "mse")
+DEVICES = ("auto", "cpu", "cuda")
+
+
+@dataclass
+class DQNConfig:
+    """Learner settings (``train.*`` in the configs; the ablation sets dueling/prioritized).
+
+    Attributes:
+        episodes: training episodes (thesis: 3000).
+        gamma: discount per decision.
+        lr: Adam learning rate; fused_adam: use the fused Adam kernel (3× faster on CPU).
+        batch_size: transitions per update.
+        buffer_capacity: replay slots (≈ 10 kB each on 100 × 100 grids).
+        learning_starts: decisions collected before the first update.
+        train_every: decisions between updates.
+        target_update: updates between target-network copies.
+        eps_start, eps_end, eps_fraction: ε-greedy, linear from start to end over this
+            fraction of the training episodes, then constant.
+        per_alpha, per_beta0, per_eps: PER priority exponent, initial importance exponent β
+            (annealed linearly to 1 over training) and the ε added to |δ|.
+        loss: ``huber`` (smooth L1, δ = 1; default) or ``mse``.
+        grad_clip: max gradient norm.
+        hidden: width of the fully connected layer.
+        reward_scale: rewards are multiplied by this before learning (returns are logged
+            unscaled); keeps Q values near 1 so the Huber loss is not always linear.
+        device: ``auto`` (CUDA when present, else CPU), ``cpu`` or ``cuda``.
+        bf16: bfloat16 autocast for the forward/backward passes (CPU or CUDA).
+        threads: torch CPU threads (0: leave torch's default).
+        checkpoint_every: episodes between checkpoints (and training-table writes).
+        best_window: moving-average window (episodes) of steps for the best checkpoint.
+    """
+
+    episodes: int = 3000
+    gamma: float = 0.99
+    lr: float = 1e-4
+    fused_adam: bool = True
+    batch_size: int = 32
+    buffer_capacity: int = 100_000
+    learning_starts: int = 1000
+    train_every: int = 1
+    target_update: int = 1000
+    eps_start: float = 1.0
+    eps_end: float = 0.05
+    eps_fraction: float = 0.5
+    per_alpha: float = 0.6
+    per_beta0: float = 0.4
+    per_eps: float = 1e-3
+    loss: str = "huber"
+    grad_clip: float = 1.0
+    hidden: int = 512
+    reward_scale: float = 0.01
+    device: str = "auto"
+    bf16: bool = False
+    threads: int = 0
+    checkpoint_every: int = 25
+    best_window: int = 50
+
+    def __post_init__(self):
+        if self.loss not in LOSSES:
+            raise BeexpError(f"train.loss={self.loss!r}: allowed {', '.join(LOSSES)}")
+        if self.device not in DEVICES:
+            raise BeexpError(f"train.device={self.device!r}: allowed {', '.join(DEVICES)}")
+        for name in (
+            "episodes",
+            "batch_size",
+            "buffer_capacity",
+            "train_every",
+            "target_update",
+            "checkpoint_every",
+            "best_window",
+            "hidden",
+        ):
+            if getattr(self, name) < 1:
+                raise BeexpError(f"train.{name}={getattr(self, name)}: must be >= 1")
+        if not 0 <= self.gamma < 1:
+            raise BeexpError(f"train.gamma={self.gamma}: must lie in [0, 1)")
+        if not self.lr > 0:
+            raise BeexpError(f"train.lr={self.lr}: must be > 0")
+        if not 0 <= self.eps_end <= self.eps_start <= 1 or not 0 < self.eps_fraction <= 1:
+            raise BeexpError(
+                f"train.eps_start={self.eps_start}, eps_end={self.eps_end}, eps_fraction="
+                f"{self.eps_fraction}: need 0 <= end <= start <= 1 and 0 < fraction <= 1"
+            )

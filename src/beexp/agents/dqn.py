@@ -1,0 +1,80 @@
+"""Double DQN with a dueling head and prioritized replay (thesis §4.4): settings and TD update."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from beexp.agents.config import DQNConfig
+from beexp.errors import BeexpError
+
+
+def linear_schedule(start: float, end: float, fraction: float, progress: float) -> float:
+    """Linear from ``start`` to ``end`` over the first ``fraction`` of training, then ``end``."""
+    return end + (start - end) * max(0.0, 1.0 - progress / fraction)
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise BeexpError("train.device=cuda but no CUDA device is available: use auto or cpu")
+    return torch.device(name)
+
+
+def double_dqn_target(next_q_online, next_q_target, reward, terminal, gamma: float):
+    """y = r + γ (1 − done) Q_θ⁻(s', argmax_a' Q_θ(s', a')) (Double DQN, thesis §4.4)."""
+    best = next_q_online.argmax(dim=1, keepdim=True)
+    return reward + gamma * (1.0 - terminal) * next_q_target.gather(1, best).squeeze(1)
+
+
+def td_update(
+    online: nn.Module,
+    target: nn.Module,
+    optimizer,
+    batch: dict,
+    config: DQNConfig,
+    device: torch.device,
+) -> dict:
+    """One Double-DQN gradient step on a replay batch; returns loss, mean Q and |δ| per sample.
+
+    The loss is the importance-weighted Huber (or squared) TD error, Eq. 4.9 with the Double
+    DQN target; gradients are clipped to norm ``grad_clip``.
+    """
+
+    def tensor(name, dtype=torch.float32):
+        return torch.as_tensor(batch[name], dtype=dtype, device=device)
+
+    obs, next_obs = tensor("obs"), tensor("next_obs")
+    action = tensor("action", torch.int64)
+    reward, terminal, weight = tensor("reward"), tensor("terminal"), tensor("weight")
+    autocast = torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16)
+    with torch.no_grad(), autocast:
+        y = double_dqn_target(
+            online(next_obs).float(), target(next_obs).float(), reward, terminal, config.gamma
+        )
+    with autocast:
+        q = online(obs).float().gather(1, action[:, None]).squeeze(1)
+    td = y - q
+    if config.loss == "huber":
+        per_sample = nn.functional.smooth_l1_loss(q, y, reduction="none")
+    else:
+        per_sample = td.pow(2)
+    loss = (weight * per_sample).mean()
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    nn.utils.clip_grad_norm_(online.parameters(), config.grad_clip)
+    optimizer.step()
+    return {
+        "loss": float(loss.detach()),
+        "q_mean": float(q.detach().mean()),
+        "td_abs": td.detach().abs().cpu().numpy(),
+    }
+
+
+def make_optimizer(network: nn.Module, config: DQNConfig, device: torch.device):
+    fused = config.fused_adam and device.type in ("cpu", "cuda")
+    try:
+        return torch.optim.Adam(network.parameters(), lr=config.lr, fused=fused)
+    except (RuntimeError, TypeError):  # a torch build without fused Adam for this device
+        return torch.optim.Adam(network.parameters(), lr=config.lr)

@@ -1,0 +1,57 @@
+"""The greedy policy of a trained Q-network (``policy: model``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from beexp.agents.checkpoint import check_compatible, load_checkpoint
+from beexp.agents.network import QNetwork
+from beexp.agents.replay import quantized_observation
+
+
+def architecture(observation_shape, n_actions: int, hidden: int, dueling: bool) -> dict:
+    """The architecture record a checkpoint must match."""
+    return {
+        "in_channels": int(observation_shape[0]),
+        "shape": [int(observation_shape[1]), int(observation_shape[2])],
+        "n_actions": int(n_actions),
+        "hidden": int(hidden),
+        "dueling": bool(dueling),
+    }
+
+
+def build_network(arch: dict) -> QNetwork:
+    return QNetwork(
+        arch["in_channels"],
+        tuple(arch["shape"]),
+        arch["n_actions"],
+        arch["hidden"],
+        arch["dueling"],
+    )
+
+
+@torch.no_grad()
+def greedy_action(network: QNetwork, observation: np.ndarray, device) -> int:
+    """argmax_a Q(s, a) of one observation, as the replay would store it."""
+    x = torch.as_tensor(quantized_observation(observation), device=device)[None]
+    return int(network(x).argmax(dim=1).item())
+
+
+class GreedyQPolicy:
+    """Acts greedily with the network of a checkpoint (thesis: the ``model`` method)."""
+
+    def __init__(self, checkpoint_path, observation_shape, scorers):
+        payload = load_checkpoint(checkpoint_path)
+        arch = payload.get("architecture", {})
+        needed = architecture(
+            observation_shape, len(scorers), arch.get("hidden", 0), arch.get("dueling", True)
+        )
+        check_compatible(payload, needed, scorers, checkpoint_path)
+        self.network = build_network(arch)
+        self.network.load_state_dict(payload["network"])
+        self.network.eval()
+        self.device = torch.device("cpu")
+
+    def __call__(self, observation, info) -> int:
+        return greedy_action(self.network, observation, self.device)

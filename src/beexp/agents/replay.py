@@ -1,0 +1,257 @@
+"""Experience replay with compact frames: uniform and prioritized (thesis §4.4, PER [32]).
+
+**Storage.** A state is the stack of the last k decision frames (§4.4). Every frame is stored
+once, in a ring of ``capacity`` slots: the occupancy probability quantised to uint8
+(p·255 rounded) and the robot cell; the robot mask is redrawn from the cell. Slot i holds the
+newest frame of state s_i with the action, reward and termination that followed it; s_{i+1}'s
+newest frame is slot i + 1, and an episode's final frame gets a slot of its own that starts no
+transition. Stacks are rebuilt on sampling, clipped at the episode's first frame (the env
+repeats its first frame after ``reset``). About 10 kB per transition for 100 × 100 grids.
+
+**Sampling.** One sum tree over the slots serves both kinds: a slot's priority is 0 while it
+cannot be sampled (no next frame yet, an episode's last frame, history overwritten). Uniform
+replay gives every valid slot priority 1. Prioritized replay gives a new transition the
+current maximum priority, samples proportionally to (|δ| + ε)^a, and weights each sample by
+the importance weight (N·P(i))^-β normalised by the batch's largest weight.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from beexp.errors import BeexpError
+
+
+@numba.njit(cache=True, nogil=True)
+def _tree_set(tree, leaves, index, value):
+    i = index + leaves
+    delta = value - tree[i]
+    while i >= 1:
+        tree[i] += delta
+        i >>= 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _tree_find(tree, leaves, mass):
+    """The leaf whose prefix interval of the priorities contains ``mass``."""
+    i = 1
+    while i < leaves:
+        left = 2 * i
+        if mass < tree[left] or tree[left + 1] <= 0.0:
+            i = left
+        else:
+            mass -= tree[left]
+            i = left + 1
+    return i - leaves
+
+
+class SumTree:
+    """Binary sum tree over ``capacity`` non-negative priorities: set, total, prefix search."""
+
+    def __init__(self, capacity: int):
+        self.capacity = capacity
+        self.leaves = 1 << max(0, (capacity - 1).bit_length())
+        self.tree = np.zeros(2 * self.leaves)
+
+    def set(self, index: int, priority: float) -> None:
+        _tree_set(self.tree, self.leaves, int(index), float(priority))
+
+    def get(self, index) -> np.ndarray:
+        return self.tree[np.asarray(index) + self.leaves]
+
+    @property
+    def total(self) -> float:
+        return float(self.tree[1])
+
+    def find(self, mass: float) -> int:
+        """Index i with Σ_{j<i} p_j ≤ mass < Σ_{j≤i} p_j (for 0 ≤ mass < total)."""
+        return int(_tree_find(self.tree, self.leaves, float(mass)))
+
+
+class ReplayBuffer:
+    """Ring replay of compact frames, sampled uniformly or by priority (see module docstring).
+
+    Args:
+        capacity: number of slots (≈ transitions).
+        shape: (rows, cols) of a frame.
+        frame_stack: k, frames per state.
+        footprint: (m, 2) int64 cell offsets of the robot mask around the robot cell.
+        prioritized: proportional prioritized replay (else uniform).
+        alpha: priority exponent a; eps: ε added to |δ|.
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        shape,
+        frame_stack: int,
+        footprint,
+        prioritized: bool,
+        alpha: float = 0.6,
+        eps: float = 1e-3,
+    ):
+        if capacity < frame_stack + 2:
+            raise BeexpError(f"replay capacity={capacity}: must be >= {frame_stack + 2}")
+        self.capacity = int(capacity)
+        self.shape = tuple(shape)
+        self.frame_stack = int(frame_stack)
+        self.footprint = np.asarray(footprint, np.int64)
+        self.prioritized = bool(prioritized)
+        self.alpha = float(alpha)
+        self.eps = float(eps)
+        self.frames = np.zeros((capacity, *shape), np.uint8)
+        self.robot = np.zeros((capacity, 2), np.int16)
+        self.action = np.zeros(capacity, np.int64)
+        self.reward = np.zeros(capacity, np.float32)
+        self.terminal = np.zeros(capacity, np.bool_)
+        self.offset = np.zeros(capacity, np.int64)  # slots since the episode's first frame
+        self.tree = SumTree(capacity)
+        self.max_priority = 1.0
+        self.position = 0  # next slot to write
+        self.size = 0  # slots written, up to capacity
+        self._open = False  # an episode's last frame is waiting for its action
+
+    # ------------------------------------------------------------------------ writing
+    def _write_frame(self, probability: np.ndarray, robot, offset: int) -> int:
+        slot = self.position
+        for k in range(3):  # overwriting slot j breaks j itself and the stacks of j+1, j+2
+            self.tree.set((slot + k) % self.capacity, 0.0)
+        self.frames[slot] = quantize(probability)
+        self.robot[slot] = robot
+        self.offset[slot] = offset
+        self.action[slot], self.reward[slot], self.terminal[slot] = 0, 0.0, False
+        self.position = (slot + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+        return slot
+
+    def start_episode(self, probability: np.ndarray, robot) -> None:
+        """The first frame of an episode (after ``env.reset``)."""
+        self._last = self._write_frame(probability, robot, 0)
+        self._open = True
+
+    def add(self, action: int, reward: float, terminated: bool, probability, robot) -> None:
+        """The decision taken from the last frame, its reward, and the frame it led to."""
+        if not self._open:
+            raise BeexpError("ReplayBuffer.add before start_episode")
+        last = self._last
+        self.action[last], self.reward[last], self.terminal[last] = action, reward, terminated
+        self._last = self._write_frame(probability, robot, self.offset[last] + 1)
+        self.tree.set(last, self.max_priority if self.prioritized else 1.0)
+
+    def end_episode(self) -> None:
+        """The last frame written starts no transition."""
+        self._open = False
+
+    # ----------------------------------------------------------------------- sampling
+    def __len__(self) -> int:
+        """Number of transitions that can be sampled."""
+        return int(np.count_nonzero(self.tree.get(np.arange(self.capacity)) > 0))
+
+    def stack(self, slot: int) -> np.ndarray:
+        """The float32 (2k, rows, cols) state whose newest frame is ``slot``."""
+        k = self.frame_stack
+        out = np.zeros((2 * k, *self.shape), np.float32)
+        first = slot - self.offset[slot]
+        rows, cols = self.shape
+        for j in range(k):
+            source = max(slot - (k - 1 - j), first) % self.capacity
+            out[2 * j] = self.frames[source] / np.float32(255.0)
+            cells = self.footprint + self.robot[source].astype(np.int64)
+            inside = (
+                (cells[:, 0] >= 0)
+                & (cells[:, 0] < rows)
+                & (cells[:, 1] >= 0)
+                & (cells[:, 1] < cols)
+            )
+            out[2 * j + 1][cells[inside, 0], cells[inside, 1]] = 1.0
+        return out
+
+    def sample(self, batch_size: int, beta: float, rng: np.random.Generator):
+        """A batch of transitions.
+
+        Returns:
+            dict with ``obs`` (B, 2k, rows, cols) float32, ``action`` (B,) int64, ``reward``
+            (B,) float32, ``next_obs``, ``terminal`` (B,) float32, ``weight`` (B,) float32
+            importance weights (1 for uniform replay) and ``index`` (B,) slots.
+        """
+        total = self.tree.total
+        if total <= 0:
+            raise BeexpError("the replay buffer holds no complete transition yet")
+        # Stratified: one uniform draw in each of batch_size equal segments of the total mass.
+        bounds = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
+        index = np.array([self.tree.find(min(m, np.nextafter(total, 0))) for m in bounds])
+        priority = self.tree.get(index)
+        if self.prioritized:
+            probability = priority / total
+            weight = (len(self) * probability) ** (-beta)
+            weight = (weight / weight.max()).astype(np.float32)
+        else:
+            weight = np.ones(batch_size, np.float32)
+        following = (index + 1) % self.capacity
+        return {
+            "obs": np.stack([self.stack(i) for i in index]),
+            "action": self.action[index],
+            "reward": self.reward[index],
+            "next_obs": np.stack([self.stack(i) for i in following]),
+            "terminal": self.terminal[index].astype(np.float32),
+            "weight": weight,
+            "index": index,
+        }
+
+    def update_priorities(self, index: np.ndarray, td_error: np.ndarray) -> None:
+        """Set the priorities (|δ| + ε)^a of sampled transitions (prioritized replay only)."""
+        if not self.prioritized:
+            return
+        priority = (np.abs(td_error) + self.eps) ** self.alpha
+        for i, p in zip(index, priority, strict=True):
+            if self.tree.get(i) > 0:  # not overwritten since it was sampled
+                self.tree.set(i, p)
+        self.max_priority = max(self.max_priority, float(priority.max()))
+
+    # ------------------------------------------------------------------ persistence
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Everything needed to restore the buffer, as plain arrays (for ``np.savez``)."""
+        return {
+            "frames": self.frames[: self.size],
+            "robot": self.robot[: self.size],
+            "action": self.action[: self.size],
+            "reward": self.reward[: self.size],
+            "terminal": self.terminal[: self.size],
+            "offset": self.offset[: self.size],
+            "priority": self.tree.get(np.arange(self.size)),
+            "scalars": np.array(
+                [self.position, self.size, int(self._open), self._last_or_0()], np.int64
+            ),
+            "max_priority": np.array([self.max_priority]),
+        }
+
+    def _last_or_0(self) -> int:
+        return int(getattr(self, "_last", 0))
+
+    def load_state_arrays(self, arrays) -> None:
+        size = int(arrays["scalars"][1])
+        if arrays["frames"].shape[1:] != self.frames.shape[1:] or size > self.capacity:
+            raise BeexpError(
+                f"replay state of frames {arrays['frames'].shape[1:]} and {size} slots does not "
+                f"fit a buffer of {self.frames.shape[1:]} and {self.capacity} slots"
+            )
+        for name in ("frames", "robot", "action", "reward", "terminal", "offset"):
+            getattr(self, name)[:size] = arrays[name]
+        for i, p in enumerate(arrays["priority"]):
+            self.tree.set(i, p)
+        self.position, self.size = int(arrays["scalars"][0]), size
+        self._open, self._last = bool(arrays["scalars"][2]), int(arrays["scalars"][3])
+        self.max_priority = float(arrays["max_priority"][0])
+
+
+def quantize(probability: np.ndarray) -> np.ndarray:
+    """Occupancy probabilities in [0, 1] as uint8 levels round(p · 255)."""
+    return np.rint(np.asarray(probability) * 255.0).astype(np.uint8)
+
+
+def quantized_observation(observation: np.ndarray) -> np.ndarray:
+    """The env observation as the replay rebuilds it: probability channels on the uint8 grid."""
+    out = np.array(observation, np.float32, copy=True)
+    out[0::2] = quantize(out[0::2]) / np.float32(255.0)
+    return out

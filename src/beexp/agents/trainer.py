@@ -1,0 +1,333 @@
+"""``beexp train``: the DQN training loop, its training table and checkpoints (thesis §4.4).
+
+One decision of the env is one transition. Per episode the ``training`` table gets one row
+(see :data:`TRAINING_COLUMNS`). Every ``checkpoint_every`` episodes the loop writes, in this
+order, the episodes' training rows, the replay arrays (``replay.npz``), the best checkpoint if
+the moving average of steps improved, and ``latest.pt`` last; an interrupted run resumes
+from ``latest.pt`` with the same command and redoes only the episodes after it.
+"""
+
+from __future__ import annotations
+
+import copy
+import datetime as dt
+import hashlib
+import json
+import os
+import sys
+import time
+import uuid
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from beexp.agents.checkpoint import check_compatible, load_checkpoint, save_checkpoint
+from beexp.agents.config import DQNConfig
+from beexp.agents.dqn import (
+    linear_schedule,
+    make_optimizer,
+    resolve_device,
+    td_update,
+)
+from beexp.agents.policy import architecture, build_network, greedy_action
+from beexp.agents.replay import ReplayBuffer
+from beexp.errors import BeexpError
+from beexp.methods import Method
+from beexp.rollout import make_env
+from beexp.runner import episode_seed, git_commit, package_versions
+from beexp.store import Store, write_atomic
+
+TRAINING_COLUMNS = {
+    "run_id": "training run",
+    "method": "method name (model)",
+    "ablation": "ablation name (thesis §5.3.2)",
+    "episode": "training episode (0-based)",
+    "return": "episode return (unscaled reward)",
+    "steps": "motion steps",
+    "decision_steps": "decisions",
+    "final_coverage": "coverage at the end",
+    "epsilon": "ε of the episode",
+    "loss": "mean TD loss of the episode's updates (NaN: none)",
+    "q_mean": "mean Q(s, a) of the episode's updates (NaN: none)",
+    "updates": "gradient updates so far",
+    "wall_s": "wall time of the episode, seconds",
+}
+ABLATION_KEYS = ("dueling", "prioritized", "reward_mode")
+
+
+@dataclass(frozen=True)
+class TrainJob:
+    """A validated training job."""
+
+    method: Method
+    env_choice: str
+    ablation_name: str
+    ablation: dict
+    env_kwargs: dict
+    dqn: DQNConfig
+    seed: int
+    store_root: str
+    progress: bool
+    config_yaml: str
+
+    @classmethod
+    def from_config(
+        cls, cfg: DictConfig, method_name: str, env_choice: str, ablation_name: str
+    ) -> TrainJob:
+        method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
+        if method.policy != "model":
+            raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
+        ablation = OmegaConf.to_container(cfg.ablation, resolve=True)
+        env_kwargs = OmegaConf.to_container(cfg.env, resolve=True)
+        env_kwargs["reward_mode"] = ablation["reward_mode"]  # the ablation sets the reward
+        dqn = DQNConfig(**OmegaConf.to_container(cfg.train, resolve=True))
+        make_env(method, **env_kwargs).close()  # validates every env setting now
+        resolve_device(dqn.device)
+        return cls(
+            method,
+            env_choice,
+            ablation_name,
+            ablation,
+            env_kwargs,
+            dqn,
+            int(cfg.seed),
+            str(cfg.store.root),
+            bool(cfg.progress),
+            OmegaConf.to_yaml(cfg, resolve=True),
+        )
+
+    @property
+    def run_id(self) -> str:
+        learner = {k: v for k, v in asdict(self.dqn).items() if k not in ("device", "threads")}
+        identity = {
+            "kind": "train",
+            "scorers": list(self.method.scorers),
+            "ablation": self.ablation,
+            "env": self.env_kwargs,
+            "dqn": learner,
+            "seed": self.seed,
+        }
+        digest = hashlib.sha1(json.dumps(identity, sort_keys=True).encode()).hexdigest()
+        return f"train-{self.ablation_name}-{digest[:10]}"
+
+    def checkpoint_dir(self) -> Path:
+        return Path(self.store_root) / "checkpoints" / self.run_id
+
+
+def newest_best_checkpoint(store_root) -> Path:
+    """The best checkpoint of the newest training run in the store; one clear error if none."""
+    store = Store(store_root)
+    try:
+        runs = store.load("runs")
+    except BeexpError:
+        runs = pd.DataFrame(columns=["kind"])
+    runs = runs[runs["kind"] == "train"].sort_values("updated_at", ascending=False)
+    for run_id in runs["run_id"]:
+        path = Path(store_root) / "checkpoints" / run_id / "best.pt"
+        if path.is_file():
+            return path
+    raise BeexpError(
+        f"no trained model in the store at {store_root}: run `beexp train method=model` "
+        "first, or pass checkpoint=PATH"
+    )
+
+
+class Trainer:
+    """Owns the env, networks, replay and RNG of one training run."""
+
+    def __init__(self, job: TrainJob):
+        self.job = job
+        c = job.dqn
+        if c.threads > 0:
+            torch.set_num_threads(c.threads)
+        self.device = resolve_device(c.device)
+        self.env = make_env(job.method, **job.env_kwargs)
+        unwrapped = self.env.unwrapped
+        self.n_actions = self.env.action_space.n
+        self.arch = architecture(
+            self.env.observation_space.shape, self.n_actions, c.hidden, job.ablation["dueling"]
+        )
+        torch.manual_seed(job.seed)
+        self.rng = np.random.default_rng([job.seed, 0xD09])
+        self.online = build_network(self.arch).to(self.device)
+        self.target = copy.deepcopy(self.online)
+        self.optimizer = make_optimizer(self.online, c, self.device)
+        self.replay = ReplayBuffer(
+            c.buffer_capacity,
+            unwrapped.shape,
+            unwrapped.config.frame_stack,
+            unwrapped._robot_footprint,
+            job.ablation["prioritized"],
+            c.per_alpha,
+            c.per_eps,
+        )
+        self.episode = self.decisions = self.updates = 0
+        self.steps_history: list[int] = []
+        self.best_score = float("inf")
+
+    # ---------------------------------------------------------------------- persistence
+    def _payload(self, latest: bool) -> dict:
+        payload = {
+            "architecture": self.arch,
+            "scorers": list(self.job.method.scorers),
+            "network": self.online.state_dict(),
+            "run_id": self.job.run_id,
+            "config": self.job.config_yaml,
+            "episode": self.episode,
+        }
+        if latest:
+            payload.update(
+                target=self.target.state_dict(),
+                optimizer=self.optimizer.state_dict(),
+                decisions=self.decisions,
+                updates=self.updates,
+                rng=json.dumps(self.rng.bit_generator.state),
+                torch_rng=torch.get_rng_state(),
+                steps_history=list(self.steps_history),
+                best_score=self.best_score,
+                replay_position=self.replay.position,
+                replay_size=self.replay.size,
+            )
+        return payload
+
+    def save(self, rows: list[dict]) -> None:
+        job, c = self.job, self.job.dqn
+        folder = job.checkpoint_dir()
+        chunk = (self.episode - 1) // c.checkpoint_every
+        write_atomic(
+            Path(job.store_root) / "training" / f"part-{job.run_id}-c{chunk:05d}.parquet",
+            pd.DataFrame(rows),
+        )
+        folder.mkdir(parents=True, exist_ok=True)
+        temporary = folder / f".tmp-{uuid.uuid4().hex}-replay.npz"
+        with open(temporary, "wb") as handle:
+            np.savez(handle, **self.replay.state_arrays())
+        os.replace(temporary, folder / "replay.npz")
+        window = self.steps_history[-c.best_window :]
+        score = float(np.mean(window)) if window else float("inf")
+        if score < self.best_score:
+            self.best_score = score
+            save_checkpoint(folder / "best.pt", self._payload(latest=False))
+        save_checkpoint(folder / "latest.pt", self._payload(latest=True))
+
+    def resume(self) -> bool:
+        """Restore from ``latest.pt`` if the run has one; returns whether it did."""
+        folder = self.job.checkpoint_dir()
+        path = folder / "latest.pt"
+        if not path.is_file():
+            return False
+        payload = load_checkpoint(path)
+        check_compatible(payload, self.arch, self.job.method.scorers, path)
+        self.online.load_state_dict(payload["network"])
+        self.target.load_state_dict(payload["target"])
+        self.optimizer.load_state_dict(payload["optimizer"])
+        self.episode, self.decisions = int(payload["episode"]), int(payload["decisions"])
+        self.updates = int(payload["updates"])
+        self.rng.bit_generator.state = json.loads(payload["rng"])
+        torch.set_rng_state(payload["torch_rng"])
+        self.steps_history = [int(s) for s in payload["steps_history"]]
+        self.best_score = float(payload["best_score"])
+        with np.load(folder / "replay.npz", allow_pickle=False) as arrays:
+            self.replay.load_state_arrays(arrays)
+        return True
+
+    # --------------------------------------------------------------------------- loop
+    def run_episode(self) -> dict:
+        job, c = self.job, self.job.dqn
+        start = time.perf_counter()
+        progress = self.episode / c.episodes
+        epsilon = linear_schedule(c.eps_start, c.eps_end, c.eps_fraction, progress)
+        beta = c.per_beta0 + (1.0 - c.per_beta0) * progress
+        obs, info = self.env.reset(seed=episode_seed(job.seed, self.episode))
+        self.replay.start_episode(obs[-2], info["robot"])
+        losses, qs, total, done = [], [], 0.0, False
+        while not done:
+            if self.rng.random() < epsilon:
+                action = int(self.rng.integers(self.n_actions))
+            else:
+                action = greedy_action(self.online, obs, self.device)
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            done = terminated or truncated
+            self.replay.add(action, reward * c.reward_scale, terminated, obs[-2], info["robot"])
+            total += reward
+            self.decisions += 1
+            if self.decisions >= c.learning_starts and self.decisions % c.train_every == 0:
+                batch = self.replay.sample(c.batch_size, beta, self.rng)
+                out = td_update(self.online, self.target, self.optimizer, batch, c, self.device)
+                self.replay.update_priorities(batch["index"], out["td_abs"])
+                losses.append(out["loss"])
+                qs.append(out["q_mean"])
+                self.updates += 1
+                if self.updates % c.target_update == 0:
+                    self.target.load_state_dict(self.online.state_dict())
+        self.replay.end_episode()
+        self.steps_history.append(int(info["steps"]))
+        row = {
+            "run_id": job.run_id,
+            "method": job.method.name,
+            "ablation": job.ablation_name,
+            "episode": self.episode,
+            "return": total,
+            "steps": int(info["steps"]),
+            "decision_steps": int(info["decision_steps"]),
+            "final_coverage": float(info["coverage"]),
+            "epsilon": epsilon,
+            "loss": float(np.mean(losses)) if losses else float("nan"),
+            "q_mean": float(np.mean(qs)) if qs else float("nan"),
+            "updates": self.updates,
+            "wall_s": time.perf_counter() - start,
+        }
+        self.episode += 1
+        return row
+
+
+def run_train(job: TrainJob) -> pd.DataFrame:
+    """Train (or resume) the job to ``train.episodes``; returns its training table."""
+    from tqdm import tqdm
+
+    trainer = Trainer(job)
+    trainer.resume()
+    store = Store(job.store_root)
+    run_row = {
+        "run_id": job.run_id,
+        "kind": "train",
+        "method": job.method.name,
+        "env": job.env_choice,
+        "ablation": job.ablation_name,
+        "status": "running",
+        "episodes": job.dqn.episodes,
+        "seed": job.seed,
+        "config": job.config_yaml,
+        "versions": json.dumps(package_versions()),
+        "git_commit": git_commit() or "",
+        "host": os.uname().nodename,
+        "updated_at": dt.datetime.now(dt.UTC).isoformat(),
+    }
+    store.write_run(job.run_id, run_row)
+    rows: list[dict] = []
+    bar = tqdm(
+        total=job.dqn.episodes,
+        initial=trainer.episode,
+        desc=job.ablation_name,
+        disable=not job.progress,
+        file=sys.stderr,
+    )
+    while trainer.episode < job.dqn.episodes:
+        row = trainer.run_episode()
+        rows.append(row)
+        recent = trainer.steps_history[-job.dqn.best_window :]
+        bar.set_postfix(
+            eps=f"{row['epsilon']:.2f}", ret=f"{row['return']:.0f}", steps=f"{np.mean(recent):.1f}"
+        )
+        bar.update()
+        if trainer.episode % job.dqn.checkpoint_every == 0 or trainer.episode == job.dqn.episodes:
+            trainer.save(rows)
+            rows = []
+    bar.close()
+    run_row.update(status="complete", updated_at=dt.datetime.now(dt.UTC).isoformat())
+    store.write_run(job.run_id, run_row)
+    return store.load("training", run_id=job.run_id).sort_values("episode")
