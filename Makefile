@@ -30,6 +30,7 @@ test: setup
 bench: setup
 	$(PY) benchmarks/bench_env.py
 	$(PY) benchmarks/bench_eval.py
+	$(PY) benchmarks/bench_agents.py
 
 clean:
 	rm -rf $(VENV) outputs  # the result store runs/ is kept

@@ -100,6 +100,26 @@ def _check_group_choices(job: list[str], config_dirs: list[str]) -> None:
                 )
 
 
+def _composition_error(exc: Exception, app: str) -> str:
+    """One line for a Hydra/OmegaConf composition error, with its cause and without hints
+    that do not apply (Hydra suggests ``+key=value`` for keys the schema does not have)."""
+    import re
+
+    message = " ".join(str(exc).split())
+    unknown = re.match(r"Could not override '([^']+)'", message)
+    if unknown:
+        return (
+            f"unknown setting {unknown.group(1)!r}: the config has no such key "
+            f"(`beexp {app} --cfg job` lists them)"
+        )
+    cause = exc.__cause__ or exc.__context__
+    if cause is not None:
+        detail = " ".join(str(cause).split()).split(" full_key:")[0]
+        if detail and detail not in message:
+            message = f"{message}: {detail}"
+    return message
+
+
 def _build_job(app: str, cfg, choices: dict):
     """The validated job of a composed config (raises BeexpError)."""
     if app == "eval":
@@ -132,7 +152,7 @@ def _validate(app: str, overrides: list[str], config_dirs: list[str]) -> None:
             with initialize_config_module("beexp.conf", version_base="1.3"):
                 cfg = compose(app, overrides=plain + search, return_hydra_config=True)
         except (HydraException, OmegaConfBaseException) as exc:
-            raise BeexpError(" ".join(str(exc).split())) from None
+            raise BeexpError(_composition_error(exc, app)) from None
         finally:
             GlobalHydra.instance().clear()
         choices = dict(cfg.hydra.runtime.choices)

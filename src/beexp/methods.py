@@ -35,7 +35,11 @@ class Method:
     policy: str = "constant"
 
     def __post_init__(self):
-        object.__setattr__(self, "scorers", tuple(str(Scorer.parse(s)) for s in self.scorers))
+        try:
+            scorers = tuple(str(Scorer.parse(s)) for s in self.scorers)
+        except BeexpError as exc:
+            raise BeexpError(f"method {self.name!r}: {exc}") from None
+        object.__setattr__(self, "scorers", scorers)
         if self.policy not in POLICIES:
             raise BeexpError(
                 f"method {self.name!r}: policy {self.policy!r}, allowed {', '.join(POLICIES)}"

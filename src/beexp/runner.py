@@ -232,6 +232,7 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
 
     store = Store(job.store_root)
     run_id = job.run_id
+    store.drop_unfinished_chunks(run_id)
     done = store.done_episodes(run_id)
     todo = [i for i in range(job.episodes) if i not in done]
     # Chunks are re-run whole, so a partly written chunk is finished with the same file names.

@@ -113,6 +113,18 @@ class Store:
         for name in ("decisions", "steps", "episodes"):
             write_atomic(self.table_dir(name) / chunk_name(run_id, chunk), tables[name])
 
+    def drop_unfinished_chunks(self, run_id: str) -> None:
+        """Delete ``decisions``/``steps`` files of chunks whose ``episodes`` file is missing.
+
+        Such files are left by a job killed inside a chunk; a re-run would overwrite them,
+        but not if it no longer needs that chunk (fewer episodes), so they go first.
+        """
+        done = {p.name for p in self.table_dir("episodes").glob(f"part-{run_id}-c*.parquet")}
+        for name in ("decisions", "steps"):
+            for path in self.table_dir(name).glob(f"part-{run_id}-c*.parquet"):
+                if path.name not in done:
+                    path.unlink(missing_ok=True)
+
     def done_episodes(self, run_id: str) -> set[int]:
         """Episode indices of ``run_id`` whose chunk has been written completely."""
         folder = self.table_dir("episodes")
