@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test bench clean
+.PHONY: setup run test bench figures reproduce clean
 
 setup: $(STAMP)
 
@@ -17,12 +17,24 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-# A real small experiment: 5 methods x 30 paired episodes into runs/, then snapshots.
+# A real small experiment: 5 methods x 30 paired episodes into runs/, then the figures.
 RUN_METHODS ?= alpha_0.2,alpha_5.0,shannon,nearest_frontier,random_alpha
 run: setup
 	$(VENV)/bin/beexp eval -m method=$(RUN_METHODS) episodes=30 progress=false \
 		hydra/launcher=joblib hydra.launcher.n_jobs=2
-	$(VENV)/bin/beexp demo --episodes 1 --methods $(subst $(comma), ,$(RUN_METHODS))
+	$(VENV)/bin/beexp figures store.root=runs out=analysis
+
+# Tables, figures and report.md of thesis §5 from the result store.
+figures: setup
+	$(VENV)/bin/beexp figures store.root=runs out=analysis
+
+# The thesis experiment: train the model (hours on a CPU, minutes on a GPU), evaluate all
+# methods on 500 paired episodes, derive the figures.
+ALL_METHODS := model,alpha_0.2,alpha_0.5,alpha_0.8,alpha_1.0,alpha_2.0,alpha_3.0,alpha_5.0,shannon,renyi,random_alpha,nearest_frontier,random_frontier
+reproduce: setup
+	$(VENV)/bin/beexp train method=model
+	$(VENV)/bin/beexp eval -m method=$(ALL_METHODS) episodes=500 workers=2
+	$(MAKE) figures
 
 test: setup
 	$(PY) -m pytest -n 2
@@ -31,6 +43,7 @@ bench: setup
 	$(PY) benchmarks/bench_env.py
 	$(PY) benchmarks/bench_eval.py
 	$(PY) benchmarks/bench_agents.py
+	$(PY) benchmarks/bench_figures.py
 
 clean:
 	rm -rf $(VENV) outputs  # the result store runs/ is kept

@@ -116,7 +116,8 @@ def main() -> None:
         print(f"| updates/s at batch 32, {name} | {rate:.1f} |")
     print(f"| forward, batch 1, ms | {forward:.2f} |")
     print(
-        f"| replay of {args.capacity} slots filled: peak RSS MB (before) | {peak:.0f} ({before:.0f}) |"
+        f"| replay of {args.capacity} slots filled: peak RSS MB (before) | {peak:.0f} "
+        f"({before:.0f}) |"
     )
     best = max(rates.values())
     per_decision_s = 1.0 / best + (forward + env_ms) / 1e3

@@ -108,9 +108,11 @@ def synthesise(root: Path, episodes: int, rng: np.random.Generator) -> None:
                 decision = {
                     "run_id": run_id, "method": name, "episode": i,
                     "decision": np.arange(n_dec), "step": steps, "action": action,
-                    "alpha": np.asarray(alphas)[action], "scorer": np.asarray(method.scorers)[action],
+                    "alpha": np.asarray(alphas)[action],
+                    "scorer": np.asarray(method.scorers)[action],
                     "coverage": coverage[steps - 1], "map_entropy": rng.random(n_dec) * 6000,
-                    "n_candidates": rng.integers(1, 30, n_dec), "chosen_row": rng.integers(0, 100, n_dec),
+                    "n_candidates": rng.integers(1, 30, n_dec),
+                    "chosen_row": rng.integers(0, 100, n_dec),
                     "chosen_col": rng.integers(0, 100, n_dec), "utility": rng.random(n_dec),
                     "reward": rng.normal(5, 2, n_dec),
                 }  # fmt: skip

@@ -19,7 +19,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 
-COMMANDS = ("eval", "train", "demo")
+COMMANDS = ("eval", "train", "figures", "demo")
 DEMO_METHODS = ("alpha_0.2", "alpha_5.0", "shannon", "nearest_frontier", "random_alpha")
 _HYDRA_FLAGS_WITH_VALUE = ("-cd", "--config-dir", "-cp", "--config-path", "-cn", "--config-name")
 _HYDRA_FLAGS = (
@@ -262,6 +262,10 @@ def main(argv: list[str] | None = None) -> int:
     command, rest = argv[0], argv[1:]
     if command in ("eval", "train"):
         return _hydra_app(command, rest)
+    if command == "figures":
+        from beexp.analysis.app import main as figures_main
+
+        return figures_main(rest)
     if command == "demo":
         return _demo(rest)
     return fail(f"unknown command {command!r}: available {', '.join(COMMANDS)}")

@@ -1,0 +1,84 @@
+"""``beexp figures [key=value ...]``: the tables and figures of thesis §5 from the result store.
+
+Compose ``conf/figures.yaml`` with the overrides, read the store, check the request, build
+every output in a hidden staging folder inside ``out`` and publish it file by file. Bad input
+(an unknown key, a bad value, an empty or missing store, an unknown method) ends with one line
+on stderr and status 2, before anything is written.
+
+Common keys (all: :class:`beexp.analysis.config.FiguresSchema`):
+
+    store.root=runs         the result store
+    out=analysis            tables/, figures/ and report.md go here
+    reference=NAME          paired comparisons against NAME (default: model, else best alpha_*)
+    methods=[a,b]           analyse only these methods, in this order
+    snapshot.method=NAME    episode snapshot of NAME (default: first replayable method)
+    snapshot.episode=0      ... of this episode
+    snapshot.checkpoint=P   model checkpoint to replay a `model` run
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from beexp.errors import BeexpError
+
+PROG = "beexp figures"
+
+
+def fail(message: str) -> int:
+    print(f"{PROG}: error: {' '.join(str(message).split())}", file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str]) -> int:
+    """Run the analysis; returns 0, or 2 for bad input (with one line on stderr)."""
+    argv = list(argv)
+    if any(a in ("-h", "--help") for a in argv):
+        print(f"usage: {PROG} [key=value ...]\n\n{__doc__}")
+        return 0
+    from beexp.analysis import pipeline
+    from beexp.analysis.config import compose
+    from beexp.analysis.data import load_store
+    from beexp.analysis.output import Staging
+
+    try:
+        settings = compose(argv)
+        out = Path(settings.out)
+        if out.exists() and not out.is_dir():
+            raise BeexpError(f"out={out}: exists and is not a folder")
+        data = load_store(
+            settings.store.root, settings.methods, settings.runs, settings.expected_methods
+        )
+        request = pipeline.check_request(settings, data, argv)
+    except BeexpError as exc:
+        return fail(str(exc))
+    created = not out.exists()
+    try:
+        with Staging(out) as staging:
+            result = pipeline.build(settings, data, request, staging)
+            published = staging.publish()
+    except BeexpError as exc:
+        return fail(str(exc))
+    finally:
+        if created:
+            _remove_if_empty(out)
+    for warning in result.warnings:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
+    print(
+        f"{PROG}: {len(published)} files in {out}/ for {len(data.methods)} method(s); "
+        f"see {out / 'report.md'}"
+    )
+    return 0
+
+
+def _remove_if_empty(out: Path) -> None:
+    """Leave no empty ``out`` behind when a run that created it failed before publishing."""
+    try:
+        out.rmdir()
+    except OSError:
+        pass
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

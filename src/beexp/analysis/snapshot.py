@@ -1,0 +1,192 @@
+"""Re-simulate one stored episode and picture it (thesis Fig. 2.1).
+
+The store keeps no maps or trajectories, but every episode is a pure function of its run's
+resolved config (``runs.config``: the ``env`` settings and the method's ``scorers`` and
+``policy``) and its reset ``seed``: the episode is replayed with the same env and the same
+policy stream as :func:`beexp.rollout.run_episode`, and the replay is checked against the stored
+``steps`` and ``decision_steps``.
+
+Methods with policy ``model`` need the trained checkpoint: the one given, else the run's
+``checkpoint`` setting, else (as ``beexp eval`` does when none is set) the newest best
+checkpoint of the store. The store does not record which file an eval run resolved, so the
+replay's step check is what confirms the choice; without any checkpoint the method is skipped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from beexp.errors import BeexpError
+from beexp.methods import Method, make_policy
+from beexp.rollout import make_env, policy_rng
+
+
+@dataclass
+class Snapshot:
+    """A replayed episode.
+
+    Attributes:
+        method, episode, seed: what was replayed.
+        steps, decision_steps: the replay's motion and decision steps.
+        stored_steps, stored_decision_steps: the store's values for the episode.
+        mid, end: (H, W, 3) uint8 renders (ground truth | belief | occupancy) at the first
+            decision that reaches half the stored steps, and at the end.
+        mid_info, end_info: (steps, decisions, coverage) at those renders.
+        frames: GIF frames, one per decision (plus the start), as palette images.
+        checkpoint: the model checkpoint used (None for other policies).
+    """
+
+    method: str
+    episode: int
+    seed: int
+    steps: int
+    decision_steps: int
+    stored_steps: int
+    stored_decision_steps: int
+    mid: np.ndarray
+    end: np.ndarray
+    mid_info: tuple
+    end_info: tuple
+    frames: list = field(default_factory=list)
+    checkpoint: str | None = None
+
+    @property
+    def matches(self) -> bool:
+        return (self.steps, self.decision_steps) == (self.stored_steps, self.stored_decision_steps)
+
+
+def run_settings(config_yaml: str) -> tuple[dict, list, str, str | None]:
+    """(env settings, scorers, policy, checkpoint) from a run's resolved config YAML."""
+    config = yaml.safe_load(config_yaml) or {}
+    method = config.get("method") or {}
+    if "scorers" not in method:
+        raise BeexpError("the run's config has no method.scorers: it cannot be replayed")
+    env = dict(config.get("env") or {})
+    env.pop("scorers", None)  # the method supplies the env's scorers
+    return (
+        env,
+        list(method["scorers"]),
+        str(method.get("policy", "constant")),
+        config.get("checkpoint"),
+    )
+
+
+def has_checkpoint(store_root, run_checkpoint: str | None, checkpoint: str | None) -> bool:
+    """Whether a ``model`` run can be replayed: a checkpoint is given, set in the run, or the
+    store holds a best checkpoint of some training run (cheap: no torch import)."""
+    if checkpoint or run_checkpoint:
+        return True
+    return store_root is not None and any(Path(store_root).glob("checkpoints/*/best.pt"))
+
+
+def resolve_checkpoint(store_root, run_checkpoint: str | None, checkpoint: str | None) -> str:
+    """The checkpoint to replay a ``model`` run with (see the module docstring).
+
+    Raises:
+        BeexpError: there is none.
+    """
+    if checkpoint or run_checkpoint:
+        return str(checkpoint or run_checkpoint)
+    if store_root is not None and any(Path(store_root).glob("checkpoints/*/best.pt")):
+        from beexp.agents.trainer import newest_best_checkpoint  # imports torch
+
+        return str(newest_best_checkpoint(store_root))
+    raise BeexpError(
+        "policy 'model' needs a trained checkpoint: give snapshot.checkpoint=PATH to replay it"
+    )
+
+
+def _gif_frame(image: np.ndarray, scale: float):
+    from PIL import Image
+
+    frame = Image.fromarray(image)
+    if scale != 1.0:
+        size = (max(1, round(frame.width * scale)), max(1, round(frame.height * scale)))
+        frame = frame.resize(size, Image.Resampling.NEAREST)
+    return frame.convert("P", palette=Image.Palette.ADAPTIVE, colors=255)
+
+
+def replay_episode(
+    run: pd.Series,
+    episode: pd.Series,
+    checkpoint: str | None = None,
+    gif_scale: float = 0.5,
+    store_root=None,
+) -> Snapshot:
+    """Replay ``episode`` of ``run`` with rendering (Fig. 2.1); one GIF frame per decision.
+
+    Args:
+        run: the run's row of the runs table (``config``, ``method``).
+        episode: the episode's row of the episodes table (``seed``, ``steps``, ...).
+        checkpoint: model checkpoint for policy ``model`` (default: the run's own, else the
+            newest best checkpoint under ``store_root``).
+        gif_scale: GIF frames are the renders scaled by this factor.
+        store_root: the store the run comes from (where its checkpoints are).
+
+    Raises:
+        BeexpError: the episode cannot be replayed (no config, model without checkpoint, an
+            env setting that no longer validates, a map file that is gone).
+    """
+    env_settings, scorers, policy_name, run_checkpoint = run_settings(run["config"])
+    method = Method(str(run["method"]), tuple(scorers), policy_name)
+    seed = int(episode["seed"])
+    if method.policy == "model":
+        checkpoint = resolve_checkpoint(store_root, run_checkpoint, checkpoint)
+    else:
+        checkpoint = None
+    env = make_env(method, render_mode="rgb_array", **env_settings)
+    try:
+        # The same policy stream as beexp.rollout.run_episode.
+        policy = make_policy(method, policy_rng(seed), checkpoint, env.observation_space.shape)
+        observation, info = env.reset(seed=seed)
+        image = env.render()
+        frames = [_gif_frame(image, gif_scale)]
+        half = int(episode["steps"]) / 2.0
+        mid, mid_info = None, None
+        done = False
+        while not done:
+            action = policy(observation, info)
+            observation, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            image = env.render()
+            frames.append(_gif_frame(image, gif_scale))
+            if mid is None and info["steps"] >= half:
+                mid, mid_info = image, (info["steps"], info["decision_steps"], info["coverage"])
+    finally:
+        env.close()
+    end_info = (info["steps"], info["decision_steps"], info["coverage"])
+    if mid is None:
+        mid, mid_info = image, end_info
+    return Snapshot(
+        method=method.name,
+        episode=int(episode["episode"]),
+        seed=seed,
+        steps=int(info["steps"]),
+        decision_steps=int(info["decision_steps"]),
+        stored_steps=int(episode["steps"]),
+        stored_decision_steps=int(episode["decision_steps"]),
+        mid=mid,
+        end=image,
+        mid_info=mid_info,
+        end_info=end_info,
+        frames=frames,
+        checkpoint=checkpoint,
+    )
+
+
+def save_gif(snapshot: Snapshot, path, frame_ms: int = 250) -> None:
+    """Write the replay's frames as an animated GIF (looping, ``frame_ms`` per frame)."""
+    first, *rest = snapshot.frames
+    first.save(path, format="GIF", save_all=True, append_images=rest, duration=frame_ms, loop=0)
+
+
+def save_png(image: np.ndarray, path) -> None:
+    """Write one render (H, W, 3) uint8 as PNG, pixel for pixel."""
+    from PIL import Image
+
+    Image.fromarray(image).save(path, format="PNG")
