@@ -158,37 +158,27 @@ class EnvConfig:
         # Build the parts once so that every part validates its own fields now.
         _ = self.sensor, self.thresholds, self.frontier, self.planner
 
+    def _part(self, cls, **renamed):
+        """A part's config from the flat settings (its fields, some under other names here)."""
+        return cls(
+            **{f.name: getattr(self, renamed.get(f.name, f.name)) for f in dataclasses.fields(cls)}
+        )
+
     @cached_property
     def sensor(self) -> SensorModel:
-        return SensorModel(self.p_occ, self.p_free, self.log_odds_min, self.log_odds_max)
+        return self._part(SensorModel)
 
     @cached_property
     def thresholds(self) -> Thresholds:
-        return Thresholds(self.free_tol, self.unknown_lo, self.unknown_hi, self.obs_tol)
+        return self._part(Thresholds)
 
     @cached_property
     def frontier(self) -> FrontierConfig:
-        return FrontierConfig(
-            self.strict_frontiers,
-            self.min_clearance_cells,
-            self.min_component_cells,
-            self.border_cells,
-            self.clustering,
-            self.dbscan_eps_cells,
-            self.dbscan_min_samples,
-            self.candidate_spacing_cells,
-        )
+        return self._part(FrontierConfig, strict="strict_frontiers")
 
     @cached_property
     def planner(self) -> PlannerConfig:
-        return PlannerConfig(
-            self.robot_radius_m,
-            self.inflation_radius_m,
-            self.w_inflation,
-            self.w_unknown,
-            self.w_unit,
-            self.plan_through_unknown,
-        )
+        return self._part(PlannerConfig)
 
     def to_dict(self) -> dict:
         """Plain values (scorers as strings), e.g. for run metadata."""

@@ -222,12 +222,11 @@ def _pop(heap, pos, key, size):
 
 
 @numba.njit(cache=True, nogil=True)
-def _search(cost, start, goals, target, h_weight):
-    """Shared Dijkstra / A* loop; A* when ``target >= 0`` (octile heuristic × ``h_weight``).
+def _grid(cost, start, goals):
+    """Search state on a copy of ``cost`` padded with an impassable border (no bounds checks).
 
-    An indexed binary heap (decrease-key, each cell at most once in the heap) over a copy of
-    ``cost`` padded with an impassable border, so neighbours need no bounds checks; returns
-    unpadded flat arrays.
+    Returns the padded costs, row width, the 8 neighbour offsets, dist / length / parent /
+    done arrays, the goal mask, the number of distinct goals and the padded start.
     """
     rows, cols = cost.shape
     width = cols + 2
@@ -239,11 +238,6 @@ def _search(cost, start, goals, target, h_weight):
     offsets = np.empty(8, np.int64)
     for m in range(8):
         offsets[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
-    dist = np.full(n, np.inf)
-    key = np.full(n, np.inf)
-    length = np.full(n, np.inf)
-    parent = np.full(n, -1, np.int64)
-    done = np.zeros(n, np.bool_)
     is_goal = np.zeros(n, np.bool_)
     remaining = 0
     for g in goals:
@@ -251,51 +245,31 @@ def _search(cost, start, goals, target, h_weight):
         if not is_goal[gp]:
             is_goal[gp] = True
             remaining += 1
-    heap = np.empty(n, np.int64)
-    pos = np.full(n, -1, np.int64)
-    tr, tc = (target // cols, target % cols) if target >= 0 else (0, 0)
     s = (start // cols + 1) * width + start % cols + 1
+    dist = np.full(n, np.inf)
+    length = np.full(n, np.inf)
     dist[s] = 0.0
-    key[s] = 0.0
     length[s] = 0.0
-    heap[0] = s
-    pos[s] = 0
-    size = 1
-    while size > 0 and remaining > 0:
-        node, size = _pop(heap, pos, key, size)
-        done[node] = True
-        if is_goal[node]:
-            remaining -= 1
-        base = dist[node]
-        for m in range(8):
-            nxt = node + offsets[m]
-            step_cost = padded[nxt]
-            if step_cost == np.inf or done[nxt]:
-                continue
-            step = 1.0
-            if m >= 4:
-                # No corner cutting (except out of the start, see module docstring).
-                if node != s and (
-                    padded[nxt - _MOVES[m, 1]] == np.inf or padded[node + _MOVES[m, 1]] == np.inf
-                ):
-                    continue
-                step = SQRT2
-            new = base + step_cost * step
-            if new < dist[nxt]:
-                dist[nxt] = new
-                length[nxt] = length[node] + step
-                parent[nxt] = node
-                h = 0.0
-                if target >= 0:
-                    a, b = abs(nxt // width - 1 - tr), abs(nxt % width - 1 - tc)
-                    h = h_weight * (max(a, b) + (SQRT2 - 1.0) * min(a, b))
-                key[nxt] = new + h
-                if pos[nxt] < 0:
-                    heap[size] = nxt
-                    size += 1
-                    _sift_up(heap, pos, key, size - 1)
-                else:
-                    _sift_up(heap, pos, key, pos[nxt])
+    parent = np.full(n, -1, np.int64)
+    done = np.zeros(n, np.bool_)
+    return padded, width, offsets, dist, length, parent, done, is_goal, remaining, s
+
+
+@numba.njit(cache=True, nogil=True)
+def _corner_cut(padded, node, nxt, m, start):
+    """Whether diagonal move ``m`` from ``node`` to ``nxt`` cuts an impassable corner.
+
+    Moves out of the start may (see the module docstring).
+    """
+    if m < 4 or node == start:
+        return False
+    return padded[nxt - _MOVES[m, 1]] == np.inf or padded[node + _MOVES[m, 1]] == np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def _unpad(dist, length, parent, rows, cols):
+    """The padded search arrays as flat (rows * cols) arrays of the original grid."""
+    width = cols + 2
     out_dist = np.empty(rows * cols)
     out_length = np.empty(rows * cols)
     out_parent = np.empty(rows * cols, np.int64)
@@ -310,52 +284,74 @@ def _search(cost, start, goals, target, h_weight):
 
 
 @numba.njit(cache=True, nogil=True)
+def _search(cost, start, goals, target, h_weight):
+    """Dijkstra / A* with an indexed binary heap; A* when ``target >= 0`` (octile heuristic
+    × ``h_weight``). Each cell is at most once in the heap (decrease-key)."""
+    rows, cols = cost.shape
+    padded, width, offsets, dist, length, parent, done, is_goal, remaining, s = _grid(
+        cost, start, goals
+    )
+    n = padded.shape[0]
+    key = np.full(n, np.inf)
+    heap = np.empty(n, np.int64)
+    pos = np.full(n, -1, np.int64)
+    tr, tc = (target // cols, target % cols) if target >= 0 else (0, 0)
+    key[s] = 0.0
+    heap[0] = s
+    pos[s] = 0
+    size = 1
+    while size > 0 and remaining > 0:
+        node, size = _pop(heap, pos, key, size)
+        done[node] = True
+        if is_goal[node]:
+            remaining -= 1
+        for m in range(8):
+            nxt = node + offsets[m]
+            if padded[nxt] == np.inf or done[nxt] or _corner_cut(padded, node, nxt, m, s):
+                continue
+            new = dist[node] + padded[nxt] * (1.0 if m < 4 else SQRT2)
+            if new < dist[nxt]:
+                dist[nxt] = new
+                length[nxt] = length[node] + (1.0 if m < 4 else SQRT2)
+                parent[nxt] = node
+                h = 0.0
+                if target >= 0:
+                    a, b = abs(nxt // width - 1 - tr), abs(nxt % width - 1 - tc)
+                    h = h_weight * (max(a, b) + (SQRT2 - 1.0) * min(a, b))
+                key[nxt] = new + h
+                if pos[nxt] < 0:
+                    heap[size] = nxt
+                    size += 1
+                    _sift_up(heap, pos, key, size - 1)
+                else:
+                    _sift_up(heap, pos, key, pos[nxt])
+    return _unpad(dist, length, parent, rows, cols)
+
+
+@numba.njit(cache=True, nogil=True)
 def _bucket_dijkstra(cost, start, goals, bucket_width):
     """Multi-goal Dijkstra with a bucket queue (Dial's algorithm for real weights).
 
     Buckets are ``bucket_width`` wide, no wider than the least edge cost, so no cell can be
     improved by another cell of its own bucket: every cell of the current bucket is final and
     buckets need no ordering inside (exact costs, no heap). Stops once every goal is settled.
+    Keys in the queue span less than one longest edge, so a ring of buckets suffices.
     """
     rows, cols = cost.shape
-    width = cols + 2
-    padded = np.full((rows + 2) * width, np.inf)
-    for r in range(rows):
-        for c in range(cols):
-            padded[(r + 1) * width + c + 1] = cost[r, c]
+    padded, width, offsets, dist, length, parent, done, is_goal, remaining, s = _grid(
+        cost, start, goals
+    )
     n = padded.shape[0]
-    offsets = np.empty(8, np.int64)
-    for m in range(8):
-        offsets[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
-    dist = np.full(n, np.inf)
-    length = np.full(n, np.inf)
-    parent = np.full(n, -1, np.int64)
-    done = np.zeros(n, np.bool_)
-    is_goal = np.zeros(n, np.bool_)
-    remaining = 0
-    for g in goals:
-        gp = (g // cols + 1) * width + g % cols + 1
-        if not is_goal[gp]:
-            is_goal[gp] = True
-            remaining += 1
-    # Bucket b holds a singly linked list of the cells pushed with a key in [b, b + 1) widths.
-    # Keys in the queue span less than one longest edge, so a ring of buckets suffices.
     longest_edge = 0.0
     for i in range(n):
         if padded[i] < np.inf and padded[i] > longest_edge:
             longest_edge = padded[i]
     ring = int(longest_edge * SQRT2 / bucket_width) + 2
-    head = np.full(ring, -1, np.int64)
+    head = np.full(ring, -1, np.int64)  # bucket b: a linked list of entries (cell, next)
     entry_cell = np.empty(8 * n + 1, np.int64)
     entry_next = np.empty(8 * n + 1, np.int64)
-    s = (start // cols + 1) * width + start % cols + 1
-    dist[s] = 0.0
-    length[s] = 0.0
-    entry_cell[0] = s
-    entry_next[0] = -1
-    head[0] = 0
-    entries = 1
-    pending = 1
+    entry_cell[0], entry_next[0], head[0] = s, -1, 0
+    entries = pending = 1
     b = 0
     while pending > 0 and remaining > 0:
         e = head[b % ring]
@@ -369,25 +365,14 @@ def _bucket_dijkstra(cost, start, goals, bucket_width):
             done[node] = True
             if is_goal[node]:
                 remaining -= 1
-            base = dist[node]
             for m in range(8):
                 nxt = node + offsets[m]
-                step_cost = padded[nxt]
-                if step_cost == np.inf or done[nxt]:
+                if padded[nxt] == np.inf or done[nxt] or _corner_cut(padded, node, nxt, m, s):
                     continue
-                step = 1.0
-                if m >= 4:
-                    # No corner cutting (except out of the start, see module docstring).
-                    if node != s and (
-                        padded[nxt - _MOVES[m, 1]] == np.inf
-                        or padded[node + _MOVES[m, 1]] == np.inf
-                    ):
-                        continue
-                    step = SQRT2
-                new = base + step_cost * step
+                new = dist[node] + padded[nxt] * (1.0 if m < 4 else SQRT2)
                 if new < dist[nxt]:
                     dist[nxt] = new
-                    length[nxt] = length[node] + step
+                    length[nxt] = length[node] + (1.0 if m < 4 else SQRT2)
                     parent[nxt] = node
                     k = max(int(new / bucket_width), b + 1)  # > b as width <= least edge
                     entry_cell[entries] = nxt
@@ -396,17 +381,7 @@ def _bucket_dijkstra(cost, start, goals, bucket_width):
                     entries += 1
                     pending += 1
         b += 1
-    out_dist = np.empty(rows * cols)
-    out_length = np.empty(rows * cols)
-    out_parent = np.empty(rows * cols, np.int64)
-    for r in range(rows):
-        for c in range(cols):
-            i = (r + 1) * width + c + 1
-            out_dist[r * cols + c] = dist[i]
-            out_length[r * cols + c] = length[i]
-            p = parent[i]
-            out_parent[r * cols + c] = -1 if p < 0 else (p // width - 1) * cols + p % width - 1
-    return out_dist, out_length, out_parent
+    return _unpad(dist, length, parent, rows, cols)
 
 
 @numba.njit(cache=True, nogil=True)
