@@ -47,6 +47,9 @@ COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5
 class EnvConfig:
     """Every setting of :class:`ExplorationEnv` (each is a keyword argument of the env).
 
+    Settings of a stage (sensor model, thresholds, frontiers, planner) take their defaults
+    from that stage's own config class, so each default is written once.
+
     World:
         layout: ``fixed`` (the one office map of Fig. 5.1), ``office``, ``classroom`` or
             ``random`` (office or classroom): a new synthetic map per episode seed; ``file``:
@@ -86,30 +89,30 @@ class EnvConfig:
     start_clearance_m: float = 0.3
     n_beams: int = 360
     sensor_range_m: float = 2.0
-    p_occ: float = 0.85
-    p_free: float = 0.30
-    log_odds_min: float = -4.0
-    log_odds_max: float = 4.0
-    free_tol: float = 35.0
-    unknown_lo: float = 45.0
-    unknown_hi: float = 55.0
-    obs_tol: float = 70.0
-    strict_frontiers: bool = True
-    min_clearance_cells: int = 1
-    min_component_cells: int = 3
-    border_cells: int = 1
-    clustering: str = "label"
-    dbscan_eps_cells: float = 1.5
-    dbscan_min_samples: int = 1
-    candidate_spacing_cells: int = 10
+    p_occ: float = SensorModel.p_occ
+    p_free: float = SensorModel.p_free
+    log_odds_min: float = SensorModel.log_odds_min
+    log_odds_max: float = SensorModel.log_odds_max
+    free_tol: float = Thresholds.free_tol
+    unknown_lo: float = Thresholds.unknown_lo
+    unknown_hi: float = Thresholds.unknown_hi
+    obs_tol: float = Thresholds.obs_tol
+    strict_frontiers: bool = FrontierConfig.strict
+    min_clearance_cells: int = FrontierConfig.min_clearance_cells
+    min_component_cells: int = FrontierConfig.min_component_cells
+    border_cells: int = FrontierConfig.border_cells
+    clustering: str = FrontierConfig.clustering
+    dbscan_eps_cells: float = FrontierConfig.dbscan_eps_cells
+    dbscan_min_samples: int = FrontierConfig.dbscan_min_samples
+    candidate_spacing_cells: int = FrontierConfig.candidate_spacing_cells
     visibility_beams: int = 360
     visibility_range_m: float = 2.0
-    robot_radius_m: float = 0.15
-    inflation_radius_m: float = 0.5
-    w_inflation: float = 1.0
-    w_unknown: float = 5.0
-    w_unit: float = 1.0
-    plan_through_unknown: bool = False
+    robot_radius_m: float = PlannerConfig.robot_radius_m
+    inflation_radius_m: float = PlannerConfig.inflation_radius_m
+    w_inflation: float = PlannerConfig.w_inflation
+    w_unknown: float = PlannerConfig.w_unknown
+    w_unit: float = PlannerConfig.w_unit
+    plan_through_unknown: bool = PlannerConfig.plan_through_unknown
     motion_step_m: float = 0.5
     stop_at_seen_goal: bool = True
     max_steps: int = 500
