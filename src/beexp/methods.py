@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import yaml
@@ -106,11 +107,14 @@ def make_policy(method: Method, rng: np.random.Generator, checkpoint=None, obser
             f"method {method.name!r} uses a trained model: pass checkpoint=PATH or train one "
             "with `beexp train method=model`"
         )
-    return _greedy_policy(str(checkpoint), tuple(observation_shape), method.scorers)
+    stat = Path(checkpoint).stat() if Path(checkpoint).is_file() else None
+    version = (stat.st_mtime_ns, stat.st_size) if stat else None
+    return _greedy_policy(str(checkpoint), version, tuple(observation_shape), method.scorers)
 
 
 @functools.lru_cache(maxsize=4)
-def _greedy_policy(checkpoint: str, observation_shape: tuple, scorers: tuple):
+def _greedy_policy(checkpoint: str, version, observation_shape: tuple, scorers: tuple):
+    """One loaded network per checkpoint file version (a retrained file is reloaded)."""
     from beexp.agents.policy import GreedyQPolicy  # torch: only for trained models
 
     return GreedyQPolicy(checkpoint, observation_shape, scorers)

@@ -25,10 +25,13 @@ from beexp.errors import BeexpError
 
 @numba.njit(cache=True, nogil=True)
 def _tree_set(tree, leaves, index, value):
+    # Parents are recomputed from their children (not shifted by a delta), so a subtree whose
+    # leaves are all zero sums to exactly zero and is never descended into.
     i = index + leaves
-    delta = value - tree[i]
+    tree[i] = value
+    i >>= 1
     while i >= 1:
-        tree[i] += delta
+        tree[i] = tree[2 * i] + tree[2 * i + 1]
         i >>= 1
 
 
@@ -115,7 +118,8 @@ class ReplayBuffer:
     # ------------------------------------------------------------------------ writing
     def _write_frame(self, probability: np.ndarray, robot, offset: int) -> int:
         slot = self.position
-        for k in range(3):  # overwriting slot j breaks j itself and the stacks of j+1, j+2
+        # Overwriting slot j breaks j itself and the stacks of the k - 1 slots after it.
+        for k in range(self.frame_stack):
             self.tree.set((slot + k) % self.capacity, 0.0)
         self.frames[slot] = quantize(probability)
         self.robot[slot] = robot
@@ -183,8 +187,8 @@ class ReplayBuffer:
         index = np.array([self.tree.find(min(m, np.nextafter(total, 0))) for m in bounds])
         priority = self.tree.get(index)
         if self.prioritized:
-            probability = priority / total
-            weight = (len(self) * probability) ** (-beta)
+            # w_i = (N P(i))^-β / max_j w_j; N cancels in the normalisation, so it is not counted.
+            weight = (priority / total) ** (-beta)
             weight = (weight / weight.max()).astype(np.float32)
         else:
             weight = np.ones(batch_size, np.float32)

@@ -124,7 +124,7 @@ def newest_best_checkpoint(store_root) -> Path:
     try:
         runs = store.load("runs")
     except BeexpError:
-        runs = pd.DataFrame(columns=["kind"])
+        runs = pd.DataFrame(columns=["run_id", "kind", "updated_at"])
     runs = runs[runs["kind"] == "train"].sort_values("updated_at", ascending=False)
     for run_id in runs["run_id"]:
         path = Path(store_root) / "checkpoints" / run_id / "best.pt"
