@@ -114,6 +114,7 @@ class ReplayBuffer:
         self.position = 0  # next slot to write
         self.size = 0  # slots written, up to capacity
         self._open = False  # an episode's last frame is waiting for its action
+        self._last = 0  # slot of the frame the next add() acts from
 
     # ------------------------------------------------------------------------ writing
     def _write_frame(self, probability: np.ndarray, robot, offset: int) -> int:
@@ -224,14 +225,9 @@ class ReplayBuffer:
             "terminal": self.terminal[: self.size],
             "offset": self.offset[: self.size],
             "priority": self.tree.get(np.arange(self.size)),
-            "scalars": np.array(
-                [self.position, self.size, int(self._open), self._last_or_0()], np.int64
-            ),
+            "scalars": np.array([self.position, self.size, int(self._open), self._last], np.int64),
             "max_priority": np.array([self.max_priority]),
         }
-
-    def _last_or_0(self) -> int:
-        return int(getattr(self, "_last", 0))
 
     def load_state_arrays(self, arrays) -> None:
         size = int(arrays["scalars"][1])
