@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import mpmath as mp
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -98,17 +99,93 @@ def test_behavioral_entropy_matches_its_definition(p, alpha):
     assert 0.0 <= float(behavioral_entropy(p, alpha)) <= LN2 + 1e-15
 
 
+def complement_pair(p):
+    """(p', q') with q' = 1 − p' exactly in floating point (Sterbenz: 1 − q' is exact for
+    q' ≥ ½), so a symmetry test checks the function, not the rounding of ``1 − p``."""
+    q = 1.0 - min(p, 1.0 - p)
+    return 1.0 - q, q
+
+
 @FAST
-@given(PROBS, ALPHAS, st.floats(0.05, 10.0).filter(lambda g: abs(g - 1.0) > 1e-3))
+@given(PROBS, ALPHAS, st.floats(0.05, 10.0).filter(lambda g: abs(g - 1.0) > 1e-9))
 def test_entropies_are_symmetric(p, alpha, gamma):
-    q = 1.0 - p
-    assert float(behavioral_entropy(q, alpha)) == pytest.approx(
-        float(behavioral_entropy(p, alpha)), rel=1e-9, abs=1e-14
+    p, q = complement_pair(p)
+    for f in (
+        lambda x: behavioral_entropy(x, alpha),
+        shannon_entropy,
+        lambda x: renyi_entropy(x, gamma),
+    ):
+        assert float(f(q)) == pytest.approx(float(f(p)), rel=1e-13, abs=1e-300)
+
+
+# Accuracy against 50-digit references (mpmath), over p ∈ [1e-12, 1 − 1e-12] on a log scale at
+# both ends and γ up to 1e-9 from 1, where the plain forms lose digits.
+mp.mp.dps = 50
+TAIL_PROBS = st.one_of(
+    st.floats(-12.0, math.log10(0.5)).map(lambda e: 10.0**e),
+    st.floats(-12.0, math.log10(0.5)).map(lambda e: 1.0 - 10.0**e),
+)
+NEAR_ONE_GAMMAS = st.one_of(
+    st.floats(-9.0, -1.0).map(lambda e: 1.0 + 10.0**e),
+    st.floats(-9.0, -1.0).map(lambda e: 1.0 - 10.0**e),
+    st.floats(0.05, 10.0).filter(lambda g: abs(g - 1.0) > 1e-3),
+)
+
+
+def mp_shannon(p):
+    p = mp.mpf(p)
+    return -(p * mp.log(p) + (1 - p) * mp.log(1 - p))
+
+
+def mp_behavioral(p, alpha):
+    p, alpha = mp.mpf(p), mp.mpf(alpha)
+    beta = mp.log(2) ** (1 - alpha)
+    total = mp.mpf(0)
+    for x in (p, 1 - p):
+        t = beta * (-mp.log(x)) ** alpha
+        total += mp.exp(-t) * t
+    return total
+
+
+def mp_renyi(p, gamma):
+    p, gamma = mp.mpf(p), mp.mpf(gamma)
+    return mp.log(p**gamma + (1 - p) ** gamma) / (1 - gamma)
+
+
+def close(value, reference, rel=1e-12):
+    return abs(float(value) - reference) <= rel * abs(reference) + 1e-300
+
+
+@FAST
+@given(TAIL_PROBS)
+def test_shannon_entropy_is_accurate(p):
+    assert close(shannon_entropy(p), mp_shannon(p))
+
+
+@FAST
+@given(TAIL_PROBS, st.floats(0.05, 20.0))
+def test_behavioral_entropy_is_accurate(p, alpha):
+    assert close(behavioral_entropy(p, alpha), mp_behavioral(p, alpha))
+
+
+@FAST
+@given(TAIL_PROBS, NEAR_ONE_GAMMAS)
+def test_renyi_entropy_is_accurate(p, gamma):
+    assert close(renyi_entropy(p, gamma), mp_renyi(p, gamma))
+
+
+@FAST
+@given(st.floats(-27.0, 27.0), NEAR_ONE_GAMMAS, st.floats(0.05, 20.0))
+def test_cell_entropy_kernel_is_accurate_from_log_odds(lo, gamma, alpha):
+    """The kernel takes log odds: p = σ(l) exactly in 50 digits, every entropy to 1e-12."""
+    p = 1 / (1 + mp.exp(-mp.mpf(lo)))
+    kinds, params = entropy_codes(
+        [Scorer("shannon"), Scorer("behavioral", alpha), Scorer("renyi", gamma)]
     )
-    assert float(shannon_entropy(q)) == pytest.approx(float(shannon_entropy(p)), rel=1e-9)
-    assert float(renyi_entropy(q, gamma)) == pytest.approx(
-        float(renyi_entropy(p, gamma)), rel=1e-9, abs=1e-14
-    )
+    got = cell_entropies(np.array([lo]), kinds, params)[:, 0]
+    assert close(got[0], mp_shannon(p))
+    assert close(got[1], mp_behavioral(p, alpha))
+    assert close(got[2], mp_renyi(p, gamma))
 
 
 def test_entropies_vanish_at_certainty():
@@ -166,8 +243,9 @@ def test_renyi_tends_to_shannon(p):
 
 
 @FAST
-@given(st.floats(0.0, 1.0))
+@given(st.floats(0.01, 0.99))
 def test_renyi_closed_forms(p):
+    # Plain closed forms, accurate where p² + q² and √p + √q are not near 1.
     assert float(renyi_entropy(p, 2.0)) == pytest.approx(
         -math.log(p * p + (1 - p) * (1 - p)), rel=1e-12, abs=1e-15
     )

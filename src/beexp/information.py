@@ -45,31 +45,52 @@ def prelec_weight(p, alpha):
         return np.exp(-prelec_beta(alpha) * (-np.log(p)) ** alpha)
 
 
-def _plogp_weighted(p, alpha):
-    # -w(p) ln w(p) = w(p) · β (-ln p)^α, 0 at p = 0 and at p = 1.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = prelec_beta(alpha) * (-np.log(p)) ** alpha
+def _weighted_term(neg_ln_x, alpha):
+    # -w(x) ln w(x) = w(x) · t with t = β (-ln x)^α (Eq. 3.12); 0 at x = 0 (t = ∞) and x = 1.
+    with np.errstate(invalid="ignore", over="ignore"):
+        t = prelec_beta(alpha) * neg_ln_x**alpha
         return np.where(np.isfinite(t), np.exp(-t) * t, 0.0)
+
+
+def _log_p_and_q(p):
+    """(ln p, ln(1 − p)) to full relative precision: ``1 − p`` is never formed inside a log."""
+    with np.errstate(divide="ignore"):
+        return np.log(p), np.log1p(-p)
 
 
 def behavioral_entropy(p, alpha):
     """Behavioral entropy of a Bernoulli cell, H_B(p) in nats (Eq. 3.11 with Eq. 3.12–3.13)."""
-    p = np.asarray(p, np.float64)
-    return _plogp_weighted(p, alpha) + _plogp_weighted(1.0 - p, alpha)
+    ln_p, ln_q = _log_p_and_q(np.asarray(p, np.float64))
+    return _weighted_term(-ln_p, alpha) + _weighted_term(-ln_q, alpha)
 
 
 def shannon_entropy(p):
     """Shannon entropy of a Bernoulli cell, H_S(p) in nats (Eq. 3.10)."""
     p = np.asarray(p, np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        h = -(p * np.log(p) + (1.0 - p) * np.log1p(-p))
+    ln_p, ln_q = _log_p_and_q(p)
+    with np.errstate(invalid="ignore"):
+        h = -(p * ln_p + (1.0 - p) * ln_q)
     return np.nan_to_num(h, nan=0.0)
 
 
 def renyi_entropy(p, gamma):
-    """Rényi entropy of order γ ≠ 1 of a Bernoulli cell, in nats."""
+    """Rényi entropy of order γ ≠ 1 of a Bernoulli cell, ``ln(p^γ + (1−p)^γ) / (1 − γ)`` nats.
+
+    Written as ``log1p(S) / (1 − γ)`` with ``S = p^γ + q^γ − 1 = p·expm1((γ−1) ln p) +
+    q·expm1((γ−1) ln q)``, so it keeps full precision for γ near 1 (where S → 0 and the plain
+    form loses every digit) and for p near 0 or 1.
+    """
     p = np.asarray(p, np.float64)
-    return np.log(p**gamma + (1.0 - p) ** gamma) / (1.0 - gamma)
+    q = 1.0 - p
+    ln_p, ln_q = _log_p_and_q(p)
+    g = float(gamma)
+    with np.errstate(invalid="ignore", over="ignore"):
+        s = np.where(p > 0, p * np.expm1((g - 1.0) * ln_p), 0.0) + np.where(
+            q > 0, q * np.expm1((g - 1.0) * ln_q), 0.0
+        )
+        # Far from 1 the sum of powers itself is the accurate form (S near −1 would cancel).
+        total = np.exp(g * ln_p) + np.exp(g * ln_q)
+        return np.where(s > -0.5, np.log1p(s), np.log(total)) / (1.0 - g)
 
 
 @dataclass(frozen=True)
@@ -141,18 +162,24 @@ def entropy_codes(scorers) -> tuple[np.ndarray, np.ndarray]:
 
 @numba.njit(cache=True, nogil=True)
 def _cell_entropy(lo, kind, param):
-    # Per-cell entropy from the log odds lo; ln p = -log1p(e^-lo), ln(1 - p) = -log1p(e^lo).
+    # Per-cell entropy from the log odds lo, the scalar twin of shannon_entropy,
+    # behavioral_entropy and renyi_entropy: ln p = -log1p(e^-lo), ln q = -log1p(e^lo),
+    # p = σ(lo), q = σ(-lo), so neither 1 - p nor a log near 1 loses digits.
     neg_ln_p = math.log1p(math.exp(-lo))
     neg_ln_q = math.log1p(math.exp(lo))
     p = 1.0 / (1.0 + math.exp(-lo))
+    q = 1.0 / (1.0 + math.exp(lo))
     if kind == 0:
-        return p * neg_ln_p + (1.0 - p) * neg_ln_q
+        return p * neg_ln_p + q * neg_ln_q
     if kind == 1:
         beta = math.exp((1.0 - param) * math.log(LN2))
         t1 = beta * neg_ln_p**param
         t2 = beta * neg_ln_q**param
         return math.exp(-t1) * t1 + math.exp(-t2) * t2
-    return math.log(p**param + (1.0 - p) ** param) / (1.0 - param)
+    s = p * math.expm1((1.0 - param) * neg_ln_p) + q * math.expm1((1.0 - param) * neg_ln_q)
+    if s > -0.5:
+        return math.log1p(s) / (1.0 - param)
+    return math.log(math.exp(-param * neg_ln_p) + math.exp(-param * neg_ln_q)) / (1.0 - param)
 
 
 @numba.njit(cache=True, nogil=True)

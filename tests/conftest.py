@@ -1,0 +1,17 @@
+"""Shared test set-up: hypothesis profiles.
+
+``HYPOTHESIS_PROFILE=ci`` (set by ``.ci/run``) derandomizes every property test, so CI draws the
+same examples on every run and a rare example cannot block a landing by chance. Local runs
+(``dev``, the default) draw new examples each time; a failure prints the ``@reproduce_failure``
+blob and the seed (``pytest --hypothesis-seed=N``) that replay it.
+"""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import settings
+
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.register_profile("dev", print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "dev"))
