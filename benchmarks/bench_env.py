@@ -136,9 +136,7 @@ def main() -> None:
         f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}"
     )
     rate, summary = episodes_per_second(args.repeats, args.episodes)
-    rate_arrive, summary_arrive = episodes_per_second(
-        args.repeats, args.episodes, stop_at_seen_goal=False
-    )
+    rate_old, summary_old = episodes_per_second(args.repeats, args.episodes, stop_at_seen_goal=True)
     step_ms, prepare_ms = decision_times(5)
     print("| measure | value |\n| --- | --- |")
     print(
@@ -146,8 +144,8 @@ def main() -> None:
         f"| {rate:.1f} ({summary['steps']:.0f} steps, {summary['decisions']:.0f} decisions) |"
     )
     print(
-        f"| same, stop_at_seen_goal=False | {rate_arrive:.1f} "
-        f"({summary_arrive['steps']:.0f} steps, {summary_arrive['decisions']:.0f} decisions) |"
+        f"| same, old rule stop_at_seen_goal=True | {rate_old:.1f} "
+        f"({summary_old['steps']:.0f} steps, {summary_old['decisions']:.0f} decisions) |"
     )
     print(f"| one decision (step: decide + drive), median ms | {step_ms:.2f} |")
     print(f"| decision part only (frontiers, IG, planning), median ms | {prepare_ms:.2f} |")

@@ -284,7 +284,7 @@ def test_sum_tree_sampling_frequencies_chi_square():
 # ------------------------------------------------------------------------------- replay
 @pytest.fixture(scope="module")
 def recorded():
-    return record_episodes(5)
+    return record_episodes(16)
 
 
 def test_quantize_rounds_to_uint8_levels():
@@ -870,6 +870,7 @@ LEARN = (
     "env.map_rows=56",
     "env.map_cols=56",
     "env.coverage_weight=0",
+    "env.step_penalty=1",
     "train.reward_scale=0.05",
     "train.gamma=0.9",
     "train.episodes=20",

@@ -22,7 +22,14 @@ def composed(app, overrides):
 
 
 def test_the_shipped_groups_are_the_documented_ones():
-    assert set(group_options("env")) == {"default", "office_random", "classroom", "ros"}
+    assert set(group_options("env")) == {
+        "default",
+        "office_open",
+        "office_furnished",
+        "office_random",
+        "classroom",
+        "ros",
+    }
     assert set(group_options("ablation")) == {
         "dueling_per_coverage",
         "dueling_per_shannon",

@@ -147,16 +147,34 @@ def test_generator_rejects_bad_shapes(shape):
     assert "\n" not in str(info.value) and repr(shape) in str(info.value)
 
 
-def test_default_office_is_fixed_cached_and_read_only():
-    office = maps.default_office()
-    assert office is maps.default_office()
+@pytest.mark.parametrize(
+    "name, digest", [("furnished", "29659ebc0cef4dba"), ("open", "5f8f6005c4adff75")]
+)
+def test_fixed_offices_are_fixed_cached_and_read_only(name, digest):
+    office = maps.fixed_office(name)
+    assert office is maps.fixed_office(name)
     assert office.shape == (100, 100) and not office.flags.writeable
     with pytest.raises(ValueError):
         office[50, 50] = True
-    expected = maps.generate_office(np.random.default_rng(maps.DEFAULT_OFFICE_SEED))
+    seed, style = maps.FIXED_OFFICES[name]
+    expected = maps.generate_office(np.random.default_rng(seed), (100, 100), style)
     np.testing.assert_array_equal(office, expected)
-    # The train/eval map of Fig. 5.1: a change here changes every reproduced number.
-    assert hashlib.sha256(np.packbits(office).tobytes()).hexdigest()[:16] == "29659ebc0cef4dba"
+    # The train/eval maps of Fig. 5.1: a change here changes every reproduced number
+    # (``furnished`` is the default map of simulation version 1, unchanged since).
+    assert hashlib.sha256(np.packbits(office).tobytes()).hexdigest()[:16] == digest
+
+
+def test_open_office_has_thin_walls_and_no_blocks():
+    """Every occupied cell of the open office touches free space (no solid interiors)."""
+    office = maps.fixed_office("open")
+    free_near = ndimage.binary_dilation(~office, np.ones((3, 3), bool))
+    assert np.all(free_near[office])
+    assert maps.fixed_office("open").mean() < maps.fixed_office("furnished").mean()
+
+
+def test_unknown_fixed_map_is_one_line():
+    with pytest.raises(MapError, match="fixed map 'nope': allowed furnished, open"):
+        maps.fixed_office("nope")
 
 
 # ----------------------------------------------------------------------------- validation

@@ -225,10 +225,11 @@ def test_costmap_unknown_cells():
     unknown[:, 3:] = True
     free = ~unknown
     base = dict(robot_radius_m=0.0, inflation_radius_m=0.0, w_unknown=5.0, w_unit=2.0)
-    closed = costmap(occupied, free, unknown, 0.1, PlannerConfig(**base))
+    closed = costmap(
+        occupied, free, unknown, 0.1, PlannerConfig(**base, plan_through_unknown=False)
+    )
     assert np.all(np.isinf(closed[unknown])) and np.all(closed[free] == 2.0)
-    config = PlannerConfig(**base, plan_through_unknown=True)
-    through = costmap(occupied, free, unknown, 0.1, config)
+    through = costmap(occupied, free, unknown, 0.1, PlannerConfig(**base))  # the default
     assert np.all(through[unknown] == 7.0) and np.all(through[free] == 2.0)
 
 

@@ -26,9 +26,17 @@ from beexp.frontiers import (
     is_frontier_cell,
     percent_to_log_odds,
 )
-from beexp.information import BEHAVIORAL, NEAREST, RANDOM, InformationGain, Scorer
+from beexp.information import (
+    BEHAVIORAL,
+    NEAREST,
+    NEAREST_EUCLIDEAN,
+    RANDOM,
+    InformationGain,
+    Scorer,
+)
 from beexp.planning import (
     PlannerConfig,
+    astar,
     costmap,
     dijkstra,
     disk_offsets,
@@ -37,6 +45,11 @@ from beexp.planning import (
 )
 from beexp.sensing import Lidar, SensorModel, build_ray_trie, probability, visible_union
 
+# Simulation semantics: bumped whenever the same settings would give other episodes (motion,
+# sensing, planning or map rules). It is part of every run id, so results made under older
+# semantics are never resumed into or mixed with new ones. 2: decisions end on arrival, exact
+# motion steps, blocked paths re-planned, calibrated defaults (docs/calibration.md).
+SIMULATION_VERSION = 2
 LAYOUTS = ("fixed", "office", "classroom", "random", "file")
 REWARD_MODES = ("coverage", "shannon")
 ANALYSIS_ALPHAS = (0.2, 0.5, 0.8, 1.0, 2.0, 3.0, 5.0)  # the α set of thesis Fig. 4.2
@@ -51,9 +64,11 @@ class EnvConfig:
     from that stage's own config class, so each default is written once.
 
     World:
-        layout: ``fixed`` (the one office map of Fig. 5.1), ``office``, ``classroom`` or
-            ``random`` (office or classroom): a new synthetic map per episode seed; ``file``:
-            the map at ``map_path``.
+        layout: ``fixed`` (one office map for every episode, Fig. 5.1: ``fixed_map``),
+            ``office``, ``classroom`` or ``random`` (office or classroom): a new synthetic map
+            per episode seed; ``file``: the map at ``map_path``.
+        fixed_map: the map of ``layout=fixed``: ``open`` (thin walls, no furniture) or
+            ``furnished`` (:func:`beexp.maps.fixed_office`).
         map_path: a ROS ``map_server`` YAML or a PNG/PGM image; overrides ``layout``.
         map_rows, map_cols: size of synthetic maps in cells.
         resolution_m: cell size in metres (loaded maps are resampled to it).
@@ -64,14 +79,16 @@ class EnvConfig:
         p_occ, p_free, log_odds_min, log_odds_max: inverse sensor model and clamp.
         free_tol, unknown_lo, unknown_hi, obs_tol: belief classes in percent (§4.3.1).
     Frontiers (§4.3.1): strict_frontiers, min_clearance_cells, min_component_cells,
-        border_cells, clustering, dbscan_eps_cells, dbscan_min_samples,
+        border_cells, clustering, dbscan_eps_cells, dbscan_min_samples, candidates,
         candidate_spacing_cells (see :class:`beexp.frontiers.FrontierConfig`).
     Information (§4.3.2): visibility_beams, visibility_range_m.
     Planning (Eq. 3.14): robot_radius_m, inflation_radius_m, w_inflation, w_unknown, w_unit,
         plan_through_unknown (see :class:`beexp.planning.PlannerConfig`).
-    Motion: motion_step_m (path per motion step, a scan after each), stop_at_seen_goal (end
-        a decision as soon as its goal stops being a frontier; False: only on arrival),
-        max_steps (motion steps before truncation).
+    Motion: motion_step_m (path per motion step, exactly, interpolated along the planned path;
+        the last step of a decision the rest; a scan after each), stop_at_seen_goal (also end
+        a decision as soon as its goal stops being a frontier; default False: a decision ends
+        on arrival, §5.1, or when its goal becomes unreachable), max_steps (motion steps
+        before truncation).
     Reward (Eq. 4.1–4.2): reward_mode (``coverage`` or ``shannon``), coverage_weight λ_C
         (per unit coverage), entropy_weight λ_S (per nat), step_penalty λ_L (per motion
         step), failure_penalty (subtracted when the episode terminates below
@@ -82,6 +99,7 @@ class EnvConfig:
     """
 
     layout: str = "fixed"
+    fixed_map: str = "open"
     map_path: str | None = None
     map_rows: int = 100
     map_cols: int = 100
@@ -104,6 +122,7 @@ class EnvConfig:
     clustering: str = FrontierConfig.clustering
     dbscan_eps_cells: float = FrontierConfig.dbscan_eps_cells
     dbscan_min_samples: int = FrontierConfig.dbscan_min_samples
+    candidates: str = FrontierConfig.candidates
     candidate_spacing_cells: int = FrontierConfig.candidate_spacing_cells
     visibility_beams: int = 360
     visibility_range_m: float = 2.0
@@ -113,13 +132,13 @@ class EnvConfig:
     w_unknown: float = PlannerConfig.w_unknown
     w_unit: float = PlannerConfig.w_unit
     plan_through_unknown: bool = PlannerConfig.plan_through_unknown
-    motion_step_m: float = 0.5
-    stop_at_seen_goal: bool = True
+    motion_step_m: float = 0.58
+    stop_at_seen_goal: bool = False
     max_steps: int = 500
     reward_mode: str = "coverage"
-    coverage_weight: float = 1000.0
-    entropy_weight: float = 0.1
-    step_penalty: float = 1.0
+    coverage_weight: float = 2150.0
+    entropy_weight: float = 0.3
+    step_penalty: float = 10.0
     failure_penalty: float = 50.0
     success_coverage: float = 0.95
     scorers: tuple = ("behavioral:0.2", "behavioral:5.0")
@@ -134,6 +153,10 @@ class EnvConfig:
         if self.map_path is None and self.layout == "file":
             raise BeexpError(
                 "layout 'file' needs map_path=PATH: a ROS map_server YAML or a PNG/PGM image"
+            )
+        if self.fixed_map not in maps.FIXED_OFFICES:
+            raise BeexpError(
+                f"fixed_map {self.fixed_map!r}: allowed {', '.join(maps.FIXED_OFFICES)}"
             )
         if self.reward_mode not in REWARD_MODES:
             raise BeexpError(f"reward_mode {self.reward_mode!r}: allowed {', '.join(REWARD_MODES)}")
@@ -247,14 +270,21 @@ class _Decision:
     alpha_choices: dict = field(default_factory=dict)  # α → candidate (row, col)
 
 
+def _arc_lengths(path: np.ndarray) -> np.ndarray:
+    """Cumulative length (cells) of a cell path at each cell: 1 per straight, √2 per diagonal."""
+    moves = np.where(np.abs(np.diff(path, axis=0)).sum(axis=1) == 2, math.sqrt(2), 1.0)
+    return np.concatenate([[0.0], np.cumsum(moves)])
+
+
 class ExplorationEnv(gym.Env):
     """Frontier exploration of an unknown occupancy grid with a learned risk attitude.
 
     A robot with a 360° LiDAR explores a 2-D grid. Each ``step(action)`` is one *decision*:
     the scorer chosen by ``action`` ranks the frontier candidates (behavioral-entropy
     information gain per metre for ``behavioral:α``, Eq. 4.6), A* plans to the best reachable
-    one, and the robot moves in *motion steps* of at most ``motion_step_m`` of path, scanning
-    after each, until it reaches the goal or the goal stops being a frontier.
+    one, and the robot moves in *motion steps* of ``motion_step_m`` of path, scanning after
+    each, until it reaches the goal (§5.1); a path that becomes blocked is re-planned, and the
+    decision ends early if its goal becomes unreachable.
 
     ## Action space
     ``Discrete(len(scorers))``: index into ``scorers``; by default ``Discrete(2)`` over
@@ -289,7 +319,8 @@ class ExplorationEnv(gym.Env):
     | ``n_candidates`` | reachable candidates at this decision |
     | ``alpha_choices`` | α → the candidate BE(α) would have chosen, α in analysis_alphas |
     | ``step_coverage``, ``step_entropy`` | coverage, map entropy after each motion step |
-    | ``goal_reached`` | the decision ended at its goal (not by the goal ceasing to be a frontier) |
+    | ``goal_reached`` | the robot arrived at the goal (False: unreachable, or cut short) |
+    | ``replans`` | times the path of this decision was re-planned because it became blocked |
     | ``robot`` | robot cell (row, col) |
     | ``outcome`` | ``running``, ``success``, ``incomplete`` (ended below success), ``truncated`` |
 
@@ -309,8 +340,8 @@ class ExplorationEnv(gym.Env):
         self.config = EnvConfig(**kwargs)
         self.render_mode = render_mode
         c = self.config
-        self._fixed_map = maps.load_map(c.map_path, c.resolution_m) if c.map_path else None
-        self.shape = self._fixed_map.shape if c.map_path else (c.map_rows, c.map_cols)
+        self._file_map = maps.load_map(c.map_path, c.resolution_m) if c.map_path else None
+        self.shape = self._file_map.shape if c.map_path else (c.map_rows, c.map_cols)
         self.action_space = gym.spaces.Discrete(len(c.scorers))
         self.observation_space = gym.spaces.Box(
             0.0, 1.0, (2 * c.frame_stack, *self.shape), np.float32
@@ -351,8 +382,14 @@ class ExplorationEnv(gym.Env):
 
     @cached_property
     def _robot_footprint(self) -> np.ndarray:
+        """(k, 2) offsets within the robot radius: the robot mask of the observation, and the
+        cells whose occupied belief makes a cell impassable (Eq. 3.14: distance <= radius)."""
         offsets = disk_offsets(self.config.robot_radius_m / self.config.resolution_m)
         return offsets[:, :2].astype(np.int64)
+
+    @cached_property
+    def _occupied_log_odds(self) -> float:
+        return percent_to_log_odds(self.config.obs_tol)
 
     @cached_property
     def _log_odds_thresholds(self) -> tuple[float, float, float]:
@@ -361,9 +398,9 @@ class ExplorationEnv(gym.Env):
 
     def _make_world(self) -> World:
         c = self.config
-        if self._fixed_map is not None or c.layout == "fixed":
+        if self._file_map is not None or c.layout == "fixed":
             if self._world is None:
-                grid = self._fixed_map if c.map_path else maps.default_office(self.shape)
+                grid = self._file_map if c.map_path else maps.fixed_office(c.fixed_map, self.shape)
                 self._world = World.build(np.asarray(grid, bool), c, self._lidar)
             return self._world
         layout = c.layout
@@ -396,6 +433,7 @@ class ExplorationEnv(gym.Env):
         self._path_m = 0.0
         self._path = np.array([self._robot], np.int64)
         self._goal = None
+        self._replans = 0
         self._map_entropy += self._scan()
         self._coverage = self._compute_coverage()
         self._done = False
@@ -419,6 +457,7 @@ class ExplorationEnv(gym.Env):
         )
         pick = self._choose(scorer, decision)
         self._decisions += 1
+        replans_before = self._replans
         step_coverage, step_entropy = [], []
         goal_reached = False
         if pick is not None:
@@ -451,6 +490,7 @@ class ExplorationEnv(gym.Env):
             step_coverage=step_coverage,
             step_entropy=step_entropy,
             goal_reached=goal_reached,
+            replans=self._replans - replans_before,
             outcome=self._outcome(terminated, truncated),
         )
         return self._observation(), float(reward), terminated, truncated, info
@@ -518,45 +558,112 @@ class ExplorationEnv(gym.Env):
             return None
         if scorer.kind == NEAREST:
             return int(np.argmin(decision.path_m))
+        if scorer.kind == NEAREST_EUCLIDEAN:
+            return int(np.argmin(self._euclidean_m(decision.candidates)))
         if scorer.kind == RANDOM:
             return int(self.np_random.integers(n))
         return int(np.argmax(decision.utility[self._entropy_scorers.index(scorer)]))
 
+    def _euclidean_m(self, cells: np.ndarray) -> np.ndarray:
+        """Straight-line distance (m) from the robot to each of ``cells`` (n, 2)."""
+        return np.hypot(*(cells - np.array(self._robot)).T) * self.config.resolution_m
+
     def _utility_of(self, scorer: Scorer, decision: _Decision, pick: int) -> float:
         if scorer.kind == NEAREST:
             return -float(decision.path_m[pick])
+        if scorer.kind == NEAREST_EUCLIDEAN:
+            return -float(self._euclidean_m(decision.candidates[pick : pick + 1])[0])
         if scorer.kind == RANDOM:
             return math.nan
         return float(decision.utility[self._entropy_scorers.index(scorer), pick])
 
     def _drive(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
-        """Follow ``path`` in motion steps, scanning after each (§4.3.4); True at the goal."""
+        """Follow ``path`` to its goal in motion steps, scanning after each (§4.3.4, §5.1).
+
+        A motion step advances exactly ``motion_step_m`` of path (the last one the rest),
+        measured along the polyline of cell centres; the robot scans from the path cell
+        nearest to where it stopped. Before each step the rest of the path is checked against
+        the belief (§3.5: re-plan "when the current plan becomes invalid"): if a cell on it,
+        or a corner a diagonal move cuts, has become impassable, A* re-plans to the same goal
+        on the current costmap; if the goal is unreachable the decision ends.
+
+        Returns:
+            True when the robot arrived at the goal.
+        """
         c = self.config
+        goal = (int(path[-1, 0]), int(path[-1, 1]))
         free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
         step_cells = c.motion_step_m / c.resolution_m
-        moves = np.where(np.abs(np.diff(path, axis=0)).sum(axis=1) == 2, math.sqrt(2), 1.0)
-        goal = path[-1]
-        i = 0
+        arc = _arc_lengths(path)  # arc[i]: path length (cells) from path[0] to path[i]
+        at, s = 0, 0.0  # the robot's path cell and its exact arc position (cells)
         while True:
-            moved = 0.0
-            while i < len(moves) and moved + moves[i] <= step_cells + 1e-9:
-                moved += moves[i]
-                i += 1
-            self._robot = (int(path[i, 0]), int(path[i, 1]))
+            if self._path_blocked(path[at:]):
+                self._replans += 1
+                path = self._plan_to(goal)
+                if path is None:
+                    return False
+                self._path = path
+                arc, at, s = _arc_lengths(path), 0, 0.0
+            target = min(s + step_cells, arc[-1])
+            end = int(np.searchsorted(arc, target, side="right")) - 1  # last cell passed
+            stop = at
+            while stop < end and self._world.reachable[path[stop + 1, 0], path[stop + 1, 1]]:
+                stop += 1
+            if stop < end:  # never step onto ground truth the robot cannot stand on
+                target = max(arc[stop], s)
+            elif end + 1 < len(arc) and arc[end + 1] - target < target - arc[end]:
+                stop = end + 1  # stopped nearer to the next cell: scan from there
+            self._path_m += (target - s) * c.resolution_m
+            s, at = target, stop
+            self._robot = (int(path[at, 0]), int(path[at, 1]))
             self._steps += 1
-            self._path_m += moved * c.resolution_m
             self._map_entropy += self._scan()
             self._coverage = self._compute_coverage()
             step_coverage.append(self._coverage)
             step_entropy.append(self._map_entropy)
-            if i == len(moves):
+            if s >= arc[-1]:
                 return True
             if self._steps >= c.max_steps:
                 return False
+            if stop < end and not self._path_blocked(path[at:]):
+                return False  # held back by ground truth the belief does not show: give up
             if c.stop_at_seen_goal and not is_frontier_cell(
                 self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
             ):
                 return False
+
+    def _path_blocked(self, path: np.ndarray) -> bool:
+        """Whether ``path`` (from the robot's cell on) crosses a cell the costmap now forbids.
+
+        Forbidden (Eq. 3.14): a cell within ``robot_radius_m`` of a cell believed occupied, at
+        a path cell after the first or at a corner cell that a diagonal move cuts. Beliefs are
+        monotone (free cells are never hit, occupied ones never passed), so a path cell that
+        was passable stays passable unless an obstacle appears near it.
+        """
+        if len(path) < 2:
+            return False
+        steps = path[1:] - path[:-1]
+        diagonal = np.abs(steps).sum(axis=1) == 2
+        corners = np.concatenate(
+            [
+                path[:-1][diagonal] + steps[diagonal] * np.array([1, 0]),
+                path[:-1][diagonal] + steps[diagonal] * np.array([0, 1]),
+            ]
+        )
+        cells = np.concatenate([path[1:], corners])
+        near = (cells[:, None, :] + self._robot_footprint[None, :, :]).reshape(-1, 2)
+        rows, cols = self.shape
+        inside = (near[:, 0] >= 0) & (near[:, 0] < rows) & (near[:, 1] >= 0) & (near[:, 1] < cols)
+        near = near[inside]
+        return bool(np.any(self._log_odds[near[:, 0], near[:, 1]] >= self._occupied_log_odds))
+
+    def _plan_to(self, goal: tuple[int, int]) -> np.ndarray | None:
+        """A* from the robot to ``goal`` on the current costmap; None if unreachable."""
+        c = self.config
+        free, unknown, occupied = self._classes()
+        cost = costmap(occupied, free, unknown, c.resolution_m, c.planner)
+        length, path = astar(cost, self._robot, goal)
+        return path if math.isfinite(length) else None
 
     def _compute_coverage(self) -> float:
         world = self._world

@@ -17,6 +17,7 @@ from beexp.errors import BeexpError
 
 NEIGHBOURS_3X3 = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.int32)  # k3 of §4.3.1
 CLUSTERINGS = ("label", "dbscan")
+CANDIDATE_MODES = ("block", "cluster")
 
 
 @dataclass(frozen=True)
@@ -65,8 +66,11 @@ class FrontierConfig:
         clustering: ``label`` (8-connected labelling; identical to DBSCAN with
             eps ∈ [√2, 2) cells and min_samples = 1) or ``dbscan`` (scikit-learn).
         dbscan_eps_cells, dbscan_min_samples: DBSCAN parameters (noise points are dropped).
-        candidate_spacing_cells: each cluster yields one candidate per square grid block of
-            this size, the block's frontier cell nearest to the block's centroid.
+        candidates: ``block``: each cluster yields one candidate per square grid block of
+            ``candidate_spacing_cells``, the block's frontier cell nearest to the block's
+            centroid; ``cluster``: one candidate per cluster, its frontier cell nearest to the
+            cluster's centroid (§4.3.1 "centroid/grid selected points").
+        candidate_spacing_cells: block edge of ``candidates=block``.
     """
 
     strict: bool = True
@@ -76,11 +80,16 @@ class FrontierConfig:
     clustering: str = "label"
     dbscan_eps_cells: float = 1.5
     dbscan_min_samples: int = 1
+    candidates: str = "block"
     candidate_spacing_cells: int = 10
 
     def __post_init__(self):
         if self.clustering not in CLUSTERINGS:
             raise BeexpError(f"clustering {self.clustering!r}: allowed {', '.join(CLUSTERINGS)}")
+        if self.candidates not in CANDIDATE_MODES:
+            raise BeexpError(
+                f"candidates {self.candidates!r}: allowed {', '.join(CANDIDATE_MODES)}"
+            )
         for name in ("min_clearance_cells", "min_component_cells", "border_cells"):
             if getattr(self, name) < 0:
                 raise BeexpError(f"{name}={getattr(self, name)}: must be >= 0")
@@ -93,6 +102,11 @@ class FrontierConfig:
                 f"dbscan eps={self.dbscan_eps_cells}, min_samples={self.dbscan_min_samples}: "
                 "need eps > 0 and min_samples >= 1"
             )
+
+    def block_cells(self, shape) -> int:
+        """Block edge for :func:`representative_candidates` on a grid of ``shape``; one
+        block spanning the grid gives one candidate per cluster."""
+        return self.candidate_spacing_cells if self.candidates == "block" else max(shape)
 
 
 def frontier_mask(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
@@ -372,7 +386,7 @@ def frontier_candidates(free, unknown, occupied, config: FrontierConfig = Fronti
     """The whole §4.3.1 chain: mask → clusters → representative candidates ((m, 2) int64)."""
     mask, grid_labels = frontier_labels(free, unknown, occupied, config)
     cells, labels = cluster_frontiers(mask, grid_labels, config)
-    return representative_candidates(cells, labels, config.candidate_spacing_cells)
+    return representative_candidates(cells, labels, config.block_cells(mask.shape))
 
 
 @numba.njit(cache=True, nogil=True)

@@ -27,9 +27,10 @@ from beexp.sensing import probability, trace_visible_reference
 LN2 = math.log(2.0)
 
 # Scorer kinds. The first three rank candidates by an entropy's information gain per metre.
-SHANNON, BEHAVIORAL, RENYI, NEAREST, RANDOM = "shannon", "behavioral", "renyi", "nearest", "random"
+SHANNON, BEHAVIORAL, RENYI = "shannon", "behavioral", "renyi"
+NEAREST, NEAREST_EUCLIDEAN, RANDOM = "nearest", "nearest_euclidean", "random"
 ENTROPY_KINDS = (SHANNON, BEHAVIORAL, RENYI)
-SCORER_KINDS = (*ENTROPY_KINDS, NEAREST, RANDOM)
+SCORER_KINDS = (*ENTROPY_KINDS, NEAREST, NEAREST_EUCLIDEAN, RANDOM)
 _KIND_CODE = {SHANNON: 0, BEHAVIORAL: 1, RENYI: 2}
 
 
@@ -98,7 +99,9 @@ class Scorer:
     """How candidates are ranked at a decision (DESIGN.md §3).
 
     ``behavioral`` (param α), ``shannon`` and ``renyi`` (param γ) rank by information gain per
-    metre (Eq. 4.6); ``nearest`` by shortest path; ``random`` uniformly among feasible ones.
+    metre (Eq. 4.6); ``nearest`` by shortest planned path (the thesis' nearest frontier);
+    ``nearest_euclidean`` by straight-line distance from the robot; ``random`` uniformly among
+    feasible ones.
     """
 
     kind: str
@@ -113,12 +116,13 @@ class Scorer:
             self.param is not None and self.param > 0 and self.param != 1
         ):
             raise BeexpError(f"renyi entropy order gamma={self.param}: must be > 0 and != 1")
-        if self.kind in (SHANNON, NEAREST, RANDOM) and self.param is not None:
+        if self.kind in (SHANNON, NEAREST, NEAREST_EUCLIDEAN, RANDOM) and self.param is not None:
             raise BeexpError(f"scorer {self.kind!r} takes no parameter, got {self.param}")
 
     @classmethod
     def parse(cls, spec: str | Scorer) -> Scorer:
-        """Parse ``"behavioral:0.2"``, ``"renyi:2"``, ``"shannon"``, ``"nearest"``, ``"random"``."""
+        """Parse ``"behavioral:0.2"``, ``"renyi:2"``, ``"shannon"``, ``"nearest"``,
+        ``"nearest_euclidean"``, ``"random"``."""
         if isinstance(spec, Scorer):
             return spec
         kind, _, param = str(spec).partition(":")

@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import math
 from collections import namedtuple
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,6 @@ LAYOUTS = ("office", "classroom")
 MODES = ("trinary", "scale", "raw")
 MAP_SUFFIXES = (".yaml", ".yml", ".png", ".pgm")
 REQUIRED_YAML_KEYS = ("image", "resolution", "occupied_thresh", "free_thresh")
-DEFAULT_OFFICE_SEED = 5  # the train/eval office of Fig. 5.1, see default_office()
 
 _MIN_SIDE_CELLS = 40  # smallest generated map side
 _DOOR_CELLS = (8, 12)  # door width, inclusive
@@ -96,13 +96,13 @@ def main_free_component(occupied) -> np.ndarray:
     return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
 
 
-def layout_problems(occupied) -> list[str]:
+def layout_problems(occupied, max_free_fraction: float = 0.85) -> list[str]:
     """The generator's hard requirements that ``occupied`` (bool, rows x cols) breaks.
 
     Checked: no 2x2 window whose occupied cells are exactly one diagonal; the eroded free space
     (cells with a free 3x3 neighbourhood) is one 8-connected component; that component dilated
     by 3x3 covers >= 90 % of the free cells (the component itself cannot: the outer wall alone
-    erodes ~4 % away); free fraction in [0.55, 0.85].
+    erodes ~4 % away); free fraction in [0.55, ``max_free_fraction``].
 
     Returns:
         one-line descriptions, empty if the map is fine.
@@ -120,8 +120,8 @@ def layout_problems(occupied) -> list[str]:
     covered = (ndimage.binary_dilation(clear, _EIGHT) & free).sum() / max(free.sum(), 1)
     if covered < 0.9:
         problems.append(f"main component covers {covered:.2f} of the free cells, need 0.9")
-    if not 0.55 <= free.mean() <= 0.85:
-        problems.append(f"free fraction {free.mean():.3f} outside [0.55, 0.85]")
+    if not 0.55 <= free.mean() <= max_free_fraction:
+        problems.append(f"free fraction {free.mean():.3f} outside [0.55, {max_free_fraction}]")
     return problems
 
 
@@ -140,7 +140,35 @@ def generate(layout: str, rng: np.random.Generator, shape=(100, 100)) -> np.ndar
     return builders[layout](rng, shape)
 
 
-def generate_office(rng: np.random.Generator, shape=(100, 100)) -> np.ndarray:
+@dataclass(frozen=True)
+class OfficeStyle:
+    """How an office is built: inner wall thickness, solid blocks, furniture.
+
+    Attributes:
+        wall_cells: (least, most) thickness of the walls between rooms and corridors, cells.
+        solid_p: chance that a run of rooms leaves its room at the outer wall solid.
+        furnished: rooms hold a grid of solid furniture blocks.
+        max_free_fraction: the generator re-draws maps with more free space than this.
+    """
+
+    wall_cells: tuple[int, int] = (1, 2)
+    solid_p: float = 0.2
+    furnished: bool = True
+    max_free_fraction: float = 0.85
+
+
+FURNISHED = OfficeStyle()
+OPEN = OfficeStyle(wall_cells=(1, 1), solid_p=0.0, furnished=False, max_free_fraction=0.97)
+
+# The fixed maps (``layout=fixed``, ``fixed_map=NAME``): generator seed and style. The thesis'
+# Fig. 5.1 map is not published; both stand in for it (docs/calibration.md says which is the
+# default and why).
+FIXED_OFFICES = {"furnished": (5, FURNISHED), "open": (11, OPEN)}
+
+
+def generate_office(
+    rng: np.random.Generator, shape=(100, 100), style: OfficeStyle = FURNISHED
+) -> np.ndarray:
     """Draw an office (thesis Fig. 5.1): corridors with rooms along them.
 
     A main corridor 12-16 cells wide crosses the map; on half of the maps wide enough a second
@@ -149,16 +177,18 @@ def generate_office(rng: np.random.Generator, shape=(100, 100)) -> np.ndarray:
     a second one to a neighbour. In one in five runs of rooms the room at the outer wall is
     left solid (a closed core, or a non-rectangular building). Rooms hold a grid of furniture
     blocks (4-8 x 6-12 cells, one in ten left out) with >= 6 free cells to walls and each other.
-    The layout is randomly transposed and flipped.
+    The layout is randomly transposed and flipped. ``style`` changes the wall thickness, the
+    solid blocks and the furniture (:data:`OPEN`: 1-cell walls, neither blocks nor furniture).
 
     Args:
         rng: the only source of randomness.
         shape: (rows, cols), each >= 40.
+        style: :class:`OfficeStyle`.
 
     Returns:
         bool array ``shape``, True = occupied, with a 1-cell outer wall.
     """
-    return _draw(_office_once, rng, shape)
+    return _draw(functools.partial(_office_once, style=style), rng, shape, style.max_free_fraction)
 
 
 def generate_classroom(rng: np.random.Generator, shape=(100, 100)) -> np.ndarray:
@@ -179,22 +209,29 @@ def generate_classroom(rng: np.random.Generator, shape=(100, 100)) -> np.ndarray
     return _draw(_classroom_once, rng, shape)
 
 
-def default_office(shape=(100, 100)) -> np.ndarray:
-    """The one office used for training and evaluation (thesis Fig. 5.1).
+def fixed_office(name: str = "open", shape=(100, 100)) -> np.ndarray:
+    """A fixed office used for training and evaluation (stand-ins for thesis Fig. 5.1).
 
-    ``generate_office(np.random.default_rng(DEFAULT_OFFICE_SEED), shape)``; numpy's PCG64
-    stream is the same on every machine. At 100 x 100 (seed 5): a horizontal and a vertical
-    corridor crossing near the centre, with two furnished rooms in each quarter (8 rooms).
+    ``generate_office(np.random.default_rng(seed), shape, style)`` with the seed and style of
+    ``FIXED_OFFICES[name]``; numpy's PCG64 stream is the same on every machine.
+
+    * ``furnished`` (seed 5): a horizontal and a vertical corridor crossing near the centre,
+      two rooms in each quarter, 14 solid furniture blocks, walls 1–2 cells.
+    * ``open`` (seed 11, :data:`OPEN`): side rooms off a shared corridor, 1-cell walls, no
+      furniture and no solid blocks, so nearly every cell can be observed.
 
     Returns:
         read-only bool array ``shape``, True = occupied; cached, the same object every call.
     """
-    return _default_office(_check_shape(shape))
+    if name not in FIXED_OFFICES:
+        raise MapError(f"fixed map {name!r}: allowed {', '.join(FIXED_OFFICES)}")
+    return _fixed_office(name, _check_shape(shape))
 
 
 @functools.lru_cache(maxsize=8)
-def _default_office(shape: tuple[int, int]) -> np.ndarray:
-    grid = generate_office(np.random.default_rng(DEFAULT_OFFICE_SEED), shape)
+def _fixed_office(name: str, shape: tuple[int, int]) -> np.ndarray:
+    seed, style = FIXED_OFFICES[name]
+    grid = generate_office(np.random.default_rng(seed), shape, style)
     grid.flags.writeable = False
     return grid
 
@@ -209,26 +246,27 @@ def _check_shape(shape) -> tuple[int, int]:
     return rows, cols
 
 
-def _draw(build, rng: np.random.Generator, shape) -> np.ndarray:
+def _draw(build, rng: np.random.Generator, shape, max_free_fraction=0.85) -> np.ndarray:
     """``build(rng, rows, cols)`` until its map has no :func:`layout_problems` (few re-draws)."""
     rows, cols = _check_shape(shape)
     for _ in range(_MAX_DRAWS):
         grid = build(rng, rows, cols)
-        if not layout_problems(grid):
+        if not layout_problems(grid, max_free_fraction):
             return validate_ground_truth(grid)
     raise MapError(f"no valid layout of shape {shape!r} in {_MAX_DRAWS} draws")
 
 
-def _office_once(rng: np.random.Generator, rows: int, cols: int) -> np.ndarray:
+def _office_once(rng: np.random.Generator, rows: int, cols: int, style: OfficeStyle):
     if rng.random() < 0.5:  # main corridor along the columns: build transposed
-        return _orient(rng, _office_bands(rng, cols, rows).T)
-    return _orient(rng, _office_bands(rng, rows, cols))
+        return _orient(rng, _office_bands(rng, cols, rows, style).T)
+    return _orient(rng, _office_bands(rng, rows, cols, style))
 
 
-def _office_bands(rng: np.random.Generator, rows: int, cols: int) -> np.ndarray:
+def _office_bands(rng: np.random.Generator, rows: int, cols: int, style: OfficeStyle):
     """An office whose main corridor runs along the rows, with an optional vertical branch."""
+    walls = (style.wall_cells[0], style.wall_cells[1] + 1)
     width = _corridor_width(rng)
-    t_top, t_bot = (int(t) for t in rng.integers(1, 3, size=2))
+    t_top, t_bot = (int(t) for t in rng.integers(*walls, size=2))
     lo, hi = 1 + _MIN_BAND_CELLS + t_top, rows - 1 - _MIN_BAND_CELLS - t_bot - width
     if hi >= lo:  # rooms on both sides, corridor in the middle half of the free range
         top = int(rng.integers(lo + (hi - lo) // 4, hi - (hi - lo) // 4 + 1))
@@ -239,7 +277,7 @@ def _office_bands(rng: np.random.Generator, rows: int, cols: int) -> np.ndarray:
     corridors, rooms, crossed = [_Rect(top, top + width, 1, cols - 1)], [], []
     b_width = _corridor_width(rng)
     if cols - 2 >= 2 * _MIN_ROOM_CELLS + b_width + 4 and rng.random() < 0.5:
-        t_l, t_r = (int(t) for t in rng.integers(1, 3, size=2))
+        t_l, t_r = (int(t) for t in rng.integers(*walls, size=2))
         lo, hi = 1 + _MIN_ROOM_CELLS + t_l, cols - 1 - _MIN_ROOM_CELLS - t_r - b_width
         left = int(rng.integers(lo + (hi - lo) // 4, hi - (hi - lo) // 4 + 1))
         crossed = [band for band in bands if rng.random() < 0.6] or bands[:1]
@@ -252,13 +290,13 @@ def _office_bands(rng: np.random.Generator, rows: int, cols: int) -> np.ndarray:
         for c0, c1 in segments:
             most = max(1, (c1 - c0 + 2) // (_MIN_ROOM_CELLS + 2))
             count = int(rng.integers(min(math.ceil((c1 - c0) / 30), most), most + 1))
-            part = [_Rect(r0, r1, a, b) for a, b in _cuts(rng, c0, c1, count)]
-            if len(part) >= 2 and rng.random() < 0.2:  # solid block at the outer wall
+            part = [_Rect(r0, r1, a, b) for a, b in _cuts(rng, c0, c1, count, walls)]
+            if len(part) >= 2 and rng.random() < style.solid_p:  # solid block at the outer wall
                 part.pop(-1 if c1 == cols - 1 else 0)
             rooms += part
     grid = _carve(rows, cols, corridors + rooms)
     _connect(grid, rng, corridors, rooms, extra_p=0.3)
-    for room in rooms:
+    for room in rooms if style.furnished else ():
         _furnish(grid, rng, room, ((4, 8), (6, 12)), along_p=1.0, skip_p=0.1, jitter=True)
     return grid
 
@@ -305,10 +343,10 @@ def _orient(rng: np.random.Generator, grid: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(grid)
 
 
-def _cuts(rng: np.random.Generator, lo: int, hi: int, count: int) -> list[tuple[int, int]]:
+def _cuts(rng: np.random.Generator, lo: int, hi: int, count: int, walls=(1, 3)):
     """Split ``[lo, hi)`` into ``count`` parts of random size (>= 16 where they fit) with
-    walls 1-2 cells thick between them."""
-    walls = [int(w) for w in rng.integers(1, 3, size=count - 1)]
+    walls between them, ``rng.integers(*walls)`` cells thick (1-2 by default)."""
+    walls = [int(w) for w in rng.integers(*walls, size=count - 1)]
     spare = hi - lo - sum(walls)
     least = min(_MIN_ROOM_CELLS, spare // count)
     weights = rng.uniform(0.2, 1.0, size=count)

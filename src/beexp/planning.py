@@ -39,7 +39,8 @@ class PlannerConfig:
         w_inflation: weight of the soft inflation cost.
         w_unknown: extra cost of an unknown cell (only when ``plan_through_unknown``).
         w_unit: cost of every passable cell (> 0; also scales the octile heuristic).
-        plan_through_unknown: allow unknown cells in paths (default: known-free cells only).
+        plan_through_unknown: allow unknown cells in paths at ``+w_unknown`` (Eq. 3.14 gives them
+            a finite cost); False: known-free cells only.
     """
 
     robot_radius_m: float = 0.15
@@ -47,7 +48,7 @@ class PlannerConfig:
     w_inflation: float = 1.0
     w_unknown: float = 5.0
     w_unit: float = 1.0
-    plan_through_unknown: bool = False
+    plan_through_unknown: bool = True
 
     def __post_init__(self):
         if self.robot_radius_m < 0 or self.inflation_radius_m < self.robot_radius_m:

@@ -30,7 +30,7 @@ class ReferenceExplorationEnv(ExplorationEnv):
         labels, _ = ndimage.label(mask, np.ones((3, 3), bool))
         cells = np.argwhere(mask).astype(np.int64)
         return representative_candidates_reference(
-            cells, labels[mask].astype(np.int64) - 1, c.candidate_spacing_cells
+            cells, labels[mask].astype(np.int64) - 1, c.block_cells(mask.shape)
         )
 
     def _distances(self, cost, candidates):

@@ -95,6 +95,8 @@ def run_episode(env: gym.Env, method: Method, seed: int, checkpoint=None) -> Epi
                 "steps": info["steps"],
                 "map_entropy": info["map_entropy"],
                 "alpha_choices": info["alpha_choices"],
+                "goal_reached": info["goal_reached"],
+                "replans": info["replans"],
             }
         )
     coverage = np.asarray(result.step_coverage)

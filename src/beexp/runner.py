@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from beexp.env import COVERAGE_THRESHOLDS
+from beexp.env import COVERAGE_THRESHOLDS, SIMULATION_VERSION
 from beexp.errors import BeexpError
 from beexp.methods import Method, make_policy
 from beexp.rollout import EpisodeResult, make_env, policy_rng, run_episode
@@ -93,6 +93,7 @@ class EvalJob:
     def identity(self) -> dict:
         return {
             "kind": "eval",
+            "simulation": SIMULATION_VERSION,
             "method": {
                 "name": self.method.name,
                 "scorers": list(self.method.scorers),
@@ -157,6 +158,8 @@ def episode_tables(job_run_id: str, method: str, episode: int, seed: int, result
             "chosen_col": -1 if d["candidate"] is None else d["candidate"][1],
             "utility": d["utility"],
             "reward": d["reward"],
+            "goal_reached": d["goal_reached"],
+            "replans": d["replans"],
         }
         for alpha, cell in d["alpha_choices"].items():
             row[f"best_row_alpha_{alpha}"] = cell[0]

@@ -188,8 +188,8 @@ class SensorModel:
 
     p_occ: float = 0.85
     p_free: float = 0.30
-    log_odds_min: float = -4.0
-    log_odds_max: float = 4.0
+    log_odds_min: float = -20.0
+    log_odds_max: float = 20.0
 
     def __post_init__(self):
         if not 0.5 < self.p_occ < 1.0:

@@ -70,6 +70,9 @@ DECISION_COLUMNS = {
     "chosen_col": "column of the chosen candidate (-1: none)",
     "utility": "utility of the chosen candidate (Eq. 4.6; -path for nearest, NaN for random)",
     "reward": "reward of the decision",
+    "goal_reached": "the robot arrived at the chosen candidate (False: it became unreachable or "
+    "max_steps cut the decision)",
+    "replans": "times the decision's path was re-planned because it became blocked",
     "best_row_alpha_<a>": "row of the candidate BE(a) would have chosen, a in the analysis set",
     "best_col_alpha_<a>": "its column",
 }

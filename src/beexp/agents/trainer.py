@@ -35,6 +35,7 @@ from beexp.agents.dqn import (
 )
 from beexp.agents.policy import architecture, build_network, greedy_action
 from beexp.agents.replay import ReplayBuffer
+from beexp.env import SIMULATION_VERSION
 from beexp.errors import BeexpError
 from beexp.methods import Method
 from beexp.rollout import make_env
@@ -105,6 +106,7 @@ class TrainJob:
         learner = {k: v for k, v in asdict(self.dqn).items() if k not in ("device", "threads")}
         identity = {
             "kind": "train",
+            "simulation": SIMULATION_VERSION,
             "scorers": list(self.method.scorers),
             "ablation": self.ablation,
             "env": self.env_kwargs,

@@ -1,0 +1,182 @@
+"""Decisions and motion steps (thesis §3.5, §5.1): exact steps, arrival, re-planning, old rule.
+
+Every test checks the env against an independent computation: path lengths from the traced
+path, the frontier test on the final belief, ground-truth reachability of every scan pose.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from beexp.env import ExplorationEnv, _arc_lengths
+from beexp.frontiers import is_frontier_cell
+from beexp.planning import astar, costmap, path_length_cells, trace_path
+
+
+def record_scans(env):
+    """Wrap ``env._scan`` so every scan pose is recorded (the robot's motion-step cells)."""
+    poses = []
+    scan = env._scan
+
+    def recording_scan():
+        poses.append(env._robot)
+        return scan()
+
+    env._scan = recording_scan
+    return poses
+
+
+def drive_episode(env, seed, action=0):
+    """Step through an episode; per decision: info, the planned path, path/steps before."""
+    env.reset(seed=seed)
+    out, done = [], False
+    cols = env.shape[1]
+    while not done:
+        decision = env._decision
+        steps0, path0 = env._steps, env._path_m
+        _, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+        planned = None
+        if info["candidate"] is not None:
+            goal = info["candidate"][0] * cols + info["candidate"][1]
+            planned = trace_path(decision.parent, goal, cols)
+        out.append(dict(info=info, planned=planned, steps0=steps0, path0=path0))
+    return out
+
+
+@pytest.mark.parametrize("step_m", [0.58, 0.5, 0.3])
+def test_a_motion_step_advances_exactly_motion_step_m_of_path(step_m):
+    env = ExplorationEnv(scorers=["behavioral:0.2"], motion_step_m=step_m)
+    for d in drive_episode(env, seed=4):
+        info = d["info"]
+        if d["planned"] is None or info["replans"]:
+            continue
+        driven = info["path_m"] - d["path0"]
+        steps = info["steps"] - d["steps0"]
+        if info["goal_reached"]:
+            # the whole planned path, in full steps of step_m and a last one of the rest
+            assert driven == pytest.approx(path_length_cells(d["planned"]) * 0.1, abs=1e-9)
+            assert steps == math.ceil(driven / step_m - 1e-9)
+        else:  # cut by max_steps: every step a full one
+            assert driven == pytest.approx(steps * step_m, abs=1e-9)
+
+
+def test_decisions_end_on_arrival_and_scans_stand_on_reachable_cells():
+    env = ExplorationEnv(scorers=["behavioral:5.0"])
+    poses = record_scans(env)
+    rows = drive_episode(env, seed=7)
+    assert rows[-1]["info"]["outcome"] == "success"
+    arrived = 0
+    for r in rows[:-1]:  # the last decision finds no candidate
+        info = r["info"]
+        if info["goal_reached"]:
+            arrived += 1
+            assert info["robot"] == info["candidate"]
+        else:  # the only other ending: an obstacle seen near the goal made it unreachable
+            assert info["replans"] >= 1 and info["robot"] != info["candidate"]
+            # passable cells only ever become impassable, so it is still unreachable now
+            free, unknown, occupied = env._classes()
+            cost = costmap(occupied, free, unknown, 0.1, env.config.planner)
+            assert not math.isfinite(astar(cost, info["robot"], info["candidate"])[0])
+    assert arrived >= 0.9 * (len(rows) - 1)
+    reachable = env._world.reachable
+    assert all(reachable[p] for p in poses)
+    assert len(poses) == rows[-1]["info"]["steps"] + 1  # one scan per motion step + the first
+
+
+def test_old_rule_ends_a_decision_when_its_goal_stops_being_a_frontier():
+    env = ExplorationEnv(scorers=["behavioral:0.2"], stop_at_seen_goal=True)
+    free_l, lo_l, hi_l = env._log_odds_thresholds
+    env.reset(seed=5)
+    early, done = 0, False
+    while not done:
+        _, _, terminated, truncated, info = env.step(0)
+        done = terminated or truncated
+        goal = info["candidate"]
+        if goal is not None and not info["goal_reached"] and not truncated and not info["replans"]:
+            early += 1
+            assert not is_frontier_cell(env._log_odds, *goal, free_l, lo_l, hi_l)
+    assert early > 0
+    default = ExplorationEnv(scorers=["behavioral:0.2"])
+    reference = drive_episode(default, seed=5)
+    assert early and info["decision_steps"] > reference[-1]["info"]["decision_steps"]
+
+
+@pytest.fixture
+def hidden_wall_map(tmp_path):
+    """40 x 40 office: a wall across row 12 (cols 1-29) that the start cannot see, a gap at
+    cols 30-38. A plan from the bottom to the top crosses the wall's unknown cells."""
+    occupied = np.zeros((40, 40), bool)
+    occupied[[0, -1], :] = occupied[:, [0, -1]] = True
+    occupied[12, :30] = True
+    path = tmp_path / "hidden_wall.png"
+    Image.fromarray(np.where(occupied, 0, 254).astype(np.uint8)).save(path)
+    return str(path)
+
+
+def test_a_path_blocked_mid_decision_is_replanned_to_the_same_goal(hidden_wall_map):
+    env = ExplorationEnv(map_path=hidden_wall_map, scorers=["nearest"])
+    poses = record_scans(env)
+    env.reset(seed=0, options={"start": (36, 5)})
+    goal = (4, 5)  # behind the wall, unknown: the planner may cross unknown cells (Eq. 3.14)
+    free, unknown, occupied = env._classes()
+    cost = costmap(occupied, free, unknown, 0.1, env.config.planner)
+    length, path = astar(cost, env._robot, goal)
+    assert math.isfinite(length) and any(tuple(c) == (12, 5) for c in path)  # through the wall
+    arrived = env._drive(path, [], [])
+    assert arrived and env._robot == goal
+    assert env._replans >= 1
+    reachable = env._world.reachable
+    assert all(reachable[p] for p in poses)
+    # the detour passes the gap (cols 30-38): at least the octile distance via (12, 30)
+    assert any(col >= 30 for _, col in poses)
+    assert env._path_m >= (24 * 2**0.5 + 1 + 8 * 2**0.5 + 17) * 0.1 - 1e-9
+
+
+def test_an_unreachable_goal_ends_the_decision(hidden_wall_map, tmp_path):
+    occupied = np.asarray(Image.open(hidden_wall_map)) == 0
+    occupied[12, :] = True  # the wall now closes the whole width
+    closed = tmp_path / "closed.png"
+    Image.fromarray(np.where(occupied, 0, 254).astype(np.uint8)).save(closed)
+    env = ExplorationEnv(map_path=str(closed), scorers=["nearest"])
+    env.reset(seed=0, options={"start": (36, 5)})
+    free, unknown, occ = env._classes()
+    cost = costmap(occ, free, unknown, 0.1, env.config.planner)
+    _, path = astar(cost, env._robot, (4, 5))
+    assert not env._drive(path, [], [])
+    assert env._robot[0] > 12 and env._replans >= 1
+
+
+def test_arc_lengths_are_the_path_length():
+    path = np.array([[0, 0], [1, 1], [1, 2], [2, 3]])
+    np.testing.assert_allclose(
+        _arc_lengths(path), [0, math.sqrt(2), math.sqrt(2) + 1, 1 + 2 * 2**0.5]
+    )
+    assert _arc_lengths(path)[-1] == pytest.approx(path_length_cells(path))
+
+
+@pytest.mark.parametrize("kind", ["nearest", "nearest_euclidean"])
+def test_nearest_scorers_pick_the_closest_candidate(kind):
+    """Checked against an independent distance: a planned path (A*) or a straight line."""
+    env = ExplorationEnv(scorers=[kind], layout="office")
+    env.reset(seed=3)
+    for _ in range(4):
+        decision = env._decision
+        if len(decision.candidates) < 2:
+            break
+        free, unknown, occupied = env._classes()
+        cost = costmap(occupied, free, unknown, 0.1, env.config.planner)
+        if kind == "nearest":
+            dist = [
+                path_length_cells(astar(cost, env._robot, tuple(c))[1]) for c in decision.candidates
+            ]
+        else:
+            dist = [math.dist(env._robot, tuple(c)) for c in decision.candidates]
+        _, _, terminated, truncated, info = env.step(0)
+        assert min(dist) == pytest.approx(
+            dist[decision.candidates.tolist().index(list(info["candidate"]))]
+        )
+        if terminated or truncated:
+            break
