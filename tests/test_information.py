@@ -45,9 +45,12 @@ def behavioral_closed(p, alpha):
     """H_B(p) = −w(p) ln w(p) − w(1−p) ln w(1−p), w(p) = exp(−β(−ln p)^α), β = (ln 2)^(1−α)."""
     beta = LN2 ** (1.0 - alpha)
     total = 0.0
-    for x in (p, 1.0 - p):
+    for x, ln_x in (
+        (p, math.log(p) if p > 0 else 0.0),
+        (1.0 - p, math.log1p(-p) if p < 1 else 0.0),
+    ):
         if 0.0 < x < 1.0:
-            w = math.exp(-beta * (-math.log(x)) ** alpha)
+            w = math.exp(-beta * (-ln_x) ** alpha)
             if w > 0.0:
                 total -= w * math.log(w)
     return total
@@ -217,6 +220,22 @@ def test_design_table_at_clamp(alpha, value):
     h = float(behavioral_entropy(p, alpha))
     assert round(h, 3) == value
     assert h == pytest.approx(behavioral_closed(p, alpha), rel=1e-9, abs=1e-18)
+
+
+# The clamp of simulation version 2 (±20, docs/calibration.md): a free cell seen 24 times.
+FORMULA_AT_WIDE_CLAMP = (0.363, 0.090, 0.000, 0.000, 0.000)
+
+
+@pytest.mark.parametrize(
+    "alpha, value", list(zip(ALPHA_COLUMNS, FORMULA_AT_WIDE_CLAMP, strict=True))
+)
+def test_behavioral_entropy_at_the_default_clamp(alpha, value):
+    from beexp.sensing import SensorModel
+
+    p = float(probability(np.float64(SensorModel.log_odds_min)))
+    h = float(behavioral_entropy(p, alpha))
+    assert round(h, 3) == value
+    assert close(h, mp_behavioral(p, alpha))
 
 
 def test_design_table_clamp_alpha_2_printed_value_disagrees_with_formula():
