@@ -74,7 +74,7 @@ def kernel_times(repeats: int = 200) -> dict:
     """Median ms of each hot kernel at a mid-episode state of the default map."""
     env = ExplorationEnv(scorers=["behavioral:0.2"])
     env.reset(seed=0)
-    for _ in range(30):
+    for _ in range(12):  # about half an episode (~26 decisions)
         env.step(0)
     c = env.config
     from beexp.planning import costmap, dijkstra

@@ -31,7 +31,7 @@ from beexp.agents.dqn import double_dqn_target, linear_schedule, make_optimizer,
 from beexp.agents.network import QNetwork, dueling_aggregate
 from beexp.agents.policy import GreedyQPolicy, architecture, build_network
 from beexp.agents.replay import ReplayBuffer, SumTree, quantize, quantized_observation
-from beexp.agents.trainer import TRAINING_COLUMNS, TrainJob, run_train
+from beexp.agents.trainer import TRAINING_COLUMNS, Trainer, TrainJob, run_train
 from beexp.env import ExplorationEnv
 from beexp.errors import BeexpError
 from beexp.runner import episode_seed
@@ -50,6 +50,8 @@ TINY_TRAIN = (
     "train.learning_starts=10",
     "train.batch_size=8",
     "train.target_update=10",
+    "train.eval_every=2",
+    "train.eval_episodes=2",
     "train.threads=1",
     "train.device=cpu",
     "seed=3",
@@ -790,18 +792,23 @@ def test_training_writes_table_and_files(trained):
     np.testing.assert_array_equal(
         table["updates"], np.maximum(0, decisions - c.learning_starts + 1)
     )
+    # a greedy validation every 2 episodes
+    assert table["eval_steps"].notna().tolist() == [False, True, False, True]
+    assert table["eval_success"].dropna().between(0, 1).all()
     no_update = (table["updates"].diff().fillna(table["updates"]) == 0).to_numpy()
     assert table["loss"].isna().to_numpy().tolist() == no_update.tolist()
     assert (table["steps"] > 0).all() and table["final_coverage"].between(0, 1).all()
     assert (table["wall_s"] > 0).all()
     folder = job.checkpoint_dir()
     assert folder == root / "checkpoints" / job.run_id
-    for name in ("latest.pt", "best.pt", "replay.npz"):
+    for name in ("latest.pt", "best.pt", "replay-e000004.npz"):
         assert (folder / name).is_file(), name
+    assert [p.name for p in folder.glob("replay*")] == ["replay-e000004.npz"]  # old ones gone
     latest = load_checkpoint(folder / "latest.pt")
     assert latest["episode"] == 4 and latest["updates"] == table["updates"].iloc[-1]
     assert latest["decisions"] == table["decision_steps"].sum()
-    with np.load(folder / "replay.npz") as replay:
+    assert latest["replay_file"] == "replay-e000004.npz"
+    with np.load(folder / "replay-e000004.npz") as replay:
         assert replay["scalars"][1] == min(c.buffer_capacity, (table["decision_steps"] + 1).sum())
     runs = Store(root).load("runs", run_id=job.run_id)
     assert runs["status"].tolist() == ["complete"] and runs["kind"].tolist() == ["train"]
@@ -858,6 +865,174 @@ def test_killed_training_resumes_to_the_same_result(trained, tmp_path):
         nets.append(net)
     with torch.no_grad():
         torch.testing.assert_close(nets[0](x), nets[1](x), rtol=0, atol=0)
+
+
+class Killed(Exception):
+    """Stands for a kill at one point of checkpointing."""
+
+
+def kill_at(monkeypatch, target: str, call: int):
+    """Make the ``call``-th call of ``beexp.agents.trainer.<target>`` raise :class:`Killed`
+    (before it runs: the file it would write is never written)."""
+    import beexp.agents.trainer as trainer_module
+
+    owner, name = (trainer_module.np, "savez") if target == "savez" else (trainer_module, target)
+    if target == "unlink":
+        owner, name = Path, "unlink"
+    original = getattr(owner, name)
+    count = {"n": 0}
+
+    def wrapper(*args, **kwargs):
+        count["n"] += 1
+        if count["n"] == call:
+            raise Killed(f"{target} #{call}")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(owner, name, wrapper)
+
+
+@pytest.mark.parametrize(
+    "target, call",
+    [
+        ("write_atomic", 2),  # before the second chunk's training rows
+        ("savez", 2),  # rows written, replay not
+        ("save_checkpoint", 1),  # the validation's best.pt at episode 2 not written
+        ("save_checkpoint", 2),  # rows and replay written, latest.pt of episode 2 not
+        ("save_checkpoint", 3),  # episode 4: best.pt (if better) or latest.pt not written
+        ("unlink", 1),  # latest.pt written, the old replay file not yet deleted
+    ],
+)
+def test_a_kill_at_any_point_of_checkpointing_resumes_to_the_same_run(
+    trained, tmp_path, monkeypatch, target, call
+):
+    job, _, reference = trained
+    root = tmp_path / "runs"
+    mine = compose_train(*TINY_TRAIN, f"store.root={root}")
+    with monkeypatch.context() as patch:
+        kill_at(patch, target, call)
+        with pytest.raises(Killed):
+            run_train(mine)
+    table = run_train(mine)  # the same command again
+    pd.testing.assert_frame_equal(
+        table.drop(columns="wall_s").reset_index(drop=True),
+        reference.drop(columns="wall_s").reset_index(drop=True),
+    )
+    for name in ("latest.pt", "best.pt"):
+        a = load_checkpoint(mine.checkpoint_dir() / name)
+        b = load_checkpoint(job.checkpoint_dir() / name)
+        assert a["episode"] == b["episode"], name
+        for key, tensor in b["network"].items():
+            assert torch.equal(a["network"][key], tensor), (name, key)
+
+
+def test_resume_refuses_a_replay_that_does_not_match_latest(trained, tmp_path):
+    import shutil
+
+    job, root, _ = trained
+    copy_root = tmp_path / "runs"
+    shutil.copytree(root, copy_root)
+    mine = compose_train(*TINY_TRAIN, f"store.root={copy_root}", "train.episodes=6")
+    folder = mine.checkpoint_dir()
+    shutil.copytree(job.checkpoint_dir(), folder)
+    replay = folder / "replay-e000004.npz"
+    with np.load(replay) as arrays:
+        data = dict(arrays)
+    data["scalars"] = data["scalars"] + np.array([1, 0, 0, 0])
+    np.savez(replay, **data)
+    with pytest.raises(BeexpError, match="refusing to resume") as info:
+        Trainer(mine).resume()
+    assert "\n" not in str(info.value)
+    replay.unlink()
+    with pytest.raises(BeexpError, match="replay-e000004.npz, which is missing"):
+        Trainer(mine).resume()
+
+
+@pytest.mark.parametrize("frequency, gradient_steps", [(1, 1), (2, 1), (4, 1), (4, 3)])
+def test_updates_follow_train_frequency_and_gradient_steps(tmp_path, frequency, gradient_steps):
+    job = compose_train(
+        *TINY_TRAIN,
+        f"store.root={tmp_path / 'runs'}",
+        "train.episodes=3",
+        "train.eval_every=0",
+        f"train.train_frequency={frequency}",
+        f"train.gradient_steps={gradient_steps}",
+    )
+    table = run_train(job)
+    starts = job.dqn.learning_starts
+    for decisions, updates in zip(table["decision_steps"].cumsum(), table["updates"], strict=True):
+        phases = sum(1 for d in range(starts, decisions + 1) if d % frequency == 0)
+        assert updates == gradient_steps * phases
+
+
+def test_validation_replays_the_same_episodes_none_of_them_trained_or_evaluated(tmp_path):
+    from beexp.seeds import episode_seed as eval_seed
+    from beexp.seeds import training_seed, validation_seed
+
+    job = compose_train(*TINY_TRAIN, f"store.root={tmp_path / 'runs'}", "train.episodes=4")
+    trainer = Trainer(job)
+    seen = {"train": [], "validation": []}
+    for env, key in ((trainer.env, "train"), (trainer.validation_env, "validation")):
+        reset = env.reset
+
+        def recording(*args, _reset=reset, _key=key, **kwargs):
+            seen[_key].append(kwargs["seed"])
+            return _reset(*args, **kwargs)
+
+        env.reset = recording
+    for _ in range(4):
+        trainer.run_episode()
+    validations = [seen["validation"][i : i + 2] for i in range(0, len(seen["validation"]), 2)]
+    assert len(validations) == 2 and validations[0] == validations[1]  # the same every time
+    assert seen["train"] == [training_seed(3, e) for e in range(4)]
+    assert validations[0] == [validation_seed(3, i) for i in range(2)]
+    # Disjoint over a whole thesis run: 3000 training, 50 validation, 500 evaluation episodes.
+    training = {training_seed(3, e) for e in range(3000)}
+    validation = {validation_seed(3, i) for i in range(50)}
+    evaluation = {eval_seed(3, i) for i in range(500)}
+    assert not (training & validation) and not (training & evaluation)
+    assert not (validation & evaluation)
+
+
+def test_truncation_bootstraps_and_termination_does_not(tmp_path):
+    """The replay stores the env's termination only; the TD target follows it."""
+    job = compose_train(*TINY_TRAIN, f"store.root={tmp_path / 'runs'}", "env.max_steps=6")
+    trainer = Trainer(job)
+    trainer.run_episode()  # truncated: 6 motion steps cannot explore the map
+    n = trainer.decisions
+    assert not trainer.replay.terminal[n - 1]  # its last transition bootstraps
+    free = compose_train(*TINY_TRAIN, f"store.root={tmp_path / 'free'}")
+    finishing = Trainer(free)
+    finishing.run_episode()
+    m = finishing.decisions
+    assert finishing.replay.terminal[m - 1] and not finishing.replay.terminal[: m - 1].any()
+    batch = {"reward": torch.tensor([1.0, 1.0]), "terminal": torch.tensor([0.0, 1.0])}
+    q_next = torch.tensor([[2.0, 3.0], [2.0, 3.0]])
+    y = double_dqn_target(q_next, q_next, batch["reward"], batch["terminal"], 0.5)
+    torch.testing.assert_close(y, torch.tensor([1.0 + 0.5 * 3.0, 1.0]))
+
+
+def test_step_discount_is_gamma_to_the_motion_steps():
+    """discount=step: y = r + γ^Δsteps Q(s', a*); decision: y = r + γ Q(s', a*)."""
+    online, target = tiny_nets()
+    batch = tiny_batch(n=4)
+    batch["duration"] = np.array([1, 2, 5, 27], np.float32)
+    with torch.no_grad():
+        next_q = target(torch.as_tensor(batch["next_obs"]))
+        best = online(torch.as_tensor(batch["next_obs"])).argmax(1)
+        bootstrap = next_q.gather(1, best[:, None]).squeeze(1).numpy()
+        q = (
+            online(torch.as_tensor(batch["obs"]))
+            .gather(1, torch.as_tensor(batch["action"])[:, None])
+            .squeeze(1)
+            .numpy()
+        )
+    for discount, gamma in (("decision", np.full(4, 0.9)), ("step", 0.9 ** batch["duration"])):
+        config = DQNConfig(gamma=0.9, discount=discount, loss="mse", lr=1e-9, fused_adam=False)
+        net, tgt = copy.deepcopy(online), copy.deepcopy(target)
+        out = td_update(net, tgt, make_optimizer(net, config, torch.device("cpu")), batch,
+                        config, torch.device("cpu"))  # fmt: skip
+        y = batch["reward"] + gamma * (1 - batch["terminal"]) * bootstrap
+        np.testing.assert_allclose(out["td_abs"], np.abs(y - q), rtol=1e-5, atol=1e-6)
 
 
 # --------------------------------------------------------------------------------- learning

@@ -178,11 +178,19 @@ def _task(app: str):
                 from beexp.agents.trainer import run_train
 
                 training = run_train(job)
-                last = training.tail(job.dqn.best_window)
+                last = training.tail(50)
+                validated = training.dropna(subset=["eval_steps"])
+                greedy = (
+                    f"; last greedy validation ({job.dqn.eval_episodes} episodes): steps "
+                    f"{validated['eval_steps'].iloc[-1]:.1f}, success "
+                    f"{100 * validated['eval_success'].iloc[-1]:.0f} %"
+                    if len(validated)
+                    else ""
+                )
                 print(
                     f"{job.run_id}: {len(training)} training episodes; last {len(last)}: "
-                    f"steps {last['steps'].mean():.1f}, return {last['return'].mean():.1f}; "
-                    f"checkpoints in {job.checkpoint_dir()}/"
+                    f"steps {last['steps'].mean():.1f}, return {last['return'].mean():.1f}"
+                    f"{greedy}; checkpoints in {job.checkpoint_dir()}/"
                 )
         except BeexpError as exc:
             sys.exit(fail(str(exc)))

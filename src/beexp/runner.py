@@ -29,14 +29,10 @@ from beexp.env import COVERAGE_THRESHOLDS, SIMULATION_VERSION
 from beexp.errors import BeexpError
 from beexp.methods import Method, make_policy
 from beexp.rollout import EpisodeResult, make_env, policy_rng, run_episode
+from beexp.seeds import episode_seed
 from beexp.store import CHUNK_EPISODES, Store, chunk_of
 
 PACKAGES = ("beexp", "numpy", "scipy", "numba", "gymnasium", "scikit-learn", "hydra-core", "torch")
-
-
-def episode_seed(seed: int, episode: int) -> int:
-    """The env seed of episode ``episode`` of a job with master ``seed``."""
-    return int(np.random.SeedSequence([int(seed), int(episode)]).generate_state(1)[0])
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ from beexp.errors import BeexpError
 
 LOSSES = ("huber", "mse")
 DEVICES = ("auto", "cpu", "cuda")
+DISCOUNTS = ("decision", "step")
 
 
 @dataclass
@@ -16,12 +17,16 @@ class DQNConfig:
 
     Attributes:
         episodes: training episodes (thesis: 3000).
-        gamma: discount per decision.
+        gamma: discount factor γ.
+        discount: ``decision``: γ per decision (the thesis' DQN); ``step``: γ^Δsteps, Δsteps
+            the decision's motion steps (semi-MDP discounting; a decision lasts 1-27 steps).
         lr: Adam learning rate; fused_adam: use the fused Adam kernel (3× faster on CPU).
         batch_size: transitions per update.
         buffer_capacity: replay slots (≈ 10 kB each on 100 × 100 grids).
         learning_starts: decisions collected before the first update.
-        train_every: decisions between updates.
+        train_frequency: decisions between gradient phases (DQN as published: 4 env steps).
+        gradient_steps: updates in each gradient phase: after decision d, with d ≥
+            ``learning_starts`` and d a multiple of ``train_frequency``.
         target_update: updates between target-network copies.
         eps_start, eps_end, eps_fraction: ε-greedy, linear from start to end over this
             fraction of the training episodes, then constant.
@@ -36,17 +41,23 @@ class DQNConfig:
         bf16: bfloat16 autocast for the forward/backward passes (CPU or CUDA).
         threads: torch CPU threads (0: leave torch's default).
         checkpoint_every: episodes between checkpoints (and training-table writes).
-        best_window: moving-average window (episodes) of steps for the best checkpoint.
+        eval_every: episodes between greedy validations (0: none); ``best.pt`` is the network
+            of the validation with the fewest mean steps among those with the highest success
+            rate, and the last network when there is none.
+        eval_episodes: validation episodes (fixed seeds of their own stream, the same at every
+            validation, never a training or ``beexp eval`` episode: :mod:`beexp.seeds`).
     """
 
     episodes: int = 3000
     gamma: float = 0.99
+    discount: str = "decision"
     lr: float = 1e-4
     fused_adam: bool = True
     batch_size: int = 32
     buffer_capacity: int = 100_000
     learning_starts: int = 1000
-    train_every: int = 1
+    train_frequency: int = 1
+    gradient_steps: int = 1
     target_update: int = 1000
     eps_start: float = 1.0
     eps_end: float = 0.05
@@ -62,7 +73,8 @@ class DQNConfig:
     bf16: bool = False
     threads: int = 0
     checkpoint_every: int = 25
-    best_window: int = 50
+    eval_every: int = 100
+    eval_episodes: int = 20
 
     def __post_init__(self):
         if self.loss not in LOSSES:
@@ -73,14 +85,21 @@ class DQNConfig:
             "episodes",
             "batch_size",
             "buffer_capacity",
-            "train_every",
+            "train_frequency",
+            "gradient_steps",
             "target_update",
             "checkpoint_every",
-            "best_window",
+            "eval_episodes",
             "hidden",
         ):
             if getattr(self, name) < 1:
                 raise BeexpError(f"train.{name}={getattr(self, name)}: must be >= 1")
+        if self.discount not in DISCOUNTS:
+            raise BeexpError(
+                f"train.discount={self.discount!r}: allowed {', '.join(DISCOUNTS)}"
+            )
+        if self.eval_every < 0:
+            raise BeexpError(f"train.eval_every={self.eval_every}: must be >= 0 (0: none)")
         if not 0 <= self.gamma < 1:
             raise BeexpError(f"train.gamma={self.gamma}: must lie in [0, 1)")
         if not self.lr > 0:

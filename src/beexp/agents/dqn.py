@@ -22,8 +22,11 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def double_dqn_target(next_q_online, next_q_target, reward, terminal, gamma: float):
-    """y = r + γ (1 − done) Q_θ⁻(s', argmax_a' Q_θ(s', a')) (Double DQN, thesis §4.4)."""
+def double_dqn_target(next_q_online, next_q_target, reward, terminal, gamma):
+    """y = r + γ (1 − done) Q_θ⁻(s', argmax_a' Q_θ(s', a')) (Double DQN, thesis §4.4).
+
+    ``gamma`` is a float or a per-sample tensor (γ^Δsteps for semi-MDP discounting).
+    """
     best = next_q_online.argmax(dim=1, keepdim=True)
     return reward + gamma * (1.0 - terminal) * next_q_target.gather(1, best).squeeze(1)
 
@@ -38,8 +41,10 @@ def td_update(
 ) -> dict:
     """One Double-DQN gradient step on a replay batch; returns loss, mean Q and |δ| per sample.
 
-    The loss is the importance-weighted Huber (or squared) TD error, Eq. 4.9 with the Double
-    DQN target; gradients are clipped to norm ``grad_clip``.
+    The whole TD update in one place: the Double DQN target (γ per decision, or γ^Δsteps with
+    ``discount=step``; no bootstrap after a terminal transition, bootstrap after truncation),
+    the importance-weighted Huber (or squared) TD error of Eq. 4.9, the gradient clipped to
+    norm ``grad_clip``.
     """
 
     def tensor(name, dtype=torch.float32):
@@ -48,10 +53,12 @@ def td_update(
     obs, next_obs = tensor("obs"), tensor("next_obs")
     action = tensor("action", torch.int64)
     reward, terminal, weight = tensor("reward"), tensor("terminal"), tensor("weight")
+    # γ per decision (the thesis), or γ^Δsteps over the decision's motion steps (semi-MDP).
+    gamma = config.gamma if config.discount == "decision" else config.gamma ** tensor("duration")
     autocast = torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16)
     with torch.no_grad(), autocast:
         y = double_dqn_target(
-            online(next_obs).float(), target(next_obs).float(), reward, terminal, config.gamma
+            online(next_obs).float(), target(next_obs).float(), reward, terminal, gamma
         )
     with autocast:
         q = online(obs).float().gather(1, action[:, None]).squeeze(1)

@@ -108,6 +108,7 @@ class ReplayBuffer:
         self.action = np.zeros(capacity, np.int64)
         self.reward = np.zeros(capacity, np.float32)
         self.terminal = np.zeros(capacity, np.bool_)
+        self.duration = np.ones(capacity, np.int32)  # motion steps of the decision
         self.offset = np.zeros(capacity, np.int64)  # slots since the episode's first frame
         self.tree = SumTree(capacity)
         self.max_priority = 1.0
@@ -126,6 +127,7 @@ class ReplayBuffer:
         self.robot[slot] = robot
         self.offset[slot] = offset
         self.action[slot], self.reward[slot], self.terminal[slot] = 0, 0.0, False
+        self.duration[slot] = 1
         self.position = (slot + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
         return slot
@@ -135,12 +137,20 @@ class ReplayBuffer:
         self._last = self._write_frame(probability, robot, 0)
         self._open = True
 
-    def add(self, action: int, reward: float, terminated: bool, probability, robot) -> None:
-        """The decision taken from the last frame, its reward, and the frame it led to."""
+    def add(
+        self, action: int, reward: float, terminated: bool, probability, robot, duration: int = 1
+    ) -> None:
+        """The decision taken from the last frame, its reward, and the frame it led to.
+
+        ``terminated`` is the env's termination only: a truncated episode's last transition
+        is stored as non-terminal, so its target bootstraps. ``duration`` is the decision's
+        motion steps (for ``train.discount=step``).
+        """
         if not self._open:
             raise BeexpError("ReplayBuffer.add before start_episode")
         last = self._last
         self.action[last], self.reward[last], self.terminal[last] = action, reward, terminated
+        self.duration[last] = duration
         self._last = self._write_frame(probability, robot, self.offset[last] + 1)
         self.tree.set(last, self.max_priority if self.prioritized else 1.0)
 
@@ -177,8 +187,9 @@ class ReplayBuffer:
 
         Returns:
             dict with ``obs`` (B, 2k, rows, cols) float32, ``action`` (B,) int64, ``reward``
-            (B,) float32, ``next_obs``, ``terminal`` (B,) float32, ``weight`` (B,) float32
-            importance weights (1 for uniform replay) and ``index`` (B,) slots.
+            (B,) float32, ``next_obs``, ``terminal`` (B,) float32, ``duration`` (B,) float32
+            motion steps, ``weight`` (B,) float32 importance weights (1 for uniform replay)
+            and ``index`` (B,) slots.
         """
         total = self.tree.total
         if total <= 0:
@@ -200,6 +211,7 @@ class ReplayBuffer:
             "reward": self.reward[index],
             "next_obs": np.stack([self.stack(i) for i in following]),
             "terminal": self.terminal[index].astype(np.float32),
+            "duration": self.duration[index].astype(np.float32),
             "weight": weight,
             "index": index,
         }
@@ -223,6 +235,7 @@ class ReplayBuffer:
             "action": self.action[: self.size],
             "reward": self.reward[: self.size],
             "terminal": self.terminal[: self.size],
+            "duration": self.duration[: self.size],
             "offset": self.offset[: self.size],
             "priority": self.tree.get(np.arange(self.size)),
             "scalars": np.array([self.position, self.size, int(self._open), self._last], np.int64),
@@ -236,7 +249,7 @@ class ReplayBuffer:
                 f"replay state of frames {arrays['frames'].shape[1:]} and {size} slots does not "
                 f"fit a buffer of {self.frames.shape[1:]} and {self.capacity} slots"
             )
-        for name in ("frames", "robot", "action", "reward", "terminal", "offset"):
+        for name in ("frames", "robot", "action", "reward", "terminal", "duration", "offset"):
             getattr(self, name)[:size] = arrays[name]
         for i, p in enumerate(arrays["priority"]):
             self.tree.set(i, p)

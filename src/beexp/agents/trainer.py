@@ -1,10 +1,18 @@
 """``beexp train``: the DQN training loop, its training table and checkpoints (thesis §4.4).
 
-One decision of the env is one transition. Per episode the ``training`` table gets one row
-(see :data:`TRAINING_COLUMNS`). Every ``checkpoint_every`` episodes the loop writes, in this
-order, the episodes' training rows, the replay arrays (``replay.npz``), the best checkpoint if
-the moving average of steps improved, and ``latest.pt`` last; an interrupted run resumes
-from ``latest.pt`` with the same command and redoes only the episodes after it.
+One decision of the env is one transition; after every ``train_frequency``-th decision (once
+``learning_starts`` are stored) the learner makes ``gradient_steps`` Double-DQN updates. Per
+episode the ``training`` table gets one row (see :data:`TRAINING_COLUMNS`); every
+``eval_every`` episodes the greedy network plays ``eval_episodes`` fixed validation episodes
+(their own seed stream, :mod:`beexp.seeds`) and the row records the result.
+
+Checkpointing, every ``checkpoint_every`` episodes, in this order: the episodes' training rows;
+the replay arrays under a name of their own (``replay-e<episode>.npz``); ``latest.pt``, which
+names its replay file; then older replay files are deleted. ``best.pt`` is written when a
+validation improves on the best so far (most successes, then fewest mean steps), or at the end
+when there is no validation. A kill at any point leaves ``latest.pt`` and the replay file it names consistent,
+and a resume checks that they are (a mismatch is refused). An interrupted run resumes from
+``latest.pt`` with the same command and redoes only the episodes after it, bit for bit.
 """
 
 from __future__ import annotations
@@ -39,7 +47,8 @@ from beexp.env import SIMULATION_VERSION
 from beexp.errors import BeexpError
 from beexp.methods import Method
 from beexp.rollout import make_env
-from beexp.runner import episode_seed, git_commit, package_versions
+from beexp.runner import git_commit, package_versions
+from beexp.seeds import training_seed, validation_seed
 from beexp.store import Store, write_atomic
 
 TRAINING_COLUMNS = {
@@ -55,9 +64,13 @@ TRAINING_COLUMNS = {
     "loss": "mean TD loss of the episode's updates (NaN: none)",
     "q_mean": "mean Q(s, a) of the episode's updates (NaN: none)",
     "updates": "gradient updates so far",
-    "wall_s": "wall time of the episode, seconds",
+    "eval_steps": "greedy validation after this episode: mean motion steps (NaN: none)",
+    "eval_success": "greedy validation: share of its episodes that ended in success",
+    "eval_return": "greedy validation: mean return (unscaled)",
+    "wall_s": "wall time of the episode (and its validation), seconds",
 }
 ABLATION_KEYS = ("dueling", "prioritized", "reward_mode")
+PROGRESS_WINDOW = 50  # episodes in the progress bar's moving averages
 
 
 @dataclass(frozen=True)
@@ -148,6 +161,7 @@ class Trainer:
             torch.set_num_threads(c.threads)
         self.device = resolve_device(c.device)
         self.env = make_env(job.method, **job.env_kwargs)
+        self.validation_env = make_env(job.method, **job.env_kwargs)
         unwrapped = self.env.unwrapped
         self.n_actions = self.env.action_space.n
         self.arch = architecture(
@@ -169,7 +183,7 @@ class Trainer:
         )
         self.episode = self.decisions = self.updates = 0
         self.steps_history: list[int] = []
-        self.best_score = float("inf")
+        self.best_score = (float("inf"), float("inf"))  # (−success rate, mean steps)
 
     # ---------------------------------------------------------------------- persistence
     def _payload(self, latest: bool) -> dict:
@@ -190,13 +204,18 @@ class Trainer:
                 rng=json.dumps(self.rng.bit_generator.state),
                 torch_rng=torch.get_rng_state(),
                 steps_history=list(self.steps_history),
-                best_score=self.best_score,
+                best_score=list(self.best_score),
                 replay_position=self.replay.position,
                 replay_size=self.replay.size,
+                replay_file=self.replay_name(),
             )
         return payload
 
+    def replay_name(self) -> str:
+        return f"replay-e{self.episode:06d}.npz"
+
     def save(self, rows: list[dict]) -> None:
+        """Checkpoint after ``rows`` (see the module docstring for the order and why)."""
         job, c = self.job, self.job.dqn
         folder = job.checkpoint_dir()
         chunk = (self.episode - 1) // c.checkpoint_every
@@ -205,25 +224,45 @@ class Trainer:
             pd.DataFrame(rows),
         )
         folder.mkdir(parents=True, exist_ok=True)
-        temporary = folder / f".tmp-{uuid.uuid4().hex}-replay.npz"
+        replay_file = folder / self.replay_name()
+        temporary = folder / f".tmp-{uuid.uuid4().hex}-{replay_file.name}"
         with open(temporary, "wb") as handle:
             np.savez(handle, **self.replay.state_arrays())
-        os.replace(temporary, folder / "replay.npz")
-        window = self.steps_history[-c.best_window :]
-        score = float(np.mean(window)) if window else float("inf")
-        if score < self.best_score:
-            self.best_score = score
+        os.replace(temporary, replay_file)
+        if not c.eval_every and self.episode == c.episodes:  # no validation: the last network
             save_checkpoint(folder / "best.pt", self._payload(latest=False))
         save_checkpoint(folder / "latest.pt", self._payload(latest=True))
+        for old in folder.glob("replay-e*.npz"):
+            if old.name != replay_file.name:
+                old.unlink()
 
     def resume(self) -> bool:
-        """Restore from ``latest.pt`` if the run has one; returns whether it did."""
+        """Restore from ``latest.pt`` if the run has one; returns whether it did.
+
+        Raises:
+            BeexpError: the replay file ``latest.pt`` names is missing or does not match it.
+        """
         folder = self.job.checkpoint_dir()
         path = folder / "latest.pt"
         if not path.is_file():
             return False
         payload = load_checkpoint(path)
         check_compatible(payload, self.arch, self.job.method.scorers, path)
+        replay_file = folder / str(payload.get("replay_file", "replay.npz"))
+        if not replay_file.is_file():
+            raise BeexpError(
+                f"{path} names the replay file {replay_file.name}, which is missing: the run "
+                "cannot resume; delete its checkpoint folder to start it again"
+            )
+        with np.load(replay_file, allow_pickle=False) as arrays:
+            position, size = (int(v) for v in arrays["scalars"][:2])
+            expected = int(payload["replay_position"]), int(payload["replay_size"])
+            if (position, size) != expected:
+                raise BeexpError(
+                    f"{replay_file.name} holds replay position/size {position}/{size}, "
+                    f"{path.name} expects {expected[0]}/{expected[1]}: refusing to resume"
+                )
+            self.replay.load_state_arrays(arrays)
         self.online.load_state_dict(payload["network"])
         self.target.load_state_dict(payload["target"])
         self.optimizer.load_state_dict(payload["optimizer"])
@@ -232,10 +271,31 @@ class Trainer:
         self.rng.bit_generator.state = json.loads(payload["rng"])
         torch.set_rng_state(payload["torch_rng"])
         self.steps_history = [int(s) for s in payload["steps_history"]]
-        self.best_score = float(payload["best_score"])
-        with np.load(folder / "replay.npz", allow_pickle=False) as arrays:
-            self.replay.load_state_arrays(arrays)
+        self.best_score = tuple(float(v) for v in payload["best_score"])
         return True
+
+    def validate(self) -> dict:
+        """The greedy network on the fixed validation episodes: mean steps, success, return."""
+        job, c = self.job, self.job.dqn
+        steps, success, returns = [], [], []
+        self.online.eval()
+        for i in range(c.eval_episodes):
+            obs, info = self.validation_env.reset(seed=validation_seed(job.seed, i))
+            done, total = False, 0.0
+            while not done:
+                action = greedy_action(self.online, obs, self.device)
+                obs, reward, terminated, truncated, info = self.validation_env.step(action)
+                total += reward
+                done = terminated or truncated
+            steps.append(info["steps"])
+            success.append(info["outcome"] == "success")
+            returns.append(total)
+        self.online.train()
+        return {
+            "steps": float(np.mean(steps)),
+            "success": float(np.mean(success)),
+            "return": float(np.mean(returns)),
+        }
 
     # --------------------------------------------------------------------------- loop
     def run_episode(self) -> dict:
@@ -244,7 +304,7 @@ class Trainer:
         progress = self.episode / c.episodes
         epsilon = linear_schedule(c.eps_start, c.eps_end, c.eps_fraction, progress)
         beta = c.per_beta0 + (1.0 - c.per_beta0) * progress
-        obs, info = self.env.reset(seed=episode_seed(job.seed, self.episode))
+        obs, info = self.env.reset(seed=training_seed(job.seed, self.episode))
         self.replay.start_episode(obs[-2], info["robot"])
         losses, qs, total, done = [], [], 0.0, False
         while not done:
@@ -252,20 +312,28 @@ class Trainer:
                 action = int(self.rng.integers(self.n_actions))
             else:
                 action = greedy_action(self.online, obs, self.device)
+            steps_before = info["steps"]
             obs, reward, terminated, truncated, info = self.env.step(action)
             done = terminated or truncated
-            self.replay.add(action, reward * c.reward_scale, terminated, obs[-2], info["robot"])
+            duration = max(1, info["steps"] - steps_before)
+            # Truncation is stored as non-terminal: its target bootstraps (time is not state).
+            self.replay.add(
+                action, reward * c.reward_scale, terminated, obs[-2], info["robot"], duration
+            )
             total += reward
             self.decisions += 1
-            if self.decisions >= c.learning_starts and self.decisions % c.train_every == 0:
-                batch = self.replay.sample(c.batch_size, beta, self.rng)
-                out = td_update(self.online, self.target, self.optimizer, batch, c, self.device)
-                self.replay.update_priorities(batch["index"], out["td_abs"])
-                losses.append(out["loss"])
-                qs.append(out["q_mean"])
-                self.updates += 1
-                if self.updates % c.target_update == 0:
-                    self.target.load_state_dict(self.online.state_dict())
+            if self.decisions >= c.learning_starts and self.decisions % c.train_frequency == 0:
+                for _ in range(c.gradient_steps):
+                    batch = self.replay.sample(c.batch_size, beta, self.rng)
+                    out = td_update(
+                        self.online, self.target, self.optimizer, batch, c, self.device
+                    )
+                    self.replay.update_priorities(batch["index"], out["td_abs"])
+                    losses.append(out["loss"])
+                    qs.append(out["q_mean"])
+                    self.updates += 1
+                    if self.updates % c.target_update == 0:
+                        self.target.load_state_dict(self.online.state_dict())
         self.replay.end_episode()
         self.steps_history.append(int(info["steps"]))
         row = {
@@ -281,9 +349,21 @@ class Trainer:
             "loss": float(np.mean(losses)) if losses else float("nan"),
             "q_mean": float(np.mean(qs)) if qs else float("nan"),
             "updates": self.updates,
-            "wall_s": time.perf_counter() - start,
+            "eval_steps": float("nan"),
+            "eval_success": float("nan"),
+            "eval_return": float("nan"),
         }
         self.episode += 1
+        if c.eval_every and (self.episode % c.eval_every == 0 or self.episode == c.episodes):
+            validation = self.validate()
+            row.update({f"eval_{k}": v for k, v in validation.items()})
+            # best.pt: the most successful validation, then the fewest steps. Written now (a
+            # resume from an older latest.pt redoes this validation and writes the same file).
+            score = (-validation["success"], validation["steps"])
+            if score < self.best_score:
+                self.best_score = score
+                save_checkpoint(job.checkpoint_dir() / "best.pt", self._payload(latest=False))
+        row["wall_s"] = time.perf_counter() - start
         return row
 
 
@@ -321,12 +401,19 @@ def run_train(job: TrainJob) -> pd.DataFrame:
         disable=not job.progress,
         file=sys.stderr,
     )
+    validated = "—"
     while trainer.episode < job.dqn.episodes:
         row = trainer.run_episode()
         rows.append(row)
-        recent = trainer.steps_history[-job.dqn.best_window :]
+        if np.isfinite(row["eval_steps"]):
+            validated = f"{row['eval_steps']:.1f}/{100 * row['eval_success']:.0f}%"
+        recent = [r["return"] for r in rows[-PROGRESS_WINDOW:]]
         bar.set_postfix(
-            eps=f"{row['epsilon']:.2f}", ret=f"{row['return']:.0f}", steps=f"{np.mean(recent):.1f}"
+            eps=f"{row['epsilon']:.2f}",
+            ret=f"{np.mean(recent):.0f}",
+            steps=f"{np.mean(trainer.steps_history[-PROGRESS_WINDOW:]):.1f}",
+            greedy=validated,
+            upd=trainer.updates,
         )
         bar.update()
         if trainer.episode % job.dqn.checkpoint_every == 0 or trainer.episode == job.dqn.episodes:
