@@ -1167,3 +1167,47 @@ def test_cli_bad_input_exit_status_in_a_subprocess(bad_checkpoints, tmp_path):
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
         assert "Traceback" not in proc.stderr
     assert not root.exists()
+
+
+# --------------------------------------------------------------------------- shipped model
+def test_exported_model_is_small_weights_only_and_checksummed(tmp_path):
+    from beexp.agents import shipped
+
+    net, arch = tiny_checkpoint(tmp_path / "best.pt")
+    path = shipped.export(tmp_path / "best.pt", "tiny", tmp_path / "models")
+    payload = torch.load(path, map_location="cpu", weights_only=True)  # loads weights-only
+    assert all(t.dtype == torch.float16 for t in payload["network"].values())
+    found, name = shipped.shipped_checkpoint(SCORERS, tmp_path / "models")
+    assert (found, name) == (path, "tiny")
+    assert shipped.manifest(tmp_path / "models")["tiny"]["sha256"] == shipped.sha256(path)
+    # the greedy policy of the shipped file acts like the float16-rounded network
+    policy = GreedyQPolicy(path, (6, 40, 40), SCORERS)
+    x = torch.rand(5, 6, 40, 40, generator=torch.Generator().manual_seed(2))
+    rounded = build_network(arch)
+    rounded.load_state_dict({k: v.half().float() for k, v in net.state_dict().items()})
+    with torch.no_grad():
+        torch.testing.assert_close(policy.network(x), rounded(x))
+    # another action set finds nothing; a changed byte is refused in one line
+    assert shipped.shipped_checkpoint(["behavioral:0.2"], tmp_path / "models") is None
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(BeexpError, match="differs from the manifest") as info:
+        shipped.shipped_checkpoint(SCORERS, tmp_path / "models")
+    assert "\n" not in str(info.value)
+
+
+def test_model_checkpoint_order_explicit_store_then_shipped(trained, tmp_path, monkeypatch):
+    from beexp.agents import shipped
+
+    job, root, _ = trained
+    tiny_checkpoint(tmp_path / "best.pt")
+    shipped.export(tmp_path / "best.pt", "tiny", tmp_path / "models")
+    monkeypatch.setattr(shipped, "models_dir", lambda: tmp_path / "models")
+    assert shipped.resolve_model_checkpoint(root, SCORERS, "x.pt") == ("x.pt", "checkpoint=PATH")
+    path, source = shipped.resolve_model_checkpoint(root, SCORERS)
+    assert path == str(job.checkpoint_dir() / "best.pt") and "newest training run" in source
+    path, source = shipped.resolve_model_checkpoint(tmp_path / "empty", SCORERS)
+    assert path == str(tmp_path / "models" / "tiny.pt") and "shipped model 'tiny'" in source
+    with pytest.raises(BeexpError, match="no trained model"):
+        shipped.resolve_model_checkpoint(tmp_path / "empty", ["behavioral:0.2", "shannon"])

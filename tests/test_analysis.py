@@ -169,6 +169,17 @@ def test_bootstrap_and_wilcoxon_against_scipy():
     )
     assert lo == pytest.approx(reference.confidence_interval.low, abs=0.5)
     assert hi == pytest.approx(reference.confidence_interval.high, abs=0.5)
+    # On the same resamples (the same generator state) the interval is scipy's exactly.
+    rng = np.random.default_rng(np.random.default_rng(2).integers(1 << 32))
+    state = rng.bit_generator.state
+    for values in (d, np.random.default_rng(3).normal(5.0, 2.0, 64)):
+        rng.bit_generator.state = state
+        ours = bootstrap_mean_ci(values, rng, 4000)
+        rng.bit_generator.state = state
+        theirs = stats.bootstrap(
+            (values,), np.mean, n_resamples=4000, method="percentile", random_state=rng
+        ).confidence_interval
+        assert ours == (pytest.approx(theirs.low, rel=1e-12), pytest.approx(theirs.high, rel=1e-12))
 
 
 def test_logistic_regression_recovers_a_known_slope():
@@ -256,6 +267,20 @@ def test_paired_comparison_against_scipy(tiny_store):
         tables.choose_reference(data.episodes, data.methods, "nope")
     with_model = data.episodes.assign(method=data.episodes["method"].replace("alpha_5.0", "model"))
     assert tables.choose_reference(with_model, ["model", "alpha_0.2"], None)[0] == "model"
+
+
+def test_pairs_join_on_the_episode_not_the_row_order(tiny_store):
+    """A store whose rows are shuffled per method gives the same paired differences."""
+    data = load_store(tiny_store)
+    shuffled = data.episodes.sample(frac=1.0, random_state=4).reset_index(drop=True)
+    assert (
+        not shuffled.groupby("method")["episode"].apply(lambda e: e.is_monotonic_increasing).all()
+    )
+    pairs = tables.paired_frame(shuffled, "random_alpha", "alpha_0.2", "steps")
+    d = np.array(STEPS["random_alpha"], float) - np.array(STEPS["alpha_0.2"], float)
+    np.testing.assert_array_equal(pairs.sort_values("episode")["difference"], d)
+    table = tables.paired_comparison(shuffled, data.methods, "alpha_0.2", ("steps",), 500)
+    assert table.data.set_index("method").loc["random_alpha", "mean_difference"] == d.mean()
 
 
 def test_paired_all_zero_differences():

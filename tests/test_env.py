@@ -259,3 +259,47 @@ def test_demo_cli_end_to_end(tmp_path):
     )
     assert bad.returncode == 2
     assert bad.stderr.count("\n") == 1 and "alpha_9" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def write_map(path, occupied):
+    Image.fromarray(np.where(occupied, 0, 254).astype(np.uint8)).save(path)
+    return str(path)
+
+
+def two_rooms(door: slice) -> np.ndarray:
+    """40 x 40: two halves split by a wall at row 20 with an opening ``door``, and a walled-in
+    3 x 3 free pocket (2-cell walls) in the top half that no ray can reach."""
+    occupied = np.zeros((40, 40), bool)
+    occupied[[0, -1], :] = occupied[:, [0, -1]] = True
+    occupied[20, :] = True
+    occupied[20, door] = False
+    occupied[5:12, 5:12] = True
+    occupied[7:10, 7:10] = False
+    return occupied
+
+
+def test_coverage_counts_the_observable_free_cells_not_a_sealed_pocket(tmp_path):
+    env = ExplorationEnv(map_path=write_map(tmp_path / "m.png", two_rooms(slice(15, 25))))
+    infos, *_ = run(env, seed=0)
+    pocket = [(r + 1) * env.shape[1] + c + 1 for r in range(7, 10) for c in range(7, 10)]
+    assert not set(pocket) & set(env._world.observable.tolist())  # +1: the loader's wall
+    assert infos[-1]["outcome"] == "success" and infos[-1]["coverage"] == 1.0
+    free = ~env._world.occupied
+    known = (env._log_odds < env._log_odds_thresholds[1]) | (
+        env._log_odds > env._log_odds_thresholds[2]
+    )
+    assert (known & free).sum() < free.sum()  # the pocket stays unknown: all-free coverage < 1
+
+
+def test_an_incomplete_episode_pays_the_failure_penalty(tmp_path):
+    """A 1-cell slit lets rays into the other half but not the robot: frontiers there are never
+    reachable, so the episode terminates below success_coverage."""
+    env = ExplorationEnv(map_path=write_map(tmp_path / "m.png", two_rooms(slice(19, 20))))
+    infos, rewards, terminated, truncated = run(env, seed=0)
+    before, after = infos[-2], infos[-1]
+    assert terminated and not truncated and after["outcome"] == "incomplete"
+    assert after["coverage"] < env.config.success_coverage
+    c = env.config
+    expected = c.coverage_weight * (after["coverage"] - before["coverage"])
+    expected -= c.step_penalty * (after["steps"] - before["steps"]) + c.failure_penalty
+    assert rewards[-1] == pytest.approx(expected)

@@ -171,6 +171,9 @@ def _task(app: str):
             if app == "eval":
                 from beexp.runner import run_eval, summary
 
+                if job.checkpoint:
+                    print(f"method={job.method.name}: checkpoint {job.checkpoint} "
+                          f"({job.checkpoint_source})", flush=True)  # fmt: skip
                 episodes = run_eval(job)
                 print(f"{job.run_id}: {len(episodes)} episodes in {job.store_root}/")
                 print(summary(episodes))

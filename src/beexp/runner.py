@@ -47,6 +47,7 @@ class EvalJob:
     workers: int
     store_root: str
     checkpoint: str | None
+    checkpoint_source: str  # where ``checkpoint`` came from (method=model), "" otherwise
     progress: bool
     config_yaml: str
 
@@ -65,11 +66,13 @@ class EvalJob:
         env_kwargs = OmegaConf.to_container(cfg.env, resolve=True)
         # Building the env validates every setting (and loads a map file) now.
         env = make_env(method, **env_kwargs)
-        checkpoint = cfg.checkpoint
+        checkpoint, checkpoint_source = cfg.checkpoint, ""
         if method.policy == "model":
-            from beexp.agents.trainer import newest_best_checkpoint
+            from beexp.agents.shipped import resolve_model_checkpoint
 
-            checkpoint = str(checkpoint or newest_best_checkpoint(cfg.store.root))
+            checkpoint, checkpoint_source = resolve_model_checkpoint(
+                cfg.store.root, method.scorers, cfg.checkpoint
+            )
         make_policy(method, policy_rng(0), checkpoint, env.observation_space.shape)
         env.close()
         return cls(
@@ -81,6 +84,7 @@ class EvalJob:
             workers=int(cfg.workers),
             store_root=str(cfg.store.root),
             checkpoint=checkpoint,
+            checkpoint_source=checkpoint_source,
             progress=bool(cfg.progress),
             config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
         )

@@ -1,0 +1,127 @@
+"""The trained policy shipped with beexp (``models/``): weights-only, checksummed, with a card.
+
+``beexp eval method=model`` uses the newest training run's ``best.pt`` when the store holds
+one, else the shipped checkpoint listed in ``models/MANIFEST.json`` for the method's action
+set (:func:`resolve_model_checkpoint`). A shipped file is a beexp checkpoint (``torch.load``
+with ``weights_only=True``) whose network tensors are stored as float16 to keep it small; its
+SHA-256 is checked against the manifest before it is used, so a corrupted or replaced file
+fails with one line before any episode runs.
+
+``python -m beexp.agents.shipped RUN_CHECKPOINT NAME`` exports a training run's ``best.pt``
+into ``models/`` (file, manifest entry); the model card beside it is written by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from importlib import resources
+from pathlib import Path
+
+from beexp.errors import BeexpError
+
+MANIFEST = "MANIFEST.json"
+
+
+def models_dir() -> Path:
+    """The shipped models folder (``beexp/models``, also ``models/`` in a checkout)."""
+    return Path(str(resources.files("beexp") / "models"))
+
+
+def sha256(path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def manifest(folder: Path | None = None) -> dict:
+    """``{name: {file, sha256, scorers, ...}}`` of the shipped models (empty if none)."""
+    path = (folder or models_dir()) / MANIFEST
+    if not path.is_file():
+        return {}
+    return json.loads(path.read_text())
+
+
+def shipped_checkpoint(scorers, folder: Path | None = None) -> tuple[Path, str] | None:
+    """The verified shipped checkpoint for the action set ``scorers`` and its name, or None.
+
+    Raises:
+        BeexpError: the file is missing or its SHA-256 differs from the manifest.
+    """
+    folder = folder or models_dir()
+    for name, entry in manifest(folder).items():
+        if list(entry["scorers"]) != [str(s) for s in scorers]:
+            continue
+        path = folder / entry["file"]
+        if not path.is_file():
+            raise BeexpError(f"shipped model {name!r}: {path} is missing")
+        digest = sha256(path)
+        if digest != entry["sha256"]:
+            raise BeexpError(
+                f"shipped model {path}: SHA-256 {digest[:16]}… differs from the manifest's "
+                f"{entry['sha256'][:16]}…: the file is corrupt or was replaced"
+            )
+        return path, name
+    return None
+
+
+def resolve_model_checkpoint(store_root, scorers, explicit=None) -> tuple[str, str]:
+    """The checkpoint ``method=model`` uses and where it came from (for the one-line report).
+
+    Order: ``explicit`` (``checkpoint=PATH``), the newest training run's best checkpoint in
+    the store, the shipped model for ``scorers``.
+    """
+    if explicit:
+        return str(explicit), "checkpoint=PATH"
+    from beexp.agents.trainer import newest_best_checkpoint
+
+    try:
+        return str(newest_best_checkpoint(store_root)), f"newest training run in {store_root}"
+    except BeexpError as no_run:
+        found = shipped_checkpoint(scorers)
+        if found is None:
+            raise no_run from None
+        path, name = found
+        return str(path), f"shipped model {name!r} (SHA-256 verified)"
+
+
+def export(checkpoint, name: str, folder: Path | None = None) -> Path:
+    """Write a training checkpoint's network into ``folder`` as a small weights-only file."""
+    import torch
+
+    from beexp.agents.checkpoint import load_checkpoint, save_checkpoint
+
+    folder = Path(folder or models_dir())
+    payload = load_checkpoint(checkpoint)
+    keep = ("architecture", "scorers", "run_id", "config", "episode")
+    small = {key: payload[key] for key in keep if key in payload}
+    small["network"] = {k: v.to(torch.float16) for k, v in payload["network"].items()}
+    path = folder / f"{name}.pt"
+    save_checkpoint(path, small)
+    entries = manifest(folder)
+    entries[name] = {
+        "file": path.name,
+        "sha256": sha256(path),
+        "scorers": list(payload["scorers"]),
+        "run_id": payload.get("run_id", ""),
+        "episode": int(payload.get("episode", -1)),
+    }
+    (folder / MANIFEST).write_text(json.dumps(entries, indent=2, sort_keys=True) + "\n")
+    return path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="Export a trained checkpoint into models/.")
+    parser.add_argument("checkpoint")
+    parser.add_argument("name")
+    parser.add_argument("--folder", default=None)
+    args = parser.parse_args()
+    path = export(args.checkpoint, args.name, args.folder and Path(args.folder))
+    print(f"{path} ({path.stat().st_size / 1e6:.1f} MB), sha256 {sha256(path)}")
+
+
+if __name__ == "__main__":
+    main()
