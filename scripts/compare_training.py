@@ -109,7 +109,8 @@ def main() -> None:
         d = r["steps"] - base
         print(
             f"| {r['config']} | {r['episodes']} | {r['updates']} | {r['wall_min']:.1f} | "
-            f"{r['steps'].mean():.1f} ± {r['steps'].std(ddof=1):.1f} | {100 * r['success']:.0f} % | "
+            f"{r['steps'].mean():.1f} ± {r['steps'].std(ddof=1):.1f} | "
+            f"{100 * r['success']:.0f} % | "
             f"{d.mean():+.1f} ± {d.std(ddof=1) / np.sqrt(len(d)):.1f} |"
         )
     pd.DataFrame([{k: v for k, v in r.items() if k != "steps"} for r in rows]).to_csv(

@@ -5,9 +5,9 @@ with ``numpy.random.SeedSequence``:
 
 | stream | used by | entropy |
 | --- | --- | --- |
-| :func:`episode_seed` | ``beexp eval`` (episode *i* of every method: same map and start) | (seed, i) |
+| :func:`episode_seed` | ``beexp eval``: episode *i* of every method | (seed, i) |
 | :func:`training_seed` | ``beexp train``: training episode *i* | (seed, i, TRAINING) |
-| :func:`validation_seed` | ``beexp train``: the periodic greedy evaluation, episode *i* | (seed, i, VALIDATION) |
+| :func:`validation_seed` | ``beexp train``: greedy validation episode *i* | (seed, i, VALIDATION) |
 
 So the 500 evaluation episodes of a sweep are never training episodes of a model trained with
 the same master seed, and the episodes that select the shipped checkpoint are neither.

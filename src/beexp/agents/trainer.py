@@ -10,9 +10,10 @@ Checkpointing, every ``checkpoint_every`` episodes, in this order: the episodes'
 the replay arrays under a name of their own (``replay-e<episode>.npz``); ``latest.pt``, which
 names its replay file; then older replay files are deleted. ``best.pt`` is written when a
 validation improves on the best so far (most successes, then fewest mean steps), or at the end
-when there is no validation. A kill at any point leaves ``latest.pt`` and the replay file it names consistent,
-and a resume checks that they are (a mismatch is refused). An interrupted run resumes from
-``latest.pt`` with the same command and redoes only the episodes after it, bit for bit.
+when there is no validation. A kill at any point leaves ``latest.pt`` and the replay file it
+names consistent, and a resume checks that they are (a mismatch is refused). An interrupted run
+resumes from ``latest.pt`` with the same command and redoes only the episodes after it, bit for
+bit.
 """
 
 from __future__ import annotations
