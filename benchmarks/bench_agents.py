@@ -4,7 +4,8 @@
   Adam, fp32 with fused Adam, bf16 autocast with fused Adam (median of timed updates);
 * forward latency at batch 1 (one greedy decision);
 * peak resident memory of a default-capacity replay (100 000 slots) filled to capacity;
-* the estimated wall time of 3000 training episodes at one update per decision.
+* the estimated wall time of 3000 training episodes at the default train_frequency (and at one
+  update per decision).
 """
 
 from __future__ import annotations
@@ -103,8 +104,10 @@ def main() -> None:
     args = parser.parse_args()
     device = resolve_device("auto")
     rates = {
-        "fp32, Adam": updates_per_second(DQNConfig(fused_adam=False), device, args.repeats),
-        "fp32, fused Adam": updates_per_second(DQNConfig(), device, args.repeats),
+        "fp32, Adam": updates_per_second(
+            DQNConfig(fused_adam=False, bf16=False), device, args.repeats
+        ),
+        "fp32, fused Adam": updates_per_second(DQNConfig(bf16=False), device, args.repeats),
         "bf16 autocast, fused Adam": updates_per_second(DQNConfig(bf16=True), device, args.repeats),
     }
     decisions, env_ms = decisions_per_episode()
@@ -119,13 +122,16 @@ def main() -> None:
         f"| replay of {args.capacity} slots filled: peak RSS MB (before) | {peak:.0f} "
         f"({before:.0f}) |"
     )
-    best = max(rates.values())
-    per_decision_s = 1.0 / best + (forward + env_ms) / 1e3
-    hours = 3000 * decisions * per_decision_s / 3600
-    print(
-        f"| estimated 3000 episodes ({decisions:.0f} decisions each, one update per decision, "
-        f"fastest update) | {hours:.1f} h |"
-    )
+    c = DQNConfig()
+    rate = rates["bf16 autocast, fused Adam" if c.bf16 else "fp32, fused Adam"]
+    for frequency in sorted({1, c.train_frequency}):
+        updates = c.gradient_steps / frequency
+        per_decision_s = updates / rate + (forward + env_ms) / 1e3
+        minutes = 3000 * decisions * per_decision_s / 60
+        print(
+            f"| estimated 3000 episodes ({decisions:.0f} decisions each, {updates:g} updates per "
+            f"decision, {'bf16' if c.bf16 else 'fp32'}) | {minutes:.0f} min |"
+        )
 
 
 if __name__ == "__main__":

@@ -19,8 +19,8 @@ import numpy as np
 import pandas as pd
 
 from beexp.analysis.output import to_markdown
-from beexp.analysis.tables import paired_comparison
-from beexp.analysis.thesis import entropy_budget, reward_fit, step_fit, table_5_1
+from beexp.analysis.tables import paired_comparison, time_to_coverage_table
+from beexp.analysis.thesis import T98_MEDIAN, entropy_budget, reward_fit, step_fit, table_5_1
 from beexp.store import Store
 
 COLUMNS = ("return", "steps", "decision_steps", "path_m", "ent_per_step", "return_per_decision")
@@ -37,10 +37,10 @@ ORDERINGS = [
 ]
 
 
-def load(store_root: str, env: str) -> pd.DataFrame:
+def load(store_root: str, env: str, exclude=()) -> pd.DataFrame:
     store = Store(store_root)
     runs = store.load("runs")
-    runs = runs[(runs["kind"] == "eval") & (runs["env"] == env)]
+    runs = runs[(runs["kind"] == "eval") & (runs["env"] == env) & ~runs["run_id"].isin(exclude)]
     episodes = store.load("episodes")
     return episodes[episodes["run_id"].isin(runs["run_id"])]
 
@@ -110,6 +110,32 @@ def orderings(ours: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def model_section(ours: pd.DataFrame) -> str:
+    """The model against the best fixed α and random α; time to 98 % beside the thesis'."""
+    mean = ours.groupby("method")["steps"].mean()
+    alphas = [m for m in mean.index if m.startswith("alpha_")]
+    best = min(alphas, key=lambda m: mean[m])
+    rivals = [best, "random_alpha"]
+    paired = paired_comparison(ours, ["model", *rivals], "model", ("steps", "path_m", "return"))
+    t98 = time_to_coverage_table(ours, [m for m in ["model", *table_5_1().index] if m in mean])
+    medians = t98.data.set_index("method")["t98_median"]
+    lines = [
+        f"best fixed α by mean steps: {best} ({mean[best]:.1f}); model {mean['model']:.1f}",
+        "",
+        "Paired, rival − model on the same episodes (positive: the model is better in steps "
+        "and path, worse in return):",
+        "",
+        to_markdown(paired),
+        "",
+        "| method | median steps to 98 % | thesis |",
+        "| --- | ---: | ---: |",
+    ]
+    for method, value in medians.items():
+        thesis = f"~{T98_MEDIAN[method]:.0f}" if method in T98_MEDIAN else "—"
+        lines.append(f"| {method} | {value:.0f} | {thesis} |")
+    return "\n".join(lines)
+
+
 def plot(frames: dict[str, pd.DataFrame], path: str) -> None:
     import matplotlib
 
@@ -141,9 +167,10 @@ def main() -> None:
     parser.add_argument("--step-penalty", type=float, default=10.0)
     parser.add_argument("--failure-penalty", type=float, default=50.0)
     parser.add_argument("--plot")
+    parser.add_argument("--exclude", nargs="*", default=[], help="eval run ids to leave out")
     args = parser.parse_args()
     thesis = table_5_1()
-    frames = {env: load(args.store, env) for env in args.env}
+    frames = {env: load(args.store, env, args.exclude) for env in args.env}
     for env, ours in frames.items():
         print(f"\n## env={env}\n\n### Shape\n\n{shape(ours)}")
         gain = coverage_gain(ours, args.coverage_weight, args.step_penalty, args.failure_penalty)
@@ -163,6 +190,8 @@ def main() -> None:
         print("\n### Paired against alpha_0.2\n")
         print(to_markdown(paired))
         print(f"\n### Orderings\n\n{orderings(ours)}")
+        if "model" in set(ours["method"]):
+            print(f"\n### The learned policy\n\n{model_section(ours)}")
     if args.plot:
         plot(frames, args.plot)
 

@@ -52,6 +52,8 @@ TINY_TRAIN = (
     "train.target_update=10",
     "train.eval_every=2",
     "train.eval_episodes=2",
+    "train.train_frequency=1",
+    "train.bf16=false",
     "train.threads=1",
     "train.device=cpu",
     "seed=3",
@@ -569,7 +571,7 @@ def tiny_batch(seed=0, n=8, reward_scale=1.0):
 def test_td_update_loss_and_td_error_by_hand(loss):
     online, target = tiny_nets()
     batch = tiny_batch(reward_scale=3.0)
-    config = DQNConfig(loss=loss, gamma=0.9, grad_clip=1.0)
+    config = DQNConfig(loss=loss, gamma=0.9, grad_clip=1.0, bf16=False)
     t = {k: torch.as_tensor(v) for k, v in batch.items()}
     with torch.no_grad():
         best = online(t["next_obs"]).argmax(dim=1)
@@ -592,7 +594,7 @@ def test_td_update_loss_and_td_error_by_hand(loss):
 def test_td_update_repeated_steps_reduce_the_loss():
     online, target = tiny_nets(1)
     batch = tiny_batch(1)
-    config = DQNConfig(lr=1e-3, gamma=0.9)
+    config = DQNConfig(lr=1e-3, gamma=0.9, bf16=False)
     optimizer = make_optimizer(online, config, torch.device("cpu"))
     assert optimizer.param_groups[0]["lr"] == 1e-3
     losses = [
@@ -616,7 +618,7 @@ def grads_after_one_step(online, target, batch, config):
 def test_zero_weight_removes_a_samples_gradient():
     online, target = tiny_nets(2)
     batch = tiny_batch(2, n=8)
-    config = DQNConfig(grad_clip=1e9, gamma=0.9)  # no clipping: compare raw gradients
+    config = DQNConfig(grad_clip=1e9, gamma=0.9, bf16=False)  # no clipping: compare raw gradients
     j = 3
     zeroed = {k: v.copy() for k, v in batch.items()}
     zeroed["weight"][j] = 0.0
@@ -642,10 +644,14 @@ def test_gradient_norm_is_clipped():
     online, target = tiny_nets(3)
     batch = tiny_batch(3)
     batch["reward"][:] = 1e6  # squared loss: the raw gradient grows with the TD error
-    raw, _ = grads_after_one_step(online, target, batch, DQNConfig(loss="mse", grad_clip=1e12))
+    raw, _ = grads_after_one_step(
+        online, target, batch, DQNConfig(loss="mse", grad_clip=1e12, bf16=False)
+    )
     raw_norm = torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(g) for g in raw]))
     assert raw_norm > 1e3  # clipping has something to do
-    clipped, net = grads_after_one_step(online, target, batch, DQNConfig(loss="mse", grad_clip=1.0))
+    clipped, net = grads_after_one_step(
+        online, target, batch, DQNConfig(loss="mse", grad_clip=1.0, bf16=False)
+    )
     norm = torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(g) for g in clipped]))
     assert norm <= 1.0 + 1e-4
     change = torch.linalg.vector_norm(
@@ -1027,7 +1033,9 @@ def test_step_discount_is_gamma_to_the_motion_steps():
             .numpy()
         )
     for discount, gamma in (("decision", np.full(4, 0.9)), ("step", 0.9 ** batch["duration"])):
-        config = DQNConfig(gamma=0.9, discount=discount, loss="mse", lr=1e-9, fused_adam=False)
+        config = DQNConfig(
+            gamma=0.9, discount=discount, loss="mse", lr=1e-9, fused_adam=False, bf16=False
+        )
         net, tgt = copy.deepcopy(online), copy.deepcopy(target)
         out = td_update(net, tgt, make_optimizer(net, config, torch.device("cpu")), batch,
                         config, torch.device("cpu"))  # fmt: skip
@@ -1057,6 +1065,9 @@ LEARN = (
     "train.checkpoint_every=5",
     "train.eps_fraction=0.5",
     "train.batch_size=32",
+    "train.train_frequency=1",
+    "train.bf16=false",
+    "train.eval_every=0",
     "train.threads=1",
     "train.device=cpu",
     "seed=0",

@@ -30,7 +30,7 @@ from beexp.errors import BeexpError
 from beexp.methods import Method, make_policy
 from beexp.rollout import EpisodeResult, make_env, policy_rng, run_episode
 from beexp.seeds import episode_seed
-from beexp.store import CHUNK_EPISODES, Store, chunk_of
+from beexp.store import CHUNK_EPISODES, Store, chunk_of, file_digest
 
 PACKAGES = ("beexp", "numpy", "scipy", "numba", "gymnasium", "scikit-learn", "hydra-core", "torch")
 
@@ -112,11 +112,7 @@ class EvalJob:
 
 def _file_digest(path) -> str:
     """sha1 of a file: a retrained checkpoint at the same path is another job."""
-    digest = hashlib.sha1()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    return file_digest(path, "sha1")
 
 
 def episode_tables(job_run_id: str, method: str, episode: int, seed: int, result: EpisodeResult):

@@ -21,6 +21,7 @@ overwrites under the same names: no row is lost or duplicated.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import uuid
 from pathlib import Path
@@ -76,6 +77,15 @@ DECISION_COLUMNS = {
     "best_row_alpha_<a>": "row of the candidate BE(a) would have chosen, a in the analysis set",
     "best_col_alpha_<a>": "its column",
 }
+
+
+def file_digest(path, algorithm: str = "sha256") -> str:
+    """Hex digest of a file's bytes (``hashlib`` algorithm name), read in 1 MiB blocks."""
+    digest = hashlib.new(algorithm)
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def chunk_of(episode: int) -> int:

@@ -24,7 +24,8 @@ class DQNConfig:
         batch_size: transitions per update.
         buffer_capacity: replay slots (≈ 10 kB each on 100 × 100 grids).
         learning_starts: decisions collected before the first update.
-        train_frequency: decisions between gradient phases (DQN as published: 4 env steps).
+        train_frequency: decisions between gradient phases (default 4, as DQN as published;
+            chosen by an equal-wall-clock comparison, docs/train.md).
         gradient_steps: updates in each gradient phase: after decision d, with d ≥
             ``learning_starts`` and d a multiple of ``train_frequency``.
         target_update: updates between target-network copies.
@@ -38,7 +39,8 @@ class DQNConfig:
         reward_scale: rewards are multiplied by this before learning (returns are logged
             unscaled); keeps Q values near 1 so the Huber loss is not always linear.
         device: ``auto`` (CUDA when present, else CPU), ``cpu`` or ``cuda``.
-        bf16: bfloat16 autocast for the forward/backward passes (CPU or CUDA).
+        bf16: bfloat16 autocast for the forward/backward passes (CPU or CUDA; default on:
+            1.7× the fp32 updates per second here and a better policy for the same time).
         threads: torch CPU threads (0: leave torch's default).
         checkpoint_every: episodes between checkpoints (and training-table writes).
         eval_every: episodes between greedy validations (0: none); ``best.pt`` is the network
@@ -56,7 +58,7 @@ class DQNConfig:
     batch_size: int = 32
     buffer_capacity: int = 100_000
     learning_starts: int = 1000
-    train_frequency: int = 1
+    train_frequency: int = 4
     gradient_steps: int = 1
     target_update: int = 1000
     eps_start: float = 1.0
@@ -70,7 +72,7 @@ class DQNConfig:
     hidden: int = 512
     reward_scale: float = 0.01
     device: str = "auto"
-    bf16: bool = False
+    bf16: bool = True
     threads: int = 0
     checkpoint_every: int = 25
     eval_every: int = 100

@@ -14,12 +14,12 @@ into ``models/`` (file, manifest entry); the model card beside it is written by 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 from importlib import resources
 from pathlib import Path
 
 from beexp.errors import BeexpError
+from beexp.store import file_digest
 
 MANIFEST = "MANIFEST.json"
 
@@ -30,11 +30,7 @@ def models_dir() -> Path:
 
 
 def sha256(path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    return file_digest(path, "sha256")
 
 
 def manifest(folder: Path | None = None) -> dict:
