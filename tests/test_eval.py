@@ -25,7 +25,7 @@ import pytest
 import beexp.store
 from beexp.errors import BeexpError
 from beexp.runner import episode_seed
-from beexp.store import CHUNK_EPISODES, load
+from beexp.store import CHUNK_EPISODES, Store, load
 
 REPO = Path(__file__).resolve().parents[1]
 FAST = ("env.max_steps=15", "progress=false")
@@ -300,7 +300,7 @@ def test_crash_while_writing_a_chunk_is_repaired_by_the_rerun(
     monkeypatch.setattr(beexp.store, "write_atomic", real_write)
     # Chunk 1 is not marked done until all of its files are there.
     assert sorted(table(root, "episodes")["episode"]) == list(range(CHUNK_EPISODES))
-    assert table(root, "runs")["status"].tolist() == ["running"]
+    assert table(root, "runs")["status"].tolist() == ["failed: _Killed: "]  # not "running"
 
     result = run_eval(job)
     assert list(result["episode"]) == list(range(30))
@@ -323,6 +323,63 @@ def test_a_write_that_dies_midway_leaves_no_file(tmp_path, monkeypatch):
     monkeypatch.setattr(beexp.store.pq, "write_table", real)
     beexp.store.write_atomic(target, pd.DataFrame({"episode": [0]}))
     assert pd.read_parquet(target)["episode"].tolist() == [0]
+
+
+def test_temporaries_left_by_a_kill_match_no_glob_and_the_next_job_removes_them(tmp_path):
+    """A SIGKILL inside a write leaves ``.part-….parquet.<random>.tmp`` (the ``finally`` that
+    deletes it never runs). No ``*.parquet`` glob matches it, and the next job of the run
+    deletes it; every file a reader can glob then reads with pyarrow."""
+    import pyarrow.parquet as pq
+
+    from beexp.runner import run_eval
+    from beexp.store import temporary_name
+
+    root = tmp_path / "runs"
+    job = _compose_job(root, "episodes=3")
+    left = []
+    for name in ("episodes", "decisions", "runs"):
+        stray = temporary_name(root / name / f"part-{job.run_id}-c00000.parquet")
+        stray.parent.mkdir(parents=True, exist_ok=True)
+        stray.write_bytes(b"PAR1 half a file")
+        left.append(stray)
+        assert stray.name.startswith(".") and not stray.match("*.parquet")
+    run_eval(job)
+    assert not any(p.exists() for p in left)
+    for folder in root.iterdir():
+        if folder.name == "locks":
+            continue
+        files = sorted(folder.iterdir())
+        assert files and all(not p.name.startswith(".") for p in files), folder
+        for path in folder.glob("*.parquet"):
+            pq.read_table(path)
+
+
+def test_a_second_process_of_the_same_job_exits_with_one_line(tmp_path):
+    """Two identical commands at once: the second refuses (exit 2) while the first holds the
+    run's lock; the first completes every episode once, and a re-run finds it complete."""
+    root = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "beexp.cli", "eval", "method=alpha_0.2", "episodes=100",
+           "progress=false", f"store.root={root}"]  # fmt: skip  (~7 s: outlasts a start-up)
+    first = subprocess.Popen(cmd, cwd=tmp_path, env=_env(),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    lock_dir = root / "locks"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (lock_dir.is_dir() and any(lock_dir.iterdir())):
+        time.sleep(0.01)
+    second = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                            timeout=120)  # fmt: skip
+    out, err = first.communicate(timeout=300)
+    assert first.returncode == 0, err
+    assert second.returncode == 2, second.stderr
+    line = second.stderr.strip()
+    assert "\n" not in line and "is being written by another process (pid" in line
+    assert str(first.pid) in line
+    episodes = table(root, "episodes")
+    assert sorted(episodes["episode"]) == list(range(100))  # exactly once each
+    assert_consistent(root, 100)
+    again = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                           timeout=120)  # fmt: skip
+    assert again.returncode == 0 and "100 episodes" in again.stdout
 
 
 # ------------------------------------------------------------------------------ 5. sweeps
@@ -580,3 +637,15 @@ def test_wheel_installs_into_a_fresh_venv_and_runs(tmp_path):
     assert sorted(episodes["episode"]) == [0, 1]
     versions = json.loads(pd.read_parquet(root / "runs")["versions"].iloc[0])
     assert versions["beexp"] == "0.1.0" and versions["torch"] is None
+
+
+def test_model_eval_on_a_fresh_store_uses_the_shipped_checkpoint(tmp_path):
+    """No training run in the store: method=model runs on models/ and says which file."""
+    from beexp.agents.shipped import manifest, models_dir
+
+    entry = manifest()["model"]  # the shipped policy (docs/results.md)
+    proc = beexp_eval(tmp_path, tmp_path / "runs", "method=model", "episodes=2")
+    path = models_dir() / entry["file"]
+    assert f"checkpoint {path} (shipped model 'model' (SHA-256 verified))" in proc.stdout
+    runs = Store(tmp_path / "runs").load("runs")
+    assert runs["checkpoint"].tolist() == [str(path)]

@@ -120,15 +120,27 @@ def _composition_error(exc: Exception, app: str) -> str:
     return message
 
 
+TORCH_MISSING = (
+    "{what} needs torch, which is not installed: pip install torch==2.13.0 (a CPU build; any "
+    "other spec may pull a multi-GB CUDA one), then pip install 'beexp[train]'"
+)
+
+
 def _build_job(app: str, cfg, choices: dict):
     """The validated job of a composed config (raises BeexpError)."""
-    if app == "eval":
-        from beexp.runner import EvalJob
+    try:
+        if app == "eval":
+            from beexp.runner import EvalJob
 
-        return EvalJob.from_config(cfg, choices["method"], choices["env"])
-    from beexp.agents.trainer import TrainJob
+            return EvalJob.from_config(cfg, choices["method"], choices["env"])
+        from beexp.agents.trainer import TrainJob
 
-    return TrainJob.from_config(cfg, choices["method"], choices["env"], choices["ablation"])
+        return TrainJob.from_config(cfg, choices["method"], choices["env"], choices["ablation"])
+    except ModuleNotFoundError as exc:
+        if exc.name != "torch":
+            raise
+        what = "beexp train" if app == "train" else f"method={choices['method']}"
+        raise BeexpError(TORCH_MISSING.format(what=what)) from None
 
 
 def _validate(app: str, overrides: list[str], config_dirs: list[str]) -> None:
@@ -233,14 +245,19 @@ def _demo(argv: list[str]) -> int:
 
     from beexp.methods import load_method
     from beexp.rollout import make_env, run_episode
+    from beexp.seeds import check_seed
 
+    out = Path(args.out)
     try:
         methods = [load_method(name) for name in args.methods]  # validate all names first
         if args.episodes < 1:
             raise BeexpError(f"--episodes={args.episodes}: must be >= 1")
+        check_seed(args.seed, "--seed")
+        check_seed(args.seed + args.episodes - 1, "--seed + --episodes - 1")
+        if any(p.exists() and not p.is_dir() for p in (out, *out.parents)):
+            raise BeexpError(f"--out={args.out}: a file is in the way, need a folder")
     except BeexpError as exc:
         return fail(str(exc))
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(
         f"{args.episodes} paired episodes per method on the default office map (seed {args.seed})"

@@ -146,6 +146,10 @@ class EnvConfig:
     frame_stack: int = 3
 
     def __post_init__(self):
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise BeexpError(f"{f.name}={value}: must be a finite number")
         self.scorers = tuple(Scorer.parse(s) for s in self.scorers)
         self.analysis_alphas = tuple(float(a) for a in self.analysis_alphas)
         if self.map_path is None and self.layout not in LAYOUTS:

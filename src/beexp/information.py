@@ -110,6 +110,8 @@ class Scorer:
     def __post_init__(self):
         if self.kind not in SCORER_KINDS:
             raise BeexpError(f"scorer kind {self.kind!r}: allowed {', '.join(SCORER_KINDS)}")
+        if self.param is not None and not math.isfinite(self.param):
+            raise BeexpError(f"scorer {self.kind}:{self.param}: the parameter must be finite")
         if self.kind == BEHAVIORAL and not (self.param is not None and self.param > 0):
             raise BeexpError(f"behavioral entropy alpha={self.param}: alpha must be > 0")
         if self.kind == RENYI and not (

@@ -29,8 +29,8 @@ from beexp.env import COVERAGE_THRESHOLDS, SIMULATION_VERSION
 from beexp.errors import BeexpError
 from beexp.methods import Method, make_policy
 from beexp.rollout import EpisodeResult, make_env, policy_rng, run_episode
-from beexp.seeds import episode_seed
-from beexp.store import CHUNK_EPISODES, Store, chunk_of, file_digest
+from beexp.seeds import check_seed, episode_seed
+from beexp.store import CHUNK_EPISODES, Store, check_store_root, chunk_of, file_digest
 
 PACKAGES = ("beexp", "numpy", "scipy", "numba", "gymnasium", "scikit-learn", "hydra-core", "torch")
 
@@ -62,11 +62,15 @@ class EvalJob:
         for name in ("episodes", "workers"):
             if cfg[name] < 1:
                 raise BeexpError(f"{name}={cfg[name]}: must be >= 1")
+        check_seed(cfg.seed)
+        check_store_root(cfg.store.root)
         method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
         env_kwargs = OmegaConf.to_container(cfg.env, resolve=True)
         # Building the env validates every setting (and loads a map file) now.
         env = make_env(method, **env_kwargs)
-        checkpoint, checkpoint_source = cfg.checkpoint, ""
+        # Only a trained model reads a checkpoint; for the others (e.g. a sweep over
+        # method=model,alpha_0.2 checkpoint=PATH) it is ignored and not part of the run id.
+        checkpoint, checkpoint_source = None, ""
         if method.policy == "model":
             from beexp.agents.shipped import resolve_model_checkpoint
 
@@ -226,10 +230,27 @@ def git_commit() -> str | None:
 
 
 def run_eval(job: EvalJob) -> pd.DataFrame:
-    """Run the job's missing episodes into the store; returns the job's episodes table."""
+    """Run the job's missing episodes into the store; returns the job's episodes table.
+
+    The whole job holds the run's lock (:meth:`beexp.store.Store.job_lock`): a second process
+    of the same job exits with one line. The runs row ends ``complete``, or ``failed: <reason>``
+    when the job raised; only a process killed outright leaves ``running`` behind, and the next
+    job of the run (which can take the lock, so no process holds it) rewrites it.
+    """
+    store = Store(job.store_root)
+    with store.job_lock(job.run_id):
+        return _run_eval_locked(job, store)
+
+
+def failed_status(exc: BaseException) -> str:
+    """``failed: <the exception's first line>`` for a runs row."""
+    text = str(exc).strip().splitlines()
+    return f"failed: {type(exc).__name__}: {text[0] if text else ''}"[:300]
+
+
+def _run_eval_locked(job: EvalJob, store: Store) -> pd.DataFrame:
     from tqdm import tqdm
 
-    store = Store(job.store_root)
     run_id = job.run_id
     store.drop_unfinished_chunks(run_id)
     done = store.done_episodes(run_id)
@@ -251,7 +272,8 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
         "checkpoint": job.checkpoint or "",
         "checkpoint_sha1": _file_digest(job.checkpoint) if job.checkpoint else "",
         "status": "running",
-        "episodes": job.episodes,
+        # never below the episodes already in the store (a re-run with fewer keeps them)
+        "episodes": max(job.episodes, max(done) + 1 if done else 0),
         "seed": job.seed,
         "config": job.config_yaml,
         "versions": json.dumps(package_versions()),
@@ -261,28 +283,41 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
     }
     if tasks:
         store.write_run(run_id, run_row)
-        pending: dict[int, dict] = {}
-        chunk_sizes = {
-            c: min((c + 1) * CHUNK_EPISODES, job.episodes) - c * CHUNK_EPISODES for c in todo_chunks
-        }
-        bar = tqdm(
-            total=len(tasks),
-            desc=job.method.name,
-            disable=not job.progress,
-            file=sys.stderr,
-            leave=False,
-        )
+        try:
+            _run_tasks(job, store, run_id, tasks, todo_chunks, tqdm)
+        except BaseException as exc:  # also KeyboardInterrupt: the row must not stay "running"
+            run_row.update(
+                status=failed_status(exc), updated_at=dt.datetime.now(dt.UTC).isoformat()
+            )
+            store.write_run(run_id, run_row)
+            raise
+    run_row.update(status="complete", updated_at=dt.datetime.now(dt.UTC).isoformat())
+    store.write_run(run_id, run_row)
+    episodes = store.load("episodes", run_id=run_id)
+    return episodes[episodes["episode"] < job.episodes].sort_values("episode")
+
+
+def _run_tasks(job: EvalJob, store: Store, run_id: str, tasks, todo_chunks, tqdm) -> None:
+    pending: dict[int, dict] = {}
+    chunk_sizes = {
+        c: min((c + 1) * CHUNK_EPISODES, job.episodes) - c * CHUNK_EPISODES for c in todo_chunks
+    }
+    bar = tqdm(
+        total=len(tasks),
+        desc=job.method.name,
+        disable=not job.progress,
+        file=sys.stderr,
+        leave=False,
+    )
+    try:
         for episode, tables in _results(job, run_id, tasks):
             chunk = chunk_of(episode)
             pending.setdefault(chunk, {})[episode] = tables
             if len(pending[chunk]) == chunk_sizes[chunk]:
                 store.write_chunk(run_id, chunk, _frames(pending.pop(chunk)))
             bar.update()
+    finally:
         bar.close()
-    run_row.update(status="complete", updated_at=dt.datetime.now(dt.UTC).isoformat())
-    store.write_run(run_id, run_row)
-    episodes = store.load("episodes", run_id=run_id)
-    return episodes[episodes["episode"] < job.episodes].sort_values("episode")
 
 
 def _results(job: EvalJob, run_id: str, tasks):

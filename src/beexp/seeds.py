@@ -18,6 +18,18 @@ from __future__ import annotations
 import numpy as np
 
 TRAINING, VALIDATION = 0x7EA1, 0x7A11
+MAX_SEED = 2**63  # master seeds lie in [0, 2^63): they also seed torch (a signed 64-bit int)
+
+
+def check_seed(seed, name: str = "seed") -> int:
+    """``seed`` as an int in [0, 2^63), or a one-line BeexpError naming it."""
+    from beexp.errors import BeexpError
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise BeexpError(f"{name}={seed!r}: must be an integer in [0, 2^63)")
+    if not 0 <= int(seed) < MAX_SEED:
+        raise BeexpError(f"{name}={seed}: must be an integer in [0, 2^63)")
+    return int(seed)
 
 
 def _seed(*entropy: int) -> int:

@@ -12,8 +12,10 @@ whole sweep at once. Every row carries ``run_id`` and ``method``.
 | ``steps`` | motion step: coverage, map entropy | per chunk |
 | ``training`` | training episode: see ``beexp.agents.trainer.TRAINING_COLUMNS`` | per checkpoint |
 
-Crash safety: a file is written under a hidden temporary name (readers skip names starting
-with ``.``) and renamed into place, so no reader ever sees half a file. Episodes are written in
+Crash safety: a file is written under a hidden temporary name, ``.<name>.<random>.tmp``
+(readers skip names starting with ``.``, and no ``*.parquet`` glob matches it, so DuckDB and
+polars never see one), and renamed into place, so no reader ever sees half a file; the next
+job of the same run removes temporaries a kill left behind. Episodes are written in
 fixed chunks of :data:`CHUNK_EPISODES` by index; a chunk's ``episodes`` file is written last
 and marks the chunk done. A killed job leaves at most unfinished chunks, whose files the re-run
 overwrites under the same names: no row is lost or duplicated.
@@ -21,6 +23,8 @@ overwrites under the same names: no row is lost or duplicated.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import os
 import uuid
@@ -96,15 +100,29 @@ def chunk_name(run_id: str, chunk: int) -> str:
     return f"part-{run_id}-c{chunk:05d}.parquet"
 
 
+def temporary_name(path: Path) -> Path:
+    """Where ``path`` is written before it is renamed into place (matches no ``*.parquet``)."""
+    return path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
+
+
 def write_atomic(path: Path, frame: pd.DataFrame) -> None:
     """Write ``frame`` as Parquet to ``path`` so that ``path`` is either absent or complete."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.parent / f".tmp-{uuid.uuid4().hex}-{path.name}"
+    temporary = temporary_name(path)
     try:
         pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), temporary)
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def check_store_root(root) -> Path:
+    """``root`` as a Path; a one-line BeexpError if it (or a parent) is a file, not a folder."""
+    path = Path(root)
+    for part in (path, *path.parents):
+        if part.exists() and not part.is_dir():
+            raise BeexpError(f"store.root={root}: {part} is a file, need a folder (or a new path)")
+    return path
 
 
 class Store:
@@ -117,6 +135,47 @@ class Store:
         if table not in TABLES:
             raise BeexpError(f"unknown table {table!r}: allowed {', '.join(TABLES)}")
         return self.root / table
+
+    @contextlib.contextmanager
+    def job_lock(self, run_id: str):
+        """Hold the run's lock (``<root>/locks/<run_id>.lock``, an OS file lock) for a job.
+
+        One process at a time writes a run: a second one of the same job fails at once with
+        one line naming the run and the holder's pid (it does not wait: run the command again
+        when the first is done, and it finds the work complete). The OS drops the lock when
+        its process dies, however it dies.
+        """
+        folder = self.root / "locks"
+        folder.mkdir(parents=True, exist_ok=True)
+        handle = open(folder / f"{run_id}.lock", "a+")  # noqa: SIM115 (held across the yield)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "unknown"
+            handle.close()
+            raise BeexpError(
+                f"run {run_id} is being written by another process (pid {holder}): run the "
+                "same command again when it has finished"
+            ) from None
+        try:
+            handle.seek(0)
+            handle.truncate()
+            handle.write(f"{os.getpid()}\n")
+            handle.flush()
+            self.remove_temporaries(run_id)
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            handle.close()
+
+    def remove_temporaries(self, run_id: str) -> None:
+        """Delete temporary files of ``run_id`` that a killed write left (call under the lock)."""
+        for table in TABLES:
+            folder = self.root / table
+            if folder.is_dir():
+                for path in folder.glob(f".part-{run_id}*.tmp"):
+                    path.unlink(missing_ok=True)
 
     def write_run(self, run_id: str, row: dict) -> None:
         write_atomic(self.table_dir("runs") / f"part-{run_id}.parquet", pd.DataFrame([row]))

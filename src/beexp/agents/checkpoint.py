@@ -11,12 +11,12 @@ the steps history and the replay position (the replay's arrays live beside it in
 from __future__ import annotations
 
 import os
-import uuid
 from pathlib import Path
 
 import torch
 
 from beexp.errors import BeexpError
+from beexp.store import temporary_name
 
 FORMAT = "beexp-dqn/1"
 
@@ -25,7 +25,7 @@ def save_checkpoint(path: Path, payload: dict) -> None:
     """Write ``payload`` to ``path`` atomically (temporary name, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.parent / f".tmp-{uuid.uuid4().hex}-{path.name}"
+    temporary = temporary_name(path)
     try:
         torch.save({"format": FORMAT, **payload}, temporary)
         os.replace(temporary, path)
@@ -36,6 +36,8 @@ def save_checkpoint(path: Path, payload: dict) -> None:
 def load_checkpoint(path) -> dict:
     """Load a checkpoint safely (``weights_only=True``); a bad file raises a one-line error."""
     path = Path(path)
+    if path.is_dir():
+        raise BeexpError(f"checkpoint {str(path)!r} is a folder: give the .pt file")
     if not path.is_file():
         raise BeexpError(f"checkpoint {str(path)!r} does not exist")
     try:
@@ -48,6 +50,18 @@ def load_checkpoint(path) -> dict:
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise BeexpError(f"checkpoint {str(path)!r} is not a beexp DQN checkpoint ({FORMAT})")
     return payload
+
+
+def load_network(network, state_dict, path) -> None:
+    """``network.load_state_dict(state_dict)``; a tensor of another shape is one line."""
+    try:
+        network.load_state_dict(state_dict)
+    except (RuntimeError, KeyError, TypeError) as exc:
+        lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
+        detail = (lines[1:] or lines or [""])[0]
+        raise BeexpError(
+            f"checkpoint {str(path)!r} does not fit its recorded architecture: {detail[:160]}"
+        ) from None
 
 
 def check_compatible(payload: dict, architecture: dict, scorers, path) -> None:

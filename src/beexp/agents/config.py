@@ -97,9 +97,7 @@ class DQNConfig:
             if getattr(self, name) < 1:
                 raise BeexpError(f"train.{name}={getattr(self, name)}: must be >= 1")
         if self.discount not in DISCOUNTS:
-            raise BeexpError(
-                f"train.discount={self.discount!r}: allowed {', '.join(DISCOUNTS)}"
-            )
+            raise BeexpError(f"train.discount={self.discount!r}: allowed {', '.join(DISCOUNTS)}")
         if self.eval_every < 0:
             raise BeexpError(f"train.eval_every={self.eval_every}: must be >= 0 (0: none)")
         if not 0 <= self.gamma < 1:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from beexp.agents.checkpoint import check_compatible, load_checkpoint
+from beexp.agents.checkpoint import check_compatible, load_checkpoint, load_network
 from beexp.agents.network import QNetwork
 from beexp.agents.replay import quantized_observation
 
@@ -49,7 +49,7 @@ class GreedyQPolicy:
         )
         check_compatible(payload, needed, scorers, checkpoint_path)
         self.network = build_network(arch)
-        self.network.load_state_dict(payload["network"])
+        load_network(self.network, payload["network"], checkpoint_path)
         self.network.eval()
         self.device = torch.device("cpu")
 

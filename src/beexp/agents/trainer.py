@@ -25,7 +25,7 @@ import json
 import os
 import sys
 import time
-import uuid
+from collections import deque
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -34,7 +34,12 @@ import pandas as pd
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from beexp.agents.checkpoint import check_compatible, load_checkpoint, save_checkpoint
+from beexp.agents.checkpoint import (
+    check_compatible,
+    load_checkpoint,
+    load_network,
+    save_checkpoint,
+)
 from beexp.agents.config import DQNConfig
 from beexp.agents.dqn import (
     linear_schedule,
@@ -48,9 +53,9 @@ from beexp.env import SIMULATION_VERSION
 from beexp.errors import BeexpError
 from beexp.methods import Method
 from beexp.rollout import make_env
-from beexp.runner import git_commit, package_versions
-from beexp.seeds import training_seed, validation_seed
-from beexp.store import Store, write_atomic
+from beexp.runner import failed_status, git_commit, package_versions
+from beexp.seeds import check_seed, training_seed, validation_seed
+from beexp.store import Store, check_store_root, temporary_name, write_atomic
 
 TRAINING_COLUMNS = {
     "run_id": "training run",
@@ -93,6 +98,8 @@ class TrainJob:
     def from_config(
         cls, cfg: DictConfig, method_name: str, env_choice: str, ablation_name: str
     ) -> TrainJob:
+        check_seed(cfg.seed)
+        check_store_root(cfg.store.root)
         method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
         if method.policy != "model":
             raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
@@ -226,7 +233,7 @@ class Trainer:
         )
         folder.mkdir(parents=True, exist_ok=True)
         replay_file = folder / self.replay_name()
-        temporary = folder / f".tmp-{uuid.uuid4().hex}-{replay_file.name}"
+        temporary = temporary_name(replay_file)
         with open(temporary, "wb") as handle:
             np.savez(handle, **self.replay.state_arrays())
         os.replace(temporary, replay_file)
@@ -264,8 +271,8 @@ class Trainer:
                     f"{path.name} expects {expected[0]}/{expected[1]}: refusing to resume"
                 )
             self.replay.load_state_arrays(arrays)
-        self.online.load_state_dict(payload["network"])
-        self.target.load_state_dict(payload["target"])
+        load_network(self.online, payload["network"], path)
+        load_network(self.target, payload["target"], path)
         self.optimizer.load_state_dict(payload["optimizer"])
         self.episode, self.decisions = int(payload["episode"]), int(payload["decisions"])
         self.updates = int(payload["updates"])
@@ -326,9 +333,7 @@ class Trainer:
             if self.decisions >= c.learning_starts and self.decisions % c.train_frequency == 0:
                 for _ in range(c.gradient_steps):
                     batch = self.replay.sample(c.batch_size, beta, self.rng)
-                    out = td_update(
-                        self.online, self.target, self.optimizer, batch, c, self.device
-                    )
+                    out = td_update(self.online, self.target, self.optimizer, batch, c, self.device)
                     self.replay.update_priorities(batch["index"], out["td_abs"])
                     losses.append(out["loss"])
                     qs.append(out["q_mean"])
@@ -369,12 +374,21 @@ class Trainer:
 
 
 def run_train(job: TrainJob) -> pd.DataFrame:
-    """Train (or resume) the job to ``train.episodes``; returns its training table."""
+    """Train (or resume) the job to ``train.episodes``; returns its training table.
+
+    Holds the run's lock for the whole job (a second process of it exits with one line); the
+    runs row ends ``complete`` or ``failed: <reason>``.
+    """
+    store = Store(job.store_root)
+    with store.job_lock(job.run_id):
+        return _run_train_locked(job, store)
+
+
+def _run_train_locked(job: TrainJob, store: Store) -> pd.DataFrame:
     from tqdm import tqdm
 
     trainer = Trainer(job)
     trainer.resume()
-    store = Store(job.store_root)
     run_row = {
         "run_id": job.run_id,
         "kind": "train",
@@ -394,7 +408,6 @@ def run_train(job: TrainJob) -> pd.DataFrame:
         "updated_at": dt.datetime.now(dt.UTC).isoformat(),
     }
     store.write_run(job.run_id, run_row)
-    rows: list[dict] = []
     bar = tqdm(
         total=job.dqn.episodes,
         initial=trainer.episode,
@@ -402,16 +415,32 @@ def run_train(job: TrainJob) -> pd.DataFrame:
         disable=not job.progress,
         file=sys.stderr,
     )
+    try:
+        _train_loop(job, trainer, bar)
+    except BaseException as exc:  # also KeyboardInterrupt: the row must not stay "running"
+        run_row.update(status=failed_status(exc), updated_at=dt.datetime.now(dt.UTC).isoformat())
+        store.write_run(job.run_id, run_row)
+        raise
+    finally:
+        bar.close()
+    run_row.update(status="complete", updated_at=dt.datetime.now(dt.UTC).isoformat())
+    store.write_run(job.run_id, run_row)
+    return store.load("training", run_id=job.run_id).sort_values("episode")
+
+
+def _train_loop(job: TrainJob, trainer: Trainer, bar) -> None:
+    rows: list[dict] = []  # training rows since the last checkpoint
+    returns: deque = deque(maxlen=PROGRESS_WINDOW)
     validated = "—"
     while trainer.episode < job.dqn.episodes:
         row = trainer.run_episode()
         rows.append(row)
+        returns.append(row["return"])
         if np.isfinite(row["eval_steps"]):
             validated = f"{row['eval_steps']:.1f}/{100 * row['eval_success']:.0f}%"
-        recent = [r["return"] for r in rows[-PROGRESS_WINDOW:]]
         bar.set_postfix(
             eps=f"{row['epsilon']:.2f}",
-            ret=f"{np.mean(recent):.0f}",
+            ret=f"{np.mean(returns):.0f}",
             steps=f"{np.mean(trainer.steps_history[-PROGRESS_WINDOW:]):.1f}",
             greedy=validated,
             upd=trainer.updates,
@@ -420,7 +449,3 @@ def run_train(job: TrainJob) -> pd.DataFrame:
         if trainer.episode % job.dqn.checkpoint_every == 0 or trainer.episode == job.dqn.episodes:
             trainer.save(rows)
             rows = []
-    bar.close()
-    run_row.update(status="complete", updated_at=dt.datetime.now(dt.UTC).isoformat())
-    store.write_run(job.run_id, run_row)
-    return store.load("training", run_id=job.run_id).sort_values("episode")
