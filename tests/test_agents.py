@@ -1222,3 +1222,16 @@ def test_model_checkpoint_order_explicit_store_then_shipped(trained, tmp_path, m
     assert path == str(tmp_path / "models" / "tiny.pt") and "shipped model 'tiny'" in source
     with pytest.raises(BeexpError, match="no trained model"):
         shipped.resolve_model_checkpoint(tmp_path / "empty", ["behavioral:0.2", "shannon"])
+
+
+def test_a_checkpoint_whose_tensors_do_not_fit_its_architecture_is_one_line(tmp_path):
+    """It unpickles safely and names the right architecture, but holds another network."""
+    _, arch = tiny_checkpoint(tmp_path / "m.pt", hidden=16)
+    payload = load_checkpoint(tmp_path / "m.pt")
+    other = build_network({**arch, "hidden": 8}).state_dict()
+    save_checkpoint(tmp_path / "bad.pt", {**payload, "network": other})
+    with pytest.raises(BeexpError, match="does not fit its recorded architecture") as info:
+        GreedyQPolicy(tmp_path / "bad.pt", (6, 40, 40), SCORERS)
+    assert "\n" not in str(info.value) and "size mismatch" in str(info.value)
+    with pytest.raises(BeexpError, match="is a folder"):
+        load_checkpoint(tmp_path)

@@ -222,9 +222,10 @@ def test_sigkill_mid_run_leaves_a_readable_store_and_the_rerun_completes_it(tmp_
     args = ("episodes=60",)  # chunks of 25: 25 + 25 + 10
     assert CHUNK_EPISODES == 25
     with open(tmp_path / "killed.out", "w") as out, open(tmp_path / "killed.err", "w") as err:
-        proc = subprocess.Popen(
-            eval_cmd(root, *args), cwd=tmp_path, stdout=out, stderr=err, env=_env()
-        )
+        command = eval_cmd(root, *args)
+        if any(a.startswith("store.root=") for a in args):  # the case's own (bad) root
+            command = [c for c in command if c != f"store.root={root}"]
+        proc = subprocess.Popen(command, cwd=tmp_path, stdout=out, stderr=err, env=_env())
         try:
             deadline = time.monotonic() + 90
             while not list((root / "episodes").glob("part-*-c00000.parquet")):
@@ -358,8 +359,16 @@ def test_a_second_process_of_the_same_job_exits_with_one_line(tmp_path):
     """Two identical commands at once: the second refuses (exit 2) while the first holds the
     run's lock; the first completes every episode once, and a re-run finds it complete."""
     root = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "beexp.cli", "eval", "method=alpha_0.2", "episodes=100",
-           "progress=false", f"store.root={root}"]  # fmt: skip  (~7 s: outlasts a start-up)
+    cmd = [
+        sys.executable,
+        "-m",
+        "beexp.cli",
+        "eval",
+        "method=alpha_0.2",
+        "episodes=100",
+        "progress=false",
+        f"store.root={root}",
+    ]  # fmt: skip  (~7 s: outlasts a start-up)
     first = subprocess.Popen(cmd, cwd=tmp_path, env=_env(),
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     lock_dir = root / "locks"
@@ -453,6 +462,17 @@ BAD_INPUTS = {
         {},
         ["'nope'", "alpha_0.2", "random_frontier"],
     ),
+    "negative_seed": (["seed=-1"], {}, ["seed=-1", "[0, 2^63)"]),
+    "seed_above_2_63": (["seed=99999999999999999999"], {}, ["seed=99999999999999999999"]),
+    "infinite_env_float": (["env.sensor_range_m=inf"], {}, ["sensor_range_m=inf", "finite"]),
+    "user_method_alpha_inf": (
+        ["--config-dir", "{cd}", "method=bad"],
+        {"method/bad.yaml": "scorers: [behavioral:inf]\npolicy: constant\n"},
+        ["behavioral:inf", "finite"],
+    ),
+    "store_root_is_a_file": (["store.root={tmp}/afile"], {"@afile": "not a folder"}, ["afile"]),
+    "checkpoint_missing": (["method=model", "checkpoint={tmp}/nope.pt"], {}, ["does not exist"]),
+    "checkpoint_is_a_folder": (["method=model", "checkpoint={tmp}"], {}, ["is a folder"]),
 }
 
 
@@ -464,14 +484,18 @@ def bad_runs(tmp_path_factory):
         tmp = tmp_path_factory.mktemp(f"bad_{name}")
         cd = tmp / "conf_dir"
         for rel, text in files.items():
-            (cd / rel).parent.mkdir(parents=True, exist_ok=True)
-            (cd / rel).write_text(text)
+            path = tmp / rel[1:] if rel.startswith("@") else cd / rel  # @name: in the tmp folder
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text)
         args = [a.format(cd=cd, tmp=tmp) for a in args]
         root = tmp / "runs"
         if not any(a.startswith("episodes=") for a in args):
             args.append("episodes=2")
+        command = eval_cmd(root, *args)
+        if any(a.startswith("store.root=") for a in args):  # the case's own (bad) root
+            command = [c for c in command if c != f"store.root={root}"]
         proc = subprocess.Popen(
-            eval_cmd(root, *args),
+            command,
             cwd=tmp,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -649,3 +673,40 @@ def test_model_eval_on_a_fresh_store_uses_the_shipped_checkpoint(tmp_path):
     assert f"checkpoint {path} (shipped model 'model' (SHA-256 verified))" in proc.stdout
     runs = Store(tmp_path / "runs").load("runs")
     assert runs["checkpoint"].tolist() == [str(path)]
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--seed", "-1"], ["--seed=-1", "[0, 2^63)"]),
+        (["--out", "{tmp}/afile"], ["--out=", "afile"]),
+    ],
+)
+def test_demo_bad_input_is_one_line(tmp_path, args, words):
+    (tmp_path / "afile").write_text("in the way")
+    args = [a.format(tmp=tmp_path) for a in args]
+    command = [sys.executable, "-m", "beexp.cli", "demo", "--episodes", "1", *args]
+    proc = subprocess.run(
+        command, cwd=tmp_path, capture_output=True, text=True, env=_env(), timeout=120
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    line = proc.stderr.strip()
+    assert "\n" not in line and all(w in line for w in words), line
+
+
+def test_train_without_torch_names_what_to_install(tmp_path):
+    """A fake ``torch`` that cannot be imported stands for a plain wheel install."""
+    fake = tmp_path / "no_torch" / "torch"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text(
+        'raise ModuleNotFoundError("No module named \'torch\'", name="torch")\n'
+    )
+    env = {**_env(), "PYTHONPATH": str(fake.parent)}
+    for command in (["train", "method=model"], ["eval", "method=model", "episodes=1"]):
+        proc = subprocess.run([sys.executable, "-m", "beexp.cli", *command,
+                               f"store.root={tmp_path / 'runs'}"], cwd=tmp_path,
+                              capture_output=True, text=True, env=env, timeout=120)  # fmt: skip
+        assert proc.returncode == 2, proc.stderr
+        line = proc.stderr.strip()
+        assert "\n" not in line and "needs torch" in line and "beexp[train]" in line, line
+    assert not (tmp_path / "runs").exists()
