@@ -117,7 +117,8 @@ def model_section(ours: pd.DataFrame) -> str:
     best = min(alphas, key=lambda m: mean[m])
     rivals = [best, "random_alpha"]
     paired = paired_comparison(ours, ["model", *rivals], "model", ("steps", "path_m", "return"))
-    t98 = time_to_coverage_table(ours, [m for m in ["model", *table_5_1().index] if m in mean])
+    order = dict.fromkeys(["model", *table_5_1().index])
+    t98 = time_to_coverage_table(ours, [m for m in order if m in mean])
     medians = t98.data.set_index("method")["t98_median"]
     lines = [
         f"best fixed α by mean steps: {best} ({mean[best]:.1f}); model {mean['model']:.1f}",

@@ -193,13 +193,17 @@ def alpha_composition_figure(
     return figure
 
 
-def training_figure(curves: pd.DataFrame, ylabel: str, title: str, raw: bool = True):
+def training_figure(
+    curves: pd.DataFrame, ylabel: str, title: str, raw: bool = True, validation=None
+):
     """Fig. 5.2/5.3/5.6: a training metric per episode, one smoothed curve per group.
 
     Args:
         curves: output of :func:`beexp.analysis.training.training_curves`.
         ylabel, title: axis label and title.
         raw: also draw the unsmoothed values, faintly.
+        validation: output of :func:`beexp.analysis.training.validation_points`, drawn as
+            dots joined by a thin line (the greedy policy on fixed episodes).
     """
     figure = new_figure(8, 4.5)
     ax = figure.subplots()
@@ -210,6 +214,11 @@ def training_figure(curves: pd.DataFrame, ylabel: str, title: str, raw: bool = T
         if raw:
             ax.plot(rows["episode"], rows["value"], color=colours[group], alpha=0.2, lw=0.6)
         ax.plot(rows["episode"], rows["smoothed"], color=colours[group], lw=1.8, label=group)
+        if validation is not None and len(validation):
+            points = validation[validation["group"] == group]
+            if len(points):
+                ax.plot(points["episode"], points["value"], "o-", color=colours[group], ms=3,
+                        lw=0.8, mfc="white", label=f"{group}, greedy validation")  # fmt: skip
     ax.set_xlabel("training episode")
     ax.set_ylabel(ylabel)
     ax.set_title(title)

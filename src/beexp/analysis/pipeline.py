@@ -267,13 +267,18 @@ def _training_section(settings, data: StoreData, report: Report, staging, fmt) -
         ("return", "training_return", "5.3"),
     ):
         curves = training.training_curves(frame, column, ["method", "ablation"], window)
+        greedy = training.validation_points(frame, f"eval_{column}", ["method", "ablation"])
         figure = figures.training_figure(
-            curves, column, f"Training: {column} per episode ({window}-episode moving average)"
+            curves,
+            column,
+            f"Training: {column} per episode ({window}-episode moving average)",
+            validation=greedy,
         )
         section.figure(
             save_figure(figure, staging, name, **fmt),
             f"{column.capitalize()} per training episode, faint raw, bold {window}-episode "
-            f"trailing moving average (Fig. {thesis}).",
+            f"trailing moving average of the ε-greedy episodes (Fig. {thesis})"
+            + (", dots: the greedy validation on fixed episodes." if len(greedy) else "."),
         )
     curves = training.training_curves(frame, "steps", "ablation", window)
     figure = figures.training_figure(

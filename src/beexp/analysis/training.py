@@ -50,6 +50,30 @@ def training_curves(training: pd.DataFrame, column: str, by, window: int) -> pd.
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
 
+def validation_points(training: pd.DataFrame, column: str, by) -> pd.DataFrame:
+    """The periodic greedy validation (``eval_steps``, ``eval_return``) per group and episode,
+    averaged over runs; empty when the table has no such column or no validation."""
+    by = [by] if isinstance(by, str) else list(by)
+    if column not in training.columns:
+        return pd.DataFrame(columns=["group", "episode", "value"])
+    rows = training.dropna(subset=[column])
+    out = [
+        pd.DataFrame(
+            {
+                "group": _label(keys),
+                "episode": (means := group.groupby("episode")[column].mean()).index.to_numpy(),
+                "value": means.to_numpy(),
+            }
+        )
+        for keys, group in rows.groupby(by, sort=True, dropna=False)
+    ]
+    return (
+        pd.concat(out, ignore_index=True)
+        if out
+        else pd.DataFrame(columns=["group", "episode", "value"])
+    )
+
+
 def training_table(training: pd.DataFrame, window: int) -> Table:
     """Per (method, ablation): runs, episodes, and mean steps / return over the first and the last
     ``window`` training episodes (the start and the plateau of Fig. 5.2, 5.3, 5.6)."""
