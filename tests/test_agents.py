@@ -1131,7 +1131,9 @@ CLI_CASES = {
     ),
     "not_trainable": (["train", "method=alpha_0.2"], ["'alpha_0.2' is not trainable"]),
     "bad_loss": (["train", "train.loss=foo"], ["train.loss='foo'", "huber", "mse"]),
-    "empty_store": (["eval", "method=model"], ["no trained model in the store"]),
+    # the shipped model is for {0.2, 5.0}: another action set has nothing to fall back on
+    "empty_store": (["eval", "method=model", "method.scorers=[behavioral:0.2,behavioral:1.0]"],
+                    ["no trained model in the store"]),
     "other_arch": (["eval", "method=model", "checkpoint={other_arch}"],
                    ["another architecture", "shape=[40, 40] (need [100, 100])"]),
     "truncated": (["eval", "method=model", "checkpoint={truncated}"],

@@ -470,6 +470,11 @@ BAD_INPUTS = {
         {"method/bad.yaml": "scorers: [behavioral:inf]\npolicy: constant\n"},
         ["behavioral:inf", "finite"],
     ),
+    "user_method_python_tag": (
+        ["--config-dir", "{cd}", "method=evil"],
+        {"method/evil.yaml": 'scorers: !!python/object/apply:os.system ["echo hi"]\n'},
+        ["not plain YAML", "python/object/apply:os.system", "evil.yaml, line 1"],
+    ),
     "store_root_is_a_file": (["store.root={tmp}/afile"], {"@afile": "not a folder"}, ["afile"]),
     "checkpoint_missing": (["method=model", "checkpoint={tmp}/nope.pt"], {}, ["does not exist"]),
     "checkpoint_is_a_folder": (["method=model", "checkpoint={tmp}"], {}, ["is a folder"]),

@@ -126,6 +126,14 @@ TORCH_MISSING = (
 )
 
 
+def _yaml_error(exc) -> str:
+    """One line for a config file that is not plain YAML."""
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    mark = getattr(exc, "problem_mark", None)
+    where = f" in {mark.name}, line {mark.line + 1}" if mark is not None else ""
+    return f"a config file is not plain YAML: {problem}{where} (no !!python or other tags)"
+
+
 def _build_job(app: str, cfg, choices: dict):
     """The validated job of a composed config (raises BeexpError)."""
     try:
@@ -145,6 +153,7 @@ def _build_job(app: str, cfg, choices: dict):
 
 def _validate(app: str, overrides: list[str], config_dirs: list[str]) -> None:
     """Compose and validate every job of the command line; raise BeexpError on the first bad."""
+    import yaml
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
@@ -165,6 +174,8 @@ def _validate(app: str, overrides: list[str], config_dirs: list[str]) -> None:
                 cfg = compose(app, overrides=plain + search, return_hydra_config=True)
         except (HydraException, OmegaConfBaseException) as exc:
             raise BeexpError(_composition_error(exc, app)) from None
+        except yaml.YAMLError as exc:  # e.g. a !!python tag (refused, never executed)
+            raise BeexpError(_yaml_error(exc)) from None
         finally:
             GlobalHydra.instance().clear()
         choices = dict(cfg.hydra.runtime.choices)
