@@ -303,3 +303,16 @@ def test_an_incomplete_episode_pays_the_failure_penalty(tmp_path):
     expected = c.coverage_weight * (after["coverage"] - before["coverage"])
     expected -= c.step_penalty * (after["steps"] - before["steps"]) + c.failure_penalty
     assert rewards[-1] == pytest.approx(expected)
+
+
+def test_numba_cache_leaves_a_writable_install_alone_and_moves_a_read_only_one(tmp_path):
+    from beexp._numba_cache import cache_dir
+
+    assert cache_dir(tmp_path, {}) is None  # writable: numba's own in-tree cache
+    read_only = {"XDG_CACHE_HOME": str(tmp_path / "cache")}
+    assert cache_dir(tmp_path, read_only, writable=lambda p: False) == str(
+        tmp_path / "cache" / "beexp" / "numba"
+    )
+    assert cache_dir(tmp_path, {**read_only, "NUMBA_CACHE_DIR": "/x"}, lambda p: False) is None
+    home = cache_dir(tmp_path, {}, writable=lambda p: False)
+    assert home.endswith("/.cache/beexp/numba")

@@ -3,7 +3,11 @@
 Importing the package registers the gymnasium environment ``beexp/Exploration-v0``.
 """
 
-import gymnasium
+from beexp import _numba_cache
+
+_numba_cache.configure()  # before any numba import: a read-only install caches elsewhere
+
+import gymnasium  # noqa: E402
 
 __version__ = "0.1.0"
 
