@@ -715,3 +715,14 @@ def test_train_without_torch_names_what_to_install(tmp_path):
         line = proc.stderr.strip()
         assert "\n" not in line and "needs torch" in line and "beexp[train]" in line, line
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_rerun_with_fewer_episodes_keeps_runs_episodes_at_the_rows_stored(tmp_path):
+    from beexp.runner import run_eval
+
+    root = tmp_path / "runs"
+    run_eval(_compose_job(root, "episodes=3"))
+    fewer = run_eval(_compose_job(root, "episodes=2"))
+    assert list(fewer["episode"]) == [0, 1]  # the job's view: its own episodes
+    assert table(root, "runs")["episodes"].tolist() == [3]  # never below the rows present
+    assert len(table(root, "episodes")) == 3

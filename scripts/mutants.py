@@ -1,0 +1,160 @@
+"""A hand-made mutation run: one-line mutations of env, rollout, runner and analysis, each
+checked by the test files that cover the module (issue #10).
+
+    python scripts/mutants.py            # prints one row per mutant and the kill rate
+
+Each mutant replaces one exact source line, runs ``pytest -x -q -p no:cacheprovider`` on its
+test files with the ``ci`` hypothesis profile, and restores the file (also on Ctrl-C). A mutant
+is killed when the tests fail.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_TESTS = ["tests/test_env.py", "tests/test_motion.py"]
+RUNNER_TESTS = ["tests/test_eval.py", "-k", "rerun or fewer_episodes or resum"]
+ROLLOUT_TESTS = ["tests/test_env.py", "tests/test_eval.py", "-k", "not wheel and not sigkill"]
+# (file, original line's text, mutated text, tests, what the mutation means)
+MUTANTS = [
+    (
+        "src/beexp/env.py",
+        "known = self._log_odds.reshape(-1)[world.observable]",
+        "known = self._log_odds.reshape(-1)[~world.occupied.reshape(-1)]",
+        ENV_TESTS,
+        "coverage over all free cells",
+    ),
+    (
+        "src/beexp/env.py",
+        "return int(np.argmin(decision.path_m))",
+        "return int(np.argmax(decision.path_m))",
+        ENV_TESTS,
+        "nearest picks the farthest",
+    ),
+    (
+        "src/beexp/env.py",
+        "reward -= c.failure_penalty",
+        "reward -= 0.0",
+        ENV_TESTS,
+        "failure penalty never paid",
+    ),
+    (
+        "src/beexp/env.py",
+        "reward -= c.step_penalty * (self._steps - steps_before)",
+        "reward -= c.step_penalty * (self._decisions - 1)",
+        ENV_TESTS,
+        "step penalty per decision",
+    ),
+    (
+        "src/beexp/env.py",
+        "if self._steps >= c.max_steps:",
+        "if self._steps > c.max_steps:",
+        ENV_TESTS,
+        "max_steps off by one",
+    ),
+    (
+        "src/beexp/env.py",
+        "target = min(s + step_cells, arc[-1])",
+        "target = min(s + step_cells + 1.0, arc[-1])",
+        ENV_TESTS,
+        "motion step one cell long",
+    ),
+    (
+        "src/beexp/env.py",
+        "if self._path_blocked(path[at:]):",
+        "if False:",
+        ENV_TESTS,
+        "never re-plan",
+    ),
+    (
+        "src/beexp/env.py",
+        "return int(np.argmin(self._euclidean_m(decision.candidates)))",
+        "return int(np.argmin(decision.path_m))",
+        ENV_TESTS,
+        "euclidean uses path length",
+    ),
+    (
+        "src/beexp/rollout.py",
+        "result.time_to_coverage[threshold] = float(reached[0] + 1) if len(reached) else math.nan",
+        "result.time_to_coverage[threshold] = float(reached[0]) if len(reached) else math.nan",
+        ["tests/test_env.py", "tests/test_eval.py"],
+        "time to coverage off by one",
+    ),
+    (
+        "src/beexp/rollout.py",
+        "result.return_ += reward",
+        "result.return_ = reward",
+        ["tests/test_env.py", "tests/test_eval.py"],
+        "return keeps the last reward only",
+    ),
+    (
+        "src/beexp/runner.py",
+        "todo = [i for i in range(job.episodes) if i not in done]",
+        "todo = list(range(job.episodes))",
+        ["tests/test_eval.py"],
+        "resume re-runs everything",
+    ),
+    (
+        "src/beexp/runner.py",
+        '"episodes": max(job.episodes, max(done) + 1 if done else 0),',
+        '"episodes": job.episodes,',
+        ["tests/test_eval.py"],
+        "runs.episodes may drop",
+    ),
+    (
+        "src/beexp/analysis/tables.py",
+        'joined = left.merge(right, on="episode", suffixes=("", "_ref")).sort_values("episode")',
+        "joined = pd.concat([left.reset_index(drop=True), "
+        'right.reset_index(drop=True).add_suffix("_ref")], axis=1)',
+        ["tests/test_analysis.py"],
+        "pairs joined by row position",
+    ),
+    (
+        "src/beexp/analysis/stats.py",
+        "alpha = (1.0 - confidence) / 2.0",
+        "alpha = 1.0 - confidence",
+        ["tests/test_analysis.py"],
+        "bootstrap interval one-sided",
+    ),
+    (
+        "src/beexp/analysis/stats.py",
+        "p = k / n",
+        "p = k / (n + 1)",
+        ["tests/test_analysis.py"],
+        "Wilson point estimate biased",
+    ),
+]
+
+
+def main() -> int:
+    env = {**os.environ, "HYPOTHESIS_PROFILE": "ci"}
+    killed = 0
+    print("| module | mutation | tests | killed |\n| --- | --- | --- | --- |")
+    for path, old, new, tests, meaning in MUTANTS:
+        file = ROOT / path
+        text = file.read_text()
+        if text.count(old) != 1:
+            sys.exit(f"{path}: the line to mutate is not there exactly once: {old!r}")
+        try:
+            file.write_text(text.replace(old, new))
+            run = subprocess.run(
+                [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
+                cwd=ROOT, env=env, capture_output=True, text=True,
+            )  # fmt: skip
+        finally:
+            file.write_text(text)
+        dead = run.returncode != 0
+        killed += dead
+        files = " ".join(Path(t).name for t in tests if t.startswith("tests/"))
+        verdict = "yes" if dead else "**no**"
+        print(f"| {path.split('/')[-1]} | {meaning} | {files} | {verdict} |", flush=True)
+    print(f"\nkilled {killed} of {len(MUTANTS)} ({100 * killed / len(MUTANTS):.0f} %)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
