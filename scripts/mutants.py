@@ -2,6 +2,7 @@
 checked by the test files that cover the module (issue #10).
 
     python scripts/mutants.py            # prints one row per mutant and the kill rate
+    python scripts/mutants.py coverage   # only the mutants whose description contains "coverage"
 
 Each mutant replaces one exact source line, runs ``pytest -x -q -p no:cacheprovider`` on its
 test files with the ``ci`` hypothesis profile, and restores the file (also on Ctrl-C). A mutant
@@ -18,13 +19,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 ENV_TESTS = ["tests/test_env.py", "tests/test_motion.py"]
 RUNNER_TESTS = ["tests/test_eval.py", "-k", "rerun or fewer_episodes or resum"]
-ROLLOUT_TESTS = ["tests/test_env.py", "tests/test_eval.py", "-k", "not wheel and not sigkill"]
+ROLLOUT_TESTS = ["tests/test_rollout.py", "tests/test_env.py"]
 # (file, original line's text, mutated text, tests, what the mutation means)
 MUTANTS = [
     (
         "src/beexp/env.py",
-        "known = self._log_odds.reshape(-1)[world.observable]",
-        "known = self._log_odds.reshape(-1)[~world.occupied.reshape(-1)]",
+        "return float(np.count_nonzero((known < lo) | (known > hi))) / len(world.observable)",
+        "return float(np.count_nonzero((known < lo) | (known > hi))) / "
+        "int(np.count_nonzero(~world.occupied))",
         ENV_TESTS,
         "coverage over all free cells",
     ),
@@ -81,14 +83,14 @@ MUTANTS = [
         "src/beexp/rollout.py",
         "result.time_to_coverage[threshold] = float(reached[0] + 1) if len(reached) else math.nan",
         "result.time_to_coverage[threshold] = float(reached[0]) if len(reached) else math.nan",
-        ["tests/test_env.py", "tests/test_eval.py"],
+        ROLLOUT_TESTS,
         "time to coverage off by one",
     ),
     (
         "src/beexp/rollout.py",
         "result.return_ += reward",
         "result.return_ = reward",
-        ["tests/test_env.py", "tests/test_eval.py"],
+        ROLLOUT_TESTS,
         "return keeps the last reward only",
     ),
     (
@@ -132,9 +134,10 @@ MUTANTS = [
 
 def main() -> int:
     env = {**os.environ, "HYPOTHESIS_PROFILE": "ci"}
+    chosen = [m for m in MUTANTS if not sys.argv[1:] or any(w in m[4] for w in sys.argv[1:])]
     killed = 0
     print("| module | mutation | tests | killed |\n| --- | --- | --- | --- |")
-    for path, old, new, tests, meaning in MUTANTS:
+    for path, old, new, tests, meaning in chosen:
         file = ROOT / path
         text = file.read_text()
         if text.count(old) != 1:
@@ -152,7 +155,7 @@ def main() -> int:
         files = " ".join(Path(t).name for t in tests if t.startswith("tests/"))
         verdict = "yes" if dead else "**no**"
         print(f"| {path.split('/')[-1]} | {meaning} | {files} | {verdict} |", flush=True)
-    print(f"\nkilled {killed} of {len(MUTANTS)} ({100 * killed / len(MUTANTS):.0f} %)")
+    print(f"\nkilled {killed} of {len(chosen)} ({100 * killed / len(chosen):.0f} %)")
     return 0
 
 
