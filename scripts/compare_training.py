@@ -97,7 +97,6 @@ def main() -> None:
                 "wall_min": wall / 60,
                 "steps": episodes_table.sort_values("episode")["steps"].to_numpy(),
                 "success": (episodes_table["outcome"] == "success").mean(),
-                "alpha5_share": np.nan,
                 "run_id": run_id,
             }
         )

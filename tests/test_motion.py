@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from beexp.env import ExplorationEnv, _arc_lengths
+from beexp.env import ExplorationEnv
 from beexp.frontiers import is_frontier_cell
-from beexp.planning import astar, costmap, path_length_cells, trace_path
+from beexp.planning import arc_lengths, astar, costmap, path_length_cells, trace_path
 
 
 def record_scans(env):
@@ -152,9 +152,9 @@ def test_an_unreachable_goal_ends_the_decision(hidden_wall_map, tmp_path):
 def test_arc_lengths_are_the_path_length():
     path = np.array([[0, 0], [1, 1], [1, 2], [2, 3]])
     np.testing.assert_allclose(
-        _arc_lengths(path), [0, math.sqrt(2), math.sqrt(2) + 1, 1 + 2 * 2**0.5]
+        arc_lengths(path), [0, math.sqrt(2), math.sqrt(2) + 1, 1 + 2 * 2**0.5]
     )
-    assert _arc_lengths(path)[-1] == pytest.approx(path_length_cells(path))
+    assert arc_lengths(path)[-1] == pytest.approx(path_length_cells(path))
 
 
 @pytest.mark.parametrize("kind", ["nearest", "nearest_euclidean"])

@@ -36,6 +36,7 @@ from beexp.information import (
 )
 from beexp.planning import (
     PlannerConfig,
+    arc_lengths,
     astar,
     costmap,
     dijkstra,
@@ -272,12 +273,6 @@ class _Decision:
     utility: np.ndarray  # (K, n) float64, IG / path length per entropy scorer
     parent: np.ndarray  # (rows * cols,) int64 shortest-path tree from the robot
     alpha_choices: dict = field(default_factory=dict)  # α → candidate (row, col)
-
-
-def _arc_lengths(path: np.ndarray) -> np.ndarray:
-    """Cumulative length (cells) of a cell path at each cell: 1 per straight, √2 per diagonal."""
-    moves = np.where(np.abs(np.diff(path, axis=0)).sum(axis=1) == 2, math.sqrt(2), 1.0)
-    return np.concatenate([[0.0], np.cumsum(moves)])
 
 
 class ExplorationEnv(gym.Env):
@@ -598,7 +593,7 @@ class ExplorationEnv(gym.Env):
         goal = (int(path[-1, 0]), int(path[-1, 1]))
         free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
         step_cells = c.motion_step_m / c.resolution_m
-        arc = _arc_lengths(path)  # arc[i]: path length (cells) from path[0] to path[i]
+        arc = arc_lengths(path)  # arc[i]: path length (cells) from path[0] to path[i]
         at, s = 0, 0.0  # the robot's path cell and its exact arc position (cells)
         while True:
             if self._path_blocked(path[at:]):
@@ -607,7 +602,7 @@ class ExplorationEnv(gym.Env):
                 if path is None:
                     return False
                 self._path = path
-                arc, at, s = _arc_lengths(path), 0, 0.0
+                arc, at, s = arc_lengths(path), 0, 0.0
             target = min(s + step_cells, arc[-1])
             end = int(np.searchsorted(arc, target, side="right")) - 1  # last cell passed
             stop = at

@@ -446,10 +446,19 @@ def trace_path(parent: np.ndarray, goal_flat: int, cols: int) -> np.ndarray:
     return np.stack([flat // cols, flat % cols], axis=1)
 
 
+def _move_lengths(path: np.ndarray) -> np.ndarray:
+    """(k − 1,) length of each move of a cell path: 1 straight, √2 diagonal."""
+    return np.where(np.abs(np.diff(path, axis=0)).sum(axis=1) == 2, SQRT2, 1.0)
+
+
 def path_length_cells(path: np.ndarray) -> float:
     """Geometric length of a cell path in cells (1 per straight, √2 per diagonal move)."""
-    steps = np.abs(np.diff(path, axis=0))
-    return float(np.sum(np.where(steps.sum(axis=1) == 2, SQRT2, 1.0)))
+    return float(np.sum(_move_lengths(path)))
+
+
+def arc_lengths(path: np.ndarray) -> np.ndarray:
+    """(k,) path length in cells from ``path[0]`` to each cell of the path."""
+    return np.concatenate([[0.0], np.cumsum(_move_lengths(path))])
 
 
 def grid_graph(cost: np.ndarray, start=None):
