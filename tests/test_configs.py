@@ -29,6 +29,7 @@ def test_the_shipped_groups_are_the_documented_ones():
         "office_random",
         "classroom",
         "ros",
+        "ros_sample",
     }
     assert set(group_options("ablation")) == {
         "dueling_per_coverage",

@@ -12,7 +12,9 @@ with its 8-neighbours, covers >= 90 % of the free cells, and 0.55 <= free fracti
 Loaders read ROS ``map_server`` maps (YAML + PGM/PNG) and bare images with map_server's pixel
 semantics. Unknown cells of a real map count as occupied ground truth (DESIGN §2); the map is
 cropped to its known area, resampled to ``resolution_m`` (:func:`resample`) and closed with a
-1-cell occupied border.
+1-cell occupied border. A map path ``pkg://PACKAGE/PATH`` names a file inside an installed
+package (:func:`resolve_map_path`), e.g. ``pkg://beexp/data/maps/sample_office.yaml``, the
+sample office shipped in the wheel.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import functools
 import math
 from collections import namedtuple
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +35,7 @@ LAYOUTS = ("office", "classroom")
 MODES = ("trinary", "scale", "raw")
 MAP_SUFFIXES = (".yaml", ".yml", ".png", ".pgm")
 REQUIRED_YAML_KEYS = ("image", "resolution", "occupied_thresh", "free_thresh")
+PACKAGE_SCHEME = "pkg://"  # pkg://beexp/data/maps/sample_office.yaml: a file of a package
 
 _MIN_SIDE_CELLS = 40  # smallest generated map side
 _DOOR_CELLS = (8, 12)  # door width, inclusive
@@ -501,13 +505,39 @@ def resample(occupied, from_resolution_m: float, to_resolution_m: float) -> np.n
 # ----------------------------------------------------------------------------- loaders
 
 
+def resolve_map_path(path) -> Path:
+    """The file a map path names: ``pkg://PACKAGE/PATH`` is PATH inside the installed
+    PACKAGE (``importlib.resources``, so it works from a wheel as from a checkout); any other
+    path is returned as a :class:`~pathlib.Path`.
+
+    A config can so name a shipped map (``env=ros_sample``) and its run id stays the same on
+    every machine, which an absolute path would not.
+
+    Raises:
+        MapError: a ``pkg://`` path whose package is not installed or that names no file in it.
+    """
+    text = str(path)
+    if not text.startswith(PACKAGE_SCHEME):
+        return Path(path)
+    package, _, inner = text[len(PACKAGE_SCHEME) :].partition("/")
+    try:
+        root = resources.files(package)
+    except (ImportError, TypeError, ValueError):
+        raise MapError(f"map path '{text}': no installed package {package!r}") from None
+    if not inner:
+        raise MapError(f"map path '{text}': need pkg://PACKAGE/PATH to a file")
+    return Path(str(root.joinpath(*inner.split("/"))))
+
+
 def load_map(path, resolution_m: float = 0.1) -> np.ndarray:
     """Load a map file by suffix: .yaml/.yml with :func:`load_ros_map`; .png/.pgm with
     :func:`load_image_map` at one pixel per cell (``image_resolution_m = resolution_m``).
+    ``path`` may be ``pkg://PACKAGE/PATH`` (:func:`resolve_map_path`).
 
     Raises:
         MapError: another suffix, or whatever the loader raises.
     """
+    path = resolve_map_path(path)
     suffix = Path(path).suffix.lower()
     if suffix in (".yaml", ".yml"):
         return load_ros_map(path, resolution_m)
@@ -542,7 +572,7 @@ def load_ros_map(yaml_path, resolution_m: float = 0.1) -> np.ndarray:
     """
     import yaml  # only the loaders need it
 
-    path = Path(yaml_path)
+    path = resolve_map_path(yaml_path)
     if not path.is_file():
         raise MapError(f"map YAML '{path}' does not exist")
     try:
@@ -603,7 +633,7 @@ def load_image_map(
     """
     if not isinstance(negate, bool | int | np.bool_) or negate not in (0, 1):
         raise MapError(f"negate {negate!r}: allowed False, True")
-    path = Path(path)
+    path = resolve_map_path(path)
     if not path.is_file():
         raise MapError(f"map image '{path}' does not exist")
     image_resolution_m = _number(image_resolution_m, "image_resolution_m")
