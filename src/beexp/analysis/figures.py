@@ -126,14 +126,27 @@ def time_to_coverage_violin(episodes: pd.DataFrame, methods: list[str]):
     return figure
 
 
+def error_bars(point, lo, hi) -> np.ndarray:
+    """Matplotlib ``yerr`` of intervals [lo, hi] around ``point``: (2, n), non-negative.
+
+    (point − lo, hi − point), each clipped at 0: a point outside its interval (float rounding,
+    or a share whose interval was computed from a rounded count) gets a one-sided bar instead
+    of matplotlib's "yerr must not contain negative values". NaN entries stay NaN (no bar).
+    """
+    point, lo, hi = (np.asarray(v, np.float64) for v in (point, lo, hi))
+    return np.clip(np.stack([point - lo, hi - point]), 0.0, None)
+
+
 def alpha_composition_figure(
     method: str, composition: pd.DataFrame, target: float, fit=None, confidence: float = 0.95
 ):
     """Fig. 5.5: α share per motion-step bin, step-weighted (top) and episode-weighted (bottom).
 
-    Stacked bars sum to 1, the target α at the bottom with its Wilson interval; each bar is
-    annotated with its sample size (decisions on top, episodes below). The top panel overlays
-    the logistic fit of Pr(α = target | step) with its confidence band.
+    Stacked bars sum to 1, the target α at the bottom with its Wilson interval (error bars from
+    :func:`error_bars`, so they are drawn around the bar they belong to and never negative);
+    each bar is annotated with its sample size (decisions on top, episodes below). The top
+    panel overlays the logistic fit of Pr(α = target | step) with its confidence band, unless
+    the fit did not converge. A NaN share is drawn as an empty bar.
     """
     from matplotlib import colormaps
 
@@ -153,20 +166,21 @@ def alpha_composition_figure(
         bottom = np.zeros(len(bins))
         for a in alphas:
             rows = composition[composition["alpha"] == a].set_index("bin").loc[bins]
-            share = rows[f"share_{kind}"].to_numpy()
-            ax.bar(centres, share, width, bottom=bottom, color=colours[a], label=f"α = {a:g}")
+            share = rows[f"share_{kind}"].to_numpy(np.float64)
+            height = np.nan_to_num(share)
+            ax.bar(centres, height, width, bottom=bottom, color=colours[a], label=f"α = {a:g}")
             if np.isclose(a, target):
                 lo, hi = rows[f"lo_{kind}"].to_numpy(), rows[f"hi_{kind}"].to_numpy()
                 ax.errorbar(
                     centres,
-                    share,
-                    yerr=[share - lo, hi - share],
+                    bottom + share,
+                    yerr=error_bars(share, lo, hi),
                     fmt="none",
                     ecolor="black",
                     elinewidth=0.9,
                     capsize=2,
                 )
-            bottom += share
+            bottom += height
         for x, n in zip(centres, first[n_column].to_numpy(), strict=True):
             ax.text(x, 1.01, str(n), ha="center", va="bottom", fontsize=6, rotation=90)
         ax.set_ylim(0, 1.12)
@@ -177,7 +191,7 @@ def alpha_composition_figure(
         )
         ax.set_title(f"{method}: {weighting}", fontsize=9)
         ax.set_ylabel("share")
-    if fit is not None:
+    if fit is not None and fit.converged:
         x = np.linspace(first["bin_lo"].min(), first["bin_hi"].max(), 200)
         p, lo, hi = logistic_band(fit, x, confidence)
         axes[0].fill_between(x, lo, hi, color="black", alpha=0.15, lw=0)

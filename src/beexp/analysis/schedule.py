@@ -13,8 +13,10 @@ Two shares per bin and α:
   the number of episodes as n (k = share × episodes; an effective-sample approximation).
 
 The trend is a logistic regression of Pr(α = target | step), step = s + 1, fitted by maximum
-likelihood with a band from the inverse Fisher information (delta method); the coefficients
-also carry a cluster-robust standard error by episode.
+likelihood (statsmodels ``Logit``, :func:`beexp.analysis.stats.fit_logistic`) with a band from
+the inverse Fisher information (delta method); the coefficients also carry a cluster-robust
+standard error by episode. A fit without a maximum-likelihood estimate (separation) has NaN
+coefficients and prints as "—".
 """
 
 from __future__ import annotations
@@ -188,21 +190,25 @@ def composition_table(method: str, composition: pd.DataFrame, target: float) -> 
     )
 
 
+def _fixed(value: float) -> str:
+    return f"{value:.3f}" if np.isfinite(value) else "—"
+
+
 def trend_table(rows: list[dict]) -> Table:
-    """The fitted logistic coefficients of every multi-α method."""
+    """The fitted logistic coefficients of every multi-α method ("—" where the fit failed)."""
     data = pd.DataFrame(rows)
     text = pd.DataFrame(index=pd.Index(data["method"], name="method"))
     text["α"] = [f"{a:g}" for a in data["target_alpha"]]
     text["decisions"] = data["n_decisions"].astype(str).to_numpy()
-    text["intercept"] = [f"{v:.3f}" for v in data["intercept"]]
+    text["intercept"] = [_fixed(v) for v in data["intercept"]]
     text["slope per 100 steps [95 % CI]"] = [
-        f"{100 * b:.3f} [{100 * lo:.3f}, {100 * hi:.3f}]"
+        f"{_fixed(100 * b)} [{_fixed(100 * lo)}, {_fixed(100 * hi)}]"
         for b, lo, hi in zip(
             data["slope_per_step"], data["slope_lo"], data["slope_hi"], strict=True
         )
     ]
-    text["p"] = [f"{p:.3g}" for p in data["slope_p"]]
-    text["cluster SE ×100"] = [f"{100 * v:.3f}" for v in data["slope_se_cluster"]]
+    text["p"] = [f"{p:.3g}" if np.isfinite(p) else "—" for p in data["slope_p"]]
+    text["cluster SE ×100"] = [_fixed(100 * v) for v in data["slope_se_cluster"]]
     return Table(
         name="alpha_trend",
         caption=(

@@ -3,19 +3,22 @@
 Pure functions over arrays: they do no I/O and create no random generator (the bootstrap takes
 a seeded :class:`numpy.random.Generator` from the caller).
 
-| function | used for |
-| --- | --- |
-| :func:`wilson_interval` | success rates (Table 5.1) and per-bin α shares (Fig. 5.5) |
-| :func:`bootstrap_mean_ci` | mean paired step difference against the reference (Table 5.1) |
-| :func:`wilcoxon_p` | paired signed-rank test against the reference (Table 5.1) |
-| :func:`fit_logistic`, :func:`logistic_band` | Pr(α = 5 | step), the trend test of §5.3.1 |
-| :func:`ecdf` | time-to-coverage CDFs with censored episodes (Fig. 5.4a) |
-| :func:`moving_average` | smoothed training curves (Fig. 5.2, 5.3, 5.6) |
+| function | used for | computed by |
+| --- | --- | --- |
+| :func:`wilson_interval` | success rates (Table 5.1), per-bin α shares (Fig. 5.5) | closed form |
+| :func:`bca_mean_ci` | mean paired step difference vs the reference (Table 5.1) | scipy (BCa) |
+| :func:`wilcoxon_p` | paired signed-rank test against the reference (Table 5.1) | scipy |
+| :func:`fit_logistic`, :func:`logistic_band` | Pr(α = 5 | step), trend of §5.3.1 | statsmodels |
+| :func:`ecdf` | time-to-coverage CDFs with censored episodes (Fig. 5.4a) | numpy |
+| :func:`moving_average` | smoothed training curves (Fig. 5.2, 5.3, 5.6) | numpy |
+
+Standard deviations are sample sds (ddof = 1): :func:`beexp.formatting.sample_sd`.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,8 +42,10 @@ def wilson_interval(k, n, confidence: float = 0.95):
 
     Returns:
         (p, lo, hi): float64 arrays (0-d for scalar input) of the point estimate k / n and the
-        interval bounds, clipped to [0, 1]. Where n = 0 there is no information: p is NaN and
-        the interval is the whole [0, 1].
+        interval bounds, clipped to [0, 1]. The interval contains p (as the Wilson interval
+        does in exact arithmetic; float rounding would otherwise put lo a few ulp above p = 0),
+        so p − lo and hi − p are never negative. Where n = 0 there is no information: p is NaN
+        and the interval is the whole [0, 1].
     """
     k = np.asarray(k, np.float64)
     n = np.asarray(n, np.float64)
@@ -53,41 +58,51 @@ def wilson_interval(k, n, confidence: float = 0.95):
         half = math.sqrt(z2) / denominator * np.sqrt(np.maximum(k * (n - k) / n, 0.0) + z2 / 4.0)
     empty = n <= 0
     p = np.where(empty, np.nan, p)
-    lo = np.where(empty, 0.0, np.clip(centre - half, 0.0, 1.0))
-    hi = np.where(empty, 1.0, np.clip(centre + half, 0.0, 1.0))
+    lo = np.where(empty, 0.0, np.minimum(np.clip(centre - half, 0.0, 1.0), p))
+    hi = np.where(empty, 1.0, np.maximum(np.clip(centre + half, 0.0, 1.0), p))
     return p, lo, hi
 
 
-def bootstrap_mean_ci(
-    values,
+def bca_mean_ci(
+    differences,
     rng: np.random.Generator,
     n_resamples: int = 10_000,
     confidence: float = 0.95,
-    chunk: int = 1_000,
+    batch: int = 1_000,
 ) -> tuple[float, float]:
-    """Percentile bootstrap interval of the mean (paired differences of Table 5.1).
+    """BCa bootstrap interval of the mean of paired differences (Table 5.1 comparisons, §5.3).
+
+    :func:`scipy.stats.bootstrap` with ``method="BCa"`` (bias-corrected and accelerated,
+    Efron & Tibshirani 1993, §14.3): the pairs are resampled with replacement, so the
+    differences method − reference of one episode stay together.
 
     Args:
-        values: (n,) float array, e.g. per-episode step differences method − reference.
+        differences: (n,) finite float array, e.g. per-episode step differences.
         rng: the seeded generator the resampling indices come from.
         n_resamples: bootstrap resamples.
         confidence: two-sided level.
-        chunk: resamples drawn at once (bounds memory at chunk × n indices).
+        batch: resamples drawn at once (bounds memory at batch × n values).
 
     Returns:
-        (lo, hi); (NaN, NaN) for no values.
+        (lo, hi); (NaN, NaN) for no differences, and (d, d) when every difference equals d:
+        the bootstrap distribution is then the single point d (BCa's acceleration is 0 / 0
+        there, so scipy is not called).
     """
-    values = np.asarray(values, np.float64)
-    n = len(values)
-    if n == 0:
+    differences = np.asarray(differences, np.float64)
+    if len(differences) == 0:
         return math.nan, math.nan
-    means = np.empty(n_resamples, np.float64)
-    for start in range(0, n_resamples, chunk):
-        size = min(chunk, n_resamples - start)
-        means[start : start + size] = values[rng.integers(0, n, size=(size, n))].mean(axis=1)
-    alpha = (1.0 - confidence) / 2.0
-    lo, hi = np.quantile(means, [alpha, 1.0 - alpha])
-    return float(lo), float(hi)
+    if np.all(differences == differences[0]):
+        return float(differences[0]), float(differences[0])
+    interval = stats.bootstrap(
+        (differences,),
+        np.mean,
+        n_resamples=n_resamples,
+        batch=batch,
+        confidence_level=confidence,
+        method="BCa",
+        rng=rng,
+    ).confidence_interval
+    return float(interval.low), float(interval.high)
 
 
 def wilcoxon_p(differences) -> float:
@@ -113,11 +128,13 @@ class LogisticFit:
     Attributes:
         intercept, slope: the coefficients (slope per unit of x).
         cov: (2, 2) covariance of (intercept, slope), the inverse Fisher information.
-        cov_cluster: (2, 2) cluster-robust (sandwich) covariance when groups were given, with
-            the G / (G − 1) small-sample factor; None otherwise.
+        cov_cluster: (2, 2) cluster-robust (sandwich, CRV1) covariance when groups were given,
+            with statsmodels' small-sample factor G / (G − 1) · (n − 1) / (n − 2); NaN with a
+            single cluster; None without groups.
         n: observations; n_groups: clusters (0 without groups).
-        converged: Newton's method met its tolerance with finite coefficients (False, e.g.,
-            under complete separation).
+        converged: the maximum-likelihood estimate was found (False, e.g., under complete or
+            quasi-complete separation, where it does not exist); the coefficients, the
+            covariances and the log-likelihood are then NaN.
         log_likelihood: at the estimate.
     """
 
@@ -141,88 +158,104 @@ class LogisticFit:
         return tuple(float(v) for v in np.sqrt(np.diag(self.cov_cluster)))
 
 
-def fit_logistic(x, y, groups=None, max_iter: int = 100, tol: float = 1e-10) -> LogisticFit:
+def fit_logistic(x, y, groups=None) -> LogisticFit:
     """Logistic regression of a binary outcome on one predictor: Pr(α = 5 | step) of §5.3.1.
 
-    Newton-Raphson (IRLS) on the standardised predictor, transformed back, so the fit is well
-    conditioned for steps in the hundreds. The covariance is the inverse Fisher information
-    (XᵀWX)⁻¹; with ``groups`` (e.g. the episode of each decision) a cluster-robust sandwich
-    covariance is computed as well, since decisions of one episode are not independent.
+    ``statsmodels`` ``Logit(y, X).fit()`` (Newton's method) on the standardised predictor, so
+    the fit is well conditioned for steps in the hundreds; the coefficients and covariances
+    are transformed back to the original scale (exact: the estimate is equivariant under a
+    linear change of the predictor). The covariance is the inverse Fisher information of the
+    plain fit; with ``groups`` (e.g. the episode of each decision) a second fit with
+    ``cov_type="cluster"`` gives the cluster-robust sandwich covariance, since decisions of
+    one episode are not independent.
+
+    When statsmodels reports no convergence or perfect separation (the MLE does not exist),
+    its warnings are swallowed and the fit is returned with ``converged=False`` and NaN
+    numbers; the warnings of a converged fit reach the caller.
 
     Args:
         x: (n,) float predictor (motion step).
         y: (n,) outcome, 0/1 or bool.
-        groups: optional (n,) cluster labels.
-        max_iter, tol: Newton iterations and the tolerance on the coefficient change.
+        groups: optional (n,) cluster labels (any hashable values).
 
     Raises:
         ValueError: fewer than two distinct x or y values (nothing to fit).
     """
+    import statsmodels.api as sm  # here: importing statsmodels costs about a second
+    from statsmodels.tools.sm_exceptions import PerfectSeparationError, PerfectSeparationWarning
+
     x = np.asarray(x, np.float64)
     y = np.asarray(y, np.float64)
     if len(x) != len(y):
         raise ValueError(f"x has {len(x)} values, y {len(y)}")
     if len(np.unique(y)) < 2 or len(np.unique(x)) < 2:
         raise ValueError("logistic fit needs both outcomes and at least two distinct x values")
-    mean, scale = float(x.mean()), float(x.std())
-    design = np.column_stack([np.ones_like(x), (x - mean) / scale])
-    rate = float(np.clip(y.mean(), 1e-6, 1 - 1e-6))
-    beta = np.array([math.log(rate / (1 - rate)), 0.0])
-    converged = False
-    for _ in range(max_iter):
-        p = special.expit(design @ beta)
-        weight = p * (1 - p)
-        information = design.T @ (design * weight[:, None])
-        try:
-            change = np.linalg.solve(information, design.T @ (y - p))
-        except np.linalg.LinAlgError:
-            break
-        beta = beta + change
-        if not np.all(np.isfinite(beta)) or np.max(np.abs(beta)) > 50:
-            break
-        if np.max(np.abs(change)) < tol:
-            converged = True
-            break
-    p = special.expit(design @ beta)
-    weight = p * (1 - p)
-    information = design.T @ (design * weight[:, None])
-    # Standardised → original scale: beta_orig = T beta_std.
-    transform = np.array([[1.0, -mean / scale], [0.0, 1.0 / scale]])
-    try:
-        cov_std = np.linalg.inv(information)
-    except np.linalg.LinAlgError:
-        cov_std = np.full((2, 2), np.nan)
-        converged = False
-    cov = transform @ cov_std @ transform.T
-    cov_cluster, n_groups = None, 0
+    codes, n_groups = None, 0
     if groups is not None:
         labels, codes = np.unique(np.asarray(groups), return_inverse=True)
         n_groups = len(labels)
-        scores = design * (y - p)[:, None]
-        per_group = np.zeros((n_groups, 2))
-        np.add.at(per_group, codes, scores)
-        meat = per_group.T @ per_group
-        factor = n_groups / (n_groups - 1) if n_groups > 1 else math.nan
-        cov_cluster = transform @ (factor * cov_std @ meat @ cov_std) @ transform.T
-    beta_orig = transform @ beta
-    with np.errstate(divide="ignore"):
-        log_likelihood = float(np.sum(y * np.log(p) + (1 - y) * np.log1p(-p)))
+    mean, scale = float(x.mean()), float(x.std())
+    model = sm.Logit(y, np.column_stack([np.ones_like(x), (x - mean) / scale]))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            plain = model.fit(disp=0)
+            robust = None
+            if n_groups > 1:
+                robust = model.fit(
+                    start_params=plain.params,
+                    disp=0,
+                    cov_type="cluster",
+                    cov_kwds={"groups": codes},
+                )
+        except (PerfectSeparationError, np.linalg.LinAlgError):
+            plain = None
+    converged = (
+        plain is not None
+        and bool(plain.mle_retvals["converged"])
+        and not any(issubclass(w.category, PerfectSeparationWarning) for w in caught)
+        and np.all(np.isfinite(plain.params))
+        and np.all(np.isfinite(plain.cov_params()))
+    )
+    nan2 = np.full((2, 2), np.nan)
+    if not converged:
+        return LogisticFit(
+            intercept=math.nan,
+            slope=math.nan,
+            cov=nan2,
+            cov_cluster=None if groups is None else nan2,
+            n=len(x),
+            n_groups=n_groups,
+            converged=False,
+            log_likelihood=math.nan,
+        )
+    for w in caught:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    # Standardised → original scale: beta_orig = T beta_std, cov_orig = T cov_std Tᵀ.
+    transform = np.array([[1.0, -mean / scale], [0.0, 1.0 / scale]])
+    beta = transform @ np.asarray(plain.params)
+    cov_cluster = None
+    if groups is not None:
+        cov_cluster = (
+            nan2 if robust is None else transform @ np.asarray(robust.cov_params()) @ transform.T
+        )
     return LogisticFit(
-        intercept=float(beta_orig[0]),
-        slope=float(beta_orig[1]),
-        cov=cov,
+        intercept=float(beta[0]),
+        slope=float(beta[1]),
+        cov=transform @ np.asarray(plain.cov_params()) @ transform.T,
         cov_cluster=cov_cluster,
         n=len(x),
         n_groups=n_groups,
-        converged=converged,
-        log_likelihood=log_likelihood,
+        converged=True,
+        log_likelihood=float(plain.llf),
     )
 
 
 def logistic_band(fit: LogisticFit, x, confidence: float = 0.95, robust: bool = False):
     """Fitted Pr(y = 1 | x) with a pointwise confidence band (delta method on the logit).
 
-    The band is expit(η ± z·se(η)), se(η)² = [1, x] Σ [1, x]ᵀ, so it stays inside (0, 1).
+    The band is expit(η ± z·se(η)), se(η)² = [1, x] Σ [1, x]ᵀ, so it stays inside (0, 1);
+    all NaN for a fit that did not converge.
 
     Args:
         fit: a :class:`LogisticFit`.
