@@ -24,10 +24,11 @@ import pandas as pd
 import yaml
 
 from beexp.analysis.config import TABLE_5_1_METHODS
-from beexp.env import ANALYSIS_ALPHAS
+from beexp.env import ANALYSIS_ALPHAS, SIMULATION_VERSION
 from beexp.methods import load_method
-from beexp.runner import episode_seed
-from beexp.store import CHUNK_EPISODES, Store, write_atomic
+from beexp.provenance import run_row
+from beexp.seeds import episode_seed
+from beexp.store import CHUNK_EPISODES, Store
 
 ABLATIONS = ("dueling_per_coverage", "dueling_per_shannon", "per_coverage", "dueling_coverage")
 
@@ -57,6 +58,7 @@ def method_alphas(name: str) -> list[float]:
 
 def synthesise(root: Path, episodes: int, rng: np.random.Generator) -> None:
     store = Store(root)
+    store.check_format(create=True)
     config = base_config()
     for m_index, name in enumerate(TABLE_5_1_METHODS):
         method = load_method(name)
@@ -65,16 +67,14 @@ def synthesise(root: Path, episodes: int, rng: np.random.Generator) -> None:
         config["episodes"] = episodes
         store.write_run(
             run_id,
-            {
-                "run_id": run_id, "kind": "eval", "method": name, "env": "default",
-                "status": "complete", "episodes": episodes, "seed": 0,
-                "config": yaml.safe_dump(config), "versions": "{}", "git_commit": "",
-                "host": "bench", "updated_at": "",
-            },
+            run_row(run_id, "eval", method=name, method_config=name, policy=method.policy,
+                    scorers=method.scorers, env="default", simulation=SIMULATION_VERSION,
+                    map_name="fixed:open", episodes=episodes, seed=0,
+                    config_yaml=yaml.safe_dump(config)) | {"status": "complete"},
         )  # fmt: skip
         alphas = method_alphas(name)
         for chunk in range(0, episodes, CHUNK_EPISODES):
-            ep_rows, dec_frames, step_frames = [], [], []
+            ep_rows, dec_frames, choice_frames, step_frames = [], [], [], []
             for i in range(chunk, min(chunk + CHUNK_EPISODES, episodes)):
                 n_dec = int(rng.integers(85, 116))
                 increments = rng.integers(1, 4, size=n_dec)
@@ -88,7 +88,11 @@ def synthesise(root: Path, episodes: int, rng: np.random.Generator) -> None:
                 ep_rows.append(
                     {
                         "run_id": run_id, "method": name, "episode": i,
-                        "seed": episode_seed(0, i), "start_row": 50, "start_col": 50,
+                        "seed": episode_seed(0, i), "env": "default",
+                        "simulation": SIMULATION_VERSION, "map": "fixed:open",
+                        "map_digest": "0" * 16, "ablation": None, "checkpoint": None,
+                        "checkpoint_sha256": None, "train_run": None,
+                        "start_row": 50, "start_col": 50,
                         "return": ret, "steps": total, "decision_steps": n_dec,
                         "path_m": 0.46 * total, "ent_per_step": 25 + rng.normal(0, 1),
                         "return_per_decision": ret / n_dec, "final_coverage": 1.0,
@@ -114,17 +118,21 @@ def synthesise(root: Path, episodes: int, rng: np.random.Generator) -> None:
                     "n_candidates": rng.integers(1, 30, n_dec),
                     "chosen_row": rng.integers(0, 100, n_dec),
                     "chosen_col": rng.integers(0, 100, n_dec), "utility": rng.random(n_dec),
-                    "reward": rng.normal(5, 2, n_dec),
+                    "reward": rng.normal(5, 2, n_dec), "goal_reached": True, "replans": 0,
                 }  # fmt: skip
                 base_r, base_c = rng.integers(0, 100, n_dec), rng.integers(0, 100, n_dec)
                 for k, a in enumerate(ANALYSIS_ALPHAS):
                     moved = rng.random(n_dec) < 0.08 * k
-                    decision[f"best_row_alpha_{a}"] = np.where(
-                        moved, rng.integers(0, 100, n_dec), base_r
-                    )
-                    decision[f"best_col_alpha_{a}"] = np.where(
-                        moved, rng.integers(0, 100, n_dec), base_c
-                    )
+                    choice_frames.append(
+                        pd.DataFrame(
+                            {
+                                "run_id": run_id, "method": name, "episode": i,
+                                "decision": np.arange(n_dec), "alpha": a,
+                                "row": np.where(moved, rng.integers(0, 100, n_dec), base_r),
+                                "col": np.where(moved, rng.integers(0, 100, n_dec), base_c),
+                            }
+                        )
+                    )  # fmt: skip
                 dec_frames.append(pd.DataFrame(decision))
                 step_frames.append(
                     pd.DataFrame(
@@ -141,6 +149,7 @@ def synthesise(root: Path, episodes: int, rng: np.random.Generator) -> None:
                 {
                     "episodes": pd.DataFrame(ep_rows),
                     "decisions": pd.concat(dec_frames, ignore_index=True),
+                    "alpha_choices": pd.concat(choice_frames, ignore_index=True),
                     "steps": pd.concat(step_frames, ignore_index=True),
                 },
             )
@@ -154,13 +163,16 @@ def synthesise(root: Path, episodes: int, rng: np.random.Generator) -> None:
             pd.DataFrame(
                 {
                     "run_id": f"train-model-{ablation}", "method": "model", "ablation": ablation,
-                    "episode": e, "return": 350 + 0.05 * e + rng.normal(0, 60, n), "steps": steps,
-                    "decision_steps": steps / 5, "epsilon": np.maximum(0.05, 1 - e / 2000),
-                    "loss": rng.random(n), "q_mean": rng.random(n), "wall_s": 3.0,
+                    "episode": e, "return": 350 + 0.05 * e + rng.normal(0, 60, n),
+                    "steps": np.round(steps).astype(np.int64),
+                    "decision_steps": np.round(steps / 5).astype(np.int64), "epsilon": np.maximum(0.05, 1 - e / 2000),
+                    "loss": rng.random(n), "q_mean": rng.random(n), "updates": e * 6,
+                    "final_coverage": 1.0, "eval_steps": np.nan, "eval_success": np.nan,
+                    "eval_return": np.nan, "wall_s": 3.0,
                 }
             )
         )  # fmt: skip
-    write_atomic(root / "training" / "part-train.parquet", pd.concat(rows, ignore_index=True))
+    store.write_table("training", "part-train.parquet", pd.concat(rows, ignore_index=True))
 
 
 def main() -> None:

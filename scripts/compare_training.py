@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from beexp.policy_source import newest_best_checkpoint
 from beexp.store import Store
 
 # seconds per episode on the 2-core development machine (26 decisions per episode, the default
@@ -76,8 +77,7 @@ def main() -> None:
         wall = time.perf_counter() - start
         if out.returncode:
             sys.exit(out.stderr)
-        run_id = out.stdout.split(":")[0].strip()
-        best = Path(args.store) / "checkpoints" / run_id / "best.pt"
+        best, run_id = newest_best_checkpoint(args.store)  # the run just trained
         evaluation = subprocess.run(
             [beexp, "eval", "method=model", f"checkpoint={best}", f"episodes={args.eval_episodes}",
              f"store.root={args.store}", "workers=2", "progress=false"],
@@ -85,10 +85,10 @@ def main() -> None:
         )  # fmt: skip
         if evaluation.returncode:
             sys.exit(evaluation.stderr)
-        eval_id = [line for line in evaluation.stdout.splitlines() if "episodes in" in line][0]
         store = Store(args.store)
         training = store.load("training", run_id=run_id)
-        episodes_table = store.load("episodes", run_id=eval_id.split(":")[0].strip())
+        evals = store.load("runs").query("kind == 'eval' and train_run == @run_id")
+        episodes_table = store.load("episodes", run_id=evals["run_id"].iloc[0])
         rows.append(
             {
                 "config": config,

@@ -14,10 +14,12 @@ whether each ordering the thesis reports holds here.
 from __future__ import annotations
 
 import argparse
+import sys
 
 import numpy as np
 import pandas as pd
 
+from beexp.analysis.data import method_base
 from beexp.analysis.output import to_markdown
 from beexp.analysis.tables import paired_comparison, time_to_coverage_table
 from beexp.analysis.thesis import T98_MEDIAN, entropy_budget, reward_fit, step_fit, table_5_1
@@ -42,7 +44,14 @@ def load(store_root: str, env: str, exclude=()) -> pd.DataFrame:
     runs = store.load("runs")
     runs = runs[(runs["kind"] == "eval") & (runs["env"] == env) & ~runs["run_id"].isin(exclude)]
     episodes = store.load("episodes")
-    return episodes[episodes["run_id"].isin(runs["run_id"])]
+    episodes = episodes[episodes["run_id"].isin(runs["run_id"])].copy()
+    # one policy per method config (model@<run> → model): the report compares with the thesis
+    labels = episodes.groupby(episodes["method"].map(method_base))["method"].unique()
+    several = {base: list(v) for base, v in labels.items() if len(v) > 1}
+    if several:
+        sys.exit(f"{env}: several policies of one method {several}: pass --exclude RUN_ID")
+    episodes["method"] = episodes["method"].map(method_base)
+    return episodes
 
 
 def fmt(value: float, digits: int = 1) -> str:

@@ -31,10 +31,11 @@ from beexp.agents.dqn import double_dqn_target, linear_schedule, make_optimizer,
 from beexp.agents.network import QNetwork, dueling_aggregate
 from beexp.agents.policy import GreedyQPolicy, architecture, build_network
 from beexp.agents.replay import ReplayBuffer, SumTree, quantize, quantized_observation
-from beexp.agents.trainer import TRAINING_COLUMNS, Trainer, TrainJob, run_train
+from beexp.agents.trainer import Trainer, TrainJob, run_train
 from beexp.env import ExplorationEnv
 from beexp.errors import BeexpError
-from beexp.runner import episode_seed
+from beexp.schema import columns
+from beexp.seeds import episode_seed
 from beexp.store import Store
 
 REPO = Path(__file__).resolve().parents[1]
@@ -786,7 +787,7 @@ def test_training_writes_table_and_files(trained):
     job, root, table = trained
     c = job.dqn
     assert list(table["episode"]) == [0, 1, 2, 3]
-    assert set(table.columns) == set(TRAINING_COLUMNS)
+    assert list(table.columns) == list(columns("training"))  # the schema, in its order
     assert (table["run_id"] == job.run_id).all() and (table["method"] == "model").all()
     assert (table["ablation"] == "dueling_per_coverage").all()
     expected_eps = [
@@ -825,9 +826,12 @@ def test_training_writes_table_and_files(trained):
 def test_training_best_checkpoint_is_usable_and_rerun_is_idempotent(trained):
     job, root, table = trained
     best = job.checkpoint_dir() / "best.pt"
-    from beexp.agents.trainer import newest_best_checkpoint
+    from beexp.policy_source import newest_best_checkpoint
 
-    assert newest_best_checkpoint(root) == best
+    assert newest_best_checkpoint(root) == (best, job.run_id)
+    assert newest_best_checkpoint(root, "dueling_per_coverage") == (best, job.run_id)
+    with pytest.raises(BeexpError, match="no trained model of ablation 'per_coverage'"):
+        newest_best_checkpoint(root, "per_coverage")
     policy = GreedyQPolicy(best, (6, 40, 40), SCORERS)
     assert policy(np.zeros((6, 40, 40), np.float32), {}) in (0, 1)
     again = run_train(job)  # complete: nothing is trained again, nothing is duplicated
@@ -882,9 +886,8 @@ def kill_at(monkeypatch, target: str, call: int):
     (before it runs: the file it would write is never written)."""
     import beexp.agents.trainer as trainer_module
 
-    owner, name = (trainer_module.np, "savez") if target == "savez" else (trainer_module, target)
-    if target == "unlink":
-        owner, name = Path, "unlink"
+    owners = {"savez": trainer_module.np, "unlink": Path, "write_table": trainer_module.Store}
+    owner, name = owners.get(target, trainer_module), target
     original = getattr(owner, name)
     count = {"n": 0}
 
@@ -900,7 +903,7 @@ def kill_at(monkeypatch, target: str, call: int):
 @pytest.mark.parametrize(
     "target, call",
     [
-        ("write_atomic", 2),  # before the second chunk's training rows
+        ("write_table", 3),  # (1: the runs row, 2: the first chunk) the second chunk's rows
         ("savez", 2),  # rows written, replay not
         ("save_checkpoint", 1),  # the validation's best.pt at episode 2 not written
         ("save_checkpoint", 2),  # rows and replay written, latest.pt of episode 2 not
@@ -1190,8 +1193,8 @@ def test_exported_model_is_small_weights_only_and_checksummed(tmp_path):
     path = shipped.export(tmp_path / "best.pt", "tiny", tmp_path / "models")
     payload = torch.load(path, map_location="cpu", weights_only=True)  # loads weights-only
     assert all(t.dtype == torch.float16 for t in payload["network"].values())
-    found, name = shipped.shipped_checkpoint(SCORERS, tmp_path / "models")
-    assert (found, name) == (path, "tiny")
+    found, name, entry = shipped.shipped_checkpoint(SCORERS, tmp_path / "models")
+    assert (found, name, entry["file"]) == (path, "tiny", "tiny.pt")
     assert shipped.manifest(tmp_path / "models")["tiny"]["sha256"] == shipped.sha256(path)
     # the greedy policy of the shipped file acts like the float16-rounded network
     policy = GreedyQPolicy(path, (6, 40, 40), SCORERS)
@@ -1211,19 +1214,48 @@ def test_exported_model_is_small_weights_only_and_checksummed(tmp_path):
 
 
 def test_model_checkpoint_order_explicit_store_then_shipped(trained, tmp_path, monkeypatch):
+    """checkpoint=PATH or a training run id, else the newest run (of ablation=), else the
+    shipped model; each policy gets its own method label."""
     from beexp.agents import shipped
+    from beexp.policy_source import locate_checkpoint
 
     job, root, _ = trained
+    best = job.checkpoint_dir() / "best.pt"
     tiny_checkpoint(tmp_path / "best.pt")
     shipped.export(tmp_path / "best.pt", "tiny", tmp_path / "models")
     monkeypatch.setattr(shipped, "models_dir", lambda: tmp_path / "models")
-    assert shipped.resolve_model_checkpoint(root, SCORERS, "x.pt") == ("x.pt", "checkpoint=PATH")
-    path, source = shipped.resolve_model_checkpoint(root, SCORERS)
-    assert path == str(job.checkpoint_dir() / "best.pt") and "newest training run" in source
-    path, source = shipped.resolve_model_checkpoint(tmp_path / "empty", SCORERS)
-    assert path == str(tmp_path / "models" / "tiny.pt") and "shipped model 'tiny'" in source
+    short = job.run_id.removeprefix("train-")
+    by_path = locate_checkpoint(root, "model", SCORERS, str(best))
+    by_run = locate_checkpoint(root, "model", SCORERS, job.run_id)
+    newest = locate_checkpoint(root, "model", SCORERS)
+    for source in (by_path, by_run, newest):
+        assert source.path == str(best) and source.train_run == job.run_id
+        assert source.method_label("model") == f"model@{short}"
+        assert source.ablation == "dueling_per_coverage" and source.sha256 == sha256_of(best)
+    assert "newest training run" in newest.how and "training run" in by_run.how
+    latest = locate_checkpoint(root, "model", SCORERS, str(job.checkpoint_dir() / "latest.pt"))
+    assert latest.policy == f"{short}:latest"  # another file of the run: another label
+    assert locate_checkpoint(root, "model", SCORERS, ablation="dueling_per_coverage") == newest
+    shipped_model = locate_checkpoint(tmp_path / "empty", "model", SCORERS)
+    assert shipped_model.path == str(tmp_path / "models" / "tiny.pt")
+    assert shipped_model.policy == "shipped:tiny" and "shipped model 'tiny'" in shipped_model.how
+    for bad, words in (
+        ("train-none-0123456789", "no training run of that id"),
+        (str(tmp_path / "nope.pt"), "does not exist"),
+        (str(tmp_path), "is a folder"),
+    ):
+        with pytest.raises(BeexpError, match=words):
+            locate_checkpoint(root, "model", SCORERS, bad)
     with pytest.raises(BeexpError, match="no trained model"):
-        shipped.resolve_model_checkpoint(tmp_path / "empty", ["behavioral:0.2", "shannon"])
+        locate_checkpoint(tmp_path / "empty", "model", ["behavioral:0.2", "shannon"])
+    with pytest.raises(BeexpError, match="of ablation 'per_coverage'"):
+        locate_checkpoint(root, "model", SCORERS, ablation="per_coverage")
+
+
+def sha256_of(path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def test_a_checkpoint_whose_tensors_do_not_fit_its_architecture_is_one_line(tmp_path):

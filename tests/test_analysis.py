@@ -22,7 +22,6 @@ from beexp.analysis.app import main
 from beexp.analysis.data import load_store
 from beexp.analysis.output import Table, to_latex, to_markdown
 from beexp.analysis.stats import (
-    bootstrap_mean_ci,
     ecdf,
     ecdf_quantile,
     fit_logistic,
@@ -33,7 +32,7 @@ from beexp.analysis.stats import (
 )
 from beexp.env import ANALYSIS_ALPHAS
 from beexp.errors import BeexpError
-from beexp.store import write_atomic
+from beexp.store import Store, load, write_atomic
 
 
 # ----------------------------------------------------------------------------- builders
@@ -49,18 +48,26 @@ def episode_row(method, episode, **values):
     return row
 
 
-def decision_rows(method, episode, alphas, steps, choices=None):
+def decision_rows(method, episode, alphas, steps):
     """Decision rows of one episode: alphas[i] used, steps[i] motion steps after decision i."""
     rows = []
     for i, (a, s) in enumerate(zip(alphas, steps, strict=True)):
-        row = {"run_id": f"eval-{method}-test", "method": method, "episode": episode, "decision": i,
-               "step": s, "action": 0, "alpha": a, "scorer": f"behavioral:{a}", "coverage": 0.5,
-               "map_entropy": 100.0, "n_candidates": 5, "chosen_row": 1, "chosen_col": 1,
-               "utility": 1.0, "reward": 1.0}  # fmt: skip
+        rows.append({"run_id": f"eval-{method}-test", "method": method, "episode": episode,
+                     "decision": i, "step": s, "action": 0, "alpha": a,
+                     "scorer": f"behavioral:{a}", "coverage": 0.5, "map_entropy": 100.0,
+                     "n_candidates": 5, "chosen_row": 1, "chosen_col": 1, "utility": 1.0,
+                     "reward": 1.0})  # fmt: skip
+    return rows
+
+
+def choice_rows(decisions, choices=None):
+    """``alpha_choices`` rows of ``decisions``: choices[i][α] = (row, col), default (1, 1)."""
+    rows = []
+    for i, d in enumerate(decisions):
         for b in ANALYSIS_ALPHAS:
-            cell = (1, 1) if choices is None else choices[i][b]
-            row[f"best_row_alpha_{b}"], row[f"best_col_alpha_{b}"] = cell
-        rows.append(row)
+            cell = (1, 1) if choices is None or choices[i] is None else choices[i][b]
+            rows.append({**{k: d[k] for k in ("run_id", "method", "episode", "decision")},
+                         "alpha": b, "row": cell[0], "col": cell[1]})  # fmt: skip
     return rows
 
 
@@ -71,6 +78,8 @@ def write_store(
     runs: list[dict] | None = None,
     training: pd.DataFrame | None = None,
 ) -> Path:
+    root.mkdir(parents=True, exist_ok=True)
+    Store(root).check_format(create=True)
     frame = pd.DataFrame(episodes)
     for run_id, part in frame.groupby("run_id"):
         write_atomic(root / "episodes" / f"part-{run_id}-c00000.parquet", part)
@@ -78,6 +87,9 @@ def write_store(
         dec = pd.DataFrame(decisions)
         for run_id, part in dec.groupby("run_id"):
             write_atomic(root / "decisions" / f"part-{run_id}-c00000.parquet", part)
+        choices = pd.DataFrame(choice_rows(decisions))
+        for run_id, part in choices.groupby("run_id"):
+            write_atomic(root / "alpha_choices" / f"part-{run_id}-c00000.parquet", part)
     for run in runs or []:
         write_atomic(root / "runs" / f"part-{run['run_id']}.parquet", pd.DataFrame([run]))
     if training is not None:
@@ -157,29 +169,11 @@ def test_wilson_interval_known_values():
     assert np.isnan(p[0]) and lo[1] == pytest.approx(0.2366, abs=1e-4) and hi.shape == (3,)
 
 
-def test_bootstrap_and_wilcoxon_against_scipy():
+def test_wilcoxon_against_scipy():
+    """The BCa bootstrap of the same table is tested in tests/test_stats.py."""
     d = np.array([3.0, -1.0, 4.0, 1.0, 5.0, -2.0, 6.0, 2.0, 0.0, 7.0])
     assert wilcoxon_p(d) == stats.wilcoxon(d).pvalue
     assert wilcoxon_p(np.zeros(5)) == 1.0 and math.isnan(wilcoxon_p([]))
-    lo, hi = bootstrap_mean_ci(d, np.random.default_rng(1), 5000)
-    assert lo < d.mean() < hi
-    assert (lo, hi) == bootstrap_mean_ci(d, np.random.default_rng(1), 5000)  # seeded
-    reference = stats.bootstrap(
-        (d,), np.mean, n_resamples=5000, method="percentile", random_state=1
-    )
-    assert lo == pytest.approx(reference.confidence_interval.low, abs=0.5)
-    assert hi == pytest.approx(reference.confidence_interval.high, abs=0.5)
-    # On the same resamples (the same generator state) the interval is scipy's exactly.
-    rng = np.random.default_rng(np.random.default_rng(2).integers(1 << 32))
-    state = rng.bit_generator.state
-    for values in (d, np.random.default_rng(3).normal(5.0, 2.0, 64)):
-        rng.bit_generator.state = state
-        ours = bootstrap_mean_ci(values, rng, 4000)
-        rng.bit_generator.state = state
-        theirs = stats.bootstrap(
-            (values,), np.mean, n_resamples=4000, method="percentile", random_state=rng
-        ).confidence_interval
-        assert ours == (pytest.approx(theirs.low, rel=1e-12), pytest.approx(theirs.high, rel=1e-12))
 
 
 def test_logistic_regression_recovers_a_known_slope():
@@ -227,7 +221,7 @@ def test_comparison_table_equals_a_hand_computation(tiny_store):
     assert row["success_rate"] == 0.75 and row["n"] == 4
     _, lo, hi = wilson_interval(3, 4)
     assert (row["success_lo"], row["success_hi"]) == (pytest.approx(lo), pytest.approx(hi))
-    assert table.text.loc["alpha_5.0", "Steps"] == "133.8 ± 13.77"
+    assert table.text.loc["alpha_5.0", "Steps"] == "133.8 ± 13.8"  # sd to the mean's decimals
 
 
 def test_best_per_column_is_marked(tiny_store):
@@ -239,9 +233,9 @@ def test_best_per_column_is_marked(tiny_store):
     assert bold.loc["alpha_0.2", "Path m"] and bold.loc["alpha_0.2", "Success %"]
     assert bold["DecSteps"].all() and bold["Ent/Step"].all()  # ties: all marked
     markdown = to_markdown(table)
-    assert "**115.0 ± 12.91** ↓" in markdown and "**560.0 ± 43.20** ↑" in markdown
+    assert "**115.0 ± 12.9** ↓" in markdown and "**560.0 ± 43.2** ↑" in markdown
     latex = to_latex(table)
-    assert r"alpha\_0.2" in latex and r"\textbf{115.0 $\pm$ 12.91}$\downarrow$" in latex
+    assert r"alpha\_0.2" in latex and r"\textbf{115.0 $\pm$ 12.9}$\downarrow$" in latex
     assert table.marks["Steps"] == "↓" and table.marks["Return/Dec"] == "↑"
 
 
@@ -330,12 +324,13 @@ def test_agreement_matrix_on_crafted_choices():
     choices = []
     for i in range(4):  # α ≤ 1 always pick (1, 1); α ≥ 2 pick (2, 2) except in frame 0
         choices.append({a: (1, 1) if a <= 1.0 or i == 0 else (2, 2) for a in ANALYSIS_ALPHAS})
-    rows = decision_rows("m", 0, [0.2] * 4, [1, 2, 3, 4], choices)
-    rows.append({**rows[0], "decision": 4, "best_row_alpha_0.2": -1})  # no candidate: dropped
+    rows = choice_rows(decision_rows("m", 0, [0.2] * 5, [1, 2, 3, 4, 5]), [*choices, None])
+    rows = [r for r in rows if not (r["decision"] == 4 and r["alpha"] == 0.2)]  # one α missing
+    rows += choice_rows(decision_rows("n", 0, [0.2], [1]), [choices[1]])  # another run
     matrix, n = agreement.alpha_agreement(pd.DataFrame(rows))
-    assert n == 4 and list(matrix.index) == list(ANALYSIS_ALPHAS)
+    assert n == 5 and list(matrix.index) == list(ANALYSIS_ALPHAS)
     assert matrix.loc[0.2, 0.5] == 1.0 and matrix.loc[2.0, 5.0] == 1.0
-    assert matrix.loc[0.2, 5.0] == 0.25 and np.allclose(np.diag(matrix), 1.0)
+    assert matrix.loc[0.2, 5.0] == 0.2 and np.allclose(np.diag(matrix), 1.0)
 
 
 # ----------------------------------------------------------------------------- the command
@@ -576,7 +571,8 @@ def test_a_model_run_is_the_reference_and_its_snapshot_needs_a_checkpoint(
 ):
     # Relabel the real random_alpha run as a `model` run (policy model, same scorers).
     root = tmp_path / "runs"
-    for table in ("episodes", "decisions", "runs"):
+    Store(root).check_format(create=True)
+    for table in ("episodes", "decisions", "alpha_choices", "runs"):
         frame = pd.read_parquet(real_store / table)
         frame["method"] = frame["method"].replace("random_alpha", "model")
         if table == "runs":
@@ -635,14 +631,18 @@ def test_a_trained_model_run_is_replayed_and_its_training_curves_drawn(tmp_path,
     with open_dict(train):
         del train["hydra"]
     run_train(TrainJob.from_config(train, "model", choices["env"], choices["ablation"]))
-    run_eval(EvalJob.from_config(evaluate, "model", "default"))
+    job = EvalJob.from_config(evaluate, "model", "default")
+    run_id = job.run_id
+    run_eval(job)
     out = tmp_path / "out"
     assert main([f"store.root={root}", f"out={out}", "formats=[png]", "training.window=2"]) == 0
     assert "warning" not in capsys.readouterr().err
     report = (out / "report.md").read_text()
     assert "Model replayed with checkpoint" in report and "Replay matches the store" in report
-    wanted = {"figures/training_steps.png", "figures/training_ablation.png",
-              "figures/snapshot_model_ep0.gif"}  # fmt: skip
+    label = f"model@{load(root, 'runs', run_id=run_id)['train_run'].iloc[0][len('train-') :]}"
+    assert set(load(root, "episodes")["method"]) == {label}
+    snap = f"figures/snapshot_{label.replace('@', '_')}_ep0.gif"
+    wanted = {"figures/training_steps.png", "figures/training_ablation.png", snap}
     assert wanted <= files_under(out)
     training = pd.read_csv(out / "tables/training.csv")
     assert list(training["episodes"]) == [4] and list(training["ablation"]) == [

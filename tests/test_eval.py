@@ -347,17 +347,31 @@ def test_temporaries_left_by_a_kill_match_no_glob_and_the_next_job_removes_them(
     run_eval(job)
     assert not any(p.exists() for p in left)
     for folder in root.iterdir():
-        if folder.name == "locks":
+        if folder.name == "locks" or not folder.is_dir():
             continue
         files = sorted(folder.iterdir())
         assert files and all(not p.name.startswith(".") for p in files), folder
         for path in folder.glob("*.parquet"):
             pq.read_table(path)
+    # DuckDB's and polars' globs fail on any non-Parquet file a ``*.parquet`` pattern matches
+    import duckdb
+    import polars
+
+    for name in ("episodes", "decisions", "steps", "runs"):
+        glob = str(root / name / "*.parquet")
+        rows = (
+            duckdb.connect().execute(f"select count(*) from read_parquet('{glob}')").fetchone()[0]
+        )
+        assert rows == len(polars.read_parquet(glob)) == len(load(root, name)) > 0
 
 
-def test_a_second_process_of_the_same_job_exits_with_one_line(tmp_path):
-    """Two identical commands at once: the second refuses (exit 2) while the first holds the
-    run's lock; the first completes every episode once, and a re-run finds it complete."""
+@pytest.mark.parametrize("start", ["together", "staggered"])
+def test_two_processes_of_the_same_job_write_every_episode_once(tmp_path, start):
+    """Two identical commands: started together, or the second once the first holds the
+    run's lock. One runs the job, the other exits 2 with one line naming the run's holder (or,
+    had it come after the first was done, finds the job complete and exits 0). Either way the
+    store holds every episode exactly once with its decisions and steps, and a re-run finds it
+    complete."""
     root = tmp_path / "runs"
     cmd = [
         sys.executable,
@@ -369,20 +383,29 @@ def test_a_second_process_of_the_same_job_exits_with_one_line(tmp_path):
         "progress=false",
         f"store.root={root}",
     ]  # fmt: skip  (~7 s: outlasts a start-up)
-    first = subprocess.Popen(cmd, cwd=tmp_path, env=_env(),
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
-    lock_dir = root / "locks"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (lock_dir.is_dir() and any(lock_dir.iterdir())):
-        time.sleep(0.01)
-    second = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True,
-                            timeout=120)  # fmt: skip
-    out, err = first.communicate(timeout=300)
-    assert first.returncode == 0, err
-    assert second.returncode == 2, second.stderr
-    line = second.stderr.strip()
-    assert "\n" not in line and "is being written by another process (pid" in line
-    assert str(first.pid) in line
+
+    def launch():
+        return subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)  # fmt: skip
+
+    first = launch()
+    if start == "staggered":
+        lock_dir = root / "locks"
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (lock_dir.is_dir() and any(lock_dir.iterdir())):
+            time.sleep(0.01)
+    second = launch()
+    results = {p.pid: (p, *p.communicate(timeout=300)) for p in (first, second)}
+    codes = sorted(p.returncode for p, _, _ in results.values())
+    assert codes in ([0, 2], [0, 0]), [err for _, _, err in results.values()]
+    if start == "staggered":
+        assert first.returncode == 0 and second.returncode == 2
+    for proc, _, err in results.values():
+        if proc.returncode == 2:
+            line = err.strip()
+            assert "\n" not in line and "is being written by another process (pid" in line
+            holder = next(p for p in results if p != proc.pid)
+            assert f"pid {holder}" in line
     episodes = table(root, "episodes")
     assert sorted(episodes["episode"]) == list(range(100))  # exactly once each
     assert_consistent(root, 100)

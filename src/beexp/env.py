@@ -7,10 +7,12 @@ for every setting.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 from collections import deque
 from dataclasses import dataclass, field
 from functools import cached_property
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -231,15 +233,26 @@ class World:
         observable: (k,) int64 flat indices of free cells visible from some reachable cell;
             coverage is the known share of these (DESIGN.md §2).
         starts: (m, 2) int64 candidate start cells.
+        name: where the map came from: ``fixed:<fixed_map>``, ``generated:<layout>`` (with
+            the episode seed) or ``file:<file name>``.
     """
 
     occupied: np.ndarray
     reachable: np.ndarray
     observable: np.ndarray
     starts: np.ndarray
+    name: str = ""
+
+    @cached_property
+    def digest(self) -> str:
+        """16 hex digits of SHA-1 over the ground truth's shape and cells: the map's identity
+        (two maps share it only if every cell is the same)."""
+        h = hashlib.sha1(np.asarray(self.occupied.shape, np.int64).tobytes())
+        h.update(np.packbits(self.occupied).tobytes())
+        return h.hexdigest()[:16]
 
     @classmethod
-    def build(cls, occupied: np.ndarray, config: EnvConfig, lidar: Lidar) -> World:
+    def build(cls, occupied: np.ndarray, config: EnvConfig, lidar: Lidar, name: str = "") -> World:
         res = config.resolution_m
         dist = obstacle_distance(occupied)
         standable = ~occupied & (dist > config.robot_radius_m / res)
@@ -261,7 +274,7 @@ class World:
         observable = seen[~occupied.reshape(-1)[seen]]
         clear = reachable & (dist >= config.start_clearance_m / res)
         starts = np.argwhere(clear if clear.any() else reachable).astype(np.int64)
-        return cls(occupied, reachable, observable, starts)
+        return cls(occupied, reachable, observable, starts, name)
 
 
 @dataclass
@@ -322,6 +335,7 @@ class ExplorationEnv(gym.Env):
     | ``replans`` | times the path of this decision was re-planned because it became blocked |
     | ``robot`` | robot cell (row, col) |
     | ``outcome`` | ``running``, ``success``, ``incomplete`` (ended below success), ``truncated`` |
+    | ``map``, ``map_digest`` | (reset only) the map's source and identity (:class:`World`) |
 
     ## Arguments
     Every field of :class:`EnvConfig` as a keyword argument, plus ``render_mode``
@@ -400,13 +414,22 @@ class ExplorationEnv(gym.Env):
         if self._file_map is not None or c.layout == "fixed":
             if self._world is None:
                 grid = self._file_map if c.map_path else maps.fixed_office(c.fixed_map, self.shape)
-                self._world = World.build(np.asarray(grid, bool), c, self._lidar)
+                self._world = World.build(np.asarray(grid, bool), c, self._lidar, self.map_source)
             return self._world
         layout = c.layout
         if layout == "random":
             layout = maps.LAYOUTS[int(self.np_random.integers(len(maps.LAYOUTS)))]
         grid = maps.generate(layout, self.np_random, self.shape)
-        return World.build(grid, c, self._lidar)
+        return World.build(grid, c, self._lidar, f"generated:{layout}")
+
+    @property
+    def map_source(self) -> str:
+        """Where the episodes' maps come from: ``fixed:<fixed_map>``, ``file:<file name>`` or
+        ``generated:<layout>`` (a new map per episode seed; ``random`` picks the layout)."""
+        c = self.config
+        if c.map_path:
+            return f"file:{Path(c.map_path).name}"
+        return f"fixed:{c.fixed_map}" if c.layout == "fixed" else f"generated:{c.layout}"
 
     # ------------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -700,4 +723,6 @@ class ExplorationEnv(gym.Env):
         if start_info:
             info["n_candidates"] = len(self._decision.candidates)
             info["outcome"] = "running"
+            info["map"] = self._world.name
+            info["map_digest"] = self._world.digest
         return info

@@ -32,10 +32,13 @@ class EpisodeResult:
         decisions: one dict per decision (action, scorer, α, candidate, utility, coverage…).
         step_coverage, step_entropy: coverage and map entropy after every motion step.
         wall_s: wall time of the episode.
+        map, map_digest: the map's source and identity (``beexp.env.World``).
     """
 
     seed: int
     start: tuple = (-1, -1)
+    map: str = ""
+    map_digest: str = ""
     return_: float = 0.0
     steps: int = 0
     decision_steps: int = 0
@@ -73,7 +76,12 @@ def run_episode(env: gym.Env, method: Method, seed: int, checkpoint=None) -> Epi
     policy = make_policy(method, policy_rng(seed), checkpoint, env.observation_space.shape)
     observation, info = env.reset(seed=int(seed))
     entropy_start = info["map_entropy"]
-    result = EpisodeResult(seed=int(seed), start=tuple(int(v) for v in info["robot"]))
+    result = EpisodeResult(
+        seed=int(seed),
+        start=tuple(int(v) for v in info["robot"]),
+        map=info["map"],
+        map_digest=info["map_digest"],
+    )
     done = False
     while not done:
         action = policy(observation, info)

@@ -9,17 +9,12 @@ method sees the same maps and starts.
 
 from __future__ import annotations
 
-import datetime as dt
 import hashlib
-import importlib.metadata
 import json
 import multiprocessing
 import os
-import platform
-import subprocess
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -27,12 +22,13 @@ from omegaconf import DictConfig, OmegaConf
 
 from beexp.env import COVERAGE_THRESHOLDS, SIMULATION_VERSION
 from beexp.errors import BeexpError
+from beexp.formatting import mean_sd, sample_sd
 from beexp.methods import Method, make_policy
+from beexp.policy_source import ModelSource, locate_checkpoint
+from beexp.provenance import failed_status, now, run_row
 from beexp.rollout import EpisodeResult, make_env, policy_rng, run_episode
 from beexp.seeds import check_seed, episode_seed
 from beexp.store import CHUNK_EPISODES, Store, check_store_root, chunk_of, file_digest
-
-PACKAGES = ("beexp", "numpy", "scipy", "numba", "gymnasium", "scikit-learn", "hydra-core", "torch")
 
 
 @dataclass(frozen=True)
@@ -46,18 +42,29 @@ class EvalJob:
     seed: int
     workers: int
     store_root: str
-    checkpoint: str | None
-    checkpoint_source: str  # where ``checkpoint`` came from (method=model), "" otherwise
+    model: ModelSource | None  # the trained policy of a ``model`` method, None otherwise
     progress: bool
     config_yaml: str
+    env_label: str  # env_choice with the command line's env.* overrides (runs.env)
+    map_source: str  # where the maps come from (runs.map)
 
     @classmethod
-    def from_config(cls, cfg: DictConfig, method_name: str, env_choice: str) -> EvalJob:
+    def from_config(
+        cls,
+        cfg: DictConfig,
+        method_name: str,
+        env_choice: str,
+        ablation: str | None = None,
+        env_label: str | None = None,
+    ) -> EvalJob:
         """Check every value and build the job; raises a one-line BeexpError before any work.
 
         Args:
             cfg: a composed :class:`beexp.config.EvalSchema` config.
             method_name, env_choice: the names of the chosen method and env configs.
+            ablation: the chosen ablation config, if any (``method=model`` then uses the
+                newest training run of that ablation).
+            env_label: the env's label for the store (default ``env_choice``).
         """
         for name in ("episodes", "workers"):
             if cfg[name] < 1:
@@ -68,16 +75,15 @@ class EvalJob:
         env_kwargs = OmegaConf.to_container(cfg.env, resolve=True)
         # Building the env validates every setting (and loads a map file) now.
         env = make_env(method, **env_kwargs)
-        # Only a trained model reads a checkpoint; for the others (e.g. a sweep over
-        # method=model,alpha_0.2 checkpoint=PATH) it is ignored and not part of the run id.
-        checkpoint, checkpoint_source = None, ""
+        # Only a trained model reads a checkpoint or an ablation; for the others (e.g. a sweep
+        # over method=model,alpha_0.2 checkpoint=PATH) they are ignored, not part of the run id.
+        model = None
         if method.policy == "model":
-            from beexp.agents.shipped import resolve_model_checkpoint
-
-            checkpoint, checkpoint_source = resolve_model_checkpoint(
-                cfg.store.root, method.scorers, cfg.checkpoint
+            model = locate_checkpoint(
+                cfg.store.root, method.name, method.scorers, cfg.checkpoint, ablation
             )
-        make_policy(method, policy_rng(0), checkpoint, env.observation_space.shape)
+        make_policy(method, policy_rng(0), model and model.path, env.observation_space.shape)
+        map_source = env.unwrapped.map_source
         env.close()
         return cls(
             method=method,
@@ -87,11 +93,32 @@ class EvalJob:
             seed=int(cfg.seed),
             workers=int(cfg.workers),
             store_root=str(cfg.store.root),
-            checkpoint=checkpoint,
-            checkpoint_source=checkpoint_source,
+            model=model,
             progress=bool(cfg.progress),
             config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
+            env_label=env_label or env_choice,
+            map_source=map_source,
         )
+
+    @property
+    def checkpoint(self) -> str | None:
+        return self.model.path if self.model else None
+
+    @property
+    def label(self) -> str:
+        """The method column of the job's rows: ``model@<policy>`` for a trained policy."""
+        return self.model.method_label(self.method.name) if self.model else self.method.name
+
+    @property
+    def policy_columns(self) -> dict:
+        """The policy's provenance, on the runs row and on every episode row."""
+        m = self.model
+        return {
+            "ablation": m and m.ablation,
+            "checkpoint": m and m.path,
+            "checkpoint_sha256": m and m.sha256,
+            "train_run": m and m.train_run,
+        }
 
     @property
     def identity(self) -> dict:
@@ -119,14 +146,18 @@ def _file_digest(path) -> str:
     return file_digest(path, "sha1")
 
 
-def episode_tables(job_run_id: str, method: str, episode: int, seed: int, result: EpisodeResult):
-    """The rows of one episode for the episodes, decisions and steps tables."""
+def episode_tables(job: EvalJob, episode: int, seed: int, result: EpisodeResult):
+    """The rows of one episode for the episodes, decisions, alpha_choices and steps tables."""
+    key = {"run_id": job.run_id, "method": job.label, "episode": episode}
     t = result.time_to_coverage
     episode_row = {
-        "run_id": job_run_id,
-        "method": method,
-        "episode": episode,
+        **key,
         "seed": seed,
+        "env": job.env_label,
+        "simulation": SIMULATION_VERSION,
+        "map": result.map,
+        "map_digest": result.map_digest,
+        **job.policy_columns,
         "start_row": result.start[0],
         "start_col": result.start[1],
         "return": result.return_,
@@ -140,93 +171,53 @@ def episode_tables(job_run_id: str, method: str, episode: int, seed: int, result
         "outcome": result.outcome,
         "wall_s": result.wall_s,
     }
-    decisions = []
+    decisions, choices = [], []
     for index, d in enumerate(result.decisions):
-        row = {
-            "run_id": job_run_id,
-            "method": method,
-            "episode": episode,
-            "decision": index,
-            "step": d["steps"],
-            "action": d["action"],
-            "alpha": d["alpha"],
-            "scorer": d["scorer"],
-            "coverage": d["coverage"],
-            "map_entropy": d["map_entropy"],
-            "n_candidates": d["n_candidates"],
-            "chosen_row": -1 if d["candidate"] is None else d["candidate"][0],
-            "chosen_col": -1 if d["candidate"] is None else d["candidate"][1],
-            "utility": d["utility"],
-            "reward": d["reward"],
-            "goal_reached": d["goal_reached"],
-            "replans": d["replans"],
-        }
-        for alpha, cell in d["alpha_choices"].items():
-            row[f"best_row_alpha_{alpha}"] = cell[0]
-            row[f"best_col_alpha_{alpha}"] = cell[1]
-        decisions.append(row)
+        chosen = d["candidate"] or (None, None)
+        decisions.append(
+            {
+                **key,
+                "decision": index,
+                "step": d["steps"],
+                "action": d["action"],
+                "alpha": d["alpha"],
+                "scorer": d["scorer"],
+                "coverage": d["coverage"],
+                "map_entropy": d["map_entropy"],
+                "n_candidates": d["n_candidates"],
+                "chosen_row": chosen[0],
+                "chosen_col": chosen[1],
+                "utility": d["utility"],
+                "reward": d["reward"],
+                "goal_reached": d["goal_reached"],
+                "replans": d["replans"],
+            }
+        )
+        for alpha, (row, col) in d["alpha_choices"].items():
+            choices.append({**key, "decision": index, "alpha": alpha, "row": row, "col": col})
     steps = {
-        "run_id": job_run_id,
-        "method": method,
-        "episode": episode,
+        **key,
         "step": np.arange(1, result.steps + 1),
         "coverage": result.step_coverage,
         "map_entropy": result.step_entropy,
     }
-    return episode_row, decisions, steps
+    return episode_row, decisions, choices, steps
 
 
 # -------------------------------------------------------------- episode workers (processes)
 _WORKER: dict = {}
 
 
-def _init_worker(method: Method, env_kwargs: dict, run_id: str, checkpoint) -> None:
+def _init_worker(job: EvalJob) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    _WORKER.update(
-        env=make_env(method, **env_kwargs), method=method, run_id=run_id, checkpoint=checkpoint
-    )
+    _WORKER.update(env=make_env(job.method, **job.env_kwargs), job=job)
 
 
 def _run_one(task: tuple[int, int]):
     episode, seed = task
-    env, method = _WORKER["env"], _WORKER["method"]
-    result = run_episode(env, method, seed, _WORKER["checkpoint"])
-    return episode, episode_tables(_WORKER["run_id"], method.name, episode, seed, result)
-
-
-def package_versions() -> dict:
-    out = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            out[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            out[name] = None
-    return out
-
-
-def git_commit() -> str | None:
-    """The checkout's commit (``-dirty`` with uncommitted changes); None outside a checkout."""
-
-    def git(*args):
-        return subprocess.run(
-            ["git", *args],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            cwd=Path(__file__).resolve().parent,
-            check=False,
-        )
-
-    try:
-        head, status = (
-            git("rev-parse", "HEAD"),
-            git("status", "--porcelain", "--untracked-files=no"),
-        )
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    if head.returncode != 0:
-        return None
-    return head.stdout.strip() + ("-dirty" if status.stdout.strip() else "")
+    env, job = _WORKER["env"], _WORKER["job"]
+    result = run_episode(env, job.method, seed, job.checkpoint)
+    return episode, episode_tables(job, episode, seed, result)
 
 
 def run_eval(job: EvalJob) -> pd.DataFrame:
@@ -242,15 +233,7 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
         return _run_eval_locked(job, store)
 
 
-def failed_status(exc: BaseException) -> str:
-    """``failed: <the exception's first line>`` for a runs row."""
-    text = str(exc).strip().splitlines()
-    return f"failed: {type(exc).__name__}: {text[0] if text else ''}"[:300]
-
-
 def _run_eval_locked(job: EvalJob, store: Store) -> pd.DataFrame:
-    from tqdm import tqdm
-
     run_id = job.run_id
     store.drop_unfinished_chunks(run_id)
     done = store.done_episodes(run_id)
@@ -262,52 +245,52 @@ def _run_eval_locked(job: EvalJob, store: Store) -> pd.DataFrame:
         for c in todo_chunks
         for i in range(c * CHUNK_EPISODES, min((c + 1) * CHUNK_EPISODES, job.episodes))
     ]
-    run_row = {
-        "run_id": run_id,
-        "kind": "eval",
-        "method": job.method.name,
-        "env": job.env_choice,
-        "ablation": "",
-        "policy": job.method.policy,
-        "checkpoint": job.checkpoint or "",
-        "checkpoint_sha1": _file_digest(job.checkpoint) if job.checkpoint else "",
-        "status": "running",
+    row = run_row(
+        run_id,
+        "eval",
+        method=job.label,
+        method_config=job.method.name,
+        policy=job.method.policy,
+        scorers=job.method.scorers,
+        env=job.env_label,
+        simulation=SIMULATION_VERSION,
+        map_name=job.map_source,
         # never below the episodes already in the store (a re-run with fewer keeps them)
-        "episodes": max(job.episodes, max(done) + 1 if done else 0),
-        "seed": job.seed,
-        "config": job.config_yaml,
-        "versions": json.dumps(package_versions()),
-        "git_commit": git_commit() or "",
-        "host": platform.node(),
-        "updated_at": dt.datetime.now(dt.UTC).isoformat(),
-    }
+        episodes=max(job.episodes, max(done) + 1 if done else 0),
+        seed=job.seed,
+        config_yaml=job.config_yaml,
+        **job.policy_columns,
+    )
     if tasks:
-        store.write_run(run_id, run_row)
+        store.write_run(run_id, row)
         try:
-            _run_tasks(job, store, run_id, tasks, todo_chunks, tqdm)
+            _run_tasks(job, store, run_id, tasks, todo_chunks)
         except BaseException as exc:  # also KeyboardInterrupt: the row must not stay "running"
-            run_row.update(
-                status=failed_status(exc), updated_at=dt.datetime.now(dt.UTC).isoformat()
-            )
-            store.write_run(run_id, run_row)
+            row.update(status=failed_status(exc), updated_at=now())
+            store.write_run(run_id, row)
             raise
-    run_row.update(status="complete", updated_at=dt.datetime.now(dt.UTC).isoformat())
-    store.write_run(run_id, run_row)
+    row.update(status="complete", updated_at=now())
+    store.write_run(run_id, row)
     episodes = store.load("episodes", run_id=run_id)
     return episodes[episodes["episode"] < job.episodes].sort_values("episode")
 
 
-def _run_tasks(job: EvalJob, store: Store, run_id: str, tasks, todo_chunks, tqdm) -> None:
+def _run_tasks(job: EvalJob, store: Store, run_id: str, tasks, todo_chunks) -> None:
+    """Run ``tasks`` and write each chunk when whole; log one line when done.
+
+    The bar is :func:`beexp.progress.progress_bar` (drawn on a terminal only).
+    """
+    import time
+
+    from beexp.progress import log_job_done, progress_bar
+
     pending: dict[int, dict] = {}
     chunk_sizes = {
         c: min((c + 1) * CHUNK_EPISODES, job.episodes) - c * CHUNK_EPISODES for c in todo_chunks
     }
-    bar = tqdm(
-        total=len(tasks),
-        desc=job.method.name,
-        disable=not job.progress,
-        file=sys.stderr,
-        leave=False,
+    start = time.perf_counter()
+    bar = progress_bar(
+        len(tasks), job.method.name, job.progress, leave=False, unit="ep", file=sys.stderr
     )
     try:
         for episode, tables in _results(job, run_id, tasks):
@@ -318,16 +301,16 @@ def _run_tasks(job: EvalJob, store: Store, run_id: str, tasks, todo_chunks, tqdm
             bar.update()
     finally:
         bar.close()
+    log_job_done(job.method.name, len(tasks), time.perf_counter() - start, job.store_root)
 
 
 def _results(job: EvalJob, run_id: str, tasks):
-    arguments = (job.method, job.env_kwargs, run_id, job.checkpoint)
     if job.workers == 1:
-        _init_worker(*arguments)
+        _init_worker(job)
         yield from map(_run_one, tasks)
         return
     context = multiprocessing.get_context("spawn")
-    with context.Pool(job.workers, _init_worker, arguments) as pool:
+    with context.Pool(job.workers, _init_worker, (job,)) as pool:
         yield from pool.imap(_run_one, tasks)
 
 
@@ -336,12 +319,14 @@ def _frames(chunk: dict[int, tuple]) -> dict[str, pd.DataFrame]:
     return {
         "episodes": pd.DataFrame([e[0] for e in episodes]),
         "decisions": pd.DataFrame([row for e in episodes for row in e[1]]),
-        "steps": pd.concat([pd.DataFrame(e[2]) for e in episodes], ignore_index=True),
+        "alpha_choices": pd.DataFrame([row for e in episodes for row in e[2]]),
+        "steps": pd.concat([pd.DataFrame(e[3]) for e in episodes], ignore_index=True),
     }
 
 
 def summary(episodes: pd.DataFrame) -> str:
-    """Mean ± sd of steps, path, return and coverage, and the success rate, as a text table."""
+    """Mean ± sample sd of steps, path, return and coverage (the sd to the mean's decimals,
+    :func:`beexp.formatting.mean_sd`) and the success rate, as a text table."""
     columns = [
         ("steps", "steps"),
         ("path_m", "path m"),
@@ -349,12 +334,11 @@ def summary(episodes: pd.DataFrame) -> str:
         ("final_coverage", "coverage"),
     ]
     lines = []
-    header = f"{'method':<18}{'n':>5}" + "".join(f"{title:>18}" for _, title in columns)
+    width = max([18, *(len(m) + 2 for m in episodes["method"].unique())])
+    header = f"{'method':<{width}}{'n':>5}" + "".join(f"{title:>20}" for _, title in columns)
     lines.append(header + f"{'success':>9}")
     for method, group in episodes.groupby("method", sort=False):
-        cells = "".join(
-            f"{group[c].mean():>10.2f} ± {group[c].std(ddof=0):<5.2f}" for c, _ in columns
-        )
+        cells = "".join(f"{mean_sd(group[c].mean(), sample_sd(group[c])):>20}" for c, _ in columns)
         success = (group["outcome"] == "success").mean()
-        lines.append(f"{method:<18}{len(group):>5}{cells}{success:>9.2f}")
+        lines.append(f"{method:<{width}}{len(group):>5}{cells}{success:>9.2f}")
     return "\n".join(lines)

@@ -1,16 +1,22 @@
 """The Parquet result store (DESIGN.md §5).
 
 Layout under ``root`` (default ``runs/``): one folder per table, each holding Parquet part
-files, so ``pandas.read_parquet(f"{root}/episodes")`` (or pyarrow, duckdb, polars) loads a
-whole sweep at once. Every row carries ``run_id`` and ``method``.
+files of one schema (:mod:`beexp.schema`), so ``pandas.read_parquet(f"{root}/episodes")``,
+``pyarrow.dataset``, polars (``pl.read_parquet("runs/episodes/*.parquet")``) and DuckDB
+(``read_parquet('runs/episodes/*.parquet')``) load a whole sweep at once. Every row carries
+``run_id`` and ``method``.
 
 | table | one row per | written |
 | --- | --- | --- |
-| ``runs`` | job: kind, method, status, resolved config, versions, git commit | start, end |
-| ``episodes`` | episode: see :data:`EPISODE_COLUMNS` | per chunk |
-| ``decisions`` | decision: see :data:`DECISION_COLUMNS` | per chunk |
+| ``runs`` | job: kind, method, env, policy, status, config, versions, commit | start, end |
+| ``episodes`` | episode: metrics, env, map, policy | per chunk |
+| ``decisions`` | decision: scorer, α, choice, coverage, reward | per chunk |
+| ``alpha_choices`` | decision × analysis α: the candidate BE(α) would have chosen | per chunk |
 | ``steps`` | motion step: coverage, map entropy | per chunk |
-| ``training`` | training episode: see ``beexp.agents.trainer.TRAINING_COLUMNS`` | per checkpoint |
+| ``training`` | training episode: return, steps, ε, loss, validation | per checkpoint |
+
+Beside the tables: ``beexp-store.json`` (the store's format, :data:`beexp.schema.STORE_FORMAT`),
+``locks/`` (one OS lock file per run) and ``checkpoints/<run_id>/`` (training runs).
 
 Crash safety: a file is written under a hidden temporary name, ``.<name>.<random>.tmp``
 (readers skip names starting with ``.``, and no ``*.parquet`` glob matches it, so DuckDB and
@@ -26,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import hashlib
+import json
 import os
 import uuid
 from pathlib import Path
@@ -35,52 +42,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from beexp.errors import BeexpError
+from beexp.schema import STORE_FORMAT, TABLES, to_arrow
 
-TABLES = ("runs", "episodes", "decisions", "steps", "training")
 CHUNK_EPISODES = 25
-
-# Column meanings of the episodes table (defined once; analysis reads these names).
-EPISODE_COLUMNS = {
-    "run_id": "job that produced the row",
-    "method": "method name",
-    "episode": "episode index i (0-based); same map and start for every method",
-    "seed": "seed given to env.reset",
-    "start_row": "start cell row",
-    "start_col": "start cell column",
-    "return": "sum of decision rewards (Eq. 4.1 or 4.2)",
-    "steps": "motion steps",
-    "decision_steps": "decisions",
-    "path_m": "path driven, metres",
-    "ent_per_step": "Shannon map-entropy reduction per motion step, nats",
-    "return_per_decision": "return / decision_steps",
-    "final_coverage": "coverage (0-1) at the end",
-    "t50": "first motion step with coverage >= 0.50 (NaN: never, censored)",
-    "t90": "same for 0.90",
-    "t95": "same for 0.95",
-    "t98": "same for 0.98",
-    "outcome": "success, incomplete (terminated below 95 %) or truncated",
-    "wall_s": "wall time of the episode, seconds",
-}
-
-DECISION_COLUMNS = {
-    "decision": "decision index within the episode (0-based)",
-    "step": "motion steps so far, after this decision's motion",
-    "action": "action index into the method's scorers",
-    "alpha": "Prelec alpha of the scorer used (1 for Shannon, NaN for non-entropy scorers)",
-    "scorer": "scorer used, e.g. behavioral:0.2",
-    "coverage": "coverage after the decision",
-    "map_entropy": "Shannon map entropy after the decision, nats",
-    "n_candidates": "reachable frontier candidates at the decision",
-    "chosen_row": "row of the chosen candidate (-1: none)",
-    "chosen_col": "column of the chosen candidate (-1: none)",
-    "utility": "utility of the chosen candidate (Eq. 4.6; -path for nearest, NaN for random)",
-    "reward": "reward of the decision",
-    "goal_reached": "the robot arrived at the chosen candidate (False: it became unreachable or "
-    "max_steps cut the decision)",
-    "replans": "times the decision's path was re-planned because it became blocked",
-    "best_row_alpha_<a>": "row of the candidate BE(a) would have chosen, a in the analysis set",
-    "best_col_alpha_<a>": "its column",
-}
+CHUNK_TABLES = ("decisions", "alpha_choices", "steps", "episodes")  # write order: episodes last
+FORMAT_FILE = "beexp-store.json"
 
 
 def file_digest(path, algorithm: str = "sha256") -> str:
@@ -105,12 +71,24 @@ def temporary_name(path: Path) -> Path:
     return path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
 
 
-def write_atomic(path: Path, frame: pd.DataFrame) -> None:
+def write_atomic(path: Path, frame: pd.DataFrame | pa.Table) -> None:
     """Write ``frame`` as Parquet to ``path`` so that ``path`` is either absent or complete."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(frame, pd.DataFrame):
+        frame = pa.Table.from_pandas(frame, preserve_index=False)
     temporary = temporary_name(path)
     try:
-        pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), temporary)
+        pq.write_table(frame, temporary)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` so that ``path`` is either absent, the old or the new text."""
+    temporary = temporary_name(path)
+    try:
+        temporary.write_text(text)
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
@@ -130,6 +108,37 @@ class Store:
 
     def __init__(self, root):
         self.root = Path(root)
+
+    def check_format(self, create: bool = False) -> None:
+        """Refuse, with one line, a store written in another format; ``create`` marks a new or
+        empty store as this format (writers call it under a job's lock)."""
+        marker = self.root / FORMAT_FILE
+        if marker.is_file():
+            try:
+                found = json.loads(marker.read_text()).get("format")
+            except (ValueError, AttributeError):
+                found = "unreadable"
+        elif any(
+            (self.root / t).is_dir() and any((self.root / t).glob("*.parquet")) for t in TABLES
+        ):
+            found = 1  # stores before beexp 0.2 had no marker
+        else:
+            found = None
+        if found is None:
+            if create:
+                self.root.mkdir(parents=True, exist_ok=True)
+                write_text_atomic(marker, json.dumps({"format": STORE_FORMAT}) + "\n")
+            return
+        if found != STORE_FORMAT:
+            upgrade = " (`python scripts/migrate_store.py ROOT` upgrades it)" if found == 1 else ""
+            raise BeexpError(
+                f"the store at {self.root} has format {found}, this beexp reads and writes "
+                f"format {STORE_FORMAT}{upgrade}: use another store.root"
+            )
+
+    def write_table(self, table: str, name: str, frame: pd.DataFrame) -> None:
+        """Write ``frame`` as the part file ``name`` of ``table``, cast to its schema."""
+        write_atomic(self.table_dir(table) / name, to_arrow(table, frame))
 
     def table_dir(self, table: str) -> Path:
         if table not in TABLES:
@@ -163,6 +172,7 @@ class Store:
             handle.truncate()
             handle.write(f"{os.getpid()}\n")
             handle.flush()
+            self.check_format(create=True)
             self.remove_temporaries(run_id)
             yield
         finally:
@@ -178,21 +188,21 @@ class Store:
                     path.unlink(missing_ok=True)
 
     def write_run(self, run_id: str, row: dict) -> None:
-        write_atomic(self.table_dir("runs") / f"part-{run_id}.parquet", pd.DataFrame([row]))
+        self.write_table("runs", f"part-{run_id}.parquet", pd.DataFrame([row]))
 
     def write_chunk(self, run_id: str, chunk: int, tables: dict[str, pd.DataFrame]) -> None:
         """Write one chunk's rows; the ``episodes`` table goes last and marks it done."""
-        for name in ("decisions", "steps", "episodes"):
-            write_atomic(self.table_dir(name) / chunk_name(run_id, chunk), tables[name])
+        for name in CHUNK_TABLES:
+            self.write_table(name, chunk_name(run_id, chunk), tables[name])
 
     def drop_unfinished_chunks(self, run_id: str) -> None:
-        """Delete ``decisions``/``steps`` files of chunks whose ``episodes`` file is missing.
+        """Delete the other chunk files of chunks whose ``episodes`` file is missing.
 
         Such files are left by a job killed inside a chunk; a re-run would overwrite them,
         but not if it no longer needs that chunk (fewer episodes), so they go first.
         """
         done = {p.name for p in self.table_dir("episodes").glob(f"part-{run_id}-c*.parquet")}
-        for name in ("decisions", "steps"):
+        for name in CHUNK_TABLES[:-1]:
             for path in self.table_dir(name).glob(f"part-{run_id}-c*.parquet"):
                 if path.name not in done:
                     path.unlink(missing_ok=True)
@@ -215,6 +225,7 @@ class Store:
         folder = self.table_dir(table)
         if not folder.is_dir() or not any(folder.glob("*.parquet")):
             raise BeexpError(f"the store at {self.root} has no {table!r} table yet")
+        self.check_format()
         filters = []
         for column, wanted in (("method", method), ("run_id", run_id)):
             if wanted is not None:

@@ -2,7 +2,7 @@
 
 ``beexp eval method=model`` uses the newest training run's ``best.pt`` when the store holds
 one, else the shipped checkpoint listed in ``models/MANIFEST.json`` for the method's action
-set (:func:`resolve_model_checkpoint`). A shipped file is a beexp checkpoint (``torch.load``
+set (:mod:`beexp.policy_source`). A shipped file is a beexp checkpoint (``torch.load``
 with ``weights_only=True``) whose network tensors are stored as float16 to keep it small; its
 SHA-256 is checked against the manifest before it is used, so a corrupted or replaced file
 fails with one line before any episode runs.
@@ -41,8 +41,9 @@ def manifest(folder: Path | None = None) -> dict:
     return json.loads(path.read_text())
 
 
-def shipped_checkpoint(scorers, folder: Path | None = None) -> tuple[Path, str] | None:
-    """The verified shipped checkpoint for the action set ``scorers`` and its name, or None.
+def shipped_checkpoint(scorers, folder: Path | None = None) -> tuple[Path, str, dict] | None:
+    """The verified shipped checkpoint for the action set ``scorers``, its name and manifest
+    entry, or None.
 
     Raises:
         BeexpError: the file is missing or its SHA-256 differs from the manifest.
@@ -60,28 +61,8 @@ def shipped_checkpoint(scorers, folder: Path | None = None) -> tuple[Path, str] 
                 f"shipped model {path}: SHA-256 {digest[:16]}… differs from the manifest's "
                 f"{entry['sha256'][:16]}…: the file is corrupt or was replaced"
             )
-        return path, name
+        return path, name, entry
     return None
-
-
-def resolve_model_checkpoint(store_root, scorers, explicit=None) -> tuple[str, str]:
-    """The checkpoint ``method=model`` uses and where it came from (for the one-line report).
-
-    Order: ``explicit`` (``checkpoint=PATH``), the newest training run's best checkpoint in
-    the store, the shipped model for ``scorers``.
-    """
-    if explicit:
-        return str(explicit), "checkpoint=PATH"
-    from beexp.agents.trainer import newest_best_checkpoint
-
-    try:
-        return str(newest_best_checkpoint(store_root)), f"newest training run in {store_root}"
-    except BeexpError as no_run:
-        found = shipped_checkpoint(scorers)
-        if found is None:
-            raise no_run from None
-        path, name = found
-        return str(path), f"shipped model {name!r} (SHA-256 verified)"
 
 
 def export(checkpoint, name: str, folder: Path | None = None) -> Path:

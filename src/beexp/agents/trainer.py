@@ -2,7 +2,7 @@
 
 One decision of the env is one transition; after every ``train_frequency``-th decision (once
 ``learning_starts`` are stored) the learner makes ``gradient_steps`` Double-DQN updates. Per
-episode the ``training`` table gets one row (see :data:`TRAINING_COLUMNS`); every
+episode the ``training`` table gets one row (``beexp.schema.columns("training")``); every
 ``eval_every`` episodes the greedy network plays ``eval_episodes`` fixed validation episodes
 (their own seed stream, :mod:`beexp.seeds`) and the row records the result.
 
@@ -19,7 +19,6 @@ bit.
 from __future__ import annotations
 
 import copy
-import datetime as dt
 import hashlib
 import json
 import os
@@ -52,29 +51,11 @@ from beexp.agents.replay import ReplayBuffer
 from beexp.env import SIMULATION_VERSION
 from beexp.errors import BeexpError
 from beexp.methods import Method
+from beexp.provenance import failed_status, now, run_row
 from beexp.rollout import make_env
-from beexp.runner import failed_status, git_commit, package_versions
 from beexp.seeds import check_seed, training_seed, validation_seed
-from beexp.store import Store, check_store_root, temporary_name, write_atomic
+from beexp.store import Store, check_store_root, chunk_name, temporary_name
 
-TRAINING_COLUMNS = {
-    "run_id": "training run",
-    "method": "method name (model)",
-    "ablation": "ablation name (thesis §5.3.2)",
-    "episode": "training episode (0-based)",
-    "return": "episode return (unscaled reward)",
-    "steps": "motion steps",
-    "decision_steps": "decisions",
-    "final_coverage": "coverage at the end",
-    "epsilon": "ε of the episode",
-    "loss": "mean TD loss of the episode's updates (NaN: none)",
-    "q_mean": "mean Q(s, a) of the episode's updates (NaN: none)",
-    "updates": "gradient updates so far",
-    "eval_steps": "greedy validation after this episode: mean motion steps (NaN: none)",
-    "eval_success": "greedy validation: share of its episodes that ended in success",
-    "eval_return": "greedy validation: mean return (unscaled)",
-    "wall_s": "wall time of the episode (and its validation), seconds",
-}
 ABLATION_KEYS = ("dueling", "prioritized", "reward_mode")
 PROGRESS_WINDOW = 50  # episodes in the progress bar's moving averages
 
@@ -93,10 +74,16 @@ class TrainJob:
     store_root: str
     progress: bool
     config_yaml: str
+    env_label: str  # env_choice with the command line's env.* overrides (runs.env)
 
     @classmethod
     def from_config(
-        cls, cfg: DictConfig, method_name: str, env_choice: str, ablation_name: str
+        cls,
+        cfg: DictConfig,
+        method_name: str,
+        env_choice: str,
+        ablation_name: str,
+        env_label: str | None = None,
     ) -> TrainJob:
         check_seed(cfg.seed)
         check_store_root(cfg.store.root)
@@ -120,6 +107,7 @@ class TrainJob:
             str(cfg.store.root),
             bool(cfg.progress),
             OmegaConf.to_yaml(cfg, resolve=True),
+            env_label or env_choice,
         )
 
     @property
@@ -139,24 +127,6 @@ class TrainJob:
 
     def checkpoint_dir(self) -> Path:
         return Path(self.store_root) / "checkpoints" / self.run_id
-
-
-def newest_best_checkpoint(store_root) -> Path:
-    """The best checkpoint of the newest training run in the store; one clear error if none."""
-    store = Store(store_root)
-    try:
-        runs = store.load("runs")
-    except BeexpError:
-        runs = pd.DataFrame(columns=["run_id", "kind", "updated_at"])
-    runs = runs[runs["kind"] == "train"].sort_values("updated_at", ascending=False)
-    for run_id in runs["run_id"]:
-        path = Path(store_root) / "checkpoints" / run_id / "best.pt"
-        if path.is_file():
-            return path
-    raise BeexpError(
-        f"no trained model in the store at {store_root}: run `beexp train method=model` "
-        "first, or pass checkpoint=PATH"
-    )
 
 
 class Trainer:
@@ -227,9 +197,8 @@ class Trainer:
         job, c = self.job, self.job.dqn
         folder = job.checkpoint_dir()
         chunk = (self.episode - 1) // c.checkpoint_every
-        write_atomic(
-            Path(job.store_root) / "training" / f"part-{job.run_id}-c{chunk:05d}.parquet",
-            pd.DataFrame(rows),
+        Store(job.store_root).write_table(
+            "training", chunk_name(job.run_id, chunk), pd.DataFrame(rows)
         )
         folder.mkdir(parents=True, exist_ok=True)
         replay_file = folder / self.replay_name()
@@ -385,46 +354,45 @@ def run_train(job: TrainJob) -> pd.DataFrame:
 
 
 def _run_train_locked(job: TrainJob, store: Store) -> pd.DataFrame:
-    from tqdm import tqdm
+    from beexp.progress import progress_bar
 
     trainer = Trainer(job)
     trainer.resume()
-    run_row = {
-        "run_id": job.run_id,
-        "kind": "train",
-        "method": job.method.name,
-        "env": job.env_choice,
-        "ablation": job.ablation_name,
-        "policy": job.method.policy,
-        "checkpoint": "",
-        "checkpoint_sha1": "",
-        "status": "running",
-        "episodes": job.dqn.episodes,
-        "seed": job.seed,
-        "config": job.config_yaml,
-        "versions": json.dumps(package_versions()),
-        "git_commit": git_commit() or "",
-        "host": os.uname().nodename,
-        "updated_at": dt.datetime.now(dt.UTC).isoformat(),
-    }
-    store.write_run(job.run_id, run_row)
-    bar = tqdm(
-        total=job.dqn.episodes,
+    row = run_row(
+        job.run_id,
+        "train",
+        method=job.method.name,
+        method_config=job.method.name,
+        policy=job.method.policy,
+        scorers=job.method.scorers,
+        env=job.env_label,
+        simulation=SIMULATION_VERSION,
+        map_name=trainer.env.unwrapped.map_source,
+        episodes=job.dqn.episodes,
+        seed=job.seed,
+        config_yaml=job.config_yaml,
+        ablation=job.ablation_name,
+    )
+    store.write_run(job.run_id, row)
+    # on a terminal only: no carriage returns in a launcher's log (#11)
+    bar = progress_bar(
+        job.dqn.episodes,
+        job.ablation_name,
+        job.progress,
         initial=trainer.episode,
-        desc=job.ablation_name,
-        disable=not job.progress,
+        unit="ep",
         file=sys.stderr,
     )
     try:
         _train_loop(job, trainer, bar)
     except BaseException as exc:  # also KeyboardInterrupt: the row must not stay "running"
-        run_row.update(status=failed_status(exc), updated_at=dt.datetime.now(dt.UTC).isoformat())
-        store.write_run(job.run_id, run_row)
+        row.update(status=failed_status(exc), updated_at=now())
+        store.write_run(job.run_id, row)
         raise
     finally:
         bar.close()
-    run_row.update(status="complete", updated_at=dt.datetime.now(dt.UTC).isoformat())
-    store.write_run(job.run_id, run_row)
+    row.update(status="complete", updated_at=now())
+    store.write_run(job.run_id, row)
     return store.load("training", run_id=job.run_id).sort_values("episode")
 
 

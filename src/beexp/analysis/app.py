@@ -14,6 +14,22 @@ Common keys (all: :class:`beexp.analysis.config.FiguresSchema`):
     snapshot.method=NAME    episode snapshot of NAME (default: first replayable method)
     snapshot.episode=0      ... of this episode
     snapshot.checkpoint=P   model checkpoint to replay a `model` run
+
+Options:
+
+    -h, --help              this text
+    -c job, --cfg job       print the composed config (resolved YAML) and exit, as Hydra's
+                            --cfg does for eval and train (also --cfg all; --resolve accepted)
+
+Examples:
+
+    beexp figures                                        # runs/ -> analysis/
+    beexp figures store.root=runs out=analysis reference=alpha_0.2
+    beexp figures methods=[alpha_0.2,alpha_5.0] snapshot.episode=3
+    beexp figures --cfg job out=paper                    # what would run
+
+Output: out/report.md, out/tables/ (Markdown, LaTeX, CSV), out/figures/ (PNG, PDF, GIF).
+A progress bar counts the sections on a terminal (stderr) only.
 """
 
 from __future__ import annotations
@@ -35,15 +51,25 @@ def main(argv: list[str]) -> int:
     """Run the analysis; returns 0, or 2 for bad input (with one line on stderr)."""
     argv = list(argv)
     if any(a in ("-h", "--help") for a in argv):
-        print(f"usage: {PROG} [key=value ...]\n\n{__doc__}")
+        print(f"usage: {PROG} [--cfg job] [key=value ...]\n\n{__doc__}")
         return 0
+    try:
+        argv, show_config = _config_flag(argv)
+    except BeexpError as exc:
+        return fail(str(exc))
     from beexp.analysis import pipeline
     from beexp.analysis.config import compose
     from beexp.analysis.data import load_store
     from beexp.analysis.output import Staging
+    from beexp.progress import progress_bar
 
     try:
         settings = compose(argv)
+        if show_config:
+            from omegaconf import OmegaConf
+
+            print(OmegaConf.to_yaml(OmegaConf.structured(settings), resolve=True), end="")
+            return 0
         out = Path(settings.out)
         if out.exists() and not out.is_dir():
             raise BeexpError(f"out={out}: exists and is not a folder")
@@ -55,8 +81,11 @@ def main(argv: list[str]) -> int:
         return fail(str(exc))
     created = not out.exists()
     try:
-        with Staging(out) as staging:
-            result = pipeline.build(settings, data, request, staging)
+        # sections done / total, on a terminal only (#11)
+        bar = progress_bar(len(pipeline.SECTIONS), PROG, unit="section", leave=False)
+        bar.set_postfix_str(pipeline.SECTIONS[0])
+        with bar, Staging(out) as staging:
+            result = pipeline.build(settings, data, request, staging, progress=bar)
             published = staging.publish()
     except BeexpError as exc:
         return fail(str(exc))
@@ -70,6 +99,30 @@ def main(argv: list[str]) -> int:
         f"see {out / 'report.md'}"
     )
     return 0
+
+
+def _config_flag(argv: list[str]) -> tuple[list[str], bool]:
+    """(overrides, show_config) from ``argv``: Hydra's ``--cfg job|all`` / ``-c`` and
+    ``--resolve`` (the YAML is always resolved); ``--cfg hydra`` has nothing to show."""
+    rest, show = [], False
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg in ("--cfg", "-c") or arg.startswith("--cfg="):
+            value = (
+                arg.split("=", 1)[1] if "=" in arg else (argv[i + 1] if i + 1 < len(argv) else "")
+            )
+            i += 1 if "=" in arg else 2
+            if value not in ("job", "all"):
+                raise BeexpError(
+                    f"--cfg {value or '(missing)'}: give --cfg job (figures has no Hydra config)"
+                )
+            show = True
+            continue
+        if arg != "--resolve":
+            rest.append(arg)
+        i += 1
+    return rest, show
 
 
 def _remove_if_empty(out: Path) -> None:

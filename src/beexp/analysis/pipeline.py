@@ -8,7 +8,9 @@ without checkpoint) are skipped with a note in the report.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -16,7 +18,7 @@ import yaml
 
 from beexp.analysis import agreement, figures, schedule, snapshot, tables, training
 from beexp.analysis.config import FiguresSchema
-from beexp.analysis.data import StoreData
+from beexp.analysis.data import StoreData, resolve_method
 from beexp.analysis.output import Staging, save_figure, write_table
 from beexp.analysis.report import Report
 from beexp.errors import BeexpError
@@ -31,6 +33,7 @@ class Request:
     snapshot_method: str | None
     snapshot_note: str | None
     overrides: list[str] = field(default_factory=list)
+    agreement_method: str | None = None
 
 
 @dataclass
@@ -48,10 +51,13 @@ def _replayable(data: StoreData, method: str, checkpoint: str | None) -> bool:
     if rows.empty:
         return False
     try:
-        _, _, policy, run_checkpoint = snapshot.run_settings(rows.iloc[0]["config"])
+        _, _, policy = snapshot.run_settings(rows.iloc[0]["config"])
     except (BeexpError, TypeError, ValueError, AttributeError, yaml.YAMLError):
         return False
-    return policy != "model" or snapshot.has_checkpoint(data.root, run_checkpoint, checkpoint)
+    if policy != "model":
+        return True
+    path = checkpoint or snapshot.run_checkpoint(rows.iloc[0])
+    return path is not None and Path(path).is_file()
 
 
 def check_request(settings: FiguresSchema, data: StoreData, overrides: list[str]) -> Request:
@@ -63,18 +69,11 @@ def check_request(settings: FiguresSchema, data: StoreData, overrides: list[str]
                 f"paired.metrics: {metric!r} is not a numeric episodes column "
                 f"(e.g. steps, return, path_m)"
             )
-    if settings.agreement.method is not None and settings.agreement.method not in data.methods:
-        raise BeexpError(
-            f"agreement.method={settings.agreement.method}: not among the analysed methods "
-            f"({', '.join(data.methods)})"
-        )
+    agreement_method = _analysed("agreement.method", settings.agreement.method, data.methods)
     reference, reason = tables.choose_reference(episodes, data.methods, settings.reference)
     given = {o.partition("=")[0].lstrip("+~") for o in overrides}
-    method, note = settings.snapshot.method, None
-    if method is not None and method not in data.methods:
-        raise BeexpError(
-            f"snapshot.method={method}: not among the analysed methods ({', '.join(data.methods)})"
-        )
+    method = _analysed("snapshot.method", settings.snapshot.method, data.methods)
+    note = None
     if method is None and settings.snapshot.enabled:
         replayable = [m for m in data.methods if _replayable(data, m, settings.snapshot.checkpoint)]
         if replayable:
@@ -91,11 +90,43 @@ def check_request(settings: FiguresSchema, data: StoreData, overrides: list[str]
                 f"snapshot.episode={settings.snapshot.episode}: {method} has episodes "
                 f"{have.min()}..{have.max()} in the store"
             )
-    return Request(reference, reason, method, note, list(overrides))
+    return Request(reference, reason, method, note, list(overrides), agreement_method)
 
 
-def build(settings: FiguresSchema, data: StoreData, request: Request, staging: Staging) -> Result:
-    """Write every table, figure and ``report.md`` into ``staging``."""
+def _analysed(setting: str, name: str | None, methods: list[str]) -> str | None:
+    """The analysed method label ``name`` means (None stays None); one line if there is none."""
+    if name is None:
+        return None
+    found = resolve_method(name, methods)
+    if found is None:
+        raise BeexpError(f"{setting}={name}: not among the analysed methods ({', '.join(methods)})")
+    return found
+
+
+# The sections of :func:`build`, in order: a progress bar counts them (#11).
+SECTIONS = (
+    "comparison", "time to coverage", "α composition", "training", "agreement", "snapshot",
+    "report",
+)  # fmt: skip
+
+
+def build(
+    settings: FiguresSchema, data: StoreData, request: Request, staging: Staging, progress=None
+) -> Result:
+    """Write every table, figure and ``report.md`` into ``staging``.
+
+    ``progress``: a bar (:func:`beexp.progress.progress_bar`, ``total=len(SECTIONS)``) advanced
+    once per section of :data:`SECTIONS` as it is done; None: no progress reporting.
+    """
+
+    def done(section: str) -> None:
+        if progress is not None:
+            following = SECTIONS.index(section) + 1
+            progress.set_postfix_str(
+                SECTIONS[following] if following < len(SECTIONS) else "", refresh=False
+            )
+            progress.update()
+
     result = Result()
     report = Report("beexp figures: thesis §5 from the result store")
     report.notes.extend(data.notes)
@@ -150,6 +181,7 @@ def build(settings: FiguresSchema, data: StoreData, request: Request, staging: S
             result.warnings.append(message)
     else:
         report.notes.append(f"Paired comparison skipped: {request.reference_reason}.")
+    done("comparison")
 
     # Time to coverage (Fig. 5.4).
     section = report.section("Time to coverage (Fig. 5.4)")
@@ -172,13 +204,19 @@ def build(settings: FiguresSchema, data: StoreData, request: Request, staging: S
         f"Censoring: {censored} (episode, threshold) pairs never reached the threshold; they are "
         "counted in the CDFs (plateau below 1) and excluded from the violins."
     )
+    done("time to coverage")
 
     _schedule_section(settings, data, report, staging, fmt)
+    done("α composition")
     _training_section(settings, data, report, staging, fmt)
-    _agreement_section(settings, data, report, staging, fmt)
+    done("training")
+    _agreement_section(request, data, report, staging, fmt)
+    done("agreement")
     _snapshot_section(settings, data, request, report, staging, fmt, result)
+    done("snapshot")
 
     staging.path("report.md").write_text(report.render(), encoding="utf-8")
+    done("report")
     return result
 
 
@@ -293,20 +331,18 @@ def _training_section(settings, data: StoreData, report: Report, staging, fmt) -
     )
 
 
-def _agreement_section(settings, data: StoreData, report: Report, staging, fmt) -> None:
+def _agreement_section(request: Request, data: StoreData, report: Report, staging, fmt) -> None:
     section = report.section("α agreement (Fig. 4.2)")
-    if data.decisions is None:
+    if data.choices is None:
         return
-    method = settings.agreement.method
-    decisions = (
-        data.decisions if method is None else data.decisions[data.decisions["method"] == method]
-    )
+    method = request.agreement_method
+    choices = data.choices if method is None else data.choices[data.choices["method"] == method]
     scope = (
         "all decisions of all analysed methods pooled"
         if method is None
         else f"decisions of {method}"
     )
-    matrix, n_frames = agreement.alpha_agreement(decisions)
+    matrix, n_frames = agreement.alpha_agreement(choices)
     if n_frames == 0:
         report.notes.append("α agreement skipped: no decision records the analysis α choices.")
         return
@@ -346,12 +382,11 @@ def _snapshot_section(
             episode.iloc[0],
             settings.snapshot.checkpoint,
             settings.snapshot.gif_scale,
-            store_root=data.root,
         )
     except BeexpError as exc:
         report.notes.append(f"Snapshot of {method} skipped: {exc}")
         return
-    stem = f"snapshot_{method}_ep{index}"
+    stem = f"snapshot_{re.sub(r'[^A-Za-z0-9_.-]', '_', method)}_ep{index}"  # model@run: model_run
     files = []
     for moment, image in (("mid", shot.mid), ("end", shot.end)):
         relative = f"figures/{stem}_{moment}.png"

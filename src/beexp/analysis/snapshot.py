@@ -6,10 +6,9 @@ resolved config (``runs.config``: the ``env`` settings and the method's ``scorer
 policy stream as :func:`beexp.rollout.run_episode`, and the replay is checked against the stored
 ``steps`` and ``decision_steps``.
 
-Methods with policy ``model`` need the trained checkpoint: the one given, else the run's
-``checkpoint`` setting, else (as ``beexp eval`` does when none is set) the newest best
-checkpoint of the store. The store does not record which file an eval run resolved, so the
-replay's step check is what confirms the choice; without any checkpoint the method is skipped.
+Methods with policy ``model`` need the trained checkpoint: the one given, else the file the
+eval run used (``runs.checkpoint``); the replay's step check confirms it is the same policy.
+Without a checkpoint file the method is skipped.
 """
 
 from __future__ import annotations
@@ -60,45 +59,37 @@ class Snapshot:
         return (self.steps, self.decision_steps) == (self.stored_steps, self.stored_decision_steps)
 
 
-def run_settings(config_yaml: str) -> tuple[dict, list, str, str | None]:
-    """(env settings, scorers, policy, checkpoint) from a run's resolved config YAML."""
+def run_settings(config_yaml: str) -> tuple[dict, list, str]:
+    """(env settings, scorers, policy) from a run's resolved config YAML."""
     config = yaml.safe_load(config_yaml) or {}
     method = config.get("method") or {}
     if "scorers" not in method:
         raise BeexpError("the run's config has no method.scorers: it cannot be replayed")
     env = dict(config.get("env") or {})
     env.pop("scorers", None)  # the method supplies the env's scorers
-    return (
-        env,
-        list(method["scorers"]),
-        str(method.get("policy", "constant")),
-        config.get("checkpoint"),
-    )
+    return env, list(method["scorers"]), str(method.get("policy", "constant"))
 
 
-def has_checkpoint(store_root, run_checkpoint: str | None, checkpoint: str | None) -> bool:
-    """Whether a ``model`` run can be replayed: a checkpoint is given, set in the run, or the
-    store holds a best checkpoint of some training run (cheap: no torch import)."""
-    if checkpoint or run_checkpoint:
-        return True
-    return store_root is not None and any(Path(store_root).glob("checkpoints/*/best.pt"))
+def run_checkpoint(run: pd.Series) -> str | None:
+    """The checkpoint file a ``model`` eval run used (None for other runs)."""
+    value = run.get("checkpoint")
+    return str(value) if isinstance(value, str) and value else None
 
 
-def resolve_checkpoint(store_root, run_checkpoint: str | None, checkpoint: str | None) -> str:
-    """The checkpoint to replay a ``model`` run with (see the module docstring).
+def resolve_checkpoint(run: pd.Series, checkpoint: str | None) -> str:
+    """The checkpoint to replay a ``model`` run with: ``checkpoint``, else the run's own file.
 
     Raises:
-        BeexpError: there is none.
+        BeexpError: neither is an existing file.
     """
-    if checkpoint or run_checkpoint:
-        return str(checkpoint or run_checkpoint)
-    if store_root is not None and any(Path(store_root).glob("checkpoints/*/best.pt")):
-        from beexp.agents.trainer import newest_best_checkpoint  # imports torch
-
-        return str(newest_best_checkpoint(store_root))
-    raise BeexpError(
-        "policy 'model' needs a trained checkpoint: give snapshot.checkpoint=PATH to replay it"
-    )
+    path = checkpoint or run_checkpoint(run)
+    if path is None or not Path(path).is_file():
+        missing = f" ({path} is gone)" if path else ""
+        raise BeexpError(
+            f"policy 'model' needs its trained checkpoint{missing}: give "
+            "snapshot.checkpoint=PATH to replay it"
+        )
+    return str(path)
 
 
 def _gif_frame(image: np.ndarray, scale: float):
@@ -116,29 +107,23 @@ def replay_episode(
     episode: pd.Series,
     checkpoint: str | None = None,
     gif_scale: float = 0.5,
-    store_root=None,
 ) -> Snapshot:
     """Replay ``episode`` of ``run`` with rendering (Fig. 2.1); one GIF frame per decision.
 
     Args:
         run: the run's row of the runs table (``config``, ``method``).
         episode: the episode's row of the episodes table (``seed``, ``steps``, ...).
-        checkpoint: model checkpoint for policy ``model`` (default: the run's own, else the
-            newest best checkpoint under ``store_root``).
+        checkpoint: model checkpoint for policy ``model`` (default: the run's own file).
         gif_scale: GIF frames are the renders scaled by this factor.
-        store_root: the store the run comes from (where its checkpoints are).
 
     Raises:
         BeexpError: the episode cannot be replayed (no config, model without checkpoint, an
             env setting that no longer validates, a map file that is gone).
     """
-    env_settings, scorers, policy_name, run_checkpoint = run_settings(run["config"])
+    env_settings, scorers, policy_name = run_settings(run["config"])
     method = Method(str(run["method"]), tuple(scorers), policy_name)
     seed = int(episode["seed"])
-    if method.policy == "model":
-        checkpoint = resolve_checkpoint(store_root, run_checkpoint, checkpoint)
-    else:
-        checkpoint = None
+    checkpoint = resolve_checkpoint(run, checkpoint) if method.policy == "model" else None
     env = make_env(method, render_mode="rgb_array", **env_settings)
     try:
         # The same policy stream as beexp.rollout.run_episode.

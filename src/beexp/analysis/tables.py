@@ -4,10 +4,12 @@
 | --- | --- |
 | :func:`comparison_table` | Table 5.1: mean ± sd per method, best per column marked |
 | :func:`choose_reference` | the method the others are compared against (§5.3) |
-| :func:`paired_comparison` | §5.3's "2.0 fewer steps than alpha_0.5": paired Δ, bootstrap, p |
+| :func:`paired_comparison` | §5.3's "2.0 fewer steps than alpha_0.5": paired Δ, BCa CI, p |
 | :func:`time_to_coverage_table` | the medians quoted with Fig. 5.4 (censored episodes counted) |
 
-Standard deviations are sample standard deviations (ddof = 1).
+Standard deviations are sample standard deviations (ddof = 1,
+:func:`beexp.formatting.sample_sd`), printed to the decimals of their mean
+(:func:`beexp.formatting.mean_sd`).
 """
 
 from __future__ import annotations
@@ -18,10 +20,12 @@ import zlib
 import numpy as np
 import pandas as pd
 
+from beexp.analysis.data import method_base, resolve_method
 from beexp.analysis.output import DOWN, UP, Table
-from beexp.analysis.stats import bootstrap_mean_ci, ecdf_quantile, wilcoxon_p, wilson_interval
+from beexp.analysis.stats import bca_mean_ci, ecdf_quantile, wilcoxon_p, wilson_interval
 from beexp.env import COVERAGE_THRESHOLDS
 from beexp.errors import BeexpError
+from beexp.formatting import mean_sd, sample_sd, significant
 
 # (column, title, best is max?) of Table 5.1, plus final coverage.
 METRICS = (
@@ -34,16 +38,6 @@ METRICS = (
     ("final_coverage", "Coverage %", True),
 )
 THRESHOLD_COLUMNS = tuple(f"t{round(100 * k)}" for k in COVERAGE_THRESHOLDS)
-
-
-def significant(value: float, digits: int = 4) -> str:
-    """``value`` with ``digits`` significant digits, trailing zeros kept (518.8, 28.00, 3.794)."""
-    if value is None or not np.isfinite(value):
-        return "—"
-    if value == 0:
-        return f"{0:.{digits - 1}f}"
-    decimals = max(0, digits - 1 - int(math.floor(math.log10(abs(value)))))
-    return f"{value:.{decimals}f}"
 
 
 def comparison_summary(episodes: pd.DataFrame, methods: list[str], confidence: float = 0.95):
@@ -60,23 +54,12 @@ def comparison_summary(episodes: pd.DataFrame, methods: list[str], confidence: f
         for column, _, _ in METRICS:
             values = group[column].astype(np.float64)
             row[f"{column}_mean"] = float(values.mean())
-            row[f"{column}_sd"] = float(values.std(ddof=1)) if values.count() > 1 else math.nan
+            row[f"{column}_sd"] = sample_sd(values)
         successes = int((group["outcome"] == "success").sum())
         p, lo, hi = wilson_interval(successes, len(group), confidence)
         row.update(success_rate=float(p), success_lo=float(lo), success_hi=float(hi))
         rows.append(row)
     return pd.DataFrame(rows)
-
-
-def mean_sd(mean: float, sd: float, digits: int = 4) -> str:
-    """``mean ± sd`` as in Table 5.1: each to ``digits`` significant digits, the sd with at
-    most two decimals more than the mean (518.8 ± 177.4, 28.00 ± 3.794, 99.99 ± 0.0067)."""
-    text = significant(mean, digits)
-    decimals = len(text.split(".")[1]) if "." in text else 0
-    sd_text = significant(sd, digits)
-    if "." in sd_text and len(sd_text.split(".")[1]) > decimals + 2:
-        sd_text = f"{sd:.{decimals + 2}f}"
-    return f"{text} ± {sd_text}"
 
 
 def _shown(values: np.ndarray, digits: int | None) -> np.ndarray:
@@ -129,9 +112,7 @@ def comparison_table(episodes: pd.DataFrame, methods: list[str], confidence: flo
         scale = 100.0 if column == "final_coverage" else 1.0
         means = summary[f"{column}_mean"].to_numpy() * scale
         sds = summary[f"{column}_sd"].to_numpy() * scale
-        text[title] = [
-            f"{significant(m)} ± {significant(s)}" for m, s in zip(means, sds, strict=True)
-        ]
+        text[title] = [mean_sd(m, s) for m, s in zip(means, sds, strict=True)]
         bold[title] = mask[column].to_numpy()
         marks[title] = UP if maximise else DOWN
     text["Success %"] = [
@@ -155,8 +136,8 @@ def comparison_table(episodes: pd.DataFrame, methods: list[str], confidence: flo
 def choose_reference(episodes: pd.DataFrame, methods: list[str], reference: str | None):
     """The reference method of the paired comparisons and why it was chosen.
 
-    Default: ``model`` when present, else the fixed-α method ``alpha_*`` with the lowest mean
-    steps, else the method with the lowest mean steps.
+    Default: the first ``model@…`` policy when present, else the fixed-α method ``alpha_*``
+    with the lowest mean steps, else the method with the lowest mean steps.
 
     Returns:
         (name, reason) or (None, reason) when fewer than two methods are analysed.
@@ -165,15 +146,17 @@ def choose_reference(episodes: pd.DataFrame, methods: list[str], reference: str 
         BeexpError: an explicit ``reference`` that is not among the analysed methods.
     """
     if reference is not None:
-        if reference not in methods:
+        found = resolve_method(reference, methods)
+        if found is None:
             raise BeexpError(
                 f"reference={reference}: not among the analysed methods ({', '.join(methods)})"
             )
-        return reference, "given with reference="
+        return found, "given with reference="
     if len(methods) < 2:
         return None, "only one method in the store: no paired comparison"
-    if "model" in methods:
-        return "model", "the learned policy (default)"
+    learned = [m for m in methods if method_base(m) == "model"]
+    if learned:
+        return learned[0], "the learned policy (default)"
     mean_steps = episodes.groupby("method")["steps"].mean()
     alphas = [m for m in methods if m.startswith("alpha_")]
     pool = alphas or methods
@@ -219,12 +202,12 @@ def paired_comparison(
     """Each method against ``reference`` on the same episodes (§5.3, Table 5.1 discussion).
 
     For each method and metric: the number of pairs, the mean difference (method − reference)
-    with a percentile bootstrap interval (``n_resamples`` resamples of the pairs from a
-    generator seeded by (seed, crc32(method), crc32(metric)), so adding a method leaves the
-    others' intervals unchanged), the difference relative to the reference mean, and the
-    two-sided Wilcoxon signed-rank p-value. Pairs with a non-finite value are dropped;
-    ``mismatched`` counts pairs whose reset seed or start cell differ (the pairing is then
-    not on the same map and start).
+    with a BCa bootstrap interval (:func:`beexp.analysis.stats.bca_mean_ci`: ``n_resamples``
+    resamples of the pairs from a generator seeded by (seed, crc32(method), crc32(metric)), so
+    adding a method leaves the others' intervals unchanged), the difference relative to the
+    reference mean, and the two-sided Wilcoxon signed-rank p-value (:func:`scipy.stats.wilcoxon`).
+    Pairs with a non-finite value are dropped; ``mismatched`` counts pairs whose reset seed or
+    start cell differ (the pairing is then not on the same map and start).
     """
     rows = []
     for metric in metrics:
@@ -237,7 +220,7 @@ def paired_comparison(
             rng = np.random.default_rng(
                 [int(seed), zlib.crc32(method.encode()), zlib.crc32(metric.encode())]
             )
-            lo, hi = bootstrap_mean_ci(d, rng, n_resamples, confidence)
+            lo, hi = bca_mean_ci(d, rng, n_resamples, confidence)
             mean_ref = float(pairs["value_ref"].mean()) if len(pairs) else math.nan
             mean_d = float(d.mean()) if len(d) else math.nan
             rows.append(
@@ -271,7 +254,7 @@ def paired_comparison(
         name="paired",
         caption=(
             f"Paired differences against {reference} (method − reference, same episode index = "
-            f"same map and start): mean, {level} % bootstrap CI ({n_resamples} resamples), "
+            f"same map and start): mean, {level} % BCa bootstrap CI ({n_resamples} resamples), "
             "relative to the reference mean, Wilcoxon signed-rank p."
         ),
         data=data,

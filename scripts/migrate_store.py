@@ -1,0 +1,215 @@
+"""Upgrade a result store of format 1 (beexp 0.1) to format 2 in place; numbers are unchanged.
+
+    python scripts/migrate_store.py ROOT --simulation 2
+
+Format 1 had config-dependent decision columns (``best_row_alpha_<a>``), ``-1`` for "none",
+string timestamps and no env, map or policy columns on episode rows. This rewrites every part
+file to :data:`beexp.schema.SCHEMAS`: per-α choices move to the ``alpha_choices`` table, ``-1``
+becomes null, ``updated_at`` a UTC timestamp; episodes get env, map, map digest, simulation
+version and (for trained policies) checkpoint, SHA-256, training run and ablation; model
+evaluations get their ``model@<policy>`` label. The map digests come from re-building each
+episode's map (fixed maps once). Format-1 stores do not record the simulation version, so it
+must be given (``--simulation``: the ``beexp.env.SIMULATION_VERSION`` the runs were made with).
+
+The old files are moved to ``ROOT/format1-backup/`` (delete it once the new store reads well);
+checkpoints stay where they are. Run it while no job writes the store.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from beexp.errors import BeexpError
+from beexp.methods import Method
+from beexp.policy_source import from_file
+from beexp.rollout import make_env
+from beexp.schema import STORE_FORMAT, TABLES
+from beexp.store import FORMAT_FILE, Store, write_text_atomic
+
+BEST_PREFIX = "best_row_alpha_"
+
+
+def _nullable(value):
+    return None if value in ("", None) or (isinstance(value, float) and pd.isna(value)) else value
+
+
+class RunInfo:
+    """What a format-1 runs row implies for its rows in format 2."""
+
+    def __init__(self, row: pd.Series, root: Path, simulation: int):
+        config = yaml.safe_load(row["config"]) or {}
+        env = dict(config.get("env") or {})
+        env.pop("scorers", None)
+        scorers = list((config.get("method") or {}).get("scorers") or [])
+        self.method = Method(str(row["method"]), tuple(scorers), str(row["policy"]))
+        self.env_kwargs = env
+        self.simulation = simulation
+        self.policy = {"ablation": None, "checkpoint": None, "checkpoint_sha256": None,
+                       "train_run": None}  # fmt: skip
+        self.label = self.method.name
+        if row["kind"] == "train":
+            self.policy["ablation"] = _nullable(row.get("ablation"))
+        checkpoint = _nullable(row.get("checkpoint"))
+        if row["kind"] == "eval" and self.method.policy == "model" and checkpoint:
+            path = Path(checkpoint)
+            if not path.is_file() and "checkpoints" in path.parts:  # relative to another cwd
+                path = root.joinpath(*path.parts[path.parts.index("checkpoints") :])
+            if not path.is_file():
+                raise BeexpError(f"run {row['run_id']}: its checkpoint {checkpoint} is gone")
+            source = from_file(path)
+            self.label = source.method_label(self.method.name)
+            self.policy = {
+                "ablation": source.ablation,
+                "checkpoint": str(path),
+                "checkpoint_sha256": source.sha256,
+                "train_run": source.train_run,
+            }
+        self._env = None
+        self.map_source = self.env.unwrapped.map_source
+        self._digests: dict[int, tuple[str, str]] = {}
+
+    @property
+    def env(self):
+        if self._env is None:
+            self._env = make_env(self.method, **self.env_kwargs)
+        return self._env
+
+    def map_of(self, seed: int) -> tuple[str, str]:
+        """(map, map_digest) of the episode reset with ``seed`` (fixed maps: computed once)."""
+        fixed = not self.map_source.startswith("generated:")
+        key = 0 if fixed else int(seed)
+        if key not in self._digests:
+            _, info = self.env.reset(seed=int(seed))
+            self._digests[key] = (info["map"], info["map_digest"])
+        return self._digests[key]
+
+
+def migrate_runs(runs: pd.DataFrame, infos: dict[str, RunInfo]) -> pd.DataFrame:
+    out = []
+    for _, row in runs.iterrows():
+        info = infos[row["run_id"]]
+        out.append({
+            "run_id": row["run_id"], "kind": row["kind"], "method": info.label,
+            "method_config": info.method.name, "policy": info.method.policy,
+            "scorers": list(info.method.scorers), "env": row["env"],
+            "simulation": info.simulation, "map": info.map_source, **info.policy,
+            "status": row["status"], "episodes": int(row["episodes"]), "seed": int(row["seed"]),
+            "config": row["config"], "versions": row["versions"],
+            "git_commit": _nullable(row.get("git_commit")), "host": row["host"],
+            "updated_at": pd.Timestamp(row["updated_at"]).tz_convert("UTC"),
+        })  # fmt: skip
+    return pd.DataFrame(out)
+
+
+def migrate_episodes(frame: pd.DataFrame, info: RunInfo, env_name: str) -> pd.DataFrame:
+    frame = frame.copy()
+    maps = [info.map_of(seed) for seed in frame["seed"]]
+    frame["method"] = info.label
+    frame["env"] = env_name
+    frame["simulation"] = info.simulation
+    frame["map"] = [m for m, _ in maps]
+    frame["map_digest"] = [d for _, d in maps]
+    for key, value in info.policy.items():
+        frame[key] = value
+    return frame
+
+
+def migrate_decisions(frame: pd.DataFrame, info: RunInfo) -> tuple[pd.DataFrame, pd.DataFrame]:
+    frame = frame.copy()
+    frame["method"] = info.label
+    for column in ("chosen_row", "chosen_col"):
+        frame[column] = frame[column].astype("Int64").mask(frame[column] < 0)
+    best = [c for c in frame.columns if c.startswith(BEST_PREFIX)]
+    key = ["run_id", "method", "episode", "decision"]
+    choices = []
+    for column in best:
+        suffix = column[len(BEST_PREFIX) :]
+        part = frame[key].copy()
+        part["alpha"] = float(suffix)
+        part["row"] = frame[column]
+        part["col"] = frame[f"best_col_alpha_{suffix}"]
+        choices.append(part[part["row"].notna() & (part["row"] >= 0)])
+    cols = [f"best_col_alpha_{c[len(BEST_PREFIX) :]}" for c in best]
+    decisions = frame.drop(columns=[*best, *cols])
+    if choices:
+        choices = pd.concat(choices, ignore_index=True)
+        choices[["row", "col"]] = choices[["row", "col"]].astype("int64")
+        choices = choices.sort_values([*key, "alpha"], kind="stable").reset_index(drop=True)
+    else:
+        choices = pd.DataFrame()
+    return decisions, choices
+
+
+def migrate(root: Path, simulation: int) -> None:
+    store = Store(root)
+    marker = root / FORMAT_FILE
+    if marker.is_file():
+        found = json.loads(marker.read_text()).get("format")
+        raise BeexpError(f"the store at {root} has format {found} already: nothing to do")
+    runs = pd.concat([pd.read_parquet(p) for p in sorted((root / "runs").glob("*.parquet"))])
+    infos = {r["run_id"]: RunInfo(r, root, simulation) for _, r in runs.iterrows()}
+    env_names = dict(zip(runs["run_id"], runs["env"], strict=True))
+    backup = root / "format1-backup"
+    if backup.exists():
+        raise BeexpError(f"{backup} exists: a migration was interrupted; restore it first")
+    new = root / ".format2"
+    shutil.rmtree(new, ignore_errors=True)
+    target = Store(new)
+    for _, row in migrate_runs(runs, infos).iterrows():  # one file per run, as write_run does
+        target.write_run(row["run_id"], row.to_dict())
+    for table in ("episodes", "decisions", "steps", "training"):
+        for path in sorted((root / table).glob("*.parquet")):
+            frame = pd.read_parquet(path)
+            run_id = str(frame["run_id"].iloc[0]) if len(frame) else None
+            info = infos.get(run_id)
+            if info is None:
+                print(f"skipped {path}: its run is not in the runs table", file=sys.stderr)
+                continue
+            if table == "episodes":
+                frame = migrate_episodes(frame, info, env_names[run_id])
+                target.write_table(table, path.name, frame)
+            elif table == "decisions":
+                decisions, choices = migrate_decisions(frame, info)
+                target.write_table("decisions", path.name, decisions)
+                target.write_table("alpha_choices", path.name, choices)
+            else:
+                frame = frame.copy()
+                frame["method"] = info.label
+                target.write_table(table, path.name, frame)
+    # Swap: old table folders into the backup, new ones into place, then the format marker.
+    backup.mkdir()
+    for table in TABLES:
+        if (root / table).is_dir():
+            (root / table).rename(backup / table)
+        if (new / table).is_dir():
+            (new / table).rename(root / table)
+    shutil.rmtree(new)
+    write_text_atomic(marker, json.dumps({"format": STORE_FORMAT}) + "\n")
+    store.check_format()
+    sizes = {t: len(store.load(t)) for t in TABLES if (root / t).is_dir()}
+    print(f"{root}: format 1 → {STORE_FORMAT}; rows {sizes}; old files in {backup}/")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("root", type=Path)
+    parser.add_argument("--simulation", type=int, required=True,
+                        help="simulation version the store's runs were made with")  # fmt: skip
+    args = parser.parse_args()
+    try:
+        migrate(args.root, args.simulation)
+    except BeexpError as exc:
+        print(f"migrate_store: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""Which trained policy a ``method=model`` evaluation uses, and the label it is stored under.
+
+``checkpoint=`` names a file or a training run id (``train-<ablation>-<hash>``: that run's
+``best.pt``). Without it, the newest training run in the store (of ``ablation=`` when given)
+is used, else the shipped model for the method's action set (:mod:`beexp.agents.shipped`).
+Each trained policy gets its own method label, ``<method>@<policy>``: ``model@<training run
+without its train- prefix>`` for a run's ``best.pt``, with ``:<file stem>`` for another file of
+a run, ``model@shipped`` for the shipped model, so evaluations of different policies never
+share a label in the store. Nothing here imports torch unless a file has to be opened to find
+its training run.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from beexp.errors import BeexpError
+from beexp.store import Store, file_digest
+
+TRAIN_RUN = re.compile(r"^train-(?P<ablation>.+)-[0-9a-f]{10}$")
+BEST = "best.pt"
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """A located checkpoint.
+
+    Attributes:
+        path: the checkpoint file.
+        sha256: its SHA-256.
+        train_run: the training run it comes from (None: unknown).
+        ablation: that run's ablation (None: unknown).
+        policy: the label after ``<method>@``.
+        how: where it was found, for the one line the eval prints.
+    """
+
+    path: str
+    sha256: str
+    train_run: str | None
+    ablation: str | None
+    policy: str
+    how: str
+
+    def method_label(self, method: str) -> str:
+        return f"{method}@{self.policy}"
+
+
+def training_runs(store_root) -> pd.DataFrame:
+    """The store's training runs, newest first (empty without a runs table)."""
+    try:
+        runs = Store(store_root).load("runs")
+    except BeexpError:
+        return pd.DataFrame(columns=["run_id", "ablation", "updated_at"])
+    runs = runs[runs["kind"] == "train"]
+    return runs.sort_values("updated_at", ascending=False, kind="stable")
+
+
+def run_checkpoint(store_root, run_id: str) -> Path:
+    return Path(store_root) / "checkpoints" / run_id / BEST
+
+
+def ablation_of(run_id: str | None) -> str | None:
+    """The ablation a training run id names (``train-<ablation>-<hash>``), None otherwise."""
+    match = TRAIN_RUN.match(run_id or "")
+    return match.group("ablation") if match else None
+
+
+def newest_best_checkpoint(store_root, ablation: str | None = None) -> tuple[Path, str]:
+    """(best checkpoint, run id) of the newest training run (of ``ablation``) that has one.
+
+    Raises:
+        BeexpError: there is none.
+    """
+    runs = training_runs(store_root)
+    if ablation is not None:
+        runs = runs[runs["ablation"] == ablation]
+    for run_id in runs["run_id"]:
+        path = run_checkpoint(store_root, run_id)
+        if path.is_file():
+            return path, str(run_id)
+    of = f" of ablation {ablation!r}" if ablation is not None else ""
+    raise BeexpError(
+        f"no trained model{of} in the store at {store_root}: run `beexp train method=model"
+        f"{f' ablation={ablation}' if ablation else ''}` first, or pass checkpoint=PATH"
+    )
+
+
+def _from_run(store_root, run_id: str, how: str) -> ModelSource:
+    path = run_checkpoint(store_root, run_id)
+    return ModelSource(
+        str(path),
+        file_digest(path),
+        run_id,
+        ablation_of(run_id),
+        run_id.removeprefix("train-"),
+        how,
+    )
+
+
+def from_file(path: Path) -> ModelSource:
+    """The source of a checkpoint file; its training run read from the file (imports torch)."""
+    from beexp.agents.checkpoint import load_checkpoint  # imports torch
+
+    run_id = str(load_checkpoint(path).get("run_id") or "") or None
+    sha = file_digest(path)
+    if run_id is None:
+        policy = f"{path.stem}-{sha[:8]}"
+    else:
+        policy = run_id.removeprefix("train-") + ("" if path.name == BEST else f":{path.stem}")
+    return ModelSource(str(path), sha, run_id, ablation_of(run_id), policy, "checkpoint=PATH")
+
+
+def locate_checkpoint(
+    store_root, method: str, scorers, checkpoint: str | None = None, ablation: str | None = None
+) -> ModelSource:
+    """The checkpoint a ``method=model`` eval uses (see the module docstring for the order).
+
+    Raises:
+        BeexpError: ``checkpoint`` is neither a file nor a training run with a best
+            checkpoint; no training run (of ``ablation``) and no shipped model fits.
+    """
+    if checkpoint:
+        if TRAIN_RUN.match(str(checkpoint)) and not Path(checkpoint).exists():
+            if not run_checkpoint(store_root, checkpoint).is_file():
+                raise BeexpError(
+                    f"checkpoint={checkpoint}: no training run of that id with a {BEST} in "
+                    f"{Path(store_root) / 'checkpoints'}"
+                )
+            return _from_run(store_root, checkpoint, f"training run {checkpoint}")
+        path = Path(checkpoint)
+        if not path.is_file():
+            what = "is a folder" if path.is_dir() else "does not exist"
+            raise BeexpError(
+                f"checkpoint={checkpoint}: {what}; give a .pt file or a training run id "
+                "(train-<ablation>-<hash>)"
+            )
+        return from_file(path)
+    try:
+        _, run_id = newest_best_checkpoint(store_root, ablation)
+        return _from_run(store_root, run_id, f"newest training run in {store_root}")
+    except BeexpError as no_run:
+        from beexp.agents.shipped import shipped_checkpoint
+
+        found = shipped_checkpoint(scorers)
+        if found is None:
+            raise no_run from None
+        path, name, entry = found
+        run_id = entry.get("run_id") or None
+        if ablation is not None and ablation_of(run_id) != ablation:
+            raise no_run from None
+        policy = "shipped" if name == method else f"shipped:{name}"
+        how = f"shipped model {name!r} (SHA-256 verified)"
+        return ModelSource(str(path), entry["sha256"], run_id, ablation_of(run_id), policy, how)
