@@ -63,7 +63,7 @@ class RunInfo:
                 path = root.joinpath(*path.parts[path.parts.index("checkpoints") :])
             if not path.is_file():
                 raise BeexpError(f"run {row['run_id']}: its checkpoint {checkpoint} is gone")
-            source = from_file(path)
+            source = from_file(path, self.method.name)
             self.label = source.method_label(self.method.name)
             self.policy = {
                 "ablation": source.ablation,

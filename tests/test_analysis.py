@@ -534,6 +534,28 @@ def test_several_runs_of_a_method_must_be_chosen(tmp_path, capsys):
     assert set(data.episodes["run_id"]) == {"eval-alpha_0.2-other"}
 
 
+def test_runs_and_env_filters_keep_what_they_do_not_name(tmp_path, capsys):
+    """runs=[...] picks among a method's runs and leaves the other methods whole (it used to
+    drop them and call them "not in the store"); env= keeps one env label."""
+    rows = [{**episode_row("alpha_0.2", i), "env": "default"} for i in range(3)]
+    rows += [{**episode_row("alpha_0.2", i), "run_id": "eval-alpha_0.2-other",
+              "env": "default[p_free=0.25]"} for i in range(3)]  # fmt: skip
+    rows += [{**episode_row("alpha_5.0", i), "env": "default"} for i in range(3)]
+    root = write_store(tmp_path / "runs", rows)
+    data = load_store(root, runs=["eval-alpha_0.2-test"])
+    assert data.methods == ["alpha_0.2", "alpha_5.0"] and len(data.episodes) == 6
+    assert not any("alpha_5.0" in note for note in data.notes)
+    by_env = load_store(root, env="default[p_free=0.25]")
+    assert set(by_env.episodes["run_id"]) == {"eval-alpha_0.2-other"}
+    assert load_store(root, env="default").methods == ["alpha_0.2", "alpha_5.0"]
+    with pytest.raises(BeexpError, match=r"env_label=nope: .*holds default, default\[p_fr"):
+        load_store(root, env="nope")
+    with pytest.raises(BeexpError, match="runs=.*eval-none not an eval run"):
+        load_store(root, runs=["eval-none"])
+    fast = ["formats=[png]", "bootstrap.resamples=50", "snapshot.enabled=false"]
+    assert main([f"store.root={root}", f"out={tmp_path / 'out'}", "env_label=default", *fast]) == 0
+
+
 def test_a_failing_run_leaves_out_untouched(tiny_store, tmp_path, monkeypatch):
     out = tmp_path / "out"
     out.mkdir()

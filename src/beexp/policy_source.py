@@ -5,9 +5,9 @@
 is used, else the shipped model for the method's action set (:mod:`beexp.agents.shipped`).
 Each trained policy gets its own method label, ``<method>@<policy>``: ``model@<training run
 without its train- prefix>`` for a run's ``best.pt``, with ``:<file stem>`` for another file of
-a run, ``model@shipped`` for the shipped model, so evaluations of different policies never
-share a label in the store. Nothing here imports torch unless a file has to be opened to find
-its training run.
+a run, ``model@shipped`` for the shipped model (found as such or given by path), so
+evaluations of different policies never share a label in the store. Nothing here imports
+torch unless a file has to be opened to find its training run.
 """
 
 from __future__ import annotations
@@ -101,17 +101,26 @@ def _from_run(store_root, run_id: str, how: str) -> ModelSource:
     )
 
 
-def from_file(path: Path) -> ModelSource:
-    """The source of a checkpoint file; its training run read from the file (imports torch)."""
+def from_file(path: Path, method: str = "model") -> ModelSource:
+    """The source of a checkpoint file; its training run read from the file (imports torch).
+    A file with a shipped model's SHA-256 is that shipped model, wherever it lies."""
     from beexp.agents.checkpoint import load_checkpoint  # imports torch
+    from beexp.agents.shipped import manifest
 
-    run_id = str(load_checkpoint(path).get("run_id") or "") or None
     sha = file_digest(path)
-    if run_id is None:
+    run_id = str(load_checkpoint(path).get("run_id") or "") or None
+    shipped = [name for name, entry in manifest().items() if entry.get("sha256") == sha]
+    if shipped:
+        policy = _shipped_policy(shipped[0], method)
+    elif run_id is None:
         policy = f"{path.stem}-{sha[:8]}"
     else:
         policy = run_id.removeprefix("train-") + ("" if path.name == BEST else f":{path.stem}")
     return ModelSource(str(path), sha, run_id, ablation_of(run_id), policy, "checkpoint=PATH")
+
+
+def _shipped_policy(name: str, method: str) -> str:
+    return "shipped" if name == method else f"shipped:{name}"
 
 
 def locate_checkpoint(
@@ -138,7 +147,7 @@ def locate_checkpoint(
                 f"checkpoint={checkpoint}: {what}; give a .pt file or a training run id "
                 "(train-<ablation>-<hash>)"
             )
-        return from_file(path)
+        return from_file(path, method)
     try:
         _, run_id = newest_best_checkpoint(store_root, ablation)
         return _from_run(store_root, run_id, f"newest training run in {store_root}")
@@ -152,6 +161,6 @@ def locate_checkpoint(
         run_id = entry.get("run_id") or None
         if ablation is not None and ablation_of(run_id) != ablation:
             raise no_run from None
-        policy = "shipped" if name == method else f"shipped:{name}"
         how = f"shipped model {name!r} (SHA-256 verified)"
+        policy = _shipped_policy(name, method)
         return ModelSource(str(path), entry["sha256"], run_id, ablation_of(run_id), policy, how)

@@ -74,7 +74,11 @@ def main(argv: list[str]) -> int:
         if out.exists() and not out.is_dir():
             raise BeexpError(f"out={out}: exists and is not a folder")
         data = load_store(
-            settings.store.root, settings.methods, settings.runs, settings.expected_methods
+            settings.store.root,
+            settings.methods,
+            settings.runs,
+            settings.expected_methods,
+            env=settings.env_label,
         )
         request = pipeline.check_request(settings, data, argv)
     except BeexpError as exc:

@@ -101,7 +101,10 @@ class FiguresSchema:
         reference: method the paired comparisons use; null: ``model``, else the fixed-α method
             with the lowest mean steps.
         methods: methods to analyse, in display order; null: every method in the store.
-        runs: run ids to analyse (needed when a method has several runs); null: all.
+        runs: run ids: a method with a listed run keeps only its listed runs (needed when a
+            method has several); methods without a listed run are kept whole. null: all.
+        env_label: keep only runs of this env (the store's env label, e.g. ``default`` or
+            ``default[p_free=0.25]``); null: every env. (``env`` is the eval config group.)
         seed: seed of the bootstrap generators.
         formats: figure file formats.
         dpi: raster resolution of the figures.
@@ -113,6 +116,7 @@ class FiguresSchema:
     reference: typing.Optional[str] = None  # noqa: UP045
     methods: typing.Optional[list[str]] = None  # noqa: UP045
     runs: typing.Optional[list[str]] = None  # noqa: UP045
+    env_label: typing.Optional[str] = None  # noqa: UP045
     seed: int = 0
     formats: list[str] = field(default_factory=lambda: ["png", "pdf"])
     dpi: int = 150

@@ -14,6 +14,7 @@ Selection rules:
 - ``methods`` (a list) keeps those methods in that order; a listed method that is not in the
   store is skipped with a note. By default every method is kept, in the order of
   ``expected`` (thesis Table 5.1) and then by name.
+- ``env_label`` keeps the episodes of one env label (``default``, ``default[p_free=0.25]``).
 - A method must come from one run: pairing by episode index is only meaningful within one
   env/seed. When a method has several runs, ``runs`` (a list of run ids) picks among them;
   ``runs`` leaves the methods it names no run of untouched.
@@ -98,7 +99,7 @@ def display_order(methods, expected=()) -> list[str]:
     return sorted(set(methods), key=key)
 
 
-def load_store(root, methods=None, runs=None, expected=()) -> StoreData:
+def load_store(root, methods=None, runs=None, expected=(), env=None) -> StoreData:
     """Read and select what the analysis uses; raises a one-line BeexpError on bad input.
 
     Args:
@@ -107,6 +108,7 @@ def load_store(root, methods=None, runs=None, expected=()) -> StoreData:
         runs: optional list of run ids: a method with a listed run keeps only its listed runs
             (needed when a method has several), the others are kept whole.
         expected: the methods the full analysis expects (Table 5.1); those absent get a note.
+        env: keep only episodes of this env label (``episodes.env``); None: every env.
     """
     root = Path(root)
     if not root.is_dir():
@@ -119,6 +121,12 @@ def load_store(root, methods=None, runs=None, expected=()) -> StoreData:
         episodes = episodes[episodes["run_id"].isin(eval_runs)]
         if episodes.empty:
             raise BeexpError(f"the store at {root} has no eval episodes")
+    if env is not None:
+        envs = sorted(episodes["env"].unique())
+        if env not in envs:
+            raise BeexpError(f"env_label={env}: no eval episodes of it in the store at {root} "
+                             f"(it holds {', '.join(envs)})")  # fmt: skip
+        episodes = episodes[episodes["env"] == env]
     if runs is not None:
         episodes = _pick_runs(episodes, list(runs), root)
     present = display_order(episodes["method"].unique(), expected)

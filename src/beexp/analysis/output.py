@@ -16,6 +16,7 @@ Layout of ``out``::
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import uuid
 from dataclasses import dataclass, field
@@ -177,6 +178,12 @@ class Staging:
         return published
 
 
+def safe_name(name: str) -> str:
+    """``name`` as a portable file name: characters other than letters, digits, ``_.-`` become
+    ``_`` (a method label ``model@run:latest`` → ``model_run_latest``)."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name)
+
+
 def write_table(table: Table, staging: Staging) -> list[str]:
     """Write ``table`` as ``tables/<name>.md``, ``.tex`` and ``.csv``; returns relative paths."""
     written = []
@@ -185,7 +192,7 @@ def write_table(table: Table, staging: Staging) -> list[str]:
         ("tex", to_latex(table)),
         ("csv", table.data.to_csv(index=False)),
     ):
-        relative = f"{TABLES_DIR}/{table.name}.{suffix}"
+        relative = f"{TABLES_DIR}/{safe_name(table.name)}.{suffix}"
         staging.path(relative).write_text(content, encoding="utf-8")
         written.append(relative)
     return written
@@ -199,7 +206,7 @@ def save_figure(figure, staging: Staging, name: str, formats=("png", "pdf"), dpi
     """
     written = []
     for fmt in sorted(formats, key=lambda f: f != "png"):
-        relative = f"{FIGURES_DIR}/{name}.{fmt}"
+        relative = f"{FIGURES_DIR}/{safe_name(name)}.{fmt}"
         figure.savefig(staging.path(relative), format=fmt, dpi=dpi)
         written.append(relative)
     return written

@@ -8,7 +8,6 @@ without checkpoint) are skipped with a note in the report.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import yaml
 from beexp.analysis import agreement, figures, schedule, snapshot, tables, training
 from beexp.analysis.config import FiguresSchema
 from beexp.analysis.data import StoreData, resolve_method
-from beexp.analysis.output import Staging, save_figure, write_table
+from beexp.analysis.output import Staging, safe_name, save_figure, write_table
 from beexp.analysis.report import Report
 from beexp.errors import BeexpError
 
@@ -386,7 +385,7 @@ def _snapshot_section(
     except BeexpError as exc:
         report.notes.append(f"Snapshot of {method} skipped: {exc}")
         return
-    stem = f"snapshot_{re.sub(r'[^A-Za-z0-9_.-]', '_', method)}_ep{index}"  # model@run: model_run
+    stem = safe_name(f"snapshot_{method}_ep{index}")
     files = []
     for moment, image in (("mid", shot.mid), ("end", shot.end)):
         relative = f"figures/{stem}_{moment}.png"

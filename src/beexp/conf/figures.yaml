@@ -13,6 +13,7 @@ out: analysis
 reference: null
 methods: null
 runs: null
+env_label: null
 seed: 0
 formats: [png, pdf]
 dpi: 150
