@@ -39,6 +39,7 @@ reproduce: setup
 	$(MAKE) figures
 
 test: setup
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -n 2
 
 bench: setup

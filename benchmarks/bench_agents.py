@@ -23,7 +23,7 @@ from beexp.agents.config import DQNConfig
 from beexp.agents.dqn import make_optimizer, resolve_device, td_update
 from beexp.agents.network import QNetwork
 from beexp.agents.replay import ReplayBuffer
-from beexp.env import ExplorationEnv
+from beexp.sim.env import ExplorationEnv
 
 
 def batch_of(batch_size: int, rng) -> dict:

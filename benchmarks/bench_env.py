@@ -4,7 +4,7 @@ Measures, in one process and one run (the machine is shared: compare ratios):
   * fixed-α (0.2) episodes per second on the default office map, median of repeats;
   * the median time of one decision (``step``: decide + drive) and of its decision part
     (frontiers → IG → planning);
-  * the ratio against the plain reference pipeline (beexp.reference) on the same episode;
+  * the ratio against the plain reference pipeline (beexp.sim.reference) on the same episode;
   * the hot kernels one by one.
 Prints a Markdown table for docs/benchmarks.md.
 """
@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from beexp.env import ExplorationEnv
-from beexp.reference import ReferenceExplorationEnv
+from beexp.sim.env import ExplorationEnv
+from beexp.sim.reference import ReferenceExplorationEnv
 
 
 def episode(env, seed) -> dict:
@@ -77,8 +77,8 @@ def kernel_times(repeats: int = 200) -> dict:
     for _ in range(12):  # about half an episode (~26 decisions)
         env.step(0)
     c = env.config
-    from beexp.planning import costmap, dijkstra
-    from beexp.sensing import probability
+    from beexp.sim.planning import costmap, dijkstra
+    from beexp.sim.sensing import probability
 
     p = probability(env._log_odds)
     free, unknown, occupied = c.thresholds.classify(p)

@@ -24,11 +24,11 @@ import pandas as pd
 import yaml
 
 from beexp.analysis.config import TABLE_5_1_METHODS
-from beexp.env import ANALYSIS_ALPHAS, SIMULATION_VERSION
-from beexp.methods import load_method
-from beexp.provenance import run_row
-from beexp.seeds import episode_seed
-from beexp.store import CHUNK_EPISODES, Store
+from beexp.experiment.methods import load_method
+from beexp.experiment.provenance import run_row
+from beexp.experiment.seeds import episode_seed
+from beexp.experiment.store import CHUNK_EPISODES, Store
+from beexp.sim.env import ANALYSIS_ALPHAS, SIMULATION_VERSION
 
 ABLATIONS = ("dueling_per_coverage", "dueling_per_shannon", "per_coverage", "dueling_coverage")
 
@@ -39,7 +39,7 @@ def base_config() -> dict:
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
 
-    from beexp.config import register_configs
+    from beexp.experiment.config import register_configs
 
     register_configs()
     GlobalHydra.instance().clear()

@@ -15,7 +15,7 @@ import sys
 
 import pandas as pd
 
-from beexp.store import Store
+from beexp.experiment.store import Store
 
 KEYS = {
     "episodes": ["run_id", "episode"],

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from beexp.policy_source import newest_best_checkpoint
-from beexp.store import Store
+from beexp.experiment.policy_source import newest_best_checkpoint
+from beexp.experiment.store import Store
 
 # seconds per episode on the 2-core development machine (26 decisions per episode, the default
 # map): simulation + greedy forwards 0.16 s, plus (26 / train_frequency) updates at batch 32.

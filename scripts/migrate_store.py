@@ -4,12 +4,13 @@
 
 Format 1 had config-dependent decision columns (``best_row_alpha_<a>``), ``-1`` for "none",
 string timestamps and no env, map or policy columns on episode rows. This rewrites every part
-file to :data:`beexp.schema.SCHEMAS`: per-α choices move to the ``alpha_choices`` table, ``-1``
+file to :data:`beexp.experiment.schema.SCHEMAS`: per-α choices move to the ``alpha_choices`` table,
+``-1``
 becomes null, ``updated_at`` a UTC timestamp; episodes get env, map, map digest, simulation
 version and (for trained policies) checkpoint, SHA-256, training run and ablation; model
 evaluations get their ``model@<policy>`` label. The map digests come from re-building each
 episode's map (fixed maps once). Format-1 stores do not record the simulation version, so it
-must be given (``--simulation``: the ``beexp.env.SIMULATION_VERSION`` the runs were made with).
+must be given (``--simulation``: the ``beexp.sim.env.SIMULATION_VERSION`` the runs were made with).
 
 The old files are moved to ``ROOT/format1-backup/`` (delete it once the new store reads well);
 checkpoints stay where they are. Run it while no job writes the store.
@@ -27,11 +28,12 @@ import pandas as pd
 import yaml
 
 from beexp.errors import BeexpError
-from beexp.methods import Method
-from beexp.policy_source import from_file
-from beexp.rollout import make_env
-from beexp.schema import STORE_FORMAT, TABLES
-from beexp.store import FORMAT_FILE, Store, write_text_atomic
+from beexp.experiment.methods import Method
+from beexp.experiment.policy_source import from_file
+from beexp.experiment.rollout import make_env
+from beexp.experiment.schema import STORE_FORMAT, TABLES
+from beexp.experiment.store import FORMAT_FILE, Store
+from beexp.files import write_text_atomic
 
 BEST_PREFIX = "best_row_alpha_"
 

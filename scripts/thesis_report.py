@@ -23,7 +23,7 @@ from beexp.analysis.data import method_base
 from beexp.analysis.output import to_markdown
 from beexp.analysis.tables import paired_comparison, time_to_coverage_table
 from beexp.analysis.thesis import T98_MEDIAN, entropy_budget, reward_fit, step_fit, table_5_1
-from beexp.store import Store
+from beexp.experiment.store import Store
 
 COLUMNS = ("return", "steps", "decision_steps", "path_m", "ent_per_step", "return_per_decision")
 # (claim, smaller-steps method, larger-steps method) for each ordering the thesis reports.

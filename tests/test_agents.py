@@ -31,12 +31,12 @@ from beexp.agents.dqn import double_dqn_target, linear_schedule, make_optimizer,
 from beexp.agents.network import QNetwork, dueling_aggregate
 from beexp.agents.policy import GreedyQPolicy, architecture, build_network
 from beexp.agents.replay import ReplayBuffer, SumTree, quantize, quantized_observation
-from beexp.agents.trainer import Trainer, TrainJob, run_train
-from beexp.env import ExplorationEnv
 from beexp.errors import BeexpError
-from beexp.schema import columns
-from beexp.seeds import episode_seed
-from beexp.store import Store
+from beexp.experiment.schema import columns
+from beexp.experiment.seeds import episode_seed
+from beexp.experiment.store import Store
+from beexp.experiment.train import Trainer, TrainJob, run_train
+from beexp.sim.env import ExplorationEnv
 
 REPO = Path(__file__).resolve().parents[1]
 SCORERS = ["behavioral:0.2", "behavioral:5.0"]
@@ -69,7 +69,7 @@ def compose_train(*overrides: str) -> TrainJob:
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import open_dict
 
-    from beexp.config import register_configs
+    from beexp.experiment.config import register_configs
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -117,7 +117,7 @@ def record_episodes(n: int, frame_stack: int = 3, seed: int = 11) -> tuple[Explo
 
 def new_buffer(env: ExplorationEnv, capacity: int, prioritized: bool, **kw) -> ReplayBuffer:
     c = env.config
-    return ReplayBuffer(capacity, env.shape, c.frame_stack, env._robot_footprint, prioritized, **kw)
+    return ReplayBuffer(capacity, env.shape, c.frame_stack, env.robot_footprint, prioritized, **kw)
 
 
 class Feeder:
@@ -826,7 +826,7 @@ def test_training_writes_table_and_files(trained):
 def test_training_best_checkpoint_is_usable_and_rerun_is_idempotent(trained):
     job, root, table = trained
     best = job.checkpoint_dir() / "best.pt"
-    from beexp.policy_source import newest_best_checkpoint
+    from beexp.experiment.policy_source import newest_best_checkpoint
 
     assert newest_best_checkpoint(root) == (best, job.run_id)
     assert newest_best_checkpoint(root, "dueling_per_coverage") == (best, job.run_id)
@@ -882,9 +882,9 @@ class Killed(Exception):
 
 
 def kill_at(monkeypatch, target: str, call: int):
-    """Make the ``call``-th call of ``beexp.agents.trainer.<target>`` raise :class:`Killed`
+    """Make the ``call``-th call of ``beexp.experiment.train.<target>`` raise :class:`Killed`
     (before it runs: the file it would write is never written)."""
-    import beexp.agents.trainer as trainer_module
+    import beexp.experiment.train as trainer_module
 
     owners = {"savez": trainer_module.np, "unlink": Path, "write_table": trainer_module.Store}
     owner, name = owners.get(target, trainer_module), target
@@ -974,8 +974,8 @@ def test_updates_follow_train_frequency_and_gradient_steps(tmp_path, frequency, 
 
 
 def test_validation_replays_the_same_episodes_none_of_them_trained_or_evaluated(tmp_path):
-    from beexp.seeds import episode_seed as eval_seed
-    from beexp.seeds import training_seed, validation_seed
+    from beexp.experiment.seeds import episode_seed as eval_seed
+    from beexp.experiment.seeds import training_seed, validation_seed
 
     job = compose_train(*TINY_TRAIN, f"store.root={tmp_path / 'runs'}", "train.episodes=4")
     trainer = Trainer(job)
@@ -1217,7 +1217,7 @@ def test_model_checkpoint_order_explicit_store_then_shipped(trained, tmp_path, m
     """checkpoint=PATH or a training run id, else the newest run (of ablation=), else the
     shipped model; each policy gets its own method label."""
     from beexp.agents import shipped
-    from beexp.policy_source import locate_checkpoint
+    from beexp.experiment.policy_source import locate_checkpoint
 
     job, root, _ = trained
     best = job.checkpoint_dir() / "best.pt"

@@ -1,8 +1,9 @@
 """``beexp figures`` (issue #5): statistics against known values, tables against hand
 computations, every output file, bad input, and the snapshot replay of a real tiny run.
 
-Stores are built in ``tmp_path`` (synthetic ones with :func:`beexp.store.write_atomic`, a real
-one with :func:`beexp.runner.run_eval` on ``env.max_steps=15``); no test reads a real ``runs/``.
+Stores are built in ``tmp_path`` (synthetic ones with :func:`beexp.files.write_atomic`, a real
+one with :func:`beexp.experiment.runner.run_eval` on ``env.max_steps=15``); no test reads a real
+``runs/``.
 """
 
 from __future__ import annotations
@@ -30,9 +31,10 @@ from beexp.analysis.stats import (
     wilcoxon_p,
     wilson_interval,
 )
-from beexp.env import ANALYSIS_ALPHAS
 from beexp.errors import BeexpError
-from beexp.store import Store, load, write_atomic
+from beexp.experiment.store import Store, load
+from beexp.files import write_atomic
+from beexp.sim.env import ANALYSIS_ALPHAS
 
 
 # ----------------------------------------------------------------------------- builders
@@ -356,8 +358,8 @@ def eval_job(root: Path, method: str):
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from beexp.config import register_configs
-    from beexp.runner import EvalJob
+    from beexp.experiment.config import register_configs
+    from beexp.experiment.runner import EvalJob
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -381,7 +383,7 @@ def eval_job(root: Path, method: str):
 @pytest.fixture(scope="module")
 def real_store(tmp_path_factory):
     """Two methods x 2 tiny real episodes by the runner, plus a synthetic training table."""
-    from beexp.runner import run_eval
+    from beexp.experiment.runner import run_eval
 
     root = tmp_path_factory.mktemp("real") / "runs"
     for method in ("alpha_0.2", "random_alpha"):
@@ -632,9 +634,9 @@ def test_a_trained_model_run_is_replayed_and_its_training_curves_drawn(tmp_path,
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import open_dict
 
-    from beexp.agents.trainer import TrainJob, run_train
-    from beexp.config import register_configs
-    from beexp.runner import EvalJob, run_eval
+    from beexp.experiment.config import register_configs
+    from beexp.experiment.runner import EvalJob, run_eval
+    from beexp.experiment.train import TrainJob, run_train
 
     root = tmp_path / "runs"
     register_configs()

@@ -21,7 +21,7 @@ import pytest
 import yaml
 
 from beexp.cli import _split_hydra_args
-from beexp.env import SIMULATION_VERSION
+from beexp.sim.env import SIMULATION_VERSION
 
 FAST = ("env.max_steps=15", "progress=false")
 TINY_TRAIN = (
@@ -251,7 +251,7 @@ class _Terminal(io.StringIO):
 
 
 def test_progress_bar_is_drawn_on_a_terminal_only(monkeypatch):
-    from beexp.progress import progress_bar, sweep_position
+    from beexp.experiment.progress import progress_bar, sweep_position
 
     monkeypatch.setattr(sys, "stderr", io.StringIO())
     assert progress_bar(3, "x", enabled=True).disable  # not a terminal
@@ -267,9 +267,9 @@ def test_progress_bar_is_drawn_on_a_terminal_only(monkeypatch):
 
 
 def test_figures_reports_each_section_to_its_progress_bar(tmp_path, monkeypatch):
-    from beexp import progress
     from beexp.analysis import pipeline
     from beexp.analysis.app import main as figures_main
+    from beexp.experiment import progress
 
     class Bar:  # what beexp figures asks of its bar
         def __init__(self, total, desc, enabled=True, **kwargs):

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from beexp.store import load
+from beexp.experiment.store import load
 
 pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
 

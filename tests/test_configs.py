@@ -5,10 +5,10 @@ from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
-from beexp.config import builtin_config_dir, group_options, register_configs
-from beexp.env import EnvConfig
 from beexp.errors import BeexpError
-from beexp.methods import Method
+from beexp.experiment.config import builtin_config_dir, group_options, register_configs
+from beexp.experiment.methods import Method
+from beexp.sim.env import EnvConfig
 
 
 def composed(app, overrides):

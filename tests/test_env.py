@@ -10,11 +10,11 @@ from gymnasium.utils.env_checker import check_env
 from PIL import Image
 
 import beexp
-from beexp.env import ANALYSIS_ALPHAS, ExplorationEnv
 from beexp.errors import BeexpError
-from beexp.methods import available_methods, load_method
-from beexp.rollout import make_env, run_episode
-from beexp.sensing import shannon_map_entropy
+from beexp.experiment.methods import available_methods, load_method
+from beexp.experiment.rollout import make_env, run_episode
+from beexp.sim.env import ANALYSIS_ALPHAS, ExplorationEnv
+from beexp.sim.sensing import shannon_map_entropy
 
 
 def run(env, seed, action=0):

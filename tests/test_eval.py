@@ -22,10 +22,11 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-import beexp.store
+import beexp.experiment.store
+import beexp.files
 from beexp.errors import BeexpError
-from beexp.runner import episode_seed
-from beexp.store import CHUNK_EPISODES, Store, load
+from beexp.experiment.runner import episode_seed
+from beexp.experiment.store import CHUNK_EPISODES, Store, load
 
 REPO = Path(__file__).resolve().parents[1]
 FAST = ("env.max_steps=15", "progress=false")
@@ -261,8 +262,8 @@ def _compose_job(root: Path, *overrides: str):
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from beexp.config import register_configs
-    from beexp.runner import EvalJob
+    from beexp.experiment.config import register_configs
+    from beexp.experiment.runner import EvalJob
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -283,22 +284,22 @@ def test_crash_while_writing_a_chunk_is_repaired_by_the_rerun(
     dies_at, tmp_path, monkeypatch, three
 ):
     """Die (in-process) just before chunk 1's ``dies_at`` file is written; then re-run."""
-    from beexp.runner import run_eval
+    from beexp.experiment.runner import run_eval
 
     root = tmp_path / "runs"
     job = _compose_job(root, "episodes=30")
     assert job.run_id == table(three.root, "runs")["run_id"].iloc[0]  # same job as the CLI's
-    real_write = beexp.store.write_atomic
+    real_write = beexp.experiment.store.write_atomic
 
     def dying_write(path, frame):
         if path.parent.name == dies_at and path.name.endswith("-c00001.parquet"):
             raise _Killed
         real_write(path, frame)
 
-    monkeypatch.setattr(beexp.store, "write_atomic", dying_write)
+    monkeypatch.setattr(beexp.experiment.store, "write_atomic", dying_write)
     with pytest.raises(_Killed):
         run_eval(job)
-    monkeypatch.setattr(beexp.store, "write_atomic", real_write)
+    monkeypatch.setattr(beexp.experiment.store, "write_atomic", real_write)
     # Chunk 1 is not marked done until all of its files are there.
     assert sorted(table(root, "episodes")["episode"]) == list(range(CHUNK_EPISODES))
     assert table(root, "runs")["status"].tolist() == ["failed: _Killed: "]  # not "running"
@@ -310,19 +311,19 @@ def test_crash_while_writing_a_chunk_is_repaired_by_the_rerun(
 
 
 def test_a_write_that_dies_midway_leaves_no_file(tmp_path, monkeypatch):
-    real = beexp.store.pq.write_table
+    real = beexp.files.pq.write_table
 
     def half_write(table_, where, *args, **kwargs):
         Path(where).write_bytes(b"PAR1 half")
         raise _Killed
 
     target = tmp_path / "episodes" / "part-x-c00000.parquet"
-    monkeypatch.setattr(beexp.store.pq, "write_table", half_write)
+    monkeypatch.setattr(beexp.files.pq, "write_table", half_write)
     with pytest.raises(_Killed):
-        beexp.store.write_atomic(target, pd.DataFrame({"episode": [0]}))
+        beexp.files.write_atomic(target, pd.DataFrame({"episode": [0]}))
     assert list((tmp_path / "episodes").iterdir()) == []
-    monkeypatch.setattr(beexp.store.pq, "write_table", real)
-    beexp.store.write_atomic(target, pd.DataFrame({"episode": [0]}))
+    monkeypatch.setattr(beexp.files.pq, "write_table", real)
+    beexp.files.write_atomic(target, pd.DataFrame({"episode": [0]}))
     assert pd.read_parquet(target)["episode"].tolist() == [0]
 
 
@@ -332,8 +333,8 @@ def test_temporaries_left_by_a_kill_match_no_glob_and_the_next_job_removes_them(
     deletes it; every file a reader can glob then reads with pyarrow."""
     import pyarrow.parquet as pq
 
-    from beexp.runner import run_eval
-    from beexp.store import temporary_name
+    from beexp.experiment.runner import run_eval
+    from beexp.files import temporary_name
 
     root = tmp_path / "runs"
     job = _compose_job(root, "episodes=3")
@@ -595,7 +596,7 @@ def test_load_filters_by_method_and_run_id(two_methods):
     assert set(decisions["run_id"]) == {run_id}
     assert len(decisions) == alpha["decision_steps"].sum()
     assert len(decisions) < len(load(root, "decisions"))
-    store = beexp.store.Store(root)
+    store = beexp.experiment.store.Store(root)
     pd.testing.assert_frame_equal(
         sorted_by(store.load("steps", method="random_frontier", run_id=None), "episode", "step"),
         sorted_by(load(root, "steps", method="random_frontier"), "episode", "step"),
@@ -741,7 +742,7 @@ def test_train_without_torch_names_what_to_install(tmp_path):
 
 
 def test_a_rerun_with_fewer_episodes_keeps_runs_episodes_at_the_rows_stored(tmp_path):
-    from beexp.runner import run_eval
+    from beexp.experiment.runner import run_eval
 
     root = tmp_path / "runs"
     run_eval(_compose_job(root, "episodes=3"))

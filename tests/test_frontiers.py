@@ -1,4 +1,4 @@
-"""Tests of beexp.frontiers: belief classes, frontier masks, labels, clustering, candidates.
+"""Tests of beexp.sim.frontiers: belief classes, frontier masks, labels, clustering, candidates.
 
 The numba kernels are checked against their loop / numpy twins and against scipy
 (convolution, connected-component labelling) on seeded random class grids, plus direct checks
@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from scipy import ndimage
 
 from beexp.errors import BeexpError
-from beexp.frontiers import (
+from beexp.sim.frontiers import (
     NEIGHBOURS_3X3,
     FrontierConfig,
     Thresholds,
@@ -30,7 +30,7 @@ from beexp.frontiers import (
     representative_candidates,
     representative_candidates_reference,
 )
-from beexp.sensing import probability
+from beexp.sim.sensing import probability
 
 FAST = settings(max_examples=40, deadline=None, database=None)
 EIGHT = np.ones((3, 3), bool)

@@ -1,4 +1,4 @@
-"""Tests of beexp.information: per-cell entropies, Prelec weighting and information gain.
+"""Tests of beexp.sim.information: per-cell entropies, Prelec weighting and information gain.
 
 Closed forms of Eq. 3.10–3.13 (H_B(½) = ln 2, α = 1 is Shannon, Rényi limits), the DESIGN.md
 table of H_B values recomputed from the formula, the numba kernels against their vectorised
@@ -15,10 +15,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beexp.errors import BeexpError
-from beexp.information import (
+from beexp.sim.information import (
     InformationGain,
-    Scorer,
     behavioral_entropy,
     cell_entropies,
     entropy_codes,
@@ -28,7 +26,8 @@ from beexp.information import (
     renyi_entropy,
     shannon_entropy,
 )
-from beexp.sensing import build_ray_trie, logit, probability
+from beexp.sim.scorers import Scorer
+from beexp.sim.sensing import build_ray_trie, logit, probability
 
 FAST = settings(max_examples=80, deadline=None, database=None)
 LN2 = math.log(2.0)
@@ -230,7 +229,7 @@ FORMULA_AT_WIDE_CLAMP = (0.363, 0.090, 0.000, 0.000, 0.000)
     "alpha, value", list(zip(ALPHA_COLUMNS, FORMULA_AT_WIDE_CLAMP, strict=True))
 )
 def test_behavioral_entropy_at_the_default_clamp(alpha, value):
-    from beexp.sensing import SensorModel
+    from beexp.sim.sensing import SensorModel
 
     p = float(probability(np.float64(SensorModel.log_odds_min)))
     h = float(behavioral_entropy(p, alpha))
@@ -403,67 +402,3 @@ def test_information_gain_empty_inputs():
     assert out.shape == (1, 0)
     none = InformationGain([], trie, (5, 5))
     assert none(np.zeros((5, 5)), np.zeros((5, 5), bool), np.array([[2, 2]])).shape == (0, 1)
-
-
-# ----------------------------------------------------------------------------- scorers
-
-
-@pytest.mark.parametrize(
-    "spec, kind, param",
-    [
-        ("behavioral:0.2", "behavioral", 0.2),
-        ("behavioral:5", "behavioral", 5.0),
-        ("renyi:2", "renyi", 2.0),
-        ("renyi:0.5", "renyi", 0.5),
-        ("shannon", "shannon", None),
-        ("nearest", "nearest", None),
-        ("random", "random", None),
-    ],
-)
-def test_scorer_parse_round_trip(spec, kind, param):
-    scorer = Scorer.parse(spec)
-    assert scorer.kind == kind and scorer.param == param
-    assert str(scorer) == (spec if param is None else f"{kind}:{param!r}")  # canonical form
-    assert Scorer.parse(str(scorer)) == scorer
-    assert Scorer.parse(scorer) is scorer
-    assert scorer.uses_information == (kind in ("shannon", "behavioral", "renyi"))
-
-
-def test_scorer_alpha():
-    assert Scorer.parse("behavioral:0.2").alpha == 0.2
-    assert Scorer.parse("shannon").alpha == 1.0
-    assert math.isnan(Scorer.parse("renyi:2").alpha)
-    assert math.isnan(Scorer.parse("nearest").alpha)
-
-
-@pytest.mark.parametrize(
-    "spec, named",
-    [
-        ("behavioral:0", "0.0"),
-        ("behavioral:-1", "-1.0"),
-        ("behavioral", "alpha"),
-        ("renyi:1", "1.0"),
-        ("renyi:0", "0.0"),
-        ("renyi", "gamma"),
-        ("foo", "foo"),
-        ("behavioral:abc", "abc"),
-        ("shannon:2", "2.0"),
-        ("nearest:1", "1.0"),
-    ],
-)
-def test_scorer_parse_rejects_bad_specs(spec, named):
-    with pytest.raises(BeexpError) as err:
-        Scorer.parse(spec)
-    message = str(err.value)
-    assert "\n" not in message
-    assert named in message
-
-
-def test_scorer_entropy_of_a_non_entropy_scorer_raises():
-    with pytest.raises(BeexpError):
-        Scorer.parse("nearest").entropy(np.array([0.5]))
-
-
-def test_scorer_str_round_trips_any_parameter():
-    scorer = Scorer("behavioral", 0.1234567)
-    assert Scorer.parse(str(scorer)) == scorer

@@ -1,4 +1,4 @@
-"""Tests of beexp.maps: generators, resampling, validation and the ROS / image map loaders.
+"""Tests of beexp.sim.maps: generators, resampling, validation and the ROS / image map loaders.
 
 Every map file is written here into ``tmp_path`` with Pillow; nothing outside the repo is read.
 Pixel convention of the hand-made ROS maps (negate 0): 254 free, 0 occupied, 205 unknown.
@@ -17,8 +17,8 @@ from hypothesis.extra import numpy as hnp
 from PIL import Image
 from scipy import ndimage
 
-from beexp import maps
 from beexp.errors import MapError
+from beexp.sim import maps
 
 F, X, U = 254, 0, 205  # free, occupied (X), unknown pixel values
 SEEDS = range(30)

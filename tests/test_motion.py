@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from beexp.env import ExplorationEnv
-from beexp.frontiers import is_frontier_cell
-from beexp.planning import arc_lengths, astar, costmap, path_length_cells, trace_path
+from beexp.sim.env import ExplorationEnv
+from beexp.sim.frontiers import is_frontier_cell
+from beexp.sim.planning import arc_lengths, astar, costmap, path_length_cells, trace_path
 
 
 def record_scans(env):

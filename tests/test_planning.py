@@ -1,4 +1,4 @@
-"""Tests of beexp.planning: obstacle distances, the Eq. 3.14 costmap, Dijkstra and A*.
+"""Tests of beexp.sim.planning: obstacle distances, the Eq. 3.14 costmap, Dijkstra and A*.
 
 Kernels are compared with scipy (exact Euclidean distance transform, csgraph Dijkstra on
 ``grid_graph``) and with the plain ``heapq`` A* twin on seeded random costmaps with impassable
@@ -17,7 +17,7 @@ from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
 from beexp.errors import BeexpError
-from beexp.planning import (
+from beexp.sim.planning import (
     SQRT2,
     PlannerConfig,
     astar,

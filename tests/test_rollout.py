@@ -2,9 +2,9 @@
 
 import math
 
-from beexp.env import COVERAGE_THRESHOLDS
-from beexp.methods import load_method
-from beexp.rollout import make_env, run_episode
+from beexp.experiment.methods import load_method
+from beexp.experiment.rollout import make_env, run_episode
+from beexp.sim.env import COVERAGE_THRESHOLDS
 
 
 def test_time_to_coverage_is_the_first_motion_step_at_the_threshold():

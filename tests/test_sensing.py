@@ -1,4 +1,4 @@
-"""Tests of beexp.sensing: Bresenham rays, the ray trie, ray casting and the log-odds update.
+"""Tests of beexp.sim.sensing: Bresenham rays, the ray trie, ray casting and the log-odds update.
 
 Every kernel is checked against its plain reference twin on seeded random grids and against
 closed forms (empty grid, straight and diagonal walls, a small ground truth). All fixtures are
@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beexp.errors import BeexpError
-from beexp.sensing import (
+from beexp.sim.sensing import (
     Lidar,
     SensorModel,
     bresenham,

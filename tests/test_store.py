@@ -1,4 +1,5 @@
-"""The store's schema (beexp.schema): one per table whatever the config, read alike by pandas,
+"""The store's schema (beexp.experiment.schema): one per table whatever the config, read alike by
+pandas,
 pyarrow.dataset, polars and DuckDB; nulls for "none"; typed timestamps; the format marker."""
 
 from __future__ import annotations
@@ -17,11 +18,12 @@ from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
 from beexp.cli import env_label
-from beexp.config import register_configs
 from beexp.errors import BeexpError
-from beexp.runner import EvalJob, run_eval
-from beexp.schema import SCHEMAS, STORE_FORMAT, columns, to_arrow
-from beexp.store import FORMAT_FILE, Store, load, write_atomic
+from beexp.experiment.config import register_configs
+from beexp.experiment.runner import EvalJob, run_eval
+from beexp.experiment.schema import SCHEMAS, STORE_FORMAT, columns, to_arrow
+from beexp.experiment.store import FORMAT_FILE, Store, load
+from beexp.files import write_atomic
 
 CHUNK_TABLES = ("runs", "episodes", "decisions", "alpha_choices", "steps")
 
@@ -117,9 +119,7 @@ def test_episode_rows_name_their_env_map_and_simulation(two_configs):
     root, default, other = two_configs
     episodes = load(root, "episodes").set_index("run_id")
     assert set(episodes.loc[default.run_id, "env"]) == {"default"}
-    assert set(episodes.loc[other.run_id, "env"]) == {
-        "default[analysis_alphas=[5.0],max_steps=40]"
-    }
+    assert set(episodes.loc[other.run_id, "env"]) == {"default[analysis_alphas=[5.0],max_steps=40]"}
     assert set(episodes["map"]) == {"fixed:open"} and episodes["map_digest"].nunique() == 1
     assert set(episodes["simulation"]) == {2}
     runs = load(root, "runs").set_index("run_id")

@@ -14,4 +14,4 @@ __version__ = "0.1.0"
 ENV_ID = "beexp/Exploration-v0"
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="beexp.env:ExplorationEnv")
+    gymnasium.register(id=ENV_ID, entry_point="beexp.sim.env:ExplorationEnv")

@@ -95,7 +95,7 @@ def version_text() -> str:
     """``beexp <version>`` and the simulation version (episode numbers depend on it)."""
     from importlib.metadata import PackageNotFoundError, version
 
-    from beexp.env import SIMULATION_VERSION
+    from beexp.sim.env import SIMULATION_VERSION
 
     try:
         package = version("beexp")
@@ -157,7 +157,7 @@ def _jobs(overrides: list[str]) -> list[list[str]]:
 
 
 def _check_group_choices(job: list[str], config_dirs: list[str]) -> None:
-    from beexp.config import GROUPS, group_options
+    from beexp.experiment.config import GROUPS, group_options
 
     for item in job:
         key, _, value = item.partition("=")
@@ -215,12 +215,12 @@ def _build_job(app: str, cfg, choices: dict, overrides):
     label = env_label(choices["env"], overrides)
     try:
         if app == "eval":
-            from beexp.runner import EvalJob
+            from beexp.experiment.runner import EvalJob
 
             return EvalJob.from_config(
                 cfg, choices["method"], choices["env"], choices.get("ablation"), label
             )
-        from beexp.agents.trainer import TrainJob
+        from beexp.experiment.train import TrainJob
 
         return TrainJob.from_config(
             cfg, choices["method"], choices["env"], choices["ablation"], label
@@ -245,7 +245,7 @@ def _validate(app: str, overrides: list[str], config_dirs: list[str], build: boo
     from omegaconf import open_dict
     from omegaconf.errors import OmegaConfBaseException
 
-    from beexp.config import register_configs
+    from beexp.experiment.config import register_configs
 
     register_configs()
     dirs = ",".join("file://" + str(Path(d).resolve()) for d in config_dirs)
@@ -279,7 +279,7 @@ def _task(app: str):
         try:
             job = _build_job(app, cfg, choices, HydraConfig.get().overrides.task)
             if app == "eval":
-                from beexp.runner import run_eval, summary
+                from beexp.experiment.runner import run_eval, summary
 
                 if job.model:
                     log.info("method=%s: checkpoint %s (%s), stored as method %s",
@@ -289,7 +289,7 @@ def _task(app: str):
                 for line in summary(episodes).splitlines():  # one record a line: aligned
                     log.info("%s", line)
             else:
-                from beexp.agents.trainer import run_train
+                from beexp.experiment.train import run_train
 
                 training = run_train(job)
                 last = training.tail(50)
@@ -337,7 +337,7 @@ def _run_hydra(app: str, args: list[str], program: str, task=None) -> None:
     if app == "figures":
         from beexp.analysis.config import register_configs
     else:
-        from beexp.config import register_configs
+        from beexp.experiment.config import register_configs
     register_configs()
     main = hydra.main(config_path="pkg://beexp.conf", config_name=app, version_base="1.3")
     sys.argv = [program, *args]
@@ -371,7 +371,7 @@ def _shell_completion(args: list[str]) -> int:
     command = words[1]
     if command == "demo":
         if words[-1 if new_word else -2] == "--methods":
-            from beexp.config import group_options
+            from beexp.experiment.config import group_options
 
             print(" ".join(group_options("method")))
         else:
@@ -420,10 +420,10 @@ def _demo(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     from PIL import Image
 
+    from beexp.experiment.methods import load_method
+    from beexp.experiment.rollout import make_env, run_episode
+    from beexp.experiment.seeds import check_seed, episode_seed
     from beexp.formatting import mean_sd, sample_sd
-    from beexp.methods import load_method
-    from beexp.rollout import make_env, run_episode
-    from beexp.seeds import check_seed, episode_seed
 
     out = Path(args.out)
     try:

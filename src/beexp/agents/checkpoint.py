@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 
 from beexp.errors import BeexpError
-from beexp.store import temporary_name
+from beexp.files import temporary_name
 
 FORMAT = "beexp-dqn/1"
 

@@ -47,7 +47,7 @@ class DQNConfig:
             of the validation with the fewest mean steps among those with the highest success
             rate, and the last network when there is none.
         eval_episodes: validation episodes (fixed seeds of their own stream, the same at every
-            validation, never a training or ``beexp eval`` episode: :mod:`beexp.seeds`).
+            validation, never a training or ``beexp eval`` episode: :mod:`beexp.experiment.seeds`).
     """
 
     episodes: int = 3000

@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
+from beexp.sim.env import draw_robot_mask
 
 
 @numba.njit(cache=True, nogil=True)
@@ -168,18 +169,10 @@ class ReplayBuffer:
         k = self.frame_stack
         out = np.zeros((2 * k, *self.shape), np.float32)
         first = slot - self.offset[slot]
-        rows, cols = self.shape
         for j in range(k):
             source = max(slot - (k - 1 - j), first) % self.capacity
             out[2 * j] = self.frames[source] / np.float32(255.0)
-            cells = self.footprint + self.robot[source].astype(np.int64)
-            inside = (
-                (cells[:, 0] >= 0)
-                & (cells[:, 0] < rows)
-                & (cells[:, 1] >= 0)
-                & (cells[:, 1] < cols)
-            )
-            out[2 * j + 1][cells[inside, 0], cells[inside, 1]] = 1.0
+            draw_robot_mask(out[2 * j + 1], self.footprint, self.robot[source])
         return out
 
     def sample(self, batch_size: int, beta: float, rng: np.random.Generator):

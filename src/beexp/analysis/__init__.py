@@ -1,6 +1,6 @@
 """Analysis of the result store: the tables and figures of thesis §5 (``beexp figures``).
 
-Reads only the store (:mod:`beexp.store`) and writes into an output folder.
+Reads only the store (:mod:`beexp.experiment.store`) and writes into an output folder.
 
 | module | owns | thesis |
 | --- | --- | --- |

@@ -61,7 +61,7 @@ def main(argv: list[str]) -> int:
     from beexp.analysis.config import compose
     from beexp.analysis.data import load_store
     from beexp.analysis.output import Staging
-    from beexp.progress import progress_bar
+    from beexp.experiment.progress import progress_bar
 
     try:
         settings = compose(argv)

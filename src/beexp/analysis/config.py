@@ -11,8 +11,8 @@ import dataclasses
 import typing
 from dataclasses import dataclass, field
 
-from beexp.config import StoreSchema
 from beexp.errors import BeexpError
+from beexp.experiment.config import StoreSchema
 
 FORMATS = ("png", "pdf", "svg")
 TABLE_5_1_METHODS = [

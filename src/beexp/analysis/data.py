@@ -1,9 +1,9 @@
 """What the analysis reads from the result store (thesis §5: 500 paired episodes per method).
 
-Only the store is read, through :func:`beexp.store.load`: ``episodes``, ``decisions``,
+Only the store is read, through :func:`beexp.experiment.store.load`: ``episodes``, ``decisions``,
 ``alpha_choices``, ``runs`` and the optional ``training`` table (one row per training episode,
 written by ``beexp train``; the analysis uses run_id, method, ablation, episode, steps and
-return). Columns: :mod:`beexp.schema`.
+return). Columns: :mod:`beexp.experiment.schema`.
 
 Selection rules:
 
@@ -28,7 +28,7 @@ from pathlib import Path
 import pandas as pd
 
 from beexp.errors import BeexpError
-from beexp.store import load
+from beexp.experiment.store import load
 
 TRAINING_TABLE = "training"
 

@@ -114,7 +114,8 @@ def build(
 ) -> Result:
     """Write every table, figure and ``report.md`` into ``staging``.
 
-    ``progress``: a bar (:func:`beexp.progress.progress_bar`, ``total=len(SECTIONS)``) advanced
+    ``progress``: a bar (:func:`beexp.experiment.progress.progress_bar`, ``total=len(SECTIONS)``)
+    advanced
     once per section of :data:`SECTIONS` as it is done; None: no progress reporting.
     """
 

@@ -3,7 +3,8 @@
 The store keeps no maps or trajectories, but every episode is a pure function of its run's
 resolved config (``runs.config``: the ``env`` settings and the method's ``scorers`` and
 ``policy``) and its reset ``seed``: the episode is replayed with the same env and the same
-policy stream as :func:`beexp.rollout.run_episode`, and the replay is checked against the stored
+policy stream as :func:`beexp.experiment.rollout.run_episode`, and the replay is checked against
+the stored
 ``steps`` and ``decision_steps``.
 
 Methods with policy ``model`` need the trained checkpoint: the one given, else the file the
@@ -21,8 +22,8 @@ import pandas as pd
 import yaml
 
 from beexp.errors import BeexpError
-from beexp.methods import Method, make_policy
-from beexp.rollout import make_env, policy_rng
+from beexp.experiment.methods import Method, make_policy
+from beexp.experiment.rollout import make_env, policy_rng
 
 
 @dataclass
@@ -126,7 +127,7 @@ def replay_episode(
     checkpoint = resolve_checkpoint(run, checkpoint) if method.policy == "model" else None
     env = make_env(method, render_mode="rgb_array", **env_settings)
     try:
-        # The same policy stream as beexp.rollout.run_episode.
+        # The same policy stream as beexp.experiment.rollout.run_episode.
         policy = make_policy(method, policy_rng(seed), checkpoint, env.observation_space.shape)
         observation, info = env.reset(seed=seed)
         image = env.render()

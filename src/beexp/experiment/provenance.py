@@ -1,7 +1,8 @@
 """Where a result came from: package versions, the git commit, the host and the runs row.
 
 Both job kinds (``beexp eval``, ``beexp train``) build their ``runs`` row with
-:func:`run_row`, so every row has the same fields (:data:`beexp.schema.SCHEMAS` ``["runs"]``).
+:func:`run_row`, so every row has the same fields (:data:`beexp.experiment.schema.SCHEMAS`
+``["runs"]``).
 """
 
 from __future__ import annotations

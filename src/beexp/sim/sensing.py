@@ -5,7 +5,7 @@ the robot cell, so their Bresenham cell sequences share prefixes; :func:`build_r
 merges them into one tree (a *ray trie*) whose nodes are stored parents-first. Tracing a
 scan is then one linear pass over the nodes (:func:`trace_visible`), about a third of the
 work of marching every beam separately. The same trie, traced on the *belief* grid, gives the
-occlusion-aware visible set of a frontier candidate (§4.3.2, used by :mod:`beexp.information`).
+occlusion-aware visible set of a frontier candidate (§4.3.2, used by :mod:`beexp.sim.information`).
 
 Arrays are indexed ``(row, col)``; flat indices are ``row * cols + col``.
 """

@@ -1,7 +1,8 @@
 """The Parquet result store (DESIGN.md §5).
 
 Layout under ``root`` (default ``runs/``): one folder per table, each holding Parquet part
-files of one schema (:mod:`beexp.schema`), so ``pandas.read_parquet(f"{root}/episodes")``,
+files of one schema (:mod:`beexp.experiment.schema`), so
+``pandas.read_parquet(f"{root}/episodes")``,
 ``pyarrow.dataset``, polars (``pl.read_parquet("runs/episodes/*.parquet")``) and DuckDB
 (``read_parquet('runs/episodes/*.parquet')``) load a whole sweep at once. Every row carries
 ``run_id`` and ``method``.
@@ -15,7 +16,8 @@ files of one schema (:mod:`beexp.schema`), so ``pandas.read_parquet(f"{root}/epi
 | ``steps`` | motion step: coverage, map entropy | per chunk |
 | ``training`` | training episode: return, steps, ε, loss, validation | per checkpoint |
 
-Beside the tables: ``beexp-store.json`` (the store's format, :data:`beexp.schema.STORE_FORMAT`),
+Beside the tables: ``beexp-store.json`` (the store's format,
+:data:`beexp.experiment.schema.STORE_FORMAT`),
 ``locks/`` (one OS lock file per run) and ``checkpoints/<run_id>/`` (training runs).
 
 Crash safety: a file is written under a hidden temporary name, ``.<name>.<random>.tmp``
@@ -31,31 +33,20 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
-import hashlib
 import json
 import os
-import uuid
 from pathlib import Path
 
 import pandas as pd
-import pyarrow as pa
 import pyarrow.parquet as pq
 
 from beexp.errors import BeexpError
-from beexp.schema import STORE_FORMAT, TABLES, to_arrow
+from beexp.experiment.schema import STORE_FORMAT, TABLES, to_arrow
+from beexp.files import write_atomic, write_text_atomic
 
 CHUNK_EPISODES = 25
 CHUNK_TABLES = ("decisions", "alpha_choices", "steps", "episodes")  # write order: episodes last
 FORMAT_FILE = "beexp-store.json"
-
-
-def file_digest(path, algorithm: str = "sha256") -> str:
-    """Hex digest of a file's bytes (``hashlib`` algorithm name), read in 1 MiB blocks."""
-    digest = hashlib.new(algorithm)
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def chunk_of(episode: int) -> int:
@@ -64,34 +55,6 @@ def chunk_of(episode: int) -> int:
 
 def chunk_name(run_id: str, chunk: int) -> str:
     return f"part-{run_id}-c{chunk:05d}.parquet"
-
-
-def temporary_name(path: Path) -> Path:
-    """Where ``path`` is written before it is renamed into place (matches no ``*.parquet``)."""
-    return path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
-
-
-def write_atomic(path: Path, frame: pd.DataFrame | pa.Table) -> None:
-    """Write ``frame`` as Parquet to ``path`` so that ``path`` is either absent or complete."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if isinstance(frame, pd.DataFrame):
-        frame = pa.Table.from_pandas(frame, preserve_index=False)
-    temporary = temporary_name(path)
-    try:
-        pq.write_table(frame, temporary)
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that ``path`` is either absent, the old or the new text."""
-    temporary = temporary_name(path)
-    try:
-        temporary.write_text(text)
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
 
 
 def check_store_root(root) -> Path:

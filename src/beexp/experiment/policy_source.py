@@ -19,7 +19,8 @@ from pathlib import Path
 import pandas as pd
 
 from beexp.errors import BeexpError
-from beexp.store import Store, file_digest
+from beexp.experiment.store import Store
+from beexp.files import file_digest
 
 TRAIN_RUN = re.compile(r"^train-(?P<ablation>.+)-[0-9a-f]{10}$")
 BEST = "best.pt"

@@ -16,22 +16,30 @@ cells, with a per-cell cache so a cell's entropies are recomputed only when its 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sensing import probability, trace_visible_reference
+from beexp.sim.sensing import probability, trace_visible_reference
 
 LN2 = math.log(2.0)
 
-# Scorer kinds. The first three rank candidates by an entropy's information gain per metre.
+# The entropies a scorer (beexp.sim.scorers) can rank candidates by, and their kernel codes.
 SHANNON, BEHAVIORAL, RENYI = "shannon", "behavioral", "renyi"
-NEAREST, NEAREST_EUCLIDEAN, RANDOM = "nearest", "nearest_euclidean", "random"
 ENTROPY_KINDS = (SHANNON, BEHAVIORAL, RENYI)
-SCORER_KINDS = (*ENTROPY_KINDS, NEAREST, NEAREST_EUCLIDEAN, RANDOM)
 _KIND_CODE = {SHANNON: 0, BEHAVIORAL: 1, RENYI: 2}
+
+
+def entropy(kind: str, param: float | None, p):
+    """The per-cell entropy ``kind`` (with α or γ as ``param``), vectorised over ``p``."""
+    if kind == SHANNON:
+        return shannon_entropy(p)
+    if kind == BEHAVIORAL:
+        return behavioral_entropy(p, param)
+    if kind == RENYI:
+        return renyi_entropy(p, param)
+    raise BeexpError(f"{kind!r} is not an entropy: allowed {', '.join(ENTROPY_KINDS)}")
 
 
 def prelec_beta(alpha):
@@ -94,71 +102,6 @@ def renyi_entropy(p, gamma):
         return np.where(s > -0.5, np.log1p(s), np.log(total)) / (1.0 - g)
 
 
-@dataclass(frozen=True)
-class Scorer:
-    """How candidates are ranked at a decision (DESIGN.md §3).
-
-    ``behavioral`` (param α), ``shannon`` and ``renyi`` (param γ) rank by information gain per
-    metre (Eq. 4.6); ``nearest`` by shortest planned path (the thesis' nearest frontier);
-    ``nearest_euclidean`` by straight-line distance from the robot; ``random`` uniformly among
-    feasible ones.
-    """
-
-    kind: str
-    param: float | None = None
-
-    def __post_init__(self):
-        if self.kind not in SCORER_KINDS:
-            raise BeexpError(f"scorer kind {self.kind!r}: allowed {', '.join(SCORER_KINDS)}")
-        if self.param is not None and not math.isfinite(self.param):
-            raise BeexpError(f"scorer {self.kind}:{self.param}: the parameter must be finite")
-        if self.kind == BEHAVIORAL and not (self.param is not None and self.param > 0):
-            raise BeexpError(f"behavioral entropy alpha={self.param}: alpha must be > 0")
-        if self.kind == RENYI and not (
-            self.param is not None and self.param > 0 and self.param != 1
-        ):
-            raise BeexpError(f"renyi entropy order gamma={self.param}: must be > 0 and != 1")
-        if self.kind in (SHANNON, NEAREST, NEAREST_EUCLIDEAN, RANDOM) and self.param is not None:
-            raise BeexpError(f"scorer {self.kind!r} takes no parameter, got {self.param}")
-
-    @classmethod
-    def parse(cls, spec: str | Scorer) -> Scorer:
-        """Parse ``"behavioral:0.2"``, ``"renyi:2"``, ``"shannon"``, ``"nearest"``,
-        ``"nearest_euclidean"``, ``"random"``."""
-        if isinstance(spec, Scorer):
-            return spec
-        kind, _, param = str(spec).partition(":")
-        try:
-            value = float(param) if param else None
-        except ValueError:
-            raise BeexpError(f"scorer {spec!r}: parameter {param!r} is not a number") from None
-        return cls(kind.strip(), value)
-
-    @property
-    def uses_information(self) -> bool:
-        return self.kind in ENTROPY_KINDS
-
-    @property
-    def alpha(self) -> float:
-        """The Prelec α this scorer stands for (Shannon is α = 1), NaN for the others."""
-        if self.kind == BEHAVIORAL:
-            return float(self.param)
-        return 1.0 if self.kind == SHANNON else math.nan
-
-    def __str__(self) -> str:
-        return self.kind if self.param is None else f"{self.kind}:{float(self.param)!r}"
-
-    def entropy(self, p):
-        """The per-cell entropy this scorer sums (Eq. 4.3), vectorised over ``p``."""
-        if self.kind == SHANNON:
-            return shannon_entropy(p)
-        if self.kind == BEHAVIORAL:
-            return behavioral_entropy(p, self.param)
-        if self.kind == RENYI:
-            return renyi_entropy(p, self.param)
-        raise BeexpError(f"scorer {self} does not use an entropy")
-
-
 def entropy_codes(scorers) -> tuple[np.ndarray, np.ndarray]:
     """Kernel encoding of entropy scorers: (kinds int64 (K,), params float64 (K,))."""
     kinds = np.array([_KIND_CODE[s.kind] for s in scorers], np.int64)
@@ -217,7 +160,7 @@ def _information_gain(
 ):
     """IG of candidates on a padded grid (``code``: 0 passes, 1 blocks, 2 outside).
 
-    The visibility trace of :func:`beexp.sensing.trace_visible` with flat offsets into the
+    The visibility trace of :func:`beexp.sim.sensing.trace_visible` with flat offsets into the
     padded grid, so it needs no bounds checks; the occluding cell is not visible (§4.3.2).
     """
     n_nodes = offset.shape[0]
@@ -262,7 +205,7 @@ class InformationGain:
 
     Args:
         scorers: entropy scorers (``shannon``, ``behavioral``, ``renyi``), K of them.
-        trie: visibility beams (:class:`beexp.sensing.RayTrie`), B beams up to range R.
+        trie: visibility beams (:class:`beexp.sim.sensing.RayTrie`), B beams up to range R.
         shape: (rows, cols) of the belief grid.
     """
 

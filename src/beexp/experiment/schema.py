@@ -44,7 +44,7 @@ _POLICY = [
 ]
 _ENV = [
     _field("env", _STRING, "env config name, with any env.* overrides: default[p_free=0.25]"),
-    _field("simulation", _INT, "simulation-semantics version (beexp.env.SIMULATION_VERSION)"),
+    _field("simulation", _INT, "simulation-semantics version (beexp.sim.env.SIMULATION_VERSION)"),
 ]
 
 SCHEMAS: dict[str, pa.Schema] = {
@@ -54,14 +54,18 @@ SCHEMAS: dict[str, pa.Schema] = {
             _field("kind", _STRING, "eval or train"),
             _field("method", _STRING, "method label (as on the job's episode rows)"),
             _field("method_config", _STRING, "the method config's name"),
-            _field("policy", _STRING, "constant, uniform or model (beexp.methods.POLICIES)"),
+            _field(
+                "policy", _STRING, "constant, uniform or model (beexp.experiment.methods.POLICIES)"
+            ),
             _field("scorers", pa.list_(_STRING), "the method's actions, e.g. behavioral:0.2"),
             *_ENV,
             _field("map", _STRING, "map source: fixed:<name>, generated:<layout>, file:<name>"),
             *_POLICY,
             _field("status", _STRING, "running, complete or failed: <reason>"),
             _field("episodes", _INT, "episodes asked for (never below the rows stored)"),
-            _field("seed", _INT, "the job's seed; episode i uses beexp.seeds.episode_seed"),
+            _field(
+                "seed", _INT, "the job's seed; episode i uses beexp.experiment.seeds.episode_seed"
+            ),
             _field("config", _STRING, "the resolved config (YAML)"),
             _field("versions", _STRING, "package versions (JSON)"),
             _optional("git_commit", _STRING, "commit of the checkout (-dirty if modified)"),

@@ -2,9 +2,9 @@
 
 One decision of the env is one transition; after every ``train_frequency``-th decision (once
 ``learning_starts`` are stored) the learner makes ``gradient_steps`` Double-DQN updates. Per
-episode the ``training`` table gets one row (``beexp.schema.columns("training")``); every
+episode the ``training`` table gets one row (``beexp.experiment.schema.columns("training")``); every
 ``eval_every`` episodes the greedy network plays ``eval_episodes`` fixed validation episodes
-(their own seed stream, :mod:`beexp.seeds`) and the row records the result.
+(their own seed stream, :mod:`beexp.experiment.seeds`) and the row records the result.
 
 Checkpointing, every ``checkpoint_every`` episodes, in this order: the episodes' training rows;
 the replay arrays under a name of their own (``replay-e<episode>.npz``); ``latest.pt``, which
@@ -48,13 +48,14 @@ from beexp.agents.dqn import (
 )
 from beexp.agents.policy import architecture, build_network, greedy_action
 from beexp.agents.replay import ReplayBuffer
-from beexp.env import SIMULATION_VERSION
 from beexp.errors import BeexpError
-from beexp.methods import Method
-from beexp.provenance import failed_status, now, run_row
-from beexp.rollout import make_env
-from beexp.seeds import check_seed, training_seed, validation_seed
-from beexp.store import Store, check_store_root, chunk_name, temporary_name
+from beexp.experiment.methods import Method
+from beexp.experiment.provenance import failed_status, now, run_row
+from beexp.experiment.rollout import make_env
+from beexp.experiment.seeds import check_seed, training_seed, validation_seed
+from beexp.experiment.store import Store, check_store_root, chunk_name
+from beexp.files import temporary_name
+from beexp.sim.env import SIMULATION_VERSION
 
 ABLATION_KEYS = ("dueling", "prioritized", "reward_mode")
 PROGRESS_WINDOW = 50  # episodes in the progress bar's moving averages
@@ -154,7 +155,7 @@ class Trainer:
             c.buffer_capacity,
             unwrapped.shape,
             unwrapped.config.frame_stack,
-            unwrapped._robot_footprint,
+            unwrapped.robot_footprint,
             job.ablation["prioritized"],
             c.per_alpha,
             c.per_eps,
@@ -354,7 +355,7 @@ def run_train(job: TrainJob) -> pd.DataFrame:
 
 
 def _run_train_locked(job: TrainJob, store: Store) -> pd.DataFrame:
-    from beexp.progress import progress_bar
+    from beexp.experiment.progress import progress_bar
 
     trainer = Trainer(job)
     trainer.resume()

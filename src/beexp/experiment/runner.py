@@ -20,20 +20,21 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from beexp.env import COVERAGE_THRESHOLDS, SIMULATION_VERSION
 from beexp.errors import BeexpError
+from beexp.experiment.methods import Method, make_policy
+from beexp.experiment.policy_source import ModelSource, locate_checkpoint
+from beexp.experiment.provenance import failed_status, now, run_row
+from beexp.experiment.rollout import EpisodeResult, make_env, policy_rng, run_episode
+from beexp.experiment.seeds import check_seed, episode_seed
+from beexp.experiment.store import CHUNK_EPISODES, Store, check_store_root, chunk_of
+from beexp.files import file_digest
 from beexp.formatting import mean_sd, sample_sd
-from beexp.methods import Method, make_policy
-from beexp.policy_source import ModelSource, locate_checkpoint
-from beexp.provenance import failed_status, now, run_row
-from beexp.rollout import EpisodeResult, make_env, policy_rng, run_episode
-from beexp.seeds import check_seed, episode_seed
-from beexp.store import CHUNK_EPISODES, Store, check_store_root, chunk_of, file_digest
+from beexp.sim.env import COVERAGE_THRESHOLDS, SIMULATION_VERSION
 
 
 @dataclass(frozen=True)
 class EvalJob:
-    """A validated eval job (see :class:`beexp.config.EvalSchema` for the fields)."""
+    """A validated eval job (see :class:`beexp.experiment.config.EvalSchema` for the fields)."""
 
     method: Method
     env_kwargs: dict
@@ -60,7 +61,7 @@ class EvalJob:
         """Check every value and build the job; raises a one-line BeexpError before any work.
 
         Args:
-            cfg: a composed :class:`beexp.config.EvalSchema` config.
+            cfg: a composed :class:`beexp.experiment.config.EvalSchema` config.
             method_name, env_choice: the names of the chosen method and env configs.
             ablation: the chosen ablation config, if any (``method=model`` then uses the
                 newest training run of that ablation).
@@ -223,7 +224,8 @@ def _run_one(task: tuple[int, int]):
 def run_eval(job: EvalJob) -> pd.DataFrame:
     """Run the job's missing episodes into the store; returns the job's episodes table.
 
-    The whole job holds the run's lock (:meth:`beexp.store.Store.job_lock`): a second process
+    The whole job holds the run's lock (:meth:`beexp.experiment.store.Store.job_lock`): a second
+    process
     of the same job exits with one line. The runs row ends ``complete``, or ``failed: <reason>``
     when the job raised; only a process killed outright leaves ``running`` behind, and the next
     job of the run (which can take the lock, so no process holds it) rewrites it.
@@ -278,11 +280,11 @@ def _run_eval_locked(job: EvalJob, store: Store) -> pd.DataFrame:
 def _run_tasks(job: EvalJob, store: Store, run_id: str, tasks, todo_chunks) -> None:
     """Run ``tasks`` and write each chunk when whole; log one line when done.
 
-    The bar is :func:`beexp.progress.progress_bar` (drawn on a terminal only).
+    The bar is :func:`beexp.experiment.progress.progress_bar` (drawn on a terminal only).
     """
     import time
 
-    from beexp.progress import log_job_done, progress_bar
+    from beexp.experiment.progress import log_job_done, progress_bar
 
     pending: dict[int, dict] = {}
     chunk_sizes = {

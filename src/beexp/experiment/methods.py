@@ -22,7 +22,7 @@ import numpy as np
 import yaml
 
 from beexp.errors import BeexpError
-from beexp.information import Scorer
+from beexp.sim.scorers import Scorer
 
 POLICIES = ("constant", "uniform", "model")
 

@@ -1,7 +1,7 @@
 """The env with every hot kernel replaced by its plain reference twin.
 
 ``ReferenceExplorationEnv`` runs the same decision and motion loop as
-:class:`beexp.env.ExplorationEnv`, but scans with per-beam marching and Eq. 3.3 written out,
+:class:`beexp.sim.env.ExplorationEnv`, but scans with per-beam marching and Eq. 3.3 written out,
 finds frontiers with cell loops and ``scipy.ndimage.label``, plans with
 ``scipy.sparse.csgraph.dijkstra`` and scores with closed-form entropies. It exists to measure
 what the kernels buy (``make bench``) and as a readable statement of the pipeline; equal-cost
@@ -14,15 +14,15 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
-from beexp.env import ExplorationEnv
-from beexp.frontiers import frontier_mask_reference, representative_candidates_reference
-from beexp.information import information_gain_reference
-from beexp.planning import grid_graph, path_length_cells, trace_path
-from beexp.sensing import integrate_scan_reference, shannon_map_entropy, trace_visible_reference
+from beexp.sim.env import ExplorationEnv
+from beexp.sim.frontiers import frontier_mask_reference, representative_candidates_reference
+from beexp.sim.information import information_gain_reference
+from beexp.sim.planning import grid_graph, path_length_cells, trace_path
+from beexp.sim.sensing import integrate_scan_reference, shannon_map_entropy, trace_visible_reference
 
 
 class ReferenceExplorationEnv(ExplorationEnv):
-    """:class:`~beexp.env.ExplorationEnv` on the reference twins of its kernels."""
+    """:class:`~beexp.sim.env.ExplorationEnv` on the reference twins of its kernels."""
 
     def _candidates(self, free, unknown, occupied):
         c = self.config.frontier

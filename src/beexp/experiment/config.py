@@ -1,8 +1,9 @@
 """Hydra structured configs: the schemas every composed ``beexp`` config is checked against.
 
-Config groups mirror modules (``conf/env`` ↔ :mod:`beexp.env`, ``conf/method`` ↔
-:mod:`beexp.methods`, ``conf/ablation`` ↔ the DQN of a later issue). The env schema is derived
-from :class:`beexp.env.EnvConfig` itself, so a setting is declared once: a YAML key that is not
+Config groups mirror modules (``conf/env`` ↔ :mod:`beexp.sim.env`, ``conf/method`` ↔
+:mod:`beexp.experiment.methods`, ``conf/ablation`` ↔ the DQN of a later issue). The env schema is
+derived
+from :class:`beexp.sim.env.EnvConfig` itself, so a setting is declared once: a YAML key that is not
 an env setting, or a value of the wrong type, fails at composition.
 """
 
@@ -19,7 +20,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from beexp.agents.config import DQNConfig
-from beexp.env import ANALYSIS_ALPHAS, EnvConfig
+from beexp.sim.env import ANALYSIS_ALPHAS, EnvConfig
 
 GROUPS = ("env", "method", "ablation")
 NOT_FROM_ENV_GROUP = ("scorers",)  # the method group supplies the env's scorers
@@ -53,7 +54,8 @@ EnvSchema = _env_schema()
 
 @dataclass
 class MethodSchema:
-    """A method (:class:`beexp.methods.Method`): its scorers, one per action, and its policy.
+    """A method (:class:`beexp.experiment.methods.Method`): its scorers, one per action, and its
+    policy.
 
     The method's name is its config file's name (the group choice), as for built-ins.
     """

@@ -18,9 +18,9 @@ import gymnasium as gym
 import numpy as np
 from scipy import ndimage
 
-from beexp import maps
 from beexp.errors import BeexpError
-from beexp.frontiers import (
+from beexp.sim import maps
+from beexp.sim.frontiers import (
     FrontierConfig,
     Thresholds,
     frontier_candidates,
@@ -28,15 +28,8 @@ from beexp.frontiers import (
     is_frontier_cell,
     percent_to_log_odds,
 )
-from beexp.information import (
-    BEHAVIORAL,
-    NEAREST,
-    NEAREST_EUCLIDEAN,
-    RANDOM,
-    InformationGain,
-    Scorer,
-)
-from beexp.planning import (
+from beexp.sim.information import BEHAVIORAL, InformationGain
+from beexp.sim.planning import (
     PlannerConfig,
     arc_lengths,
     astar,
@@ -46,7 +39,8 @@ from beexp.planning import (
     obstacle_distance,
     trace_path,
 )
-from beexp.sensing import Lidar, SensorModel, build_ray_trie, probability, visible_union
+from beexp.sim.scorers import Scorer
+from beexp.sim.sensing import Lidar, SensorModel, build_ray_trie, probability, visible_union
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
@@ -71,7 +65,7 @@ class EnvConfig:
             ``office``, ``classroom`` or ``random`` (office or classroom): a new synthetic map
             per episode seed; ``file``: the map at ``map_path``.
         fixed_map: the map of ``layout=fixed``: ``open`` (thin walls, no furniture) or
-            ``furnished`` (:func:`beexp.maps.fixed_office`).
+            ``furnished`` (:func:`beexp.sim.maps.fixed_office`).
         map_path: a ROS ``map_server`` YAML or a PNG/PGM image; overrides ``layout``.
         map_rows, map_cols: size of synthetic maps in cells.
         resolution_m: cell size in metres (loaded maps are resampled to it).
@@ -83,10 +77,10 @@ class EnvConfig:
         free_tol, unknown_lo, unknown_hi, obs_tol: belief classes in percent (§4.3.1).
     Frontiers (§4.3.1): strict_frontiers, min_clearance_cells, min_component_cells,
         border_cells, clustering, dbscan_eps_cells, dbscan_min_samples, candidates,
-        candidate_spacing_cells (see :class:`beexp.frontiers.FrontierConfig`).
+        candidate_spacing_cells (see :class:`beexp.sim.frontiers.FrontierConfig`).
     Information (§4.3.2): visibility_beams, visibility_range_m.
     Planning (Eq. 3.14): robot_radius_m, inflation_radius_m, w_inflation, w_unknown, w_unit,
-        plan_through_unknown (see :class:`beexp.planning.PlannerConfig`).
+        plan_through_unknown (see :class:`beexp.sim.planning.PlannerConfig`).
     Motion: motion_step_m (path per motion step, exactly, interpolated along the planned path;
         the last step of a decision the rest; a scan after each), stop_at_seen_goal (also end
         a decision as soon as its goal stops being a frontier; default False: a decision ends
@@ -221,6 +215,15 @@ class EnvConfig:
         return out
 
 
+def draw_robot_mask(plane: np.ndarray, footprint: np.ndarray, cell) -> None:
+    """Set to 1 the cells of ``plane`` (rows, cols) that the robot at ``cell`` covers: the
+    robot channel of an observation frame. ``footprint``: (k, 2) offsets
+    (:attr:`ExplorationEnv.robot_footprint`); offsets off the grid are dropped."""
+    cells = footprint + np.asarray(cell, np.int64)
+    inside = np.all((cells >= 0) & (cells < np.array(plane.shape)), axis=1)
+    plane[cells[inside, 0], cells[inside, 1]] = 1.0
+
+
 @dataclass(frozen=True)
 class World:
     """A ground-truth map with what the metrics need, computed once per map.
@@ -349,7 +352,9 @@ class ExplorationEnv(gym.Env):
             raise BeexpError(f"render_mode {render_mode!r}: allowed None, 'rgb_array'")
         unknown = set(kwargs) - {f.name for f in dataclasses.fields(EnvConfig)}
         if unknown:
-            raise BeexpError(f"unknown env setting(s) {sorted(unknown)}: see beexp.env.EnvConfig")
+            raise BeexpError(
+                f"unknown env setting(s) {sorted(unknown)}: see beexp.sim.env.EnvConfig"
+            )
         self.config = EnvConfig(**kwargs)
         self.render_mode = render_mode
         c = self.config
@@ -394,9 +399,10 @@ class ExplorationEnv(gym.Env):
         return {a: rows[a] for a in self.config.analysis_alphas}
 
     @cached_property
-    def _robot_footprint(self) -> np.ndarray:
-        """(k, 2) offsets within the robot radius: the robot mask of the observation, and the
-        cells whose occupied belief makes a cell impassable (Eq. 3.14: distance <= radius)."""
+    def robot_footprint(self) -> np.ndarray:
+        """(k, 2) offsets within the robot radius: the robot mask of the observation
+        (:func:`draw_robot_mask`), and the cells whose occupied belief makes a cell impassable
+        (Eq. 3.14: distance <= radius)."""
         offsets = disk_offsets(self.config.robot_radius_m / self.config.resolution_m)
         return offsets[:, :2].astype(np.int64)
 
@@ -477,7 +483,7 @@ class ExplorationEnv(gym.Env):
             self._map_entropy,
             self._steps,
         )
-        pick = self._choose(scorer, decision)
+        pick, utility = self._choose(scorer, decision)
         self._decisions += 1
         replans_before = self._replans
         step_coverage, step_entropy = [], []
@@ -506,7 +512,7 @@ class ExplorationEnv(gym.Env):
             alpha=scorer.alpha,
             action=int(action),
             candidate=None if pick is None else self._goal,
-            utility=math.nan if pick is None else self._utility_of(scorer, decision, pick),
+            utility=utility,
             n_candidates=len(decision.candidates),
             alpha_choices=decision.alpha_choices,
             step_coverage=step_coverage,
@@ -520,7 +526,7 @@ class ExplorationEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from beexp.render import render_panels
+        from beexp.sim.render import render_panels
 
         mask = frontier_mask(*self._classes(), self.config.frontier)
         return render_panels(
@@ -559,7 +565,7 @@ class ExplorationEnv(gym.Env):
         self._decision = _Decision(candidates, path_m, utility, parent, choices)
         self._probability = p
 
-    # The four kernels of a decision and a motion step; beexp.reference swaps in plain twins.
+    # The four kernels of a decision and a motion step; beexp.sim.reference swaps in plain twins.
     def _candidates(self, free, unknown, occupied) -> np.ndarray:
         return frontier_candidates(free, unknown, occupied, self.config.frontier)
 
@@ -573,31 +579,24 @@ class ExplorationEnv(gym.Env):
         """Scan at the robot and fuse it; returns the map-entropy change (nats)."""
         return self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
 
-    def _choose(self, scorer: Scorer, decision: _Decision) -> int | None:
-        """Index of the candidate the scorer picks (Eq. 4.7), None if there is none."""
-        n = len(decision.candidates)
-        if n == 0:
-            return None
-        if scorer.kind == NEAREST:
-            return int(np.argmin(decision.path_m))
-        if scorer.kind == NEAREST_EUCLIDEAN:
-            return int(np.argmin(self._euclidean_m(decision.candidates)))
-        if scorer.kind == RANDOM:
-            return int(self.np_random.integers(n))
-        return int(np.argmax(decision.utility[self._entropy_scorers.index(scorer)]))
+    def _choose(self, scorer: Scorer, decision: _Decision) -> tuple[int | None, float]:
+        """The candidate ``scorer`` picks — the arg max of its utilities (Eq. 4.7,
+        :meth:`beexp.sim.scorers.Scorer.utilities`) — and that utility (NaN when the scorer
+        reports none); (None, NaN) when there is no candidate."""
+        if len(decision.candidates) == 0:
+            return None, math.nan
+        gain = None
+        if scorer.uses_information:
+            gain = decision.utility[self._entropy_scorers.index(scorer)]
+        utilities = scorer.utilities(
+            gain, decision.path_m, lambda: self._euclidean_m(decision.candidates), self.np_random
+        )
+        pick = int(np.argmax(utilities))
+        return pick, float(utilities[pick]) if scorer.reports_utility else math.nan
 
     def _euclidean_m(self, cells: np.ndarray) -> np.ndarray:
         """Straight-line distance (m) from the robot to each of ``cells`` (n, 2)."""
         return np.hypot(*(cells - np.array(self._robot)).T) * self.config.resolution_m
-
-    def _utility_of(self, scorer: Scorer, decision: _Decision, pick: int) -> float:
-        if scorer.kind == NEAREST:
-            return -float(decision.path_m[pick])
-        if scorer.kind == NEAREST_EUCLIDEAN:
-            return -float(self._euclidean_m(decision.candidates[pick : pick + 1])[0])
-        if scorer.kind == RANDOM:
-            return math.nan
-        return float(decision.utility[self._entropy_scorers.index(scorer), pick])
 
     def _drive(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
         """Follow ``path`` to its goal in motion steps, scanning after each (§4.3.4, §5.1).
@@ -673,7 +672,7 @@ class ExplorationEnv(gym.Env):
             ]
         )
         cells = np.concatenate([path[1:], corners])
-        near = (cells[:, None, :] + self._robot_footprint[None, :, :]).reshape(-1, 2)
+        near = (cells[:, None, :] + self.robot_footprint[None, :, :]).reshape(-1, 2)
         rows, cols = self.shape
         inside = (near[:, 0] >= 0) & (near[:, 0] < rows) & (near[:, 1] >= 0) & (near[:, 1] < cols)
         near = near[inside]
@@ -698,9 +697,7 @@ class ExplorationEnv(gym.Env):
     def _frame(self) -> np.ndarray:
         frame = np.zeros((2, *self.shape), np.float32)
         frame[0] = self._probability
-        cells = self._robot_footprint + np.array(self._robot)
-        inside = np.all((cells >= 0) & (cells < np.array(self.shape)), axis=1)
-        frame[1][cells[inside, 0], cells[inside, 1]] = 1.0
+        draw_robot_mask(frame[1], self.robot_footprint, self._robot)
         return frame
 
     def _observation(self) -> np.ndarray:

@@ -1,0 +1,58 @@
+"""Files written so that a reader never sees half of one, and file digests.
+
+Every file of beexp that another process may read (Parquet parts, checkpoints, replay arrays,
+the store's format marker) is written by :func:`write_atomic`: under a hidden temporary name
+in the target's folder (``.<name>.<random>.tmp``: no ``*.parquet`` or ``*.pt`` glob matches
+it), then renamed into place, which POSIX makes atomic within a folder.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+
+def file_digest(path, algorithm: str = "sha256") -> str:
+    """Hex digest of a file's bytes (``hashlib`` algorithm name), read in 1 MiB blocks."""
+    digest = hashlib.new(algorithm)
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def temporary_name(path: Path) -> Path:
+    """Where ``path`` is written before it is renamed into place (matches no ``*.parquet``)."""
+    return path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
+
+
+def write_atomic(path: Path, frame: pd.DataFrame | pa.Table) -> None:
+    """Write ``frame`` as Parquet to ``path`` so that ``path`` is either absent or complete."""
+    if isinstance(frame, pd.DataFrame):
+        frame = pa.Table.from_pandas(frame, preserve_index=False)
+    write_with(path, lambda temporary: pq.write_table(frame, temporary))
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` so that ``path`` is either absent, the old or the new text."""
+    write_with(path, lambda temporary: Path(temporary).write_text(text))
+
+
+def write_with(path: Path, write: Callable[[Path], None]) -> None:
+    """Call ``write(temporary)`` and rename the temporary onto ``path`` (atomic within the
+    folder); the temporary is removed if ``write`` fails. Creates the folder."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = temporary_name(path)
+    try:
+        write(temporary)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
