@@ -35,17 +35,11 @@ ABLATIONS = ("dueling_per_coverage", "dueling_per_shannon", "per_coverage", "due
 
 def base_config() -> dict:
     """The resolved eval config of alpha_0.2 with the default env, as the runner stores it."""
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
 
-    from beexp.experiment.config import register_configs
+    from beexp.experiment.jobs import compose
 
-    register_configs()
-    GlobalHydra.instance().clear()
-    with initialize_config_module("beexp.conf", version_base="1.3"):
-        cfg = compose("eval", overrides=["progress=false"])
-    GlobalHydra.instance().clear()
+    cfg, _ = compose("eval", ["progress=false"])
     return OmegaConf.to_container(cfg, resolve=True)
 
 

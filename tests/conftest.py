@@ -15,3 +15,17 @@ from hypothesis import settings
 settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
 settings.register_profile("dev", print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "dev"))
+
+
+def compose_config(app: str, *overrides: str):
+    """(config, group choices) of ``beexp <app> <overrides>``, composed as the CLI does."""
+    from beexp.experiment.jobs import compose
+
+    return compose(app, overrides)
+
+
+def compose_job(app: str, *overrides: str):
+    """The validated EvalJob/TrainJob ``beexp <app> <overrides>`` would run (as the CLI)."""
+    from beexp.experiment.jobs import compose_job as build
+
+    return build(app, *overrides)

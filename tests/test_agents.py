@@ -37,6 +37,7 @@ from beexp.experiment.seeds import episode_seed
 from beexp.experiment.store import Store
 from beexp.experiment.train import Trainer, TrainJob, run_train
 from beexp.sim.env import ExplorationEnv
+from conftest import compose_job
 
 REPO = Path(__file__).resolve().parents[1]
 SCORERS = ["behavioral:0.2", "behavioral:5.0"]
@@ -64,24 +65,8 @@ TINY_TRAIN = (
 
 # ----------------------------------------------------------------------------- helpers
 def compose_train(*overrides: str) -> TrainJob:
-    """The validated TrainJob of ``beexp train <overrides>`` (as ``beexp.cli._validate``)."""
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-    from omegaconf import open_dict
-
-    from beexp.experiment.config import register_configs
-
-    register_configs()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module("beexp.conf", version_base="1.3"):
-            cfg = compose("train", overrides=list(overrides), return_hydra_config=True)
-    finally:
-        GlobalHydra.instance().clear()
-    choices = dict(cfg.hydra.runtime.choices)
-    with open_dict(cfg):
-        del cfg["hydra"]
-    return TrainJob.from_config(cfg, choices["method"], choices["env"], choices["ablation"])
+    """The validated TrainJob of ``beexp train <overrides>`` (as the CLI builds it)."""
+    return compose_job("train", *overrides)
 
 
 def subprocess_env() -> dict:

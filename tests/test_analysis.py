@@ -35,6 +35,7 @@ from beexp.errors import BeexpError
 from beexp.experiment.store import Store, load
 from beexp.files import write_atomic
 from beexp.sim.env import ANALYSIS_ALPHAS
+from conftest import compose_job
 
 
 # ----------------------------------------------------------------------------- builders
@@ -355,29 +356,8 @@ def synthetic_training():
 
 
 def eval_job(root: Path, method: str):
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-
-    from beexp.experiment.config import register_configs
-    from beexp.experiment.runner import EvalJob
-
-    register_configs()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module("beexp.conf", version_base="1.3"):
-            cfg = compose(
-                "eval",
-                overrides=[
-                    f"method={method}",
-                    "env.max_steps=15",
-                    "episodes=2",
-                    "progress=false",
-                    f"store.root={root}",
-                ],
-            )
-    finally:
-        GlobalHydra.instance().clear()
-    return EvalJob.from_config(cfg, method, "default")
+    return compose_job("eval", f"method={method}", "env.max_steps=15", "episodes=2",
+                       "progress=false", f"store.root={root}")  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -630,32 +610,14 @@ TINY_TRAIN = (
 def test_a_trained_model_run_is_replayed_and_its_training_curves_drawn(tmp_path, capsys):
     """End to end with the real trainer: a tiny `beexp train`, `beexp eval method=model`, and
     `beexp figures` replaying the model episode with the store's best checkpoint."""
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-    from omegaconf import open_dict
-
-    from beexp.experiment.config import register_configs
-    from beexp.experiment.runner import EvalJob, run_eval
-    from beexp.experiment.train import TrainJob, run_train
+    from beexp.experiment.runner import run_eval
+    from beexp.experiment.train import run_train
 
     root = tmp_path / "runs"
-    register_configs()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module("beexp.conf", version_base="1.3"):
-            train = compose("train", [*TINY_TRAIN, f"store.root={root}"], return_hydra_config=True)
-            evaluate = compose(
-                "eval",
-                ["method=model", "env.map_rows=40", "env.map_cols=40", "env.max_steps=15",
-                 "episodes=2", "progress=false", f"store.root={root}"],
-            )  # fmt: skip
-    finally:
-        GlobalHydra.instance().clear()
-    choices = dict(train.hydra.runtime.choices)
-    with open_dict(train):
-        del train["hydra"]
-    run_train(TrainJob.from_config(train, "model", choices["env"], choices["ablation"]))
-    job = EvalJob.from_config(evaluate, "model", "default")
+    run_train(compose_job("train", *TINY_TRAIN, f"store.root={root}"))
+    # after the training run: the job uses its best checkpoint (before it, the shipped one)
+    evaluate = ["method=model", "env.map_rows=40", "env.map_cols=40", "env.max_steps=15"]
+    job = compose_job("eval", *evaluate, "episodes=2", "progress=false", f"store.root={root}")
     run_id = job.run_id
     run_eval(job)
     out = tmp_path / "out"

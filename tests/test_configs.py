@@ -1,24 +1,17 @@
 """Every shipped config composes against its schema (STYLE §7: compose every config)."""
 
 import pytest
-from hydra import compose, initialize_config_module
-from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
 from beexp.errors import BeexpError
-from beexp.experiment.config import builtin_config_dir, group_options, register_configs
+from beexp.experiment.config import builtin_config_dir, group_options
 from beexp.experiment.methods import Method
 from beexp.sim.env import EnvConfig
+from conftest import compose_config
 
 
 def composed(app, overrides):
-    register_configs()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module("beexp.conf", version_base="1.3"):
-            return compose(app, overrides=overrides)
-    finally:
-        GlobalHydra.instance().clear()
+    return compose_config(app, *overrides)[0]
 
 
 def test_the_shipped_groups_are_the_documented_ones():

@@ -27,6 +27,7 @@ import beexp.files
 from beexp.errors import BeexpError
 from beexp.experiment.runner import episode_seed
 from beexp.experiment.store import CHUNK_EPISODES, Store, load
+from conftest import compose_job
 
 REPO = Path(__file__).resolve().parents[1]
 FAST = ("env.max_steps=15", "progress=false")
@@ -259,20 +260,7 @@ def test_sigkill_mid_run_leaves_a_readable_store_and_the_rerun_completes_it(tmp_
 
 
 def _compose_job(root: Path, *overrides: str):
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-
-    from beexp.experiment.config import register_configs
-    from beexp.experiment.runner import EvalJob
-
-    register_configs()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module("beexp.conf", version_base="1.3"):
-            cfg = compose("eval", overrides=[*overrides, *FAST, f"store.root={root}"])
-    finally:
-        GlobalHydra.instance().clear()
-    return EvalJob.from_config(cfg, "alpha_0.2", "default")
+    return compose_job("eval", *overrides, *FAST, f"store.root={root}")
 
 
 class _Killed(BaseException):

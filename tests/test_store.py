@@ -14,30 +14,21 @@ import pyarrow as pa
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import pytest
-from hydra import compose, initialize_config_module
-from hydra.core.global_hydra import GlobalHydra
 
-from beexp.cli import env_label
 from beexp.errors import BeexpError
-from beexp.experiment.config import register_configs
-from beexp.experiment.runner import EvalJob, run_eval
+from beexp.experiment.jobs import env_label
+from beexp.experiment.runner import run_eval
 from beexp.experiment.schema import SCHEMAS, STORE_FORMAT, columns, to_arrow
 from beexp.experiment.store import FORMAT_FILE, Store, load
 from beexp.files import write_atomic
+from conftest import compose_job
 
 CHUNK_TABLES = ("runs", "episodes", "decisions", "alpha_choices", "steps")
 
 
 def _eval(root: Path, method: str, *overrides: str):
-    register_configs()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module("beexp.conf", version_base="1.3"):
-            cfg = compose("eval", [f"store.root={root}", "progress=false", *overrides])
-    finally:
-        GlobalHydra.instance().clear()
-    env = [o for o in overrides if o.startswith("env.")]
-    job = EvalJob.from_config(cfg, method, "default", env_label=env_label("default", env))
+    job = compose_job("eval", f"method={method}", f"store.root={root}", "progress=false",
+                      *overrides)  # fmt: skip
     run_eval(job)
     return job
 

@@ -189,47 +189,12 @@ def _composition_error(exc: Exception, app: str) -> str:
     return message
 
 
-TORCH_MISSING = (
-    "{what} needs torch, which is not installed: pip install torch==2.13.0 (a CPU build; any "
-    "other spec may pull a multi-GB CUDA one), then pip install 'beexp[train]'"
-)
-
-
 def _yaml_error(exc) -> str:
     """One line for a config file that is not plain YAML."""
     problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
     mark = getattr(exc, "problem_mark", None)
     where = f" in {mark.name}, line {mark.line + 1}" if mark is not None else ""
     return f"a config file is not plain YAML: {problem}{where} (no !!python or other tags)"
-
-
-def env_label(env_choice: str, overrides) -> str:
-    """The env's name in the store: the config's name with the job's ``env.*`` overrides,
-    e.g. ``default[p_free=0.25]``, so runs of one env config with other settings differ."""
-    changed = sorted(o.removeprefix("env.") for o in overrides if o.startswith("env."))
-    return f"{env_choice}[{','.join(changed)}]" if changed else env_choice
-
-
-def _build_job(app: str, cfg, choices: dict, overrides):
-    """The validated job of a composed config (raises BeexpError)."""
-    label = env_label(choices["env"], overrides)
-    try:
-        if app == "eval":
-            from beexp.experiment.runner import EvalJob
-
-            return EvalJob.from_config(
-                cfg, choices["method"], choices["env"], choices.get("ablation"), label
-            )
-        from beexp.experiment.train import TrainJob
-
-        return TrainJob.from_config(
-            cfg, choices["method"], choices["env"], choices["ablation"], label
-        )
-    except ModuleNotFoundError as exc:
-        if exc.name != "torch":
-            raise
-        what = "beexp train" if app == "train" else f"method={choices['method']}"
-        raise BeexpError(TORCH_MISSING.format(what=what)) from None
 
 
 def _validate(app: str, overrides: list[str], config_dirs: list[str], build: bool = True) -> None:
@@ -239,45 +204,33 @@ def _validate(app: str, overrides: list[str], config_dirs: list[str], build: boo
     keys, types), so a config is shown even when a value would fail the job's checks.
     """
     import yaml
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
-    from omegaconf import open_dict
     from omegaconf.errors import OmegaConfBaseException
 
-    from beexp.experiment.config import register_configs
+    from beexp.experiment.jobs import build_job, compose
 
-    register_configs()
-    dirs = ",".join("file://" + str(Path(d).resolve()) for d in config_dirs)
-    search = [f"hydra.searchpath=[{dirs}]"] if config_dirs else []
     for job in _jobs(overrides):
         _check_group_choices(job, config_dirs)
         plain = [o for o in job if not o.lstrip("+~").startswith("hydra")]
-        GlobalHydra.instance().clear()
         try:
-            with initialize_config_module("beexp.conf", version_base="1.3"):
-                cfg = compose(app, overrides=plain + search, return_hydra_config=True)
+            cfg, choices = compose(app, plain, config_dirs)
         except (HydraException, OmegaConfBaseException) as exc:
             raise BeexpError(_composition_error(exc, app)) from None
         except yaml.YAMLError as exc:  # e.g. a !!python tag (refused, never executed)
             raise BeexpError(_yaml_error(exc)) from None
-        finally:
-            GlobalHydra.instance().clear()
-        if not build:
-            continue
-        choices = dict(cfg.hydra.runtime.choices)
-        with open_dict(cfg):
-            del cfg["hydra"]
-        _build_job(app, cfg, choices, plain)
+        if build:
+            build_job(app, cfg, choices, plain)
 
 
 def _task(app: str):
     def task(cfg) -> None:
         from hydra.core.hydra_config import HydraConfig
 
+        from beexp.experiment.jobs import build_job
+
         choices = HydraConfig.get().runtime.choices
         try:
-            job = _build_job(app, cfg, choices, HydraConfig.get().overrides.task)
+            job = build_job(app, cfg, choices, HydraConfig.get().overrides.task)
             if app == "eval":
                 from beexp.experiment.runner import run_eval, summary
 

@@ -10,27 +10,19 @@ the steps history and the replay position (the replay's arrays live beside it in
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import torch
 
 from beexp.errors import BeexpError
-from beexp.files import temporary_name
+from beexp.files import write_with
 
 FORMAT = "beexp-dqn/1"
 
 
 def save_checkpoint(path: Path, payload: dict) -> None:
-    """Write ``payload`` to ``path`` atomically (temporary name, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = temporary_name(path)
-    try:
-        torch.save({"format": FORMAT, **payload}, temporary)
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
+    """Write ``payload`` to ``path`` atomically (:func:`beexp.files.write_with`)."""
+    write_with(Path(path), lambda temporary: torch.save({"format": FORMAT, **payload}, temporary))
 
 
 def load_checkpoint(path) -> dict:

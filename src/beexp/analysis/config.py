@@ -153,12 +153,11 @@ def compose(overrides: list[str]) -> FiguresSchema:
     Raises:
         BeexpError: an unknown key, a bad value or a malformed override (one line).
     """
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
+
+    from beexp.experiment.jobs import compose
 
     keys = known_keys()
     for item in overrides:
@@ -172,18 +171,14 @@ def compose(overrides: list[str]) -> FiguresSchema:
             leaves = sorted(k for k in keys if not any(o.startswith(k + ".") for o in keys))
             raise BeexpError(f"unknown key {key!r}: allowed {', '.join(leaves)}")
     register_configs()
-    GlobalHydra.instance().clear()
     try:
-        with initialize_config_module("beexp.conf", version_base="1.3"):
-            cfg = hydra_compose("figures", overrides=list(overrides))
+        cfg, _ = compose("figures", list(overrides))
         settings = OmegaConf.to_object(cfg)
     except (HydraException, OmegaConfBaseException) as exc:
         message = str(exc)
         if exc.__cause__ is not None and str(exc.__cause__).split("\n")[0] not in message:
             message += ": " + str(exc.__cause__).split("\n")[0]
         raise BeexpError(" ".join(message.split())) from None
-    finally:
-        GlobalHydra.instance().clear()
     validate(settings)
     return settings
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
-import os
 import sys
 import time
 from collections import deque
@@ -54,7 +53,7 @@ from beexp.experiment.provenance import failed_status, now, run_row
 from beexp.experiment.rollout import make_env
 from beexp.experiment.seeds import check_seed, training_seed, validation_seed
 from beexp.experiment.store import Store, check_store_root, chunk_name
-from beexp.files import temporary_name
+from beexp.files import write_with
 from beexp.sim.env import SIMULATION_VERSION
 
 ABLATION_KEYS = ("dueling", "prioritized", "reward_mode")
@@ -201,12 +200,14 @@ class Trainer:
         Store(job.store_root).write_table(
             "training", chunk_name(job.run_id, chunk), pd.DataFrame(rows)
         )
-        folder.mkdir(parents=True, exist_ok=True)
         replay_file = folder / self.replay_name()
-        temporary = temporary_name(replay_file)
-        with open(temporary, "wb") as handle:
-            np.savez(handle, **self.replay.state_arrays())
-        os.replace(temporary, replay_file)
+        arrays = self.replay.state_arrays()
+
+        def save_arrays(temporary):  # a handle: np.savez would append .npz to a path
+            with open(temporary, "wb") as handle:
+                np.savez(handle, **arrays)
+
+        write_with(replay_file, save_arrays)
         if not c.eval_every and self.episode == c.episodes:  # no validation: the last network
             save_checkpoint(folder / "best.pt", self._payload(latest=False))
         save_checkpoint(folder / "latest.pt", self._payload(latest=True))
