@@ -32,7 +32,8 @@ figures: setup
 # The thesis experiment on the default map: train the model (3000 episodes, about 30 min on
 # the 2-core CPU: docs/train.md), evaluate it and every heuristic on 500 paired episodes
 # (about 5 min), derive the figures. A re-run resumes or skips what is done.
-ALL_METHODS := model,alpha_0.2,alpha_0.5,alpha_0.8,alpha_1.0,alpha_2.0,alpha_3.0,alpha_5.0,shannon,renyi,random_alpha,nearest_frontier,nearest_euclidean,random_frontier
+# Every shipped method config (beexp.experiment.config.group_options), read when the recipe runs.
+ALL_METHODS = $$($(PY) -c 'from beexp.experiment.config import group_options; print(",".join(group_options("method")))')
 reproduce: setup
 	$(VENV)/bin/beexp train method=model
 	$(VENV)/bin/beexp eval -m method=$(ALL_METHODS) episodes=500 workers=2 progress=false

@@ -31,10 +31,10 @@ MUTANTS = [
         "coverage over all free cells",
     ),
     (
-        "src/beexp/sim/env.py",
-        "return int(np.argmin(decision.path_m))",
-        "return int(np.argmax(decision.path_m))",
-        ENV_TESTS,
+        "src/beexp/sim/scorers.py",
+        "return -path_m",
+        "return path_m",
+        [*ENV_TESTS, "tests/test_scorers.py"],
         "nearest picks the farthest",
     ),
     (
@@ -73,10 +73,10 @@ MUTANTS = [
         "never re-plan",
     ),
     (
-        "src/beexp/sim/env.py",
-        "return int(np.argmin(self._euclidean_m(decision.candidates)))",
-        "return int(np.argmin(decision.path_m))",
-        ENV_TESTS,
+        "src/beexp/sim/scorers.py",
+        "return -euclidean_m()",
+        "return -path_m",
+        [*ENV_TESTS, "tests/test_scorers.py"],
         "euclidean uses path length",
     ),
     (
@@ -102,8 +102,8 @@ MUTANTS = [
     ),
     (
         "src/beexp/experiment/runner.py",
-        '"episodes": max(job.episodes, max(done) + 1 if done else 0),',
-        '"episodes": job.episodes,',
+        "episodes=max(job.episodes, max(done) + 1 if done else 0),",
+        "episodes=job.episodes,",
         ["tests/test_eval.py"],
         "runs.episodes may drop",
     ),
@@ -117,16 +117,16 @@ MUTANTS = [
     ),
     (
         "src/beexp/analysis/stats.py",
-        "alpha = (1.0 - confidence) / 2.0",
-        "alpha = 1.0 - confidence",
-        ["tests/test_analysis.py"],
-        "bootstrap interval one-sided",
+        "confidence_level=confidence,",
+        "confidence_level=2 * confidence - 1,",
+        ["tests/test_analysis.py", "tests/test_stats.py"],
+        "bootstrap interval at the wrong level",
     ),
     (
         "src/beexp/analysis/stats.py",
         "p = k / n",
         "p = k / (n + 1)",
-        ["tests/test_analysis.py"],
+        ["tests/test_analysis.py", "tests/test_stats.py"],
         "Wilson point estimate biased",
     ),
 ]

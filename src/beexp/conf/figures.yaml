@@ -17,8 +17,6 @@ env_label: null
 seed: 0
 formats: [png, pdf]
 dpi: 150
-expected_methods: [model, alpha_0.2, alpha_0.5, alpha_0.8, alpha_1.0, alpha_2.0, alpha_3.0,
-                   alpha_5.0, nearest_frontier, random_alpha, random_frontier]
 bootstrap:
   resamples: 10000
   confidence: 0.95
