@@ -677,7 +677,7 @@ def test_wheel_installs_into_a_fresh_venv_and_runs(tmp_path):
     episodes = pd.read_parquet(root / "episodes")
     assert sorted(episodes["episode"]) == [0, 1]
     versions = json.loads(pd.read_parquet(root / "runs")["versions"].iloc[0])
-    assert versions["beexp"] == "0.1.0" and versions["torch"] is None
+    assert versions["beexp"] == "0.2.0" and versions["torch"] is None
 
 
 def test_model_eval_on_a_fresh_store_uses_the_shipped_checkpoint(tmp_path):

@@ -9,7 +9,7 @@ _numba_cache.configure()  # before any numba import: a read-only install caches 
 
 import gymnasium  # noqa: E402
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 ENV_ID = "beexp/Exploration-v0"
 
