@@ -22,8 +22,8 @@ import pandas as pd
 import yaml
 
 from beexp.errors import BeexpError
-from beexp.experiment.methods import Method, make_policy
-from beexp.experiment.rollout import make_env, policy_rng
+from beexp.experiment.methods import Method
+from beexp.experiment.rollout import make_env, run_episode
 
 
 @dataclass
@@ -126,34 +126,28 @@ def replay_episode(
     seed = int(episode["seed"])
     checkpoint = resolve_checkpoint(run, checkpoint) if method.policy == "model" else None
     env = make_env(method, render_mode="rgb_array", **env_settings)
-    try:
-        # The same policy stream as beexp.experiment.rollout.run_episode.
-        policy = make_policy(method, policy_rng(seed), checkpoint, env.observation_space.shape)
-        observation, info = env.reset(seed=seed)
+    frames, moments = [], {}
+    half = int(episode["steps"]) / 2.0
+
+    def record(info: dict) -> None:  # after the reset and after every decision
         image = env.render()
-        frames = [_gif_frame(image, gif_scale)]
-        half = int(episode["steps"]) / 2.0
-        mid, mid_info = None, None
-        done = False
-        while not done:
-            action = policy(observation, info)
-            observation, _, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-            image = env.render()
-            frames.append(_gif_frame(image, gif_scale))
-            if mid is None and info["steps"] >= half:
-                mid, mid_info = image, (info["steps"], info["decision_steps"], info["coverage"])
+        frames.append(_gif_frame(image, gif_scale))
+        moments["end"] = (image, (info["steps"], info["decision_steps"], info["coverage"]))
+        if "mid" not in moments and info["steps"] >= half:
+            moments["mid"] = moments["end"]
+
+    try:  # the episode exactly as the store's (beexp.experiment.rollout.run_episode)
+        result = run_episode(env, method, seed, checkpoint, on_step=record)
     finally:
         env.close()
-    end_info = (info["steps"], info["decision_steps"], info["coverage"])
-    if mid is None:
-        mid, mid_info = image, end_info
+    image, end_info = moments["end"]
+    mid, mid_info = moments.get("mid", moments["end"])
     return Snapshot(
         method=method.name,
         episode=int(episode["episode"]),
         seed=seed,
-        steps=int(info["steps"]),
-        decision_steps=int(info["decision_steps"]),
+        steps=result.steps,
+        decision_steps=result.decision_steps,
         stored_steps=int(episode["steps"]),
         stored_decision_steps=int(episode["decision_steps"]),
         mid=mid,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -67,14 +68,24 @@ def policy_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), 0x5EED])
 
 
-def run_episode(env: gym.Env, method: Method, seed: int, checkpoint=None) -> EpisodeResult:
+def run_episode(
+    env: gym.Env,
+    method: Method,
+    seed: int,
+    checkpoint=None,
+    on_step: Callable[[dict], None] | None = None,
+) -> EpisodeResult:
     """Reset ``env`` with ``seed`` and let ``method`` decide until the episode ends.
 
-    ``checkpoint`` is the trained network of a ``model`` method.
+    ``checkpoint`` is the trained network of a ``model`` method. ``on_step(info)``, if given,
+    is called after the reset and after every decision with the env's info (e.g. to render
+    the episode, :mod:`beexp.analysis.snapshot`); it must not draw from the env's generator.
     """
     start = time.perf_counter()
     policy = make_policy(method, policy_rng(seed), checkpoint, env.observation_space.shape)
     observation, info = env.reset(seed=int(seed))
+    if on_step is not None:
+        on_step(info)
     entropy_start = info["map_entropy"]
     result = EpisodeResult(
         seed=int(seed),
@@ -87,6 +98,8 @@ def run_episode(env: gym.Env, method: Method, seed: int, checkpoint=None) -> Epi
         action = policy(observation, info)
         observation, reward, terminated, truncated, info = env.step(action)
         done = terminated or truncated
+        if on_step is not None:
+            on_step(info)
         result.return_ += reward
         result.step_coverage += info["step_coverage"]
         result.step_entropy += info["step_entropy"]
