@@ -28,7 +28,8 @@ from beexp.experiment.methods import load_method
 from beexp.experiment.provenance import run_row
 from beexp.experiment.seeds import episode_seed
 from beexp.experiment.store import CHUNK_EPISODES, Store
-from beexp.sim.env import ANALYSIS_ALPHAS, SIMULATION_VERSION
+from beexp.sim.env import SIMULATION_VERSION
+from beexp.sim.settings import ANALYSIS_ALPHAS
 
 ABLATIONS = ("dueling_per_coverage", "dueling_per_shannon", "per_coverage", "dueling_coverage")
 

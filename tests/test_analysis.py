@@ -34,7 +34,7 @@ from beexp.analysis.stats import (
 from beexp.errors import BeexpError
 from beexp.experiment.store import Store, load
 from beexp.files import write_atomic
-from beexp.sim.env import ANALYSIS_ALPHAS
+from beexp.sim.settings import ANALYSIS_ALPHAS
 from conftest import compose_job
 
 

@@ -6,7 +6,7 @@ from omegaconf import OmegaConf
 from beexp.errors import BeexpError
 from beexp.experiment.config import builtin_config_dir, group_options
 from beexp.experiment.methods import Method
-from beexp.sim.env import EnvConfig
+from beexp.sim.settings import EnvConfig
 from conftest import compose_config
 
 

@@ -13,8 +13,9 @@ import beexp
 from beexp.errors import BeexpError
 from beexp.experiment.methods import available_methods, load_method
 from beexp.experiment.rollout import make_env, run_episode
-from beexp.sim.env import ANALYSIS_ALPHAS, ExplorationEnv
+from beexp.sim.env import ExplorationEnv
 from beexp.sim.sensing import shannon_map_entropy
+from beexp.sim.settings import ANALYSIS_ALPHAS
 
 
 def run(env, seed, action=0):

@@ -4,7 +4,7 @@ import math
 
 from beexp.experiment.methods import load_method
 from beexp.experiment.rollout import make_env, run_episode
-from beexp.sim.env import COVERAGE_THRESHOLDS
+from beexp.sim.settings import COVERAGE_THRESHOLDS
 
 
 def test_time_to_coverage_is_the_first_motion_step_at_the_threshold():

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.env import draw_robot_mask
+from beexp.sim.world import draw_robot_mask
 
 
 @numba.njit(cache=True, nogil=True)

@@ -25,7 +25,7 @@ from beexp.analysis.output import DOWN, UP, Table
 from beexp.analysis.stats import bca_mean_ci, ecdf_quantile, wilcoxon_p, wilson_interval
 from beexp.errors import BeexpError
 from beexp.formatting import mean_sd, sample_sd, significant
-from beexp.sim.env import COVERAGE_THRESHOLDS
+from beexp.sim.settings import COVERAGE_THRESHOLDS
 
 # (column, title, best is max?) of Table 5.1, plus final coverage.
 METRICS = (

@@ -1,10 +1,9 @@
 """Hydra structured configs: the schemas every composed ``beexp`` config is checked against.
 
-Config groups mirror modules (``conf/env`` ↔ :mod:`beexp.sim.env`, ``conf/method`` ↔
-:mod:`beexp.experiment.methods`, ``conf/ablation`` ↔ the DQN of a later issue). The env schema is
-derived
-from :class:`beexp.sim.env.EnvConfig` itself, so a setting is declared once: a YAML key that is not
-an env setting, or a value of the wrong type, fails at composition.
+Config groups mirror modules (``conf/env`` ↔ :mod:`beexp.sim.settings`, ``conf/method`` ↔
+:mod:`beexp.experiment.methods`, ``conf/ablation`` ↔ :mod:`beexp.agents`). The env schema is
+derived from :class:`beexp.sim.settings.EnvConfig` itself, so a setting is declared once: a
+YAML key that is not an env setting, or a value of the wrong type, fails at composition.
 """
 
 from __future__ import annotations
@@ -20,7 +19,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from beexp.agents.config import DQNConfig
-from beexp.sim.env import ANALYSIS_ALPHAS, EnvConfig
+from beexp.sim.settings import ANALYSIS_ALPHAS, EnvConfig
 
 GROUPS = ("env", "method", "ablation")
 NOT_FROM_ENV_GROUP = ("scorers",)  # the method group supplies the env's scorers

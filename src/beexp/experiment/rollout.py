@@ -12,7 +12,7 @@ import numpy as np
 
 from beexp import ENV_ID
 from beexp.experiment.methods import Method, make_policy
-from beexp.sim.env import COVERAGE_THRESHOLDS
+from beexp.sim.settings import COVERAGE_THRESHOLDS
 
 
 @dataclass
@@ -33,7 +33,7 @@ class EpisodeResult:
         decisions: one dict per decision (action, scorer, α, candidate, utility, coverage…).
         step_coverage, step_entropy: coverage and map entropy after every motion step.
         wall_s: wall time of the episode.
-        map, map_digest: the map's source and identity (``beexp.sim.env.World``).
+        map, map_digest: the map's source and identity (``beexp.sim.world.World``).
     """
 
     seed: int

@@ -29,7 +29,8 @@ from beexp.experiment.seeds import check_seed, episode_seed
 from beexp.experiment.store import CHUNK_EPISODES, Store, check_store_root, chunk_of
 from beexp.files import file_digest
 from beexp.formatting import mean_sd, sample_sd
-from beexp.sim.env import COVERAGE_THRESHOLDS, SIMULATION_VERSION
+from beexp.sim.env import SIMULATION_VERSION
+from beexp.sim.settings import COVERAGE_THRESHOLDS
 
 
 @dataclass(frozen=True)

@@ -1,13 +1,13 @@
 """The exploration environment: one ``step`` is one frontier decision (thesis §4.1, §4.3).
 
-See :class:`ExplorationEnv` for the spaces, rewards and episode end, and :class:`EnvConfig`
-for every setting.
+See :class:`ExplorationEnv` for the spaces, rewards and episode end,
+:class:`beexp.sim.settings.EnvConfig` for every setting and :mod:`beexp.sim.world` for the
+ground truth the metrics use.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -16,13 +16,10 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from scipy import ndimage
 
 from beexp.errors import BeexpError
 from beexp.sim import maps
 from beexp.sim.frontiers import (
-    FrontierConfig,
-    Thresholds,
     frontier_candidates,
     frontier_mask,
     is_frontier_cell,
@@ -30,254 +27,23 @@ from beexp.sim.frontiers import (
 )
 from beexp.sim.information import BEHAVIORAL, InformationGain
 from beexp.sim.planning import (
-    PlannerConfig,
     arc_lengths,
     astar,
     costmap,
     dijkstra,
     disk_offsets,
-    obstacle_distance,
     trace_path,
 )
 from beexp.sim.scorers import Scorer
-from beexp.sim.sensing import Lidar, SensorModel, build_ray_trie, probability, visible_union
+from beexp.sim.sensing import Lidar, build_ray_trie, probability
+from beexp.sim.settings import EnvConfig
+from beexp.sim.world import World, draw_robot_mask
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
 # semantics are never resumed into or mixed with new ones. 2: decisions end on arrival, exact
 # motion steps, blocked paths re-planned, calibrated defaults (docs/calibration.md).
 SIMULATION_VERSION = 2
-LAYOUTS = ("fixed", "office", "classroom", "random", "file")
-REWARD_MODES = ("coverage", "shannon")
-ANALYSIS_ALPHAS = (0.2, 0.5, 0.8, 1.0, 2.0, 3.0, 5.0)  # the α set of thesis Fig. 4.2
-COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5.3
-
-
-@dataclass
-class EnvConfig:
-    """Every setting of :class:`ExplorationEnv` (each is a keyword argument of the env).
-
-    Settings of a stage (sensor model, thresholds, frontiers, planner) take their defaults
-    from that stage's own config class, so each default is written once.
-
-    World:
-        layout: ``fixed`` (one office map for every episode, Fig. 5.1: ``fixed_map``),
-            ``office``, ``classroom`` or ``random`` (office or classroom): a new synthetic map
-            per episode seed; ``file``: the map at ``map_path``.
-        fixed_map: the map of ``layout=fixed``: ``open`` (thin walls, no furniture) or
-            ``furnished`` (:func:`beexp.sim.maps.fixed_office`).
-        map_path: a ROS ``map_server`` YAML or a PNG/PGM image; overrides ``layout``.
-        map_rows, map_cols: size of synthetic maps in cells.
-        resolution_m: cell size in metres (loaded maps are resampled to it).
-        start_clearance_m: starts are drawn among reachable cells at least this far from
-            any obstacle (falls back to any reachable cell).
-    Sensing (Eq. 3.2–3.4):
-        n_beams, sensor_range_m: the LiDAR.
-        p_occ, p_free, log_odds_min, log_odds_max: inverse sensor model and clamp.
-        free_tol, unknown_lo, unknown_hi, obs_tol: belief classes in percent (§4.3.1).
-    Frontiers (§4.3.1): strict_frontiers, min_clearance_cells, min_component_cells,
-        border_cells, clustering, dbscan_eps_cells, dbscan_min_samples, candidates,
-        candidate_spacing_cells (see :class:`beexp.sim.frontiers.FrontierConfig`).
-    Information (§4.3.2): visibility_beams, visibility_range_m.
-    Planning (Eq. 3.14): robot_radius_m, inflation_radius_m, w_inflation, w_unknown, w_unit,
-        plan_through_unknown (see :class:`beexp.sim.planning.PlannerConfig`).
-    Motion: motion_step_m (path per motion step, exactly, interpolated along the planned path;
-        the last step of a decision the rest; a scan after each), stop_at_seen_goal (also end
-        a decision as soon as its goal stops being a frontier; default False: a decision ends
-        on arrival, §5.1, or when its goal becomes unreachable), max_steps (motion steps
-        before truncation).
-    Reward (Eq. 4.1–4.2): reward_mode (``coverage`` or ``shannon``), coverage_weight λ_C
-        (per unit coverage), entropy_weight λ_S (per nat), step_penalty λ_L (per motion
-        step), failure_penalty (subtracted when the episode terminates below
-        success_coverage), success_coverage.
-    Decisions: scorers (one per action, e.g. ``behavioral:0.2``, ``shannon``, ``renyi:2``,
-        ``nearest``, ``random``), analysis_alphas (α whose choice is recorded each decision,
-        Fig. 4.2), frame_stack (k of §4.4).
-    """
-
-    layout: str = "fixed"
-    fixed_map: str = "open"
-    map_path: str | None = None
-    map_rows: int = 100
-    map_cols: int = 100
-    resolution_m: float = 0.1
-    start_clearance_m: float = 0.3
-    n_beams: int = 360
-    sensor_range_m: float = 2.0
-    p_occ: float = SensorModel.p_occ
-    p_free: float = SensorModel.p_free
-    log_odds_min: float = SensorModel.log_odds_min
-    log_odds_max: float = SensorModel.log_odds_max
-    free_tol: float = Thresholds.free_tol
-    unknown_lo: float = Thresholds.unknown_lo
-    unknown_hi: float = Thresholds.unknown_hi
-    obs_tol: float = Thresholds.obs_tol
-    strict_frontiers: bool = FrontierConfig.strict
-    min_clearance_cells: int = FrontierConfig.min_clearance_cells
-    min_component_cells: int = FrontierConfig.min_component_cells
-    border_cells: int = FrontierConfig.border_cells
-    clustering: str = FrontierConfig.clustering
-    dbscan_eps_cells: float = FrontierConfig.dbscan_eps_cells
-    dbscan_min_samples: int = FrontierConfig.dbscan_min_samples
-    candidates: str = FrontierConfig.candidates
-    candidate_spacing_cells: int = FrontierConfig.candidate_spacing_cells
-    visibility_beams: int = 360
-    visibility_range_m: float = 2.0
-    robot_radius_m: float = PlannerConfig.robot_radius_m
-    inflation_radius_m: float = PlannerConfig.inflation_radius_m
-    w_inflation: float = PlannerConfig.w_inflation
-    w_unknown: float = PlannerConfig.w_unknown
-    w_unit: float = PlannerConfig.w_unit
-    plan_through_unknown: bool = PlannerConfig.plan_through_unknown
-    motion_step_m: float = 0.58
-    stop_at_seen_goal: bool = False
-    max_steps: int = 500
-    reward_mode: str = "coverage"
-    coverage_weight: float = 2150.0
-    entropy_weight: float = 0.3
-    step_penalty: float = 10.0
-    failure_penalty: float = 50.0
-    success_coverage: float = 0.95
-    scorers: tuple = ("behavioral:0.2", "behavioral:5.0")
-    analysis_alphas: tuple = ANALYSIS_ALPHAS
-    frame_stack: int = 3
-
-    def __post_init__(self):
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, float) and not math.isfinite(value):
-                raise BeexpError(f"{f.name}={value}: must be a finite number")
-        self.scorers = tuple(Scorer.parse(s) for s in self.scorers)
-        self.analysis_alphas = tuple(float(a) for a in self.analysis_alphas)
-        if self.map_path is None and self.layout not in LAYOUTS:
-            raise BeexpError(f"layout {self.layout!r}: allowed {', '.join(LAYOUTS)}")
-        if self.map_path is None and self.layout == "file":
-            raise BeexpError(
-                "layout 'file' needs map_path=PATH: a ROS map_server YAML or a PNG/PGM image"
-            )
-        if self.fixed_map not in maps.FIXED_OFFICES:
-            raise BeexpError(
-                f"fixed_map {self.fixed_map!r}: allowed {', '.join(maps.FIXED_OFFICES)}"
-            )
-        if self.reward_mode not in REWARD_MODES:
-            raise BeexpError(f"reward_mode {self.reward_mode!r}: allowed {', '.join(REWARD_MODES)}")
-        if not self.scorers:
-            raise BeexpError("scorers is empty: give at least one, e.g. ['behavioral:0.2']")
-        for a in self.analysis_alphas:
-            Scorer(BEHAVIORAL, a)  # validates α > 0
-        positive = ("resolution_m", "sensor_range_m", "visibility_range_m", "motion_step_m")
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise BeexpError(f"{name}={getattr(self, name)}: must be > 0")
-        at_least_one = ("n_beams", "visibility_beams", "max_steps", "frame_stack")
-        for name in at_least_one:
-            if getattr(self, name) < 1:
-                raise BeexpError(f"{name}={getattr(self, name)}: must be >= 1")
-        if min(self.map_rows, self.map_cols) < 40:
-            raise BeexpError(f"map size {self.map_rows}x{self.map_cols}: each side must be >= 40")
-        if not 0 < self.success_coverage <= 1:
-            raise BeexpError(f"success_coverage={self.success_coverage}: must lie in (0, 1]")
-        if self.motion_step_m < self.resolution_m * math.sqrt(2):
-            raise BeexpError(
-                f"motion_step_m={self.motion_step_m}: must be >= one diagonal cell "
-                f"({self.resolution_m * math.sqrt(2):.3f} m)"
-            )
-        # Build the parts once so that every part validates its own fields now.
-        _ = self.sensor, self.thresholds, self.frontier, self.planner
-
-    def _part(self, cls, **renamed):
-        """A part's config from the flat settings (its fields, some under other names here)."""
-        return cls(
-            **{f.name: getattr(self, renamed.get(f.name, f.name)) for f in dataclasses.fields(cls)}
-        )
-
-    @cached_property
-    def sensor(self) -> SensorModel:
-        return self._part(SensorModel)
-
-    @cached_property
-    def thresholds(self) -> Thresholds:
-        return self._part(Thresholds)
-
-    @cached_property
-    def frontier(self) -> FrontierConfig:
-        return self._part(FrontierConfig, strict="strict_frontiers")
-
-    @cached_property
-    def planner(self) -> PlannerConfig:
-        return self._part(PlannerConfig)
-
-    def to_dict(self) -> dict:
-        """Plain values (scorers as strings), e.g. for run metadata."""
-        out = dataclasses.asdict(self)
-        out["scorers"] = [str(s) for s in self.scorers]
-        out["analysis_alphas"] = list(self.analysis_alphas)
-        return out
-
-
-def draw_robot_mask(plane: np.ndarray, footprint: np.ndarray, cell) -> None:
-    """Set to 1 the cells of ``plane`` (rows, cols) that the robot at ``cell`` covers: the
-    robot channel of an observation frame. ``footprint``: (k, 2) offsets
-    (:attr:`ExplorationEnv.robot_footprint`); offsets off the grid are dropped."""
-    cells = footprint + np.asarray(cell, np.int64)
-    inside = np.all((cells >= 0) & (cells < np.array(plane.shape)), axis=1)
-    plane[cells[inside, 0], cells[inside, 1]] = 1.0
-
-
-@dataclass(frozen=True)
-class World:
-    """A ground-truth map with what the metrics need, computed once per map.
-
-    Attributes:
-        occupied: (rows, cols) bool ground truth.
-        reachable: (rows, cols) bool, cells the robot can stand on in the main free
-            component (farther than the robot radius from obstacles, 4-connected, which is
-            the planner's connectivity since diagonal moves may not cut corners).
-        observable: (k,) int64 flat indices of free cells visible from some reachable cell;
-            coverage is the known share of these (DESIGN.md §2).
-        starts: (m, 2) int64 candidate start cells.
-        name: where the map came from: ``fixed:<fixed_map>``, ``generated:<layout>`` (with
-            the episode seed) or ``file:<file name>``.
-    """
-
-    occupied: np.ndarray
-    reachable: np.ndarray
-    observable: np.ndarray
-    starts: np.ndarray
-    name: str = ""
-
-    @cached_property
-    def digest(self) -> str:
-        """16 hex digits of SHA-1 over the ground truth's shape and cells: the map's identity
-        (two maps share it only if every cell is the same)."""
-        h = hashlib.sha1(np.asarray(self.occupied.shape, np.int64).tobytes())
-        h.update(np.packbits(self.occupied).tobytes())
-        return h.hexdigest()[:16]
-
-    @classmethod
-    def build(cls, occupied: np.ndarray, config: EnvConfig, lidar: Lidar, name: str = "") -> World:
-        res = config.resolution_m
-        dist = obstacle_distance(occupied)
-        standable = ~occupied & (dist > config.robot_radius_m / res)
-        labels, n = ndimage.label(standable)
-        if n == 0:
-            raise BeexpError(
-                f"map has no cell farther than robot_radius_m={config.robot_radius_m} from "
-                "obstacles: nowhere to start"
-            )
-        sizes = np.bincount(labels.ravel())
-        sizes[0] = 0
-        reachable = labels == int(np.argmax(sizes))
-        poses = np.argwhere(reachable).astype(np.int64)
-        stamp = np.zeros(occupied.size, np.int64)
-        out = np.empty(occupied.size, np.int64)
-        t = lidar.trie
-        count = visible_union(occupied, poses, t.d_row, t.d_col, t.parent, stamp, 1, out)
-        seen = np.sort(out[:count])
-        observable = seen[~occupied.reshape(-1)[seen]]
-        clear = reachable & (dist >= config.start_clearance_m / res)
-        starts = np.argwhere(clear if clear.any() else reachable).astype(np.int64)
-        return cls(occupied, reachable, observable, starts, name)
 
 
 @dataclass
@@ -353,7 +119,7 @@ class ExplorationEnv(gym.Env):
         unknown = set(kwargs) - {f.name for f in dataclasses.fields(EnvConfig)}
         if unknown:
             raise BeexpError(
-                f"unknown env setting(s) {sorted(unknown)}: see beexp.sim.env.EnvConfig"
+                f"unknown env setting(s) {sorted(unknown)}: see beexp.sim.settings.EnvConfig"
             )
         self.config = EnvConfig(**kwargs)
         self.render_mode = render_mode

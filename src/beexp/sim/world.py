@@ -1,0 +1,82 @@
+"""A ground-truth map with what the metrics need (:class:`World`), and the robot mask."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy import ndimage
+
+from beexp.errors import BeexpError
+from beexp.sim.planning import (
+    obstacle_distance,
+)
+from beexp.sim.sensing import Lidar, visible_union
+from beexp.sim.settings import EnvConfig
+
+
+def draw_robot_mask(plane: np.ndarray, footprint: np.ndarray, cell) -> None:
+    """Set to 1 the cells of ``plane`` (rows, cols) that the robot at ``cell`` covers: the
+    robot channel of an observation frame. ``footprint``: (k, 2) offsets
+    (:attr:`ExplorationEnv.robot_footprint`); offsets off the grid are dropped."""
+    cells = footprint + np.asarray(cell, np.int64)
+    inside = np.all((cells >= 0) & (cells < np.array(plane.shape)), axis=1)
+    plane[cells[inside, 0], cells[inside, 1]] = 1.0
+
+
+@dataclass(frozen=True)
+class World:
+    """A ground-truth map with what the metrics need, computed once per map.
+
+    Attributes:
+        occupied: (rows, cols) bool ground truth.
+        reachable: (rows, cols) bool, cells the robot can stand on in the main free
+            component (farther than the robot radius from obstacles, 4-connected, which is
+            the planner's connectivity since diagonal moves may not cut corners).
+        observable: (k,) int64 flat indices of free cells visible from some reachable cell;
+            coverage is the known share of these (DESIGN.md §2).
+        starts: (m, 2) int64 candidate start cells.
+        name: where the map came from: ``fixed:<fixed_map>``, ``generated:<layout>`` (with
+            the episode seed) or ``file:<file name>``.
+    """
+
+    occupied: np.ndarray
+    reachable: np.ndarray
+    observable: np.ndarray
+    starts: np.ndarray
+    name: str = ""
+
+    @cached_property
+    def digest(self) -> str:
+        """16 hex digits of SHA-1 over the ground truth's shape and cells: the map's identity
+        (two maps share it only if every cell is the same)."""
+        h = hashlib.sha1(np.asarray(self.occupied.shape, np.int64).tobytes())
+        h.update(np.packbits(self.occupied).tobytes())
+        return h.hexdigest()[:16]
+
+    @classmethod
+    def build(cls, occupied: np.ndarray, config: EnvConfig, lidar: Lidar, name: str = "") -> World:
+        res = config.resolution_m
+        dist = obstacle_distance(occupied)
+        standable = ~occupied & (dist > config.robot_radius_m / res)
+        labels, n = ndimage.label(standable)
+        if n == 0:
+            raise BeexpError(
+                f"map has no cell farther than robot_radius_m={config.robot_radius_m} from "
+                "obstacles: nowhere to start"
+            )
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        reachable = labels == int(np.argmax(sizes))
+        poses = np.argwhere(reachable).astype(np.int64)
+        stamp = np.zeros(occupied.size, np.int64)
+        out = np.empty(occupied.size, np.int64)
+        t = lidar.trie
+        count = visible_union(occupied, poses, t.d_row, t.d_col, t.parent, stamp, 1, out)
+        seen = np.sort(out[:count])
+        observable = seen[~occupied.reshape(-1)[seen]]
+        clear = reachable & (dist >= config.start_clearance_m / res)
+        starts = np.argwhere(clear if clear.any() else reachable).astype(np.int64)
+        return cls(occupied, reachable, observable, starts, name)
