@@ -17,6 +17,7 @@ from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
 from beexp.errors import BeexpError
+from beexp.sim.distance import disk_offsets, obstacle_distance
 from beexp.sim.planning import (
     SQRT2,
     PlannerConfig,
@@ -24,9 +25,7 @@ from beexp.sim.planning import (
     astar_reference,
     costmap,
     dijkstra,
-    disk_offsets,
     grid_graph,
-    obstacle_distance,
     path_length_cells,
     trace_path,
 )

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from beexp.errors import BeexpError
+from beexp.errors import BeexpError, report
 
 COMMANDS = ("eval", "train", "figures", "demo")
 DESCRIPTIONS = {
@@ -86,9 +86,7 @@ _HYDRA_FLAGS = (
 log = logging.getLogger("beexp")  # not __name__: that is __main__ under python -m beexp.cli
 
 
-def fail(message: str) -> int:
-    print(f"beexp: error: {message}", file=sys.stderr)
-    return 2
+fail = report  # beexp: error: <one line>, exit status 2
 
 
 def version_text() -> str:

@@ -37,14 +37,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from beexp.errors import BeexpError
+from beexp.errors import BeexpError, report
 
 PROG = "beexp figures"
 
 
 def fail(message: str) -> int:
-    print(f"{PROG}: error: {' '.join(str(message).split())}", file=sys.stderr)
-    return 2
+    return report(message, PROG)
 
 
 def main(argv: list[str]) -> int:

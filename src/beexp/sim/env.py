@@ -19,6 +19,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim import maps
+from beexp.sim.distance import disk_offsets
 from beexp.sim.frontiers import (
     frontier_candidates,
     frontier_mask,
@@ -31,7 +32,6 @@ from beexp.sim.planning import (
     astar,
     costmap,
     dijkstra,
-    disk_offsets,
     trace_path,
 )
 from beexp.sim.scorers import Scorer

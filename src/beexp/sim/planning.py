@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
+from beexp.sim.distance import obstacle_distance
 
 SQRT2 = math.sqrt(2.0)
 _MAX_BUCKET_SPREAD = 64.0  # largest/least cell cost up to which dijkstra uses buckets
@@ -61,81 +62,6 @@ class PlannerConfig:
                 f"costmap weights w_unit={self.w_unit}, w_inflation={self.w_inflation}, "
                 f"w_unknown={self.w_unknown}: need w_unit > 0 and the others >= 0"
             )
-
-
-@numba.njit(cache=True, nogil=True)
-def _squared_distance_1d(f, out, v, z):
-    """1-D squared distance transform (Felzenszwalb & Huttenlocher, 2012) of ``f`` into ``out``."""
-    n = f.shape[0]
-    k = -1
-    for q in range(n):
-        if f[q] == np.inf:
-            continue
-        while True:
-            if k < 0:
-                k = 0
-                v[0] = q
-                z[0] = -np.inf
-                break
-            s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * (q - v[k]))
-            if s <= z[k]:
-                k -= 1
-                continue
-            k += 1
-            v[k] = q
-            z[k] = s
-            break
-    if k < 0:
-        out[:] = np.inf
-        return
-    z[k + 1] = np.inf
-    j = 0
-    for q in range(n):
-        while z[j + 1] < q:
-            j += 1
-        out[q] = (q - v[j]) ** 2 + f[v[j]]
-
-
-@numba.njit(cache=True, nogil=True)
-def obstacle_distance(occupied):
-    """Exact Euclidean distance (cells) from every cell to the nearest occupied cell.
-
-    Two separable passes of the 1-D squared distance transform; ``inf`` everywhere when
-    nothing is occupied.
-
-    Args:
-        occupied: (rows, cols) bool.
-
-    Returns:
-        (rows, cols) float64 distances, 0 on occupied cells.
-    """
-    rows, cols = occupied.shape
-    size = max(rows, cols)
-    f = np.empty(size)
-    out = np.empty(size)
-    v = np.empty(size, np.int64)
-    z = np.empty(size + 1)
-    d2 = np.empty((rows, cols))
-    for c in range(cols):
-        for r in range(rows):
-            f[r] = 0.0 if occupied[r, c] else np.inf
-        _squared_distance_1d(f[:rows], out[:rows], v, z)
-        d2[:, c] = out[:rows]
-    for r in range(rows):
-        f[:cols] = d2[r]
-        _squared_distance_1d(f[:cols], out[:cols], v, z)
-        d2[r] = out[:cols]
-    return np.sqrt(d2)
-
-
-def disk_offsets(radius_cells: float) -> np.ndarray:
-    """(n, 3) float64 rows (d_row, d_col, distance) of all offsets within ``radius_cells``."""
-    k = int(math.floor(radius_cells))
-    d = np.arange(-k, k + 1)
-    dr, dc = np.meshgrid(d, d, indexing="ij")
-    dist = np.sqrt(dr**2 + dc**2)
-    keep = dist <= radius_cells
-    return np.stack([dr[keep], dc[keep], dist[keep]], axis=1).astype(np.float64)
 
 
 def costmap(occupied, free, unknown, resolution_m: float, config: PlannerConfig) -> np.ndarray:

@@ -10,9 +10,7 @@ import numpy as np
 from scipy import ndimage
 
 from beexp.errors import BeexpError
-from beexp.sim.planning import (
-    obstacle_distance,
-)
+from beexp.sim.distance import obstacle_distance
 from beexp.sim.sensing import Lidar, visible_union
 from beexp.sim.settings import EnvConfig
 
