@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from beexp.cli import _split_hydra_args
+from beexp.cli.hydra_app import split_hydra_args
 from beexp.sim.env import SIMULATION_VERSION
 
 FAST = ("env.max_steps=15", "progress=false")
@@ -150,11 +150,11 @@ def test_cfg_job_with_a_bad_override_is_one_line(tmp_path, args, words):
 
 
 def test_hydra_flags_are_not_taken_for_overrides():
-    assert _split_hydra_args(["-sc", "install=bash"]) == (["install=bash"], [], True)
-    assert _split_hydra_args(["--cfg", "job", "method=x"]) == (["method=x"], [], True)
-    assert _split_hydra_args(["-c", "job", "--resolve", "-p", "env"]) == ([], [], True)
-    assert _split_hydra_args(["--info", "defaults", "a=1"]) == (["a=1"], [], True)
-    assert _split_hydra_args(["-m", "--config-dir", "d", "a=1,2"]) == (["a=1,2"], ["d"], False)
+    assert split_hydra_args(["-sc", "install=bash"]) == (["install=bash"], [], True)
+    assert split_hydra_args(["--cfg", "job", "method=x"]) == (["method=x"], [], True)
+    assert split_hydra_args(["-c", "job", "--resolve", "-p", "env"]) == ([], [], True)
+    assert split_hydra_args(["--info", "defaults", "a=1"]) == (["a=1"], [], True)
+    assert split_hydra_args(["-m", "--config-dir", "d", "a=1,2"]) == (["a=1,2"], ["d"], False)
 
 
 # ------------------------------------------------------------------- 4. shell completion

@@ -1,0 +1,77 @@
+"""``beexp demo``: a quick paired comparison on the default map, without the store."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from beexp.cli.common import DEMO_METHODS, fail
+from beexp.errors import BeexpError
+
+
+def run_demo(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(
+        prog="beexp demo",
+        description=(
+            "Paired comparison of a few methods on the default map, without the store.\n"
+            "Episode i is reset with the seed of `beexp eval` episode i for the same --seed,\n"
+            "so its numbers are those the store holds for episode i."
+        ),
+        epilog=(
+            "examples:\n"
+            "  beexp demo --episodes 5 --seed 0\n"
+            "  beexp demo --methods alpha_0.2 alpha_5.0 --out /tmp/demo\n\n"
+            "Prints mean ± sd per method; the final snapshots go to OUT/final_METHOD.png.\n"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--episodes", type=int, default=10, help="paired episodes (10)")
+    parser.add_argument("--seed", type=int, default=0, help="master seed, as beexp eval's (0)")
+    parser.add_argument(
+        "--methods", nargs="+", default=list(DEMO_METHODS), help="methods (default: 5 of them)"
+    )
+    parser.add_argument("--out", default="analysis/out/demo", help="snapshot folder")
+    args = parser.parse_args(argv)
+    from PIL import Image
+
+    from beexp.experiment.methods import load_method
+    from beexp.experiment.rollout import make_env, run_episode
+    from beexp.experiment.seeds import check_seed, episode_seed
+    from beexp.formatting import mean_sd, sample_sd
+
+    out = Path(args.out)
+    try:
+        methods = [load_method(name) for name in args.methods]  # validate all names first
+        if args.episodes < 1:
+            raise BeexpError(f"--episodes={args.episodes}: must be >= 1")
+        check_seed(args.seed, "--seed")
+        if any(p.exists() and not p.is_dir() for p in (out, *out.parents)):
+            raise BeexpError(f"--out={args.out}: a file is in the way, need a folder")
+    except BeexpError as exc:
+        return fail(str(exc))
+    out.mkdir(parents=True, exist_ok=True)
+    print(
+        f"{args.episodes} paired episodes per method on the default office map (seed {args.seed})"
+    )
+    print(f"{'method':<18}{'steps':>14}{'decisions':>14}{'path m':>14}{'coverage':>10}{'ok':>6}")
+
+    def stat(values):
+        return f"{mean_sd(float(np.mean(values)), sample_sd(values)):>13}"
+
+    for method in methods:
+        env = make_env(method, render_mode="rgb_array")
+        # episode i: the store's episode i (beexp eval seed=--seed), not a third set (#11)
+        seeds = [episode_seed(args.seed, i) for i in range(args.episodes)]
+        results = [run_episode(env, method, seed) for seed in seeds]
+        ok = sum(r.outcome == "success" for r in results)
+        print(
+            f"{method.name:<18}{stat([r.steps for r in results]):>14}"
+            f"{stat([r.decision_steps for r in results]):>14}"
+            f"{stat([r.path_m for r in results]):>14}"
+            f"{np.mean([r.final_coverage for r in results]):>10.3f}{ok:>4}/{len(results)}"
+        )
+        Image.fromarray(env.unwrapped.render()).save(out / f"final_{method.name}.png")
+    print(f"final snapshots (ground truth | belief and frontiers | occupancy) in {out}/")
+    return 0
