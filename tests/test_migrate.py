@@ -1,0 +1,91 @@
+"""scripts/migrate_store.py: a format-1 store (beexp 0.1) upgraded in place equals the store
+beexp 0.2 writes for the same jobs. The format-1 store is made from a fresh format-2 one by
+undoing every change of the format (per-α columns, -1 for none, string timestamps, no env/map/
+policy columns), so the round trip checks each step of the migration."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from beexp.experiment.runner import run_eval
+from beexp.experiment.store import FORMAT_FILE, load
+from beexp.files import write_atomic
+from conftest import compose_job
+
+REPO = Path(__file__).resolve().parents[1]
+NEW_EPISODE_COLUMNS = ["env", "simulation", "map", "map_digest", "ablation", "checkpoint",
+                       "checkpoint_sha256", "train_run"]  # fmt: skip
+KEYS = {
+    "episodes": ["run_id", "episode"],
+    "decisions": ["run_id", "episode", "decision"],
+    "alpha_choices": ["run_id", "episode", "decision", "alpha"],
+    "steps": ["run_id", "episode", "step"],
+}
+
+
+def _as_format_1(new: Path, old: Path) -> None:
+    """Write the store at ``new`` as beexp 0.1 wrote it, into ``old``."""
+    for path in (new / "runs").glob("*.parquet"):
+        run = pd.read_parquet(path)
+        run = run.drop(columns=["method_config", "scorers", "simulation", "map", "train_run",
+                                "checkpoint_sha256"])  # fmt: skip
+        run["method"] = run["method"].str.split("@").str[0]
+        run["checkpoint_sha1"] = ""
+        run["updated_at"] = run["updated_at"].map(lambda t: t.isoformat())
+        run = run.fillna({"ablation": "", "checkpoint": "", "git_commit": ""})
+        write_atomic(old / "runs" / path.name, run)
+    for path in (new / "episodes").glob("*.parquet"):
+        write_atomic(old / "episodes" / path.name,
+                     pd.read_parquet(path).drop(columns=NEW_EPISODE_COLUMNS))  # fmt: skip
+    (old / "steps").mkdir()
+    for path in (new / "steps").glob("*.parquet"):
+        shutil.copy2(path, old / "steps" / path.name)
+    for path in (new / "decisions").glob("*.parquet"):
+        decisions = pd.read_parquet(path)
+        for column in ("chosen_row", "chosen_col"):
+            decisions[column] = decisions[column].fillna(-1).astype(np.int64)
+        choices = pd.read_parquet(new / "alpha_choices" / path.name)
+        for alpha, part in choices.groupby("alpha"):
+            cells = part.set_index(["episode", "decision"])
+            index = pd.MultiIndex.from_frame(decisions[["episode", "decision"]])
+            decisions[f"best_row_alpha_{alpha}"] = cells["row"].reindex(index).to_numpy()
+            decisions[f"best_col_alpha_{alpha}"] = cells["col"].reindex(index).to_numpy()
+        write_atomic(old / "decisions" / path.name, decisions)
+
+
+@pytest.mark.slow
+def test_a_format_1_store_migrates_to_what_beexp_0_2_writes(tmp_path):
+    new = tmp_path / "new"
+    for method in ("alpha_0.2", "random_frontier"):
+        run_eval(compose_job("eval", f"method={method}", "episodes=3", "env.max_steps=60",
+                             "progress=false", f"store.root={new}"))  # fmt: skip
+    old = tmp_path / "old"
+    _as_format_1(new, old)
+    assert not (old / FORMAT_FILE).exists()
+    proc = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "migrate_store.py"), str(old), "--simulation", "2"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert (old / "format1-backup" / "decisions").is_dir()
+    for table, keys in KEYS.items():
+        got = load(old, table).sort_values(keys).reset_index(drop=True)
+        want = load(new, table).sort_values(keys).reset_index(drop=True)
+        pd.testing.assert_frame_equal(got, want, check_exact=True, obj=table)
+    runs_old = load(old, "runs").sort_values("run_id").reset_index(drop=True)
+    runs_new = load(new, "runs").sort_values("run_id").reset_index(drop=True)
+    same = ["run_id", "kind", "method", "method_config", "policy", "simulation", "map",
+            "status", "episodes", "seed", "config", "updated_at"]  # fmt: skip
+    pd.testing.assert_frame_equal(runs_old[same], runs_new[same])
+    again = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "migrate_store.py"), str(old), "--simulation", "2"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert again.returncode == 2 and "format 2 already" in again.stderr
