@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from PIL import Image
 
 from beexp.sim.env import ExplorationEnv
@@ -180,3 +182,25 @@ def test_nearest_scorers_pick_the_closest_candidate(kind):
         )
         if terminated or truncated:
             break
+
+
+# ----------------------------------------------------------------- the blocked-path kernel
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 25), st.floats(0.0, 0.3), st.integers(0, 3))
+def test_path_blocked_kernel_equals_its_numpy_twin(seed, length, occupied_share, radius):
+    """On random beliefs and random 8-connected paths (off-grid corners included), the numba
+    kernel and the numpy twin agree: any path cell after the first, or a cut corner, within
+    the footprint of a cell believed occupied."""
+    from beexp.sim.distance import disk_offsets
+    from beexp.sim.motion import path_blocked, path_blocked_reference
+
+    rng = np.random.default_rng(seed)
+    log_odds = np.where(rng.random((12, 15)) < occupied_share, 3.0, -1.0)
+    moves = np.array([(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)])
+    path = [rng.integers(0, (12, 15))]
+    for _ in range(length - 1):
+        path.append(np.clip(path[-1] + moves[rng.integers(8)], 0, (11, 14)))
+    path = np.array(path, np.int64)
+    footprint = disk_offsets(float(radius))[:, :2].astype(np.int64)
+    want = path_blocked_reference(path, log_odds, footprint, 2.0)
+    assert path_blocked(path, log_odds, footprint, 2.0) == want

@@ -27,6 +27,7 @@ from beexp.sim.frontiers import (
     percent_to_log_odds,
 )
 from beexp.sim.information import BEHAVIORAL, InformationGain
+from beexp.sim.motion import path_blocked
 from beexp.sim.planning import (
     arc_lengths,
     astar,
@@ -420,29 +421,14 @@ class ExplorationEnv(gym.Env):
                 return False
 
     def _path_blocked(self, path: np.ndarray) -> bool:
-        """Whether ``path`` (from the robot's cell on) crosses a cell the costmap now forbids.
-
-        Forbidden (Eq. 3.14): a cell within ``robot_radius_m`` of a cell believed occupied, at
-        a path cell after the first or at a corner cell that a diagonal move cuts. Beliefs are
-        monotone (free cells are never hit, occupied ones never passed), so a path cell that
-        was passable stays passable unless an obstacle appears near it.
-        """
-        if len(path) < 2:
-            return False
-        steps = path[1:] - path[:-1]
-        diagonal = np.abs(steps).sum(axis=1) == 2
-        corners = np.concatenate(
-            [
-                path[:-1][diagonal] + steps[diagonal] * np.array([1, 0]),
-                path[:-1][diagonal] + steps[diagonal] * np.array([0, 1]),
-            ]
+        """Whether the rest of ``path`` crosses a cell the costmap now forbids
+        (:func:`beexp.sim.motion.path_blocked`)."""
+        return path_blocked(
+            np.ascontiguousarray(path, np.int64),
+            self._log_odds,
+            self.robot_footprint,
+            self._occupied_log_odds,
         )
-        cells = np.concatenate([path[1:], corners])
-        near = (cells[:, None, :] + self.robot_footprint[None, :, :]).reshape(-1, 2)
-        rows, cols = self.shape
-        inside = (near[:, 0] >= 0) & (near[:, 0] < rows) & (near[:, 1] >= 0) & (near[:, 1] < cols)
-        near = near[inside]
-        return bool(np.any(self._log_odds[near[:, 0], near[:, 1]] >= self._occupied_log_odds))
 
     def _plan_to(self, goal: tuple[int, int]) -> np.ndarray | None:
         """A* from the robot to ``goal`` on the current costmap; None if unreachable."""
