@@ -93,7 +93,9 @@ class Store:
                 write_text_atomic(marker, json.dumps({"format": STORE_FORMAT}) + "\n")
             return
         if found != STORE_FORMAT:
-            upgrade = " (`python scripts/migrate_store.py ROOT` upgrades it)" if found == 1 else ""
+            upgrade = ""
+            if found == 1:
+                upgrade = " (scripts/migrate_store.py ROOT --simulation N upgrades it)"
             raise BeexpError(
                 f"the store at {self.root} has format {found}, this beexp reads and writes "
                 f"format {STORE_FORMAT}{upgrade}: use another store.root"
