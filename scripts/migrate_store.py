@@ -51,7 +51,6 @@ class RunInfo:
         env.pop("scorers", None)
         scorers = list((config.get("method") or {}).get("scorers") or [])
         self.method = Method(str(row["method"]), tuple(scorers), str(row["policy"]))
-        self.env_kwargs = env
         self.simulation = simulation
         self.policy = {"ablation": None, "checkpoint": None, "checkpoint_sha256": None,
                        "train_run": None}  # fmt: skip
@@ -73,15 +72,9 @@ class RunInfo:
                 "checkpoint_sha256": source.sha256,
                 "train_run": source.train_run,
             }
-        self._env = None
+        self.env = make_env(self.method, **env)
         self.map_source = self.env.unwrapped.map_source
         self._digests: dict[int, tuple[str, str]] = {}
-
-    @property
-    def env(self):
-        if self._env is None:
-            self._env = make_env(self.method, **self.env_kwargs)
-        return self._env
 
     def map_of(self, seed: int) -> tuple[str, str]:
         """(map, map_digest) of the episode reset with ``seed`` (fixed maps: computed once)."""

@@ -15,6 +15,7 @@ import multiprocessing
 import os
 import sys
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -122,7 +123,7 @@ class EvalJob:
             "train_run": m and m.train_run,
         }
 
-    @property
+    @cached_property  # hashes the checkpoint file: once per job, not once per episode row
     def identity(self) -> dict:
         return {
             "kind": "eval",
@@ -137,7 +138,7 @@ class EvalJob:
             "checkpoint": None if self.checkpoint is None else _file_digest(self.checkpoint),
         }
 
-    @property
+    @cached_property
     def run_id(self) -> str:
         digest = hashlib.sha1(json.dumps(self.identity, sort_keys=True).encode()).hexdigest()
         return f"eval-{self.method.name}-{digest[:10]}"
