@@ -139,6 +139,7 @@ def test_cfg_job_prints_the_composed_config_and_runs_nothing(tmp_path, args, che
     [
         (["eval", "--cfg", "job", "method=nope"], ["beexp: error:", "'nope'", "alpha_0.2"]),
         (["train", "--cfg", "job", "bogus=1"], ["beexp: error:", "'bogus'"]),
+        (["train", "--cfg", "job", "env.reward_mode=shannon"], ["beexp: error:", "ablation"]),
         (["figures", "--cfg", "job", "dpi=1"], ["beexp figures: error:", "dpi=1"]),
         (["figures", "--cfg", "hydra"], ["beexp figures: error:", "--cfg job"]),
         (["figures", "--cfg"], ["beexp figures: error:", "--cfg job"]),

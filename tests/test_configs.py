@@ -67,6 +67,18 @@ def test_every_ablation_composes_for_training(ablation):
     assert cfg.method.policy == "model" and cfg.train.episodes == 3000
 
 
+def test_the_reward_is_chosen_by_the_ablation_alone():
+    from conftest import compose_job
+
+    train = compose_job("train", "ablation=dueling_per_shannon")
+    assert train.env_kwargs["reward_mode"] == "shannon"
+    assert compose_job("train").env_kwargs["reward_mode"] == "coverage"
+    # A trained model's eval earns its ablation's reward; a heuristic's ignores the ablation.
+    heuristic = compose_job("eval", "method=alpha_0.2", "ablation=dueling_per_shannon")
+    assert heuristic.env_kwargs["reward_mode"] == EnvConfig.reward_mode
+    assert heuristic.run_id == compose_job("eval", "method=alpha_0.2").run_id
+
+
 def test_schema_rejects_unknown_keys_and_wrong_types():
     from hydra.errors import ConfigCompositionException
 

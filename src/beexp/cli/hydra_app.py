@@ -98,12 +98,22 @@ def _check_group_choices(job: list[str], config_dirs: list[str]) -> None:
                 )
 
 
+# Env settings that another config group supplies (beexp.experiment.config.NOT_FROM_ENV_GROUP).
+SUPPLIED_BY = {
+    "env.scorers": "the method's scorers are its actions (method=NAME, method.scorers=[...])",
+    "env.reward_mode": "the reward is the ablation's (ablation=dueling_per_shannon, "
+    "ablation.reward_mode=shannon)",
+}
+
+
 def _composition_error(exc: Exception, app: str) -> str:
     """One line for a Hydra/OmegaConf composition error, with its cause and without hints
     that do not apply (Hydra suggests ``+key=value`` for keys the schema does not have)."""
 
     message = " ".join(str(exc).split())
     unknown = re.match(r"Could not override '([^']+)'", message)
+    if unknown and unknown.group(1) in SUPPLIED_BY:
+        return f"{unknown.group(1)!r} is not an env setting here: {SUPPLIED_BY[unknown.group(1)]}"
     if unknown:
         return (
             f"unknown setting {unknown.group(1)!r}: the config has no such key "

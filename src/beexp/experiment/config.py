@@ -22,7 +22,8 @@ from beexp.agents.config import DQNConfig
 from beexp.sim.settings import ANALYSIS_ALPHAS, EnvConfig
 
 GROUPS = ("env", "method", "ablation")
-NOT_FROM_ENV_GROUP = ("scorers",)  # the method group supplies the env's scorers
+# Env settings another group supplies: the method its scorers, the ablation its reward.
+NOT_FROM_ENV_GROUP = ("scorers", "reward_mode")
 
 
 def _schema_type(annotation):
@@ -49,6 +50,18 @@ def _env_schema():
 
 
 EnvSchema = _env_schema()
+
+
+def env_settings(cfg, ablation: bool = True) -> dict:
+    """The env kwargs of a composed config: the env group's settings plus the reward
+    (Eq. 4.1 or 4.2) of the composed ablation — the one place a reward is chosen — or
+    :class:`EnvConfig`'s default when ``ablation`` is false or none is composed."""
+    from omegaconf import OmegaConf
+
+    kwargs = OmegaConf.to_container(cfg.env, resolve=True)
+    chosen = cfg.get("ablation") if ablation else None
+    kwargs["reward_mode"] = chosen.reward_mode if chosen else EnvConfig.reward_mode
+    return kwargs
 
 
 @dataclass

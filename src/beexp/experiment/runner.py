@@ -22,6 +22,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from beexp.errors import BeexpError
+from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method, make_policy
 from beexp.experiment.policy_source import ModelSource, locate_checkpoint
 from beexp.experiment.provenance import failed_status, now, run_row
@@ -75,7 +76,8 @@ class EvalJob:
         check_seed(cfg.seed)
         check_store_root(cfg.store.root)
         method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
-        env_kwargs = OmegaConf.to_container(cfg.env, resolve=True)
+        # A trained model's episodes earn the reward of the ablation it was trained under.
+        env_kwargs = env_settings(cfg, ablation=method.policy == "model")
         # Building the env validates every setting (and loads a map file) now.
         env = make_env(method, **env_kwargs)
         # Only a trained model reads a checkpoint or an ablation; for the others (e.g. a sweep

@@ -48,6 +48,7 @@ from beexp.agents.dqn import (
 from beexp.agents.policy import architecture, build_network, greedy_action
 from beexp.agents.replay import ReplayBuffer
 from beexp.errors import BeexpError
+from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method
 from beexp.experiment.provenance import failed_status, now, run_row
 from beexp.experiment.rollout import make_env
@@ -91,8 +92,7 @@ class TrainJob:
         if method.policy != "model":
             raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
         ablation = OmegaConf.to_container(cfg.ablation, resolve=True)
-        env_kwargs = OmegaConf.to_container(cfg.env, resolve=True)
-        env_kwargs["reward_mode"] = ablation["reward_mode"]  # the ablation sets the reward
+        env_kwargs = env_settings(cfg)
         dqn = DQNConfig(**OmegaConf.to_container(cfg.train, resolve=True))
         make_env(method, **env_kwargs).close()  # validates every env setting now
         resolve_device(dqn.device)
