@@ -77,7 +77,8 @@ def kernel_times(repeats: int = 200) -> dict:
     for _ in range(12):  # about half an episode (~26 decisions)
         env.step(0)
     c = env.config
-    from beexp.sim.planning import costmap, dijkstra
+    from beexp.sim.costmap import costmap
+    from beexp.sim.planning import dijkstra
     from beexp.sim.sensing import probability
 
     p = probability(env._log_odds)

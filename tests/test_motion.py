@@ -12,9 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
+from beexp.sim.costmap import costmap
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import is_frontier_cell
-from beexp.sim.planning import arc_lengths, astar, costmap, path_length_cells, trace_path
+from beexp.sim.planning import arc_lengths, astar, path_length_cells, trace_path
 
 
 def record_scans(env):

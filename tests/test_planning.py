@@ -1,4 +1,5 @@
-"""Tests of beexp.sim.planning: obstacle distances, the Eq. 3.14 costmap, Dijkstra and A*.
+"""Tests of beexp.sim.costmap and .planning: obstacle distances, the Eq. 3.14 costmap, Dijkstra
+and A*.
 
 Kernels are compared with scipy (exact Euclidean distance transform, csgraph Dijkstra on
 ``grid_graph``) and with the plain ``heapq`` A* twin on seeded random costmaps with impassable
@@ -17,13 +18,12 @@ from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
 from beexp.errors import BeexpError
+from beexp.sim.costmap import PlannerConfig, costmap
 from beexp.sim.distance import disk_offsets, obstacle_distance
 from beexp.sim.planning import (
     SQRT2,
-    PlannerConfig,
     astar,
     astar_reference,
-    costmap,
     dijkstra,
     grid_graph,
     path_length_cells,

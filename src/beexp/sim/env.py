@@ -19,6 +19,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim import maps
+from beexp.sim.costmap import costmap
 from beexp.sim.distance import disk_offsets
 from beexp.sim.frontiers import (
     frontier_candidates,
@@ -31,7 +32,6 @@ from beexp.sim.motion import path_blocked
 from beexp.sim.planning import (
     arc_lengths,
     astar,
-    costmap,
     dijkstra,
     trace_path,
 )

@@ -10,14 +10,12 @@ from functools import cached_property
 
 from beexp.errors import BeexpError
 from beexp.sim import maps
+from beexp.sim.costmap import PlannerConfig
 from beexp.sim.frontiers import (
     FrontierConfig,
     Thresholds,
 )
 from beexp.sim.information import BEHAVIORAL
-from beexp.sim.planning import (
-    PlannerConfig,
-)
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import SensorModel
 
@@ -54,7 +52,7 @@ class EnvConfig:
         candidate_spacing_cells (see :class:`beexp.sim.frontiers.FrontierConfig`).
     Information (§4.3.2): visibility_beams, visibility_range_m.
     Planning (Eq. 3.14): robot_radius_m, inflation_radius_m, w_inflation, w_unknown, w_unit,
-        plan_through_unknown (see :class:`beexp.sim.planning.PlannerConfig`).
+        plan_through_unknown (see :class:`beexp.sim.costmap.PlannerConfig`).
     Motion: motion_step_m (path per motion step, exactly, interpolated along the planned path;
         the last step of a decision the rest; a scan after each), stop_at_seen_goal (also end
         a decision as soon as its goal stops being a frontier; default False: a decision ends
