@@ -15,9 +15,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beexp.errors import BeexpError
+from beexp.sim.memo import new_memo
 from beexp.sim.sensing import (
     Lidar,
     SensorModel,
+    _shannon_from_log_odds,
     bresenham,
     build_ray_trie,
     integrate_scan,
@@ -383,6 +385,8 @@ def test_integrate_scan_matches_reference_and_entropy_change(p_occ, p_free, l_mi
         model.log_odds_free,
         model.log_odds_min,
         model.log_odds_max,
+        *new_memo(1),
+        np.empty((3, 2 * count)),
     )
     np.testing.assert_array_equal(log_odds, expected)
     untouched = np.ones(rows * cols, bool)
@@ -391,6 +395,47 @@ def test_integrate_scan_matches_reference_and_entropy_change(p_occ, p_free, l_mi
     assert np.all(log_odds >= l_min) and np.all(log_odds <= l_max)
     assert delta == pytest.approx(
         shannon_map_entropy(log_odds) - shannon_map_entropy(before), rel=1e-9, abs=1e-11
+    )
+
+
+@FAST
+@given(st.integers(0, 2**32 - 1), st.sampled_from([1, 2, 8, 1024]))
+def test_integrate_scan_is_bit_identical_through_any_memo(seed, slots):
+    """The memo (full after 1–8 values, or roomy) changes no bit of the entropy change: the
+    sum, in scan order, of H(new) − H(old) evaluated directly."""
+    rng = np.random.default_rng(seed)
+    model = SensorModel()
+    l_occ, l_free = model.log_odds_occ, model.log_odds_free
+    # Beliefs on the update lattice (few distinct values, as in an episode) and off it.
+    lattice = np.clip(
+        rng.integers(-6, 4, 400) * l_occ / 3 + rng.integers(0, 5, 400) * l_free, -4, 4
+    )
+    log_odds = np.where(rng.random(400) < 0.8, lattice, rng.uniform(-4, 4, 400))
+    hits = rng.random(400) < 0.3
+    cells = rng.permutation(400)[: int(rng.integers(0, 401))].astype(np.int64)
+    before = log_odds.copy()
+    keys, values = np.full(slots, np.nan), np.zeros((slots, 1))
+    delta = integrate_scan(
+        log_odds,
+        cells,
+        len(cells),
+        hits,
+        l_occ,
+        l_free,
+        -4.0,
+        4.0,
+        keys,
+        values,
+        np.empty((3, 2 * len(cells))),
+    )
+    expected = 0.0
+    for j in cells:
+        if log_odds[j] != before[j]:
+            expected += _shannon_from_log_odds(log_odds[j]) - _shannon_from_log_odds(before[j])
+    assert delta == expected
+    filled = ~np.isnan(keys)
+    np.testing.assert_array_equal(
+        values[filled, 0], [_shannon_from_log_odds(k) for k in keys[filled]]
     )
 
 
@@ -407,6 +452,8 @@ def test_integrate_scan_honours_count():
         model.log_odds_free,
         model.log_odds_min,
         model.log_odds_max,
+        *new_memo(1),
+        np.empty((3, 20)),
     )
     np.testing.assert_array_equal(log_odds[:4], model.log_odds_free)
     np.testing.assert_array_equal(log_odds[4:], 0.0)

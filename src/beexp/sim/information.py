@@ -10,7 +10,8 @@ Three per-cell uncertainty measures of a Bernoulli cell with occupancy probabili
 The information gain of a candidate ``f`` is ``I(f) = Σ_{c ∈ V(f)} H(p_c)`` over its
 occlusion-aware visible set (Eq. 4.3), and its utility is ``I(f) / |η(x, f)|`` (Eq. 4.6).
 :func:`information_gain` evaluates many entropies (e.g. seven α) in one pass over the visible
-cells, with a per-cell cache so a cell's entropies are recomputed only when its belief changed.
+cells, with a per-cell cache so a cell's entropies are looked up only when its belief changed,
+and a memo by log-odds value (:mod:`beexp.sim.memo`) so they are evaluated once per value.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
+from beexp.sim.memo import memo_slot, new_memo
 from beexp.sim.sensing import probability, trace_visible_reference
 
 LN2 = math.log(2.0)
@@ -154,6 +156,8 @@ def _information_gain(
     params,
     cache_log_odds,
     cache_entropy,
+    memo_keys,
+    memo_values,
     stamp,
     token0,
     gain,
@@ -162,6 +166,8 @@ def _information_gain(
 
     The visibility trace of :func:`beexp.sim.sensing.trace_visible` with flat offsets into the
     padded grid, so it needs no bounds checks; the occluding cell is not visible (§4.3.2).
+    A cell's entropies are cached per cell (``cache_*``, valid while its log odds are those
+    cached) and, across cells, per log-odds value (``memo_*``, :mod:`beexp.sim.memo`).
     """
     n_nodes = offset.shape[0]
     n_kinds = kinds.shape[0]
@@ -190,8 +196,16 @@ def _information_gain(
             stamp[j] = token
             lo = log_odds[j]
             if cache_log_odds[j] != lo:  # NaN marks a cold cache entry
+                slot, fresh = memo_slot(memo_keys, lo)
+                if fresh:
+                    for k in range(n_kinds):
+                        memo_values[slot, k] = _cell_entropy(lo, kinds[k], params[k])
                 for k in range(n_kinds):
-                    cache_entropy[j, k] = _cell_entropy(lo, kinds[k], params[k])
+                    cache_entropy[j, k] = (
+                        memo_values[slot, k]
+                        if slot >= 0
+                        else _cell_entropy(lo, kinds[k], params[k])
+                    )
                 cache_log_odds[j] = lo
             for k in range(n_kinds):
                 gain[k, f] += cache_entropy[j, k]
@@ -225,6 +239,7 @@ class InformationGain:
         self._corner_b = np.where(diagonal, trie.d_row * cols + parent_col, 0)
         self._cache_log_odds = np.full(rows * cols, np.nan)
         self._cache_entropy = np.zeros((rows * cols, len(self.scorers)))
+        self._memo = new_memo(len(self.scorers))
         self._stamp = np.zeros(rows * cols, np.int64)
         self._token = 0
         self._code = np.full((rows, cols), 2, np.int8)
@@ -259,6 +274,7 @@ class InformationGain:
             self.params,
             self._cache_log_odds,
             self._cache_entropy,
+            *self._memo,
             self._stamp,
             self._token + 1,
             gain,

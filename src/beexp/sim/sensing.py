@@ -19,6 +19,7 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
+from beexp.sim.memo import memo_slot, new_memo
 
 
 def bresenham(d_row: int, d_col: int) -> list[tuple[int, int]]:
@@ -228,7 +229,9 @@ def _shannon_from_log_odds(lo):
 
 
 @numba.njit(cache=True, nogil=True)
-def integrate_scan(log_odds, cells, count, hit_mask, l_occ, l_free, l_min, l_max):
+def integrate_scan(
+    log_odds, cells, count, hit_mask, l_occ, l_free, l_min, l_max, memo_keys, memo_values, scratch
+):
     """Log-odds update of the cells seen by one scan (Eq. 3.3), each cell at most once.
 
     Args:
@@ -238,11 +241,18 @@ def integrate_scan(log_odds, cells, count, hit_mask, l_occ, l_free, l_min, l_max
         hit_mask: (rows * cols,) bool ground truth; a scanned occupied cell is a hit.
         l_occ, l_free: log odds of the inverse sensor model (Eq. 3.2), l0 = 0.
         l_min, l_max: clamp.
+        memo_keys, memo_values: a memo of the cell entropy (:func:`beexp.sim.memo.new_memo`
+            with one value per key), filled as the values appear.
+        scratch: (3, >= 2 * count) float64 work space.
 
     Returns:
-        The change of the Shannon map entropy (Eq. 3.7) caused by the update, in nats.
+        The change of the Shannon map entropy (Eq. 3.7) caused by the update, in nats:
+        the sum over the changed cells, in scan order, of H(new) − H(old).
     """
-    delta = 0.0
+    # Entropies are evaluated in a loop of their own, over the values the memo lacks: in the
+    # update loop, LLVM would evaluate them on every pass whether the memo has them or not.
+    value, slot, pending = scratch[0], scratch[1], scratch[2]
+    changed = missing = 0
     for k in range(count):
         j = cells[k]
         old = log_odds[j]
@@ -253,7 +263,27 @@ def integrate_scan(log_odds, cells, count, hit_mask, l_occ, l_free, l_min, l_max
             new = l_max
         if new != old:
             log_odds[j] = new
-            delta += _shannon_from_log_odds(new) - _shannon_from_log_odds(old)
+            for i, v in ((2 * changed, old), (2 * changed + 1, new)):
+                s, fresh = memo_slot(memo_keys, v)
+                value[i], slot[i] = v, s
+                if fresh or s < 0:
+                    pending[missing] = i
+                    missing += 1
+            changed += 1
+    for q in range(missing):
+        i = int(pending[q])
+        h = _shannon_from_log_odds(value[i])
+        if slot[i] >= 0:
+            memo_values[int(slot[i]), 0] = h
+        else:  # the memo is full: keep the entropy with the value
+            value[i] = h
+            slot[i] = -2.0
+    delta = 0.0
+    for c in range(changed):
+        i, k = 2 * c, 2 * c + 1
+        h_old = value[i] if slot[i] == -2.0 else memo_values[int(slot[i]), 0]
+        h_new = value[k] if slot[k] == -2.0 else memo_values[int(slot[k]), 0]
+        delta += h_new - h_old
     return delta
 
 
@@ -288,6 +318,8 @@ class Lidar:
         self._stamp = np.zeros(cells, np.int64)
         self._token = 0
         self._cells = np.empty(len(self.trie.d_row), np.int64)
+        self._memo = new_memo(1)
+        self._scratch = np.empty((3, 2 * len(self.trie.d_row)))
 
     def visible(self, blocked: np.ndarray, row: int, col: int, include_blocker: bool):
         """Flat indices of the cells visible from ``(row, col)``; a view into a scratch buffer."""
@@ -328,6 +360,8 @@ class Lidar:
             m.log_odds_free,
             m.log_odds_min,
             m.log_odds_max,
+            *self._memo,
+            self._scratch,
         )
 
 
