@@ -6,13 +6,14 @@ distance) + w_unknown·[unknown] + w_unit``; :mod:`beexp.sim.planning` searches 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.distance import obstacle_distance
+from beexp.sim.distance import squared_obstacle_distance
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,8 @@ class PlannerConfig:
 
 
 def costmap(occupied, free, unknown, resolution_m: float, config: PlannerConfig) -> np.ndarray:
-    """Cell costs of Eq. 3.14, (rows, cols) float64, ``inf`` for impassable cells.
+    """Cell costs of Eq. 3.14, (rows, cols) float64, ``inf`` for impassable cells, computed
+    from scratch (the reference of :class:`Costmap`, which keeps them up to date).
 
     Args:
         occupied, free, unknown: (rows, cols) bool belief classes.
@@ -59,10 +61,17 @@ def costmap(occupied, free, unknown, resolution_m: float, config: PlannerConfig)
         config: weights.
     """
     return _costmap(
-        obstacle_distance(occupied),
+        squared_obstacle_distance(occupied),
         free,
         unknown,
         occupied,
+        *_weights(resolution_m, config),
+    )
+
+
+def _weights(resolution_m: float, config: PlannerConfig) -> tuple:
+    """The costmap kernel's arguments after the belief: radii in cells, then the weights."""
+    return (
         config.robot_radius_m / resolution_m,
         config.inflation_radius_m / resolution_m,
         config.w_inflation,
@@ -72,15 +81,80 @@ def costmap(occupied, free, unknown, resolution_m: float, config: PlannerConfig)
     )
 
 
+class Costmap:
+    """The costmap of Eq. 3.14 of a changing belief, with obstacle distances kept up to date.
+
+    A cell's cost depends on its distance to the nearest occupied cell only while that
+    distance is within the robot or inflation radius. So squared distances are kept only up
+    to ``k = ⌈max(radii)⌉`` cells (``inf`` beyond, where the cost is the same as for any
+    larger distance): a newly occupied cell lowers them in its disc of radius ``k``; when a
+    cell stops being occupied (never in this simulator: a cell's belief only moves toward its
+    ground truth, so the occupied set only grows) they are recomputed from scratch. Each call
+    equals :func:`costmap` on the same belief exactly (tests/test_costmap.py).
+
+    Args:
+        shape: (rows, cols) of the belief.
+        resolution_m: cell size in metres.
+        config: weights.
+    """
+
+    def __init__(self, shape, resolution_m: float, config: PlannerConfig):
+        self._weights = _weights(resolution_m, config)
+        k = math.ceil(max(self._weights[0], self._weights[1]))
+        d = np.arange(-k, k + 1)
+        d_row, d_col = (a.ravel() for a in np.meshgrid(d, d, indexing="ij"))
+        keep = d_row**2 + d_col**2 <= k * k
+        self._disc = np.stack([d_row[keep], d_col[keep]], axis=1).astype(np.int64)
+        self._occupied = np.zeros(shape, np.bool_)  # the occupied cells the distances know
+        self._d2 = np.full(shape, np.inf)  # truncated squared distances, inf beyond k
+
+    def __call__(self, occupied, free, unknown) -> np.ndarray:
+        """Cell costs of the belief with classes ``occupied``, ``free``, ``unknown``."""
+        _track_obstacles(occupied, self._occupied, self._d2, self._disc)
+        return _costmap(self._d2, free, unknown, occupied, *self._weights)
+
+
+@numba.njit(cache=True, nogil=True)
+def _stamp(d2, row, col, disc):
+    rows, cols = d2.shape
+    for k in range(disc.shape[0]):
+        r, c = row + disc[k, 0], col + disc[k, 1]
+        if 0 <= r < rows and 0 <= c < cols:
+            d2[r, c] = min(d2[r, c], float(disc[k, 0] ** 2 + disc[k, 1] ** 2))
+
+
+@numba.njit(cache=True, nogil=True)
+def _track_obstacles(occupied, known, d2, disc):
+    """Bring the truncated squared distances ``d2`` of the occupied cells ``known`` up to
+    ``occupied``: stamp the discs of new cells; recompute everything if a cell was removed."""
+    rows, cols = occupied.shape
+    removed = False
+    for r in range(rows):
+        for c in range(cols):
+            if occupied[r, c] and not known[r, c]:
+                _stamp(d2, r, c, disc)
+                known[r, c] = True
+            elif known[r, c] and not occupied[r, c]:
+                removed = True
+    if removed:
+        d2[:] = np.inf
+        for r in range(rows):
+            for c in range(cols):
+                known[r, c] = occupied[r, c]
+                if occupied[r, c]:
+                    _stamp(d2, r, c, disc)
+
+
 @numba.njit(cache=True, nogil=True)
 def _costmap(
-    dist, free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown
+    d2, free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown
 ):
-    rows, cols = dist.shape
+    """Eq. 3.14 from the squared obstacle distances ``d2`` (exact where the radii need them)."""
+    rows, cols = d2.shape
     cost = np.empty((rows, cols))
     for r in range(rows):
         for c in range(cols):
-            d = dist[r, c]
+            d = math.sqrt(d2[r, c])
             passable = free[r, c] or (through_unknown and unknown[r, c])
             if not passable or occupied[r, c] or d <= radius:
                 cost[r, c] = np.inf

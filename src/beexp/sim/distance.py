@@ -45,17 +45,17 @@ def _squared_distance_1d(f, out, v, z):
 
 
 @numba.njit(cache=True, nogil=True)
-def obstacle_distance(occupied):
-    """Exact Euclidean distance (cells) from every cell to the nearest occupied cell.
+def squared_obstacle_distance(occupied):
+    """Exact squared Euclidean distance (cells²) from every cell to the nearest occupied cell.
 
-    Two separable passes of the 1-D squared distance transform; ``inf`` everywhere when
-    nothing is occupied.
+    Two separable passes of the 1-D squared distance transform, exact in float64 (integer
+    values); ``inf`` everywhere when nothing is occupied.
 
     Args:
         occupied: (rows, cols) bool.
 
     Returns:
-        (rows, cols) float64 distances, 0 on occupied cells.
+        (rows, cols) float64 squared distances, 0 on occupied cells.
     """
     rows, cols = occupied.shape
     size = max(rows, cols)
@@ -73,7 +73,13 @@ def obstacle_distance(occupied):
         f[:cols] = d2[r]
         _squared_distance_1d(f[:cols], out[:cols], v, z)
         d2[r] = out[:cols]
-    return np.sqrt(d2)
+    return d2
+
+
+def obstacle_distance(occupied) -> np.ndarray:
+    """Exact Euclidean distance (cells) from every cell to the nearest occupied cell,
+    (rows, cols) float64, 0 on occupied cells, ``inf`` everywhere when nothing is occupied."""
+    return np.sqrt(squared_obstacle_distance(occupied))
 
 
 def disk_offsets(radius_cells: float) -> np.ndarray:

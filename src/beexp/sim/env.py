@@ -19,7 +19,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim import maps
-from beexp.sim.costmap import costmap
+from beexp.sim.costmap import Costmap
 from beexp.sim.distance import disk_offsets
 from beexp.sim.frontiers import (
     frontier_candidates,
@@ -38,7 +38,7 @@ from beexp.sim.planning import (
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import Lidar, build_ray_trie, probability
 from beexp.sim.settings import EnvConfig
-from beexp.sim.world import World, draw_robot_mask
+from beexp.sim.world import World, count_known, draw_robot_mask
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
@@ -222,6 +222,7 @@ class ExplorationEnv(gym.Env):
                 )
         self._robot = (int(start[0]), int(start[1]))
         self._log_odds = np.zeros(self.shape, np.float64)
+        self._costmap = Costmap(self.shape, self.config.resolution_m, self.config.planner)
         self._map_entropy = self._log_odds.size * math.log(2.0)
         self._steps = 0
         self._decisions = 0
@@ -315,7 +316,7 @@ class ExplorationEnv(gym.Env):
         p = probability(self._log_odds)
         free, unknown, occupied = c.thresholds.classify(p)
         candidates = self._candidates(free, unknown, occupied)
-        cost = costmap(occupied, free, unknown, c.resolution_m, c.planner)
+        cost = self._cost(occupied, free, unknown)
         dist, length, parent = self._distances(cost, candidates)
         flat = candidates[:, 0] * self.shape[1] + candidates[:, 1]
         robot_flat = self._robot[0] * self.shape[1] + self._robot[1]
@@ -332,9 +333,12 @@ class ExplorationEnv(gym.Env):
         self._decision = _Decision(candidates, path_m, utility, parent, choices)
         self._probability = p
 
-    # The four kernels of a decision and a motion step; beexp.sim.reference swaps in plain twins.
+    # The kernels of a decision and a motion step; beexp.sim.reference swaps in plain twins.
     def _candidates(self, free, unknown, occupied) -> np.ndarray:
         return frontier_candidates(free, unknown, occupied, self.config.frontier)
+
+    def _cost(self, occupied, free, unknown) -> np.ndarray:
+        return self._costmap(occupied, free, unknown)
 
     def _distances(self, cost, candidates):
         return dijkstra(cost, self._robot, candidates)
@@ -432,10 +436,8 @@ class ExplorationEnv(gym.Env):
 
     def _plan_to(self, goal: tuple[int, int]) -> np.ndarray | None:
         """A* from the robot to ``goal`` on the current costmap; None if unreachable."""
-        c = self.config
         free, unknown, occupied = self._classes()
-        cost = costmap(occupied, free, unknown, c.resolution_m, c.planner)
-        length, path = astar(cost, self._robot, goal)
+        length, path = astar(self._cost(occupied, free, unknown), self._robot, goal)
         return path if math.isfinite(length) else None
 
     def _compute_coverage(self) -> float:
@@ -443,8 +445,9 @@ class ExplorationEnv(gym.Env):
         if len(world.observable) == 0:
             return 1.0
         _, lo, hi = self._log_odds_thresholds
-        known = self._log_odds.reshape(-1)[world.observable]
-        return float(np.count_nonzero((known < lo) | (known > hi))) / len(world.observable)
+        return count_known(self._log_odds.reshape(-1), world.observable, lo, hi) / len(
+            world.observable
+        )
 
     def _frame(self) -> np.ndarray:
         frame = np.zeros((2, *self.shape), np.float32)

@@ -172,23 +172,20 @@ def _search(cost, start, goals, target, h_weight):
 
 
 @numba.njit(cache=True, nogil=True)
-def _bucket_dijkstra(cost, start, goals, bucket_width):
+def _bucket_dijkstra(cost, start, goals, bucket_width, longest_edge):
     """Multi-goal Dijkstra with a bucket queue (Dial's algorithm for real weights).
 
     Buckets are ``bucket_width`` wide, no wider than the least edge cost, so no cell can be
     improved by another cell of its own bucket: every cell of the current bucket is final and
     buckets need no ordering inside (exact costs, no heap). Stops once every goal is settled.
-    Keys in the queue span less than one longest edge, so a ring of buckets suffices.
+    Keys in the queue span less than one longest edge (``longest_edge``: the largest finite
+    cell cost), so a ring of buckets suffices.
     """
     rows, cols = cost.shape
     padded, width, offsets, dist, length, parent, done, is_goal, remaining, s = _grid(
         cost, start, goals
     )
     n = padded.shape[0]
-    longest_edge = 0.0
-    for i in range(n):
-        if padded[i] < np.inf and padded[i] > longest_edge:
-            longest_edge = padded[i]
     ring = int(longest_edge * SQRT2 / bucket_width) + 2
     head = np.full(ring, -1, np.int64)  # bucket b: a linked list of entries (cell, next)
     entry_cell = np.empty(8 * n + 1, np.int64)
@@ -232,9 +229,8 @@ def _finite_range(cost):
     """(least, largest) finite cost; (inf, -inf) when no cell is passable."""
     least, largest = np.inf, -np.inf
     for value in cost.ravel():
-        if value < np.inf:
-            least = min(least, value)
-            largest = max(largest, value)
+        least = min(least, value)  # branch-free: inf never lowers the least
+        largest = max(largest, value if value < np.inf else -np.inf)
     return least, largest
 
 
@@ -256,7 +252,7 @@ def dijkstra(cost: np.ndarray, start, goals: np.ndarray):
     least, largest = _finite_range(cost)
     start_flat = int(start[0]) * cols + int(start[1])
     if np.isfinite(least) and largest <= _MAX_BUCKET_SPREAD * least:
-        return _bucket_dijkstra(cost, start_flat, flat_goals, least)
+        return _bucket_dijkstra(cost, start_flat, flat_goals, least, largest)
     # Nothing passable, or costs so spread that buckets would be many and mostly empty.
     return _search(cost, start_flat, flat_goals, -1, 0.0)
 
@@ -279,13 +275,19 @@ def astar(cost: np.ndarray, start, goal):
     return float(dist[g]), trace_path(parent, g, cols)
 
 
+@numba.njit(cache=True, nogil=True)
 def trace_path(parent: np.ndarray, goal_flat: int, cols: int) -> np.ndarray:
     """Cells (k, 2) int64 from the search start to ``goal_flat`` by following ``parent``."""
-    chain = [goal_flat]
-    while parent[chain[-1]] >= 0:
-        chain.append(int(parent[chain[-1]]))
-    flat = np.array(chain[::-1], np.int64)
-    return np.stack([flat // cols, flat % cols], axis=1)
+    k, node = 1, goal_flat
+    while parent[node] >= 0:
+        node = parent[node]
+        k += 1
+    path = np.empty((k, 2), np.int64)
+    node = goal_flat
+    for i in range(k - 1, -1, -1):
+        path[i, 0], path[i, 1] = node // cols, node % cols
+        node = parent[node]
+    return path
 
 
 def _move_lengths(path: np.ndarray) -> np.ndarray:
@@ -298,9 +300,15 @@ def path_length_cells(path: np.ndarray) -> float:
     return float(np.sum(_move_lengths(path)))
 
 
+@numba.njit(cache=True, nogil=True)
 def arc_lengths(path: np.ndarray) -> np.ndarray:
-    """(k,) path length in cells from ``path[0]`` to each cell of the path."""
-    return np.concatenate([[0.0], np.cumsum(_move_lengths(path))])
+    """(k,) path length in cells from ``path[0]`` to each cell of the path (the running sum
+    of the move lengths, added in path order as ``np.cumsum`` adds them)."""
+    arc = np.zeros(max(path.shape[0], 1))
+    for i in range(1, path.shape[0]):
+        diagonal = abs(path[i, 0] - path[i - 1, 0]) + abs(path[i, 1] - path[i - 1, 1]) == 2
+        arc[i] = arc[i - 1] + (SQRT2 if diagonal else 1.0)
+    return arc
 
 
 def grid_graph(cost: np.ndarray, start=None):

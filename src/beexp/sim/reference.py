@@ -2,8 +2,8 @@
 
 ``ReferenceExplorationEnv`` runs the same decision and motion loop as
 :class:`beexp.sim.env.ExplorationEnv`, but scans with per-beam marching and Eq. 3.3 written out,
-finds frontiers with cell loops and ``scipy.ndimage.label``, plans with
-``scipy.sparse.csgraph.dijkstra`` and scores with closed-form entropies. It exists to measure
+finds frontiers with cell loops and ``scipy.ndimage.label``, computes the costmap from scratch,
+plans with ``scipy.sparse.csgraph.dijkstra`` and scores with closed-form entropies. It exists to measure
 what the kernels buy (``make bench``) and as a readable statement of the pipeline; equal-cost
 path ties may be broken differently, so trajectories need not match step for step.
 """
@@ -14,6 +14,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
+from beexp.sim.costmap import costmap
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import frontier_mask_reference, representative_candidates_reference
 from beexp.sim.information import information_gain_reference
@@ -32,6 +33,10 @@ class ReferenceExplorationEnv(ExplorationEnv):
         return representative_candidates_reference(
             cells, labels[mask].astype(np.int64) - 1, c.block_cells(mask.shape)
         )
+
+    def _cost(self, occupied, free, unknown):
+        c = self.config
+        return costmap(occupied, free, unknown, c.resolution_m, c.planner)
 
     def _distances(self, cost, candidates):
         cols = cost.shape[1]

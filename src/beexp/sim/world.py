@@ -6,6 +6,7 @@ import hashlib
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -19,9 +20,27 @@ def draw_robot_mask(plane: np.ndarray, footprint: np.ndarray, cell) -> None:
     """Set to 1 the cells of ``plane`` (rows, cols) that the robot at ``cell`` covers: the
     robot channel of an observation frame. ``footprint``: (k, 2) offsets
     (:attr:`ExplorationEnv.robot_footprint`); offsets off the grid are dropped."""
-    cells = footprint + np.asarray(cell, np.int64)
-    inside = np.all((cells >= 0) & (cells < np.array(plane.shape)), axis=1)
-    plane[cells[inside, 0], cells[inside, 1]] = 1.0
+    _draw_robot_mask(plane, footprint, int(cell[0]), int(cell[1]))
+
+
+@numba.njit(cache=True, nogil=True)
+def count_known(log_odds, cells, unknown_lo, unknown_hi) -> int:
+    """How many of ``cells`` ((k,) int64 flat indices into the flat ``log_odds``) are known:
+    log odds outside the unknown band [``unknown_lo``, ``unknown_hi``] (coverage, §5.1.1)."""
+    known = 0
+    for j in cells:
+        lo = log_odds[j]
+        known += lo < unknown_lo or lo > unknown_hi
+    return known
+
+
+@numba.njit(cache=True, nogil=True)
+def _draw_robot_mask(plane, footprint, row, col):
+    rows, cols = plane.shape
+    for k in range(footprint.shape[0]):
+        r, c = row + footprint[k, 0], col + footprint[k, 1]
+        if 0 <= r < rows and 0 <= c < cols:
+            plane[r, c] = 1
 
 
 @dataclass(frozen=True)
