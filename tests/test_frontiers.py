@@ -415,6 +415,24 @@ def test_frontier_candidates_are_frontier_cells():
         assert len(set(labels[candidates[:, 0], candidates[:, 1]].tolist())) == n
 
 
+def test_frontier_candidates_equal_the_reference_chain():
+    """The fused kernel's candidates are the reference mask, scipy's labels and the numpy
+    representatives, exactly (random grids, overlapping classes included)."""
+    rng = np.random.default_rng(77)
+    for _ in range(150):
+        free, unknown, occupied = random_classes(rng, max_side=40)
+        config = random_config(rng, candidate_spacing_cells=int(rng.integers(1, 12)))
+        mask = frontier_mask_reference(free, unknown, occupied, config)
+        labels, _ = ndimage.label(mask, EIGHT)
+        expected = representative_candidates_reference(
+            np.argwhere(mask).astype(np.int64),
+            labels[mask].astype(np.int64) - 1,
+            config.block_cells(mask.shape),
+        )
+        got = frontier_candidates(free, unknown, occupied, config)
+        np.testing.assert_array_equal(got.reshape(-1, 2), expected.reshape(-1, 2))
+
+
 # ----------------------------------------------------------------------------- single-cell test
 
 

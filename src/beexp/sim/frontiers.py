@@ -128,10 +128,11 @@ def frontier_labels(free, unknown, occupied, config: FrontierConfig = FrontierCo
     Labels number the components in row-major order of their first cell, as
     ``scipy.ndimage.label`` does (minus one).
     """
-    return _frontier_kernel(
-        free,
-        unknown,
-        occupied,
+    return _frontier_kernel(free, unknown, occupied, *_strict_rules(config))[:2]
+
+
+def _strict_rules(config: FrontierConfig) -> tuple:
+    return (
         config.strict,
         config.min_clearance_cells,
         config.min_component_cells,
@@ -140,88 +141,126 @@ def frontier_labels(free, unknown, occupied, config: FrontierConfig = FrontierCo
 
 
 @numba.njit(cache=True, nogil=True)
-def _label_components(mask, labels, stack):
-    """8-connected labelling of ``mask`` into ``labels`` (−1 elsewhere); returns the count."""
+def _label(cells, count, mask, labels, stack):
+    """8-connected labelling of the cells of ``mask`` among ``cells[:count]`` (flat indices in
+    row-major order, ``labels`` −1 on them); returns the number of components, numbered in
+    row-major order of their first cell."""
     rows, cols = mask.shape
-    labels[:] = -1
     n = 0
-    for r0 in range(rows):
-        for c0 in range(cols):
-            if not mask[r0, c0] or labels[r0, c0] >= 0:
-                continue
-            labels[r0, c0] = n
-            top = 0
-            stack[0] = r0 * cols + c0
-            top = 1
-            while top > 0:
-                top -= 1
-                r, c = stack[top] // cols, stack[top] % cols
-                for rr in range(max(r - 1, 0), min(r + 2, rows)):
-                    for cc in range(max(c - 1, 0), min(c + 2, cols)):
-                        if mask[rr, cc] and labels[rr, cc] < 0:
-                            labels[rr, cc] = n
-                            stack[top] = rr * cols + cc
-                            top += 1
-            n += 1
+    for i in range(count):
+        start = cells[i]
+        r0, c0 = start // cols, start % cols
+        if not mask[r0, c0] or labels[r0, c0] >= 0:
+            continue
+        labels[r0, c0] = n
+        stack[0] = start
+        top = 1
+        while top > 0:
+            top -= 1
+            r, c = stack[top] // cols, stack[top] % cols
+            for rr in range(max(r - 1, 0), min(r + 2, rows)):
+                for cc in range(max(c - 1, 0), min(c + 2, cols)):
+                    if mask[rr, cc] and labels[rr, cc] < 0:
+                        labels[rr, cc] = n
+                        stack[top] = rr * cols + cc
+                        top += 1
+        n += 1
     return n
 
 
 @numba.njit(cache=True, nogil=True)
+def _keep(cells, count, mask):
+    """Compact ``cells[:count]`` to those still in ``mask``; returns the new count."""
+    cols = mask.shape[1]
+    kept = 0
+    for i in range(count):
+        if mask[cells[i] // cols, cells[i] % cols]:
+            cells[kept] = cells[i]
+            kept += 1
+    return kept
+
+
+@numba.njit(cache=True, nogil=True)
 def _frontier_kernel(free, unknown, occupied, strict, clearance, min_cells, border):
+    """(mask, labels, cells (n, 2) in row-major order, their labels) of the frontier.
+
+    One pass over the grid finds the loose frontier; the strict rules then visit its cells
+    only.
+    """
     rows, cols = free.shape
     mask = np.zeros((rows, cols), np.bool_)
+    labels = np.full((rows, cols), -1, np.int64)
+    flat_mask, flat_labels = mask.reshape(-1), labels.reshape(-1)
+    # Unknown cells among each cell's 8 neighbours: a separable 3×3 count minus the cell.
+    across = np.zeros((rows, cols), np.int8)
+    for r in range(rows):
+        for c in range(cols):
+            across[r, c] = (
+                unknown[r, c] + (c > 0 and unknown[r, c - 1]) + (c + 1 < cols and unknown[r, c + 1])
+            )
+    cells = np.empty(rows * cols, np.int64)
+    count = 0
     for r in range(rows):
         for c in range(cols):
             if not free[r, c]:
                 continue
-            for rr in range(max(r - 1, 0), min(r + 2, rows)):
-                for cc in range(max(c - 1, 0), min(c + 2, cols)):
-                    if unknown[rr, cc] and (rr != r or cc != c):
-                        mask[r, c] = True
-    labels = np.empty((rows, cols), np.int64)
-    stack = np.empty(rows * cols, np.int64)
+            n = across[r, c] - unknown[r, c]
+            if r > 0:
+                n += across[r - 1, c]
+            if r + 1 < rows:
+                n += across[r + 1, c]
+            if n > 0:
+                mask[r, c] = True
+                cells[count] = r * cols + c
+                count += 1
+    stack = np.empty(max(count, 1), np.int64)
     if strict:
         if clearance > 0:  # 1. hard-obstacle adjacency removal
-            for r in range(rows):
-                for c in range(cols):
-                    if not mask[r, c]:
-                        continue
-                    for rr in range(max(r - clearance, 0), min(r + clearance + 1, rows)):
-                        for cc in range(max(c - clearance, 0), min(c + clearance + 1, cols)):
-                            if occupied[rr, cc]:
-                                mask[r, c] = False
-        thinned = mask.copy()  # 2. one erosion: drop cells whose 8 neighbours are all frontier
-        for r in range(1, rows - 1):
-            for c in range(1, cols - 1):
-                if not mask[r, c]:
-                    continue
-                interior = True
+            for i in range(count):
+                r, c = cells[i] // cols, cells[i] % cols
+                for rr in range(max(r - clearance, 0), min(r + clearance + 1, rows)):
+                    for cc in range(max(c - clearance, 0), min(c + clearance + 1, cols)):
+                        if occupied[rr, cc]:
+                            mask[r, c] = False
+            count = _keep(cells, count, mask)
+        # 2. one erosion: drop cells whose 8 neighbours are all frontier. With disjoint classes
+        # this never removes a cell (a frontier cell has an unknown, so non-frontier,
+        # neighbour); kept because the thesis lists it, for overlapping inputs.
+        interior = np.zeros(count, np.bool_)
+        for i in range(count):
+            r, c = cells[i] // cols, cells[i] % cols
+            if 0 < r < rows - 1 and 0 < c < cols - 1:
+                interior[i] = True
                 for rr in range(r - 1, r + 2):
                     for cc in range(c - 1, c + 2):
                         if not mask[rr, cc]:
-                            interior = False
-                if interior:
-                    thinned[r, c] = False
-        # With disjoint classes this never removes a cell (a frontier cell has an unknown, so
-        # non-frontier, neighbour); kept because the thesis lists it, for overlapping inputs.
-        mask = thinned
+                            interior[i] = False
+        for i in range(count):
+            if interior[i]:
+                mask[cells[i] // cols, cells[i] % cols] = False
+        count = _keep(cells, count, mask)
         if min_cells > 1:  # 3. small-component removal
-            n = _label_components(mask, labels, stack)
+            n = _label(cells, count, mask, labels, stack)
             sizes = np.zeros(n, np.int64)
-            for r in range(rows):
-                for c in range(cols):
-                    if labels[r, c] >= 0:
-                        sizes[labels[r, c]] += 1
-            for r in range(rows):
-                for c in range(cols):
-                    if labels[r, c] >= 0 and sizes[labels[r, c]] < min_cells:
-                        mask[r, c] = False
-        for r in range(rows):  # 4. border margin removal
-            for c in range(cols):
-                if r < border or c < border or r >= rows - border or c >= cols - border:
-                    mask[r, c] = False
-    _label_components(mask, labels, stack)
-    return mask, labels
+            for i in range(count):
+                sizes[flat_labels[cells[i]]] += 1
+            for i in range(count):
+                if sizes[flat_labels[cells[i]]] < min_cells:
+                    flat_mask[cells[i]] = False
+                flat_labels[cells[i]] = -1
+            count = _keep(cells, count, mask)
+        for i in range(count):  # 4. border margin removal
+            r, c = cells[i] // cols, cells[i] % cols
+            if r < border or c < border or r >= rows - border or c >= cols - border:
+                mask[r, c] = False
+        count = _keep(cells, count, mask)
+    _label(cells, count, mask, labels, stack)
+    out = np.empty((count, 2), np.int64)
+    out_labels = np.empty(count, np.int64)
+    for i in range(count):
+        out[i, 0], out[i, 1] = cells[i] // cols, cells[i] % cols
+        out_labels[i] = flat_labels[cells[i]]
+    return mask, labels, out, out_labels
 
 
 def frontier_mask_reference(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
@@ -276,25 +315,6 @@ def frontier_mask_reference(free, unknown, occupied, config: FrontierConfig = Fr
     return mask
 
 
-@numba.njit(cache=True, nogil=True)
-def _cells_of(mask, labels):
-    """(n, 2) cells of ``mask`` in row-major order and their ``labels``."""
-    rows, cols = mask.shape
-    n = 0
-    for r in range(rows):
-        for c in range(cols):
-            n += mask[r, c]
-    cells = np.empty((n, 2), np.int64)
-    out = np.empty(n, np.int64)
-    k = 0
-    for r in range(rows):
-        for c in range(cols):
-            if mask[r, c]:
-                cells[k, 0], cells[k, 1], out[k] = r, c, labels[r, c]
-                k += 1
-    return cells, out
-
-
 def cluster_frontiers(mask, labels, config: FrontierConfig = FrontierConfig()):
     """Group frontier cells into frontier regions (§4.3.1, clustering).
 
@@ -305,7 +325,12 @@ def cluster_frontiers(mask, labels, config: FrontierConfig = FrontierConfig()):
         cells: (n, 2) int64 frontier cells (row, col) in row-major order.
         labels: (n,) int64 cluster id ≥ 0 of each cell (DBSCAN noise cells are dropped).
     """
-    cells, cell_labels = _cells_of(mask, labels)
+    cells = np.argwhere(mask).astype(np.int64)
+    return _cluster(cells, np.asarray(labels)[mask].astype(np.int64), config)
+
+
+def _cluster(cells, cell_labels, config: FrontierConfig):
+    """:func:`cluster_frontiers` of frontier cells in row-major order and their components."""
     if config.clustering == "label":
         return cells, cell_labels
     if len(cells) == 0:
@@ -384,9 +409,9 @@ def representative_candidates_reference(cells, labels, spacing_cells: int) -> np
 
 def frontier_candidates(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
     """The whole §4.3.1 chain: mask → clusters → representative candidates ((m, 2) int64)."""
-    mask, grid_labels = frontier_labels(free, unknown, occupied, config)
-    cells, labels = cluster_frontiers(mask, grid_labels, config)
-    return representative_candidates(cells, labels, config.block_cells(mask.shape))
+    _, _, cells, cell_labels = _frontier_kernel(free, unknown, occupied, *_strict_rules(config))
+    cells, labels = _cluster(cells, cell_labels, config)
+    return representative_candidates(cells, labels, config.block_cells(free.shape))
 
 
 @numba.njit(cache=True, nogil=True)

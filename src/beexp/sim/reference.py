@@ -3,9 +3,9 @@
 ``ReferenceExplorationEnv`` runs the same decision and motion loop as
 :class:`beexp.sim.env.ExplorationEnv`, but scans with per-beam marching and Eq. 3.3 written out,
 finds frontiers with cell loops and ``scipy.ndimage.label``, computes the costmap from scratch,
-plans with ``scipy.sparse.csgraph.dijkstra`` and scores with closed-form entropies. It exists to measure
-what the kernels buy (``make bench``) and as a readable statement of the pipeline; equal-cost
-path ties may be broken differently, so trajectories need not match step for step.
+plans with ``scipy.sparse.csgraph.dijkstra`` and scores with closed-form entropies. It exists
+to measure what the kernels buy (``make bench``) and as a readable statement of the pipeline;
+equal-cost path ties may be broken differently, so trajectories need not match step for step.
 """
 
 from __future__ import annotations
