@@ -30,6 +30,7 @@ from beexp.sim.frontiers import (
 from beexp.sim.information import BEHAVIORAL, InformationGain
 from beexp.sim.motion import path_blocked
 from beexp.sim.planning import (
+    SearchWorkspace,
     arc_lengths,
     astar,
     dijkstra,
@@ -151,6 +152,10 @@ class ExplorationEnv(gym.Env):
             else build_ray_trie(c.visibility_beams, c.visibility_range_m / c.resolution_m)
         )
         return InformationGain(self._entropy_scorers, trie, self.shape)
+
+    @cached_property
+    def _search_space(self) -> SearchWorkspace:
+        return SearchWorkspace(self.shape)
 
     @cached_property
     def _entropy_scorers(self) -> tuple[Scorer, ...]:
@@ -341,7 +346,7 @@ class ExplorationEnv(gym.Env):
         return self._costmap(occupied, free, unknown)
 
     def _distances(self, cost, candidates):
-        return dijkstra(cost, self._robot, candidates)
+        return dijkstra(cost, self._robot, candidates, self._search_space)
 
     def _information(self, occupied, candidates) -> np.ndarray:
         return self._gain(self._log_odds, occupied, candidates)
@@ -437,7 +442,8 @@ class ExplorationEnv(gym.Env):
     def _plan_to(self, goal: tuple[int, int]) -> np.ndarray | None:
         """A* from the robot to ``goal`` on the current costmap; None if unreachable."""
         free, unknown, occupied = self._classes()
-        length, path = astar(self._cost(occupied, free, unknown), self._robot, goal)
+        cost = self._cost(occupied, free, unknown)
+        length, path = astar(cost, self._robot, goal, self._search_space)
         return path if math.isfinite(length) else None
 
     def _compute_coverage(self) -> float:

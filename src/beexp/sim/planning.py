@@ -64,24 +64,47 @@ def _pop(heap, pos, key, size):
     return top, size
 
 
-@numba.njit(cache=True, nogil=True)
-def _grid(cost, start, goals):
-    """Search state on a copy of ``cost`` padded with an impassable border (no bounds checks).
+class SearchWorkspace:
+    """Scratch arrays of the searches on grids of one shape, reused from call to call (they
+    hold nothing between calls; the results are new arrays)."""
 
-    Returns the padded costs, row width, the 8 neighbour offsets, dist / length / parent /
-    done arrays, the goal mask, the number of distinct goals and the padded start.
+    def __init__(self, shape):
+        rows, cols = shape
+        n = (rows + 2) * (cols + 2)
+        self.shape = (int(rows), int(cols))
+        self.arrays = (
+            np.full(n, np.inf),  # padded costs; the border stays impassable
+            np.empty(n),  # dist
+            np.empty(n),  # length
+            np.empty(n, np.int64),  # parent
+            np.empty(n, np.bool_),  # done
+            np.empty(n, np.bool_),  # is_goal
+            np.empty(8 * n + 1, np.int64),  # bucket entries: cell
+            np.empty(8 * n + 1, np.int64),  # bucket entries: next entry
+        )
+
+
+@numba.njit(cache=True, nogil=True)
+def _grid(cost, start, goals, padded, dist, length, parent, done, is_goal):
+    """Search state in the workspace: ``cost`` padded with an impassable border (no bounds
+    checks), dist / length / parent / done reset, the goal mask.
+
+    Returns the row width, the 8 neighbour offsets, the number of distinct goals and the
+    padded start.
     """
     rows, cols = cost.shape
     width = cols + 2
-    padded = np.full((rows + 2) * width, np.inf)
     for r in range(rows):
         for c in range(cols):
             padded[(r + 1) * width + c + 1] = cost[r, c]
-    n = padded.shape[0]
     offsets = np.empty(8, np.int64)
     for m in range(8):
         offsets[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
-    is_goal = np.zeros(n, np.bool_)
+    dist[:] = np.inf
+    length[:] = np.inf
+    parent[:] = -1
+    done[:] = False
+    is_goal[:] = False
     remaining = 0
     for g in goals:
         gp = (g // cols + 1) * width + g % cols + 1
@@ -89,13 +112,9 @@ def _grid(cost, start, goals):
             is_goal[gp] = True
             remaining += 1
     s = (start // cols + 1) * width + start % cols + 1
-    dist = np.full(n, np.inf)
-    length = np.full(n, np.inf)
     dist[s] = 0.0
     length[s] = 0.0
-    parent = np.full(n, -1, np.int64)
-    done = np.zeros(n, np.bool_)
-    return padded, width, offsets, dist, length, parent, done, is_goal, remaining, s
+    return width, offsets, remaining, s
 
 
 @numba.njit(cache=True, nogil=True)
@@ -127,12 +146,12 @@ def _unpad(dist, length, parent, rows, cols):
 
 
 @numba.njit(cache=True, nogil=True)
-def _search(cost, start, goals, target, h_weight):
+def _search(cost, start, goals, target, h_weight, padded, dist, length, parent, done, is_goal):
     """Dijkstra / A* with an indexed binary heap; A* when ``target >= 0`` (octile heuristic
     × ``h_weight``). Each cell is at most once in the heap (decrease-key)."""
     rows, cols = cost.shape
-    padded, width, offsets, dist, length, parent, done, is_goal, remaining, s = _grid(
-        cost, start, goals
+    width, offsets, remaining, s = _grid(
+        cost, start, goals, padded, dist, length, parent, done, is_goal
     )
     n = padded.shape[0]
     key = np.full(n, np.inf)
@@ -172,7 +191,21 @@ def _search(cost, start, goals, target, h_weight):
 
 
 @numba.njit(cache=True, nogil=True)
-def _bucket_dijkstra(cost, start, goals, bucket_width, longest_edge):
+def _bucket_dijkstra(
+    cost,
+    start,
+    goals,
+    bucket_width,
+    longest_edge,
+    padded,
+    dist,
+    length,
+    parent,
+    done,
+    is_goal,
+    entry_cell,
+    entry_next,
+):
     """Multi-goal Dijkstra with a bucket queue (Dial's algorithm for real weights).
 
     Buckets are ``bucket_width`` wide, no wider than the least edge cost, so no cell can be
@@ -182,14 +215,11 @@ def _bucket_dijkstra(cost, start, goals, bucket_width, longest_edge):
     cell cost), so a ring of buckets suffices.
     """
     rows, cols = cost.shape
-    padded, width, offsets, dist, length, parent, done, is_goal, remaining, s = _grid(
-        cost, start, goals
+    width, offsets, remaining, s = _grid(
+        cost, start, goals, padded, dist, length, parent, done, is_goal
     )
-    n = padded.shape[0]
     ring = int(longest_edge * SQRT2 / bucket_width) + 2
     head = np.full(ring, -1, np.int64)  # bucket b: a linked list of entries (cell, next)
-    entry_cell = np.empty(8 * n + 1, np.int64)
-    entry_next = np.empty(8 * n + 1, np.int64)
     entry_cell[0], entry_next[0], head[0] = s, -1, 0
     entries = pending = 1
     b = 0
@@ -234,13 +264,14 @@ def _finite_range(cost):
     return least, largest
 
 
-def dijkstra(cost: np.ndarray, start, goals: np.ndarray):
+def dijkstra(cost: np.ndarray, start, goals: np.ndarray, workspace: SearchWorkspace = None):
     """Path costs from ``start`` to every goal in one search (stops when all are settled).
 
     Args:
-        cost: (rows, cols) float64 costmap from :func:`costmap`.
+        cost: (rows, cols) float64 costmap (:mod:`beexp.sim.costmap`).
         start: (row, col) start cell (its own cost is not charged).
         goals: (m, 2) int64 goal cells.
+        workspace: scratch arrays for grids of this shape, to reuse (default: new ones).
 
     Returns:
         dist: (rows * cols,) float64 path cost (∞ where unreached), exact at every goal.
@@ -251,13 +282,16 @@ def dijkstra(cost: np.ndarray, start, goals: np.ndarray):
     flat_goals = np.asarray(goals, np.int64).reshape(-1, 2) @ np.array([cols, 1])
     least, largest = _finite_range(cost)
     start_flat = int(start[0]) * cols + int(start[1])
+    if workspace is None or workspace.shape != cost.shape:
+        workspace = SearchWorkspace(cost.shape)
+    arrays = workspace.arrays
     if np.isfinite(least) and largest <= _MAX_BUCKET_SPREAD * least:
-        return _bucket_dijkstra(cost, start_flat, flat_goals, least, largest)
+        return _bucket_dijkstra(cost, start_flat, flat_goals, least, largest, *arrays)
     # Nothing passable, or costs so spread that buckets would be many and mostly empty.
-    return _search(cost, start_flat, flat_goals, -1, 0.0)
+    return _search(cost, start_flat, flat_goals, -1, 0.0, *arrays[:6])
 
 
-def astar(cost: np.ndarray, start, goal):
+def astar(cost: np.ndarray, start, goal, workspace: SearchWorkspace = None):
     """A* from ``start`` to ``goal`` with the octile heuristic (admissible: every cell ≥ w_min).
 
     Returns:
@@ -269,7 +303,10 @@ def astar(cost: np.ndarray, start, goal):
     g = int(goal[0]) * cols + int(goal[1])
     finite = cost[np.isfinite(cost)]
     h_weight = float(finite.min()) if finite.size else 0.0
-    dist, _, parent = _search(cost, s, np.array([g], np.int64), g, h_weight)
+    if workspace is None or workspace.shape != cost.shape:
+        workspace = SearchWorkspace(cost.shape)
+    arrays = workspace.arrays[:6]
+    dist, _, parent = _search(cost, s, np.array([g], np.int64), g, h_weight, *arrays)
     if not np.isfinite(dist[g]):
         return math.inf, np.zeros((0, 2), np.int64)
     return float(dist[g]), trace_path(parent, g, cols)
