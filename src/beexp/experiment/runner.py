@@ -315,9 +315,18 @@ def _results(job: EvalJob, run_id: str, tasks):
         _init_worker(job)
         yield from map(_run_one, tasks)
         return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(job.workers, _init_worker, (job,)) as pool:
+    with _process_context().Pool(job.workers, _init_worker, (job,)) as pool:
         yield from pool.imap(_run_one, tasks)
+
+
+def _process_context():
+    """``fork`` (workers start in ~0.1 s with every module imported) unless torch is loaded:
+    its thread pools do not survive a fork, so a trained policy's workers are ``spawn``ed
+    (~1.5 s each to import and build the env). Episodes do not depend on the choice."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context(
+        "fork" if "fork" in methods and "torch" not in sys.modules else "spawn"
+    )
 
 
 def _frames(chunk: dict[int, tuple]) -> dict[str, pd.DataFrame]:

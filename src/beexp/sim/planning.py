@@ -76,7 +76,7 @@ class SearchWorkspace:
             np.full(n, np.inf),  # padded costs; the border stays impassable
             np.empty(n),  # dist
             np.empty(n),  # length
-            np.empty(n, np.int64),  # parent
+            np.empty(n, np.int64),  # via: the move (0–7) that reached the cell, −1 none
             np.empty(n, np.bool_),  # done
             np.empty(n, np.bool_),  # is_goal
             np.empty(8 * n + 1, np.int64),  # bucket entries: cell
@@ -85,9 +85,9 @@ class SearchWorkspace:
 
 
 @numba.njit(cache=True, nogil=True)
-def _grid(cost, start, goals, padded, dist, length, parent, done, is_goal):
+def _grid(cost, start, goals, padded, dist, length, via, done, is_goal):
     """Search state in the workspace: ``cost`` padded with an impassable border (no bounds
-    checks), dist / length / parent / done reset, the goal mask.
+    checks), dist / length / via / done reset, the goal mask.
 
     Returns the row width, the 8 neighbour offsets, the number of distinct goals and the
     padded start.
@@ -102,7 +102,7 @@ def _grid(cost, start, goals, padded, dist, length, parent, done, is_goal):
         offsets[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
     dist[:] = np.inf
     length[:] = np.inf
-    parent[:] = -1
+    via[:] = -1
     done[:] = False
     is_goal[:] = False
     remaining = 0
@@ -129,29 +129,34 @@ def _corner_cut(padded, node, nxt, m, start):
 
 
 @numba.njit(cache=True, nogil=True)
-def _unpad(dist, length, parent, rows, cols):
-    """The padded search arrays as flat (rows * cols) arrays of the original grid."""
+def _unpad(dist, length, via, rows, cols):
+    """The padded search arrays as flat (rows * cols) dist, length and parent arrays of the
+    original grid (a cell's parent is the cell its move ``via`` came from)."""
     width = cols + 2
     out_dist = np.empty(rows * cols)
     out_length = np.empty(rows * cols)
     out_parent = np.empty(rows * cols, np.int64)
+    back = np.empty(8, np.int64)
+    for m in range(8):
+        back[m] = _MOVES[m, 0] * cols + _MOVES[m, 1]
     for r in range(rows):
         for c in range(cols):
             i = (r + 1) * width + c + 1
-            out_dist[r * cols + c] = dist[i]
-            out_length[r * cols + c] = length[i]
-            p = parent[i]
-            out_parent[r * cols + c] = -1 if p < 0 else (p // width - 1) * cols + p % width - 1
+            j = r * cols + c
+            out_dist[j] = dist[i]
+            out_length[j] = length[i]
+            m = via[i]
+            out_parent[j] = -1 if m < 0 else j - back[m]
     return out_dist, out_length, out_parent
 
 
 @numba.njit(cache=True, nogil=True)
-def _search(cost, start, goals, target, h_weight, padded, dist, length, parent, done, is_goal):
+def _search(cost, start, goals, target, h_weight, padded, dist, length, via, done, is_goal):
     """Dijkstra / A* with an indexed binary heap; A* when ``target >= 0`` (octile heuristic
     × ``h_weight``). Each cell is at most once in the heap (decrease-key)."""
     rows, cols = cost.shape
     width, offsets, remaining, s = _grid(
-        cost, start, goals, padded, dist, length, parent, done, is_goal
+        cost, start, goals, padded, dist, length, via, done, is_goal
     )
     n = padded.shape[0]
     key = np.full(n, np.inf)
@@ -175,7 +180,7 @@ def _search(cost, start, goals, target, h_weight, padded, dist, length, parent, 
             if new < dist[nxt]:
                 dist[nxt] = new
                 length[nxt] = length[node] + (1.0 if m < 4 else SQRT2)
-                parent[nxt] = node
+                via[nxt] = m
                 h = 0.0
                 if target >= 0:
                     a, b = abs(nxt // width - 1 - tr), abs(nxt % width - 1 - tc)
@@ -187,7 +192,7 @@ def _search(cost, start, goals, target, h_weight, padded, dist, length, parent, 
                     _sift_up(heap, pos, key, size - 1)
                 else:
                     _sift_up(heap, pos, key, pos[nxt])
-    return _unpad(dist, length, parent, rows, cols)
+    return _unpad(dist, length, via, rows, cols)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -200,7 +205,7 @@ def _bucket_dijkstra(
     padded,
     dist,
     length,
-    parent,
+    via,
     done,
     is_goal,
     entry_cell,
@@ -216,7 +221,7 @@ def _bucket_dijkstra(
     """
     rows, cols = cost.shape
     width, offsets, remaining, s = _grid(
-        cost, start, goals, padded, dist, length, parent, done, is_goal
+        cost, start, goals, padded, dist, length, via, done, is_goal
     )
     ring = int(longest_edge * SQRT2 / bucket_width) + 2
     head = np.full(ring, -1, np.int64)  # bucket b: a linked list of entries (cell, next)
@@ -243,7 +248,7 @@ def _bucket_dijkstra(
                 if new < dist[nxt]:
                     dist[nxt] = new
                     length[nxt] = length[node] + (1.0 if m < 4 else SQRT2)
-                    parent[nxt] = node
+                    via[nxt] = m
                     k = max(int(new / bucket_width), b + 1)  # > b as width <= least edge
                     entry_cell[entries] = nxt
                     entry_next[entries] = head[k % ring]
@@ -251,7 +256,7 @@ def _bucket_dijkstra(
                     entries += 1
                     pending += 1
         b += 1
-    return _unpad(dist, length, parent, rows, cols)
+    return _unpad(dist, length, via, rows, cols)
 
 
 @numba.njit(cache=True, nogil=True)
