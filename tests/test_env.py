@@ -89,6 +89,29 @@ def test_shannon_reward_is_eq_4_2_and_map_entropy_is_tracked_exactly():
     assert infos[-1]["steps"] == 40 and infos[-1]["outcome"] == "truncated"
 
 
+def test_coverage_is_the_known_share_of_the_observable_cells_after_every_scan():
+    """The count kept from the cells each scan changed equals a count over the whole map."""
+    env = ExplorationEnv(scorers=["behavioral:5.0"], max_steps=60)
+    env.reset(seed=11)
+    scan = env._scan
+    counts = []
+
+    def checked_scan():
+        delta = scan()
+        known = env._log_odds.reshape(-1)[env._world.observable]
+        _, lo, hi = env._log_odds_thresholds
+        counts.append((env._known_observable, int(np.count_nonzero((known < lo) | (known > hi)))))
+        return delta
+
+    env._scan = checked_scan
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(0)
+        done = terminated or truncated
+    assert len(counts) == 60 and counts[-1][0] > 0
+    assert all(kept == full for kept, full in counts)
+
+
 def test_info_records_every_decision(alpha_episode):
     env, infos, *_ = alpha_episode
     steps = 0

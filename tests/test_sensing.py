@@ -376,7 +376,8 @@ def test_integrate_scan_matches_reference_and_entropy_change(p_occ, p_free, l_mi
     cells = rng.permutation(rows * cols)[:count].astype(np.int64)  # unique, as trace_visible
     before = log_odds.copy()
     expected = integrate_scan_reference(before, cells, occupied, model)
-    delta = integrate_scan(
+    changed = np.empty(count, np.int64)
+    delta, n_changed = integrate_scan(
         log_odds.reshape(-1),
         cells,
         count,
@@ -387,8 +388,11 @@ def test_integrate_scan_matches_reference_and_entropy_change(p_occ, p_free, l_mi
         model.log_odds_max,
         *new_memo(1),
         np.empty((3, 2 * count)),
+        changed,
     )
     np.testing.assert_array_equal(log_odds, expected)
+    moved = cells[log_odds.reshape(-1)[cells] != before.reshape(-1)[cells]]
+    np.testing.assert_array_equal(changed[:n_changed], moved)  # in scan order
     untouched = np.ones(rows * cols, bool)
     untouched[cells] = False
     np.testing.assert_array_equal(log_odds.reshape(-1)[untouched], before.reshape(-1)[untouched])
@@ -415,7 +419,7 @@ def test_integrate_scan_is_bit_identical_through_any_memo(seed, slots):
     cells = rng.permutation(400)[: int(rng.integers(0, 401))].astype(np.int64)
     before = log_odds.copy()
     keys, values = np.full(slots, np.nan), np.zeros((slots, 1))
-    delta = integrate_scan(
+    delta, _ = integrate_scan(
         log_odds,
         cells,
         len(cells),
@@ -427,6 +431,7 @@ def test_integrate_scan_is_bit_identical_through_any_memo(seed, slots):
         keys,
         values,
         np.empty((3, 2 * len(cells))),
+        np.empty(len(cells), np.int64),
     )
     expected = 0.0
     for j in cells:
@@ -454,6 +459,7 @@ def test_integrate_scan_honours_count():
         model.log_odds_max,
         *new_memo(1),
         np.empty((3, 20)),
+        np.empty(10, np.int64),
     )
     np.testing.assert_array_equal(log_odds[:4], model.log_odds_free)
     np.testing.assert_array_equal(log_odds[4:], 0.0)

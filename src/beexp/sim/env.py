@@ -39,7 +39,7 @@ from beexp.sim.planning import (
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import Lidar, build_ray_trie, probability
 from beexp.sim.settings import EnvConfig
-from beexp.sim.world import World, count_known, draw_robot_mask
+from beexp.sim.world import World, draw_robot_mask, update_known
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
@@ -228,6 +228,8 @@ class ExplorationEnv(gym.Env):
         self._robot = (int(start[0]), int(start[1]))
         self._log_odds = np.zeros(self.shape, np.float64)
         self._costmap = Costmap(self.shape, self.config.resolution_m, self.config.planner)
+        self._known = np.zeros(self._log_odds.size, np.bool_)  # outside the unknown band
+        self._known_observable = 0  # known cells among world.observable (coverage, §5.1.1)
         self._map_entropy = self._log_odds.size * math.log(2.0)
         self._steps = 0
         self._decisions = 0
@@ -352,8 +354,19 @@ class ExplorationEnv(gym.Env):
         return self._gain(self._log_odds, occupied, candidates)
 
     def _scan(self) -> float:
-        """Scan at the robot and fuse it; returns the map-entropy change (nats)."""
-        return self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
+        """Scan at the robot and fuse it; returns the map-entropy change (nats). Keeps the
+        count of known observable cells, for the coverage, from the cells the scan changed."""
+        delta = self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
+        _, lo, hi = self._log_odds_thresholds
+        self._known_observable += update_known(
+            self._log_odds.reshape(-1),
+            self._lidar.changed,
+            self._known,
+            self._world.observable_mask,
+            lo,
+            hi,
+        )
+        return delta
 
     def _choose(self, scorer: Scorer, decision: _Decision) -> tuple[int | None, float]:
         """The candidate ``scorer`` picks — the arg max of its utilities (Eq. 4.7,
@@ -447,13 +460,8 @@ class ExplorationEnv(gym.Env):
         return path if math.isfinite(length) else None
 
     def _compute_coverage(self) -> float:
-        world = self._world
-        if len(world.observable) == 0:
-            return 1.0
-        _, lo, hi = self._log_odds_thresholds
-        return count_known(self._log_odds.reshape(-1), world.observable, lo, hi) / len(
-            world.observable
-        )
+        observable = len(self._world.observable)
+        return self._known_observable / observable if observable else 1.0
 
     def _frame(self) -> np.ndarray:
         frame = np.zeros((2, *self.shape), np.float32)

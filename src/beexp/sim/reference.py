@@ -64,4 +64,7 @@ class ReferenceExplorationEnv(ExplorationEnv):
         self._log_odds[...] = integrate_scan_reference(
             self._log_odds, sorted(cells), occupied, self._lidar.model
         )
+        _, lo, hi = self._log_odds_thresholds
+        known = self._log_odds.reshape(-1)[self._world.observable]
+        self._known_observable = int(np.count_nonzero((known < lo) | (known > hi)))
         return shannon_map_entropy(self._log_odds) - before

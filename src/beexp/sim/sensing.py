@@ -230,7 +230,18 @@ def _shannon_from_log_odds(lo):
 
 @numba.njit(cache=True, nogil=True)
 def integrate_scan(
-    log_odds, cells, count, hit_mask, l_occ, l_free, l_min, l_max, memo_keys, memo_values, scratch
+    log_odds,
+    cells,
+    count,
+    hit_mask,
+    l_occ,
+    l_free,
+    l_min,
+    l_max,
+    memo_keys,
+    memo_values,
+    scratch,
+    changed_cells,
 ):
     """Log-odds update of the cells seen by one scan (Eq. 3.3), each cell at most once.
 
@@ -244,10 +255,12 @@ def integrate_scan(
         memo_keys, memo_values: a memo of the cell entropy (:func:`beexp.sim.memo.new_memo`
             with one value per key), filled as the values appear.
         scratch: (3, >= 2 * count) float64 work space.
+        changed_cells: (>= count,) int64, receives the flat indices of the changed cells.
 
     Returns:
-        The change of the Shannon map entropy (Eq. 3.7) caused by the update, in nats:
-        the sum over the changed cells, in scan order, of H(new) − H(old).
+        (entropy change, changed): the change of the Shannon map entropy (Eq. 3.7) caused by
+        the update, in nats — the sum over the changed cells, in scan order, of
+        H(new) − H(old) — and how many cells changed.
     """
     # Entropies are evaluated in a loop of their own, over the values the memo lacks: in the
     # update loop, LLVM would evaluate them on every pass whether the memo has them or not.
@@ -263,6 +276,7 @@ def integrate_scan(
             new = l_max
         if new != old:
             log_odds[j] = new
+            changed_cells[changed] = j
             for i, v in ((2 * changed, old), (2 * changed + 1, new)):
                 s, fresh = memo_slot(memo_keys, v)
                 value[i], slot[i] = v, s
@@ -284,7 +298,7 @@ def integrate_scan(
         h_old = value[i] if slot[i] == -2.0 else memo_values[int(slot[i]), 0]
         h_new = value[k] if slot[k] == -2.0 else memo_values[int(slot[k]), 0]
         delta += h_new - h_old
-    return delta
+    return delta, changed
 
 
 def integrate_scan_reference(log_odds, cells, occupied, model: SensorModel) -> np.ndarray:
@@ -320,6 +334,13 @@ class Lidar:
         self._cells = np.empty(len(self.trie.d_row), np.int64)
         self._memo = new_memo(1)
         self._scratch = np.empty((3, 2 * len(self.trie.d_row)))
+        self._changed = np.empty(len(self.trie.d_row), np.int64)
+        self._n_changed = 0
+
+    @property
+    def changed(self) -> np.ndarray:
+        """Flat indices of the cells the last :meth:`scan` changed (a view into a buffer)."""
+        return self._changed[: self._n_changed]
 
     def visible(self, blocked: np.ndarray, row: int, col: int, include_blocker: bool):
         """Flat indices of the cells visible from ``(row, col)``; a view into a scratch buffer."""
@@ -351,7 +372,7 @@ class Lidar:
             )
         cells = self.visible(occupied, row, col, include_blocker=True)
         m = self.model
-        return integrate_scan(
+        delta, self._n_changed = integrate_scan(
             log_odds.reshape(-1),
             cells,
             len(cells),
@@ -362,7 +383,9 @@ class Lidar:
             m.log_odds_max,
             *self._memo,
             self._scratch,
+            self._changed,
         )
+        return delta
 
 
 @numba.njit(cache=True, nogil=True)

@@ -24,14 +24,19 @@ def draw_robot_mask(plane: np.ndarray, footprint: np.ndarray, cell) -> None:
 
 
 @numba.njit(cache=True, nogil=True)
-def count_known(log_odds, cells, unknown_lo, unknown_hi) -> int:
-    """How many of ``cells`` ((k,) int64 flat indices into the flat ``log_odds``) are known:
-    log odds outside the unknown band [``unknown_lo``, ``unknown_hi``] (coverage, §5.1.1)."""
-    known = 0
+def update_known(log_odds, cells, known, counted, unknown_lo, unknown_hi) -> int:
+    """Refresh ``known`` (flat bool: log odds outside the unknown band) at ``cells`` (flat
+    indices, e.g. those a scan changed); returns the change in the number of known cells
+    among those ``counted`` (flat bool), so a coverage count needs no pass over the map."""
+    change = 0
     for j in cells:
         lo = log_odds[j]
-        known += lo < unknown_lo or lo > unknown_hi
-    return known
+        now = lo < unknown_lo or lo > unknown_hi
+        if now != known[j]:
+            known[j] = now
+            if counted[j]:
+                change += 1 if now else -1
+    return change
 
 
 @numba.njit(cache=True, nogil=True)
@@ -64,6 +69,13 @@ class World:
     observable: np.ndarray
     starts: np.ndarray
     name: str = ""
+
+    @cached_property
+    def observable_mask(self) -> np.ndarray:
+        """(rows * cols,) bool, the ``observable`` cells."""
+        mask = np.zeros(self.occupied.size, np.bool_)
+        mask[self.observable] = True
+        return mask
 
     @cached_property
     def digest(self) -> str:
