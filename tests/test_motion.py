@@ -15,6 +15,7 @@ from PIL import Image
 from beexp.sim.costmap import costmap
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import is_frontier_cell
+from beexp.sim.motion import advance
 from beexp.sim.planning import arc_lengths, astar, path_length_cells, trace_path
 
 
@@ -158,6 +159,19 @@ def test_arc_lengths_are_the_path_length():
         arc_lengths(path), [0, math.sqrt(2), math.sqrt(2) + 1, 1 + 2 * 2**0.5]
     )
     assert arc_lengths(path)[-1] == pytest.approx(path_length_cells(path))
+
+
+def test_advance_stops_at_the_step_length_or_before_ground_truth_it_cannot_stand_on():
+    path = np.array([[0, c] for c in range(8)], np.int64)  # straight, 1 cell per move
+    arc = arc_lengths(path)
+    standable = np.ones((1, 8), bool)
+    # 2.4 cells from cell 0: passes cells 1 and 2, scans from 2 (nearer than 3).
+    assert advance(path, arc, 0, 0.0, 2.4, standable) == (2, 2, 2.4)
+    # 2.6 cells: scans from cell 3, the nearer one; the last step ends at the path's end.
+    assert advance(path, arc, 0, 0.0, 2.6, standable) == (3, 2, 2.6)
+    assert advance(path, arc, 5, 5.5, 4.0, standable) == (7, 7, 7.0)
+    standable[0, 2] = False  # held back before cell 2: stops at cell 1, arc position 1
+    assert advance(path, arc, 0, 0.0, 2.4, standable) == (1, 2, 1.0)
 
 
 @pytest.mark.parametrize("kind", ["nearest", "nearest_euclidean"])

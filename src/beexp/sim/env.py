@@ -28,7 +28,7 @@ from beexp.sim.frontiers import (
     percent_to_log_odds,
 )
 from beexp.sim.information import BEHAVIORAL, InformationGain
-from beexp.sim.motion import path_blocked
+from beexp.sim.motion import advance, path_blocked
 from beexp.sim.planning import (
     SearchWorkspace,
     arc_lengths,
@@ -414,15 +414,7 @@ class ExplorationEnv(gym.Env):
                     return False
                 self._path = path
                 arc, at, s = arc_lengths(path), 0, 0.0
-            target = min(s + step_cells, arc[-1])
-            end = int(np.searchsorted(arc, target, side="right")) - 1  # last cell passed
-            stop = at
-            while stop < end and self._world.reachable[path[stop + 1, 0], path[stop + 1, 1]]:
-                stop += 1
-            if stop < end:  # never step onto ground truth the robot cannot stand on
-                target = max(arc[stop], s)
-            elif end + 1 < len(arc) and arc[end + 1] - target < target - arc[end]:
-                stop = end + 1  # stopped nearer to the next cell: scan from there
+            stop, end, target = advance(path, arc, at, s, step_cells, self._world.reachable)
             self._path_m += (target - s) * c.resolution_m
             s, at = target, stop
             self._robot = (int(path[at, 0]), int(path[at, 1]))

@@ -1,5 +1,6 @@
-"""Whether the rest of a planned path has become impassable (§3.5: re-plan "when the current
-plan becomes invalid"), checked before every motion step.
+"""Motion along a planned path: where one motion step stops (:func:`advance`), and whether
+the rest of the path has become impassable (§3.5: re-plan "when the current plan becomes
+invalid"), checked before every motion step.
 
 A path is blocked when a cell on it after the first, or a corner cell that one of its diagonal
 moves cuts, lies within the robot radius of a cell believed occupied (Eq. 3.14). Beliefs are
@@ -12,6 +13,35 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+
+
+@numba.njit(cache=True, nogil=True)
+def advance(path, arc, at, s, step_cells, standable):
+    """One motion step of ``step_cells`` along ``path`` from arc position ``s`` (cells) at
+    path cell ``at`` (:meth:`beexp.sim.env.ExplorationEnv._drive`).
+
+    The robot passes every path cell up to ``s + step_cells`` (the path's end at most) unless
+    the ground truth does not let it stand on the next one; it stops at the last cell it may
+    stand on, and scans from the path cell nearest to where it stopped.
+
+    Args:
+        path: (k, 2) int64 cells; arc: (k,) float64 path length from ``path[0]`` to each.
+        standable: (rows, cols) bool ground-truth cells the robot can stand on.
+
+    Returns:
+        (stop, end, target): the path cell it scans from, the last cell the step would pass
+        unhindered, and its new arc position (``stop < end``: held back).
+    """
+    target = min(s + step_cells, arc[-1])
+    end = np.searchsorted(arc, target, side="right") - 1  # the last cell passed
+    stop = at
+    while stop < end and standable[path[stop + 1, 0], path[stop + 1, 1]]:
+        stop += 1
+    if stop < end:  # never step onto ground truth the robot cannot stand on
+        target = max(arc[stop], s)
+    elif end + 1 < arc.shape[0] and arc[end + 1] - target < target - arc[end]:
+        stop = end + 1  # stopped nearer to the next cell: scan from there
+    return stop, end, target
 
 
 @numba.njit(cache=True, nogil=True)
