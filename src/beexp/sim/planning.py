@@ -242,19 +242,20 @@ def _bucket_dijkstra(
                 remaining -= 1
             for m in range(8):
                 nxt = node + offsets[m]
-                if padded[nxt] == np.inf or done[nxt] or _corner_cut(padded, node, nxt, m, s):
-                    continue
+                # No test for an impassable (new = inf) or settled (final dist <= new) cell:
+                # neither passes ``new < dist``, and the unpredictable branches cost ~20 %.
                 new = dist[node] + padded[nxt] * (1.0 if m < 4 else SQRT2)
-                if new < dist[nxt]:
-                    dist[nxt] = new
-                    length[nxt] = length[node] + (1.0 if m < 4 else SQRT2)
-                    via[nxt] = m
-                    k = max(int(new / bucket_width), b + 1)  # > b as width <= least edge
-                    entry_cell[entries] = nxt
-                    entry_next[entries] = head[k % ring]
-                    head[k % ring] = entries
-                    entries += 1
-                    pending += 1
+                if not new < dist[nxt] or _corner_cut(padded, node, nxt, m, s):
+                    continue
+                dist[nxt] = new
+                length[nxt] = length[node] + (1.0 if m < 4 else SQRT2)
+                via[nxt] = m
+                k = max(int(new / bucket_width), b + 1)  # > b as width <= least edge
+                entry_cell[entries] = nxt
+                entry_next[entries] = head[k % ring]
+                head[k % ring] = entries
+                entries += 1
+                pending += 1
         b += 1
     return _unpad(dist, length, via, rows, cols)
 
