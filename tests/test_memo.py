@@ -2,9 +2,11 @@
 a memo of any size, full or roomy, changes no bit of their results."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from beexp.errors import BeexpError
 from beexp.sim.information import InformationGain, information_gain_reference
 from beexp.sim.memo import MEMO_SLOTS, memo_slot, new_memo
 from beexp.sim.scorers import Scorer
@@ -41,19 +43,24 @@ def test_memo_slot_refuses_non_finite_keys_and_sizes_the_table():
 
 
 @FAST
-@given(st.integers(0, 2**32 - 1), st.sampled_from([1, 2, 16]))
-def test_information_gain_is_bit_identical_with_a_full_memo(seed, slots):
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_information_gain_is_bit_identical_when_its_memo_empties(seed, continuous):
+    """A memo with room for one candidate's cells only empties between candidates (with
+    beliefs of continuous values, at almost every one): no bit of the gains changes."""
     rng = np.random.default_rng(seed)
     scorers = [Scorer.parse(s) for s in ("behavioral:0.2", "shannon", "renyi:2", "behavioral:5")]
     trie = build_ray_trie(40, 6.0)
     shape = (20, 24)
     roomy = InformationGain(scorers, trie, shape)
     tight = InformationGain(scorers, trie, shape)
-    tight._memo = (np.full(slots, np.nan), np.zeros((slots, len(scorers))))
+    tight._memo = new_memo(tight._memo[1].shape[1], len(trie.d_row))
     log_odds = np.zeros(shape)
     for _ in range(4):  # beliefs on a few values, as in an episode, and some off them
         changed = rng.random(shape) < 0.3
-        log_odds[changed] = rng.choice([-4.0, -0.85, 0.85, 1.7, rng.uniform(-4, 4)], changed.sum())
+        values = [-4.0, -0.85, 0.85, 1.7, rng.uniform(-4, 4)]
+        log_odds[changed] = (
+            rng.uniform(-4, 4, changed.sum()) if continuous else rng.choice(values, changed.sum())
+        )
         blocked = probability(log_odds) >= 0.7
         n = int(rng.integers(0, 12))
         candidates = np.stack(
@@ -63,3 +70,12 @@ def test_information_gain_is_bit_identical_with_a_full_memo(seed, slots):
         np.testing.assert_array_equal(got, tight(log_odds, blocked, candidates))
         expected = information_gain_reference(log_odds, blocked, candidates, scorers, trie)
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_information_gain_refuses_a_belief_that_is_not_finite(bad):
+    gain = InformationGain([Scorer.parse("shannon")], build_ray_trie(16, 3.0), (9, 9))
+    log_odds = np.zeros((9, 9))
+    log_odds[4, 5] = bad
+    with pytest.raises(BeexpError, match="not finite"):
+        gain(log_odds, np.zeros((9, 9), bool), np.array([[4, 4]], np.int64))

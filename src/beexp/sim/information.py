@@ -9,9 +9,9 @@ Three per-cell uncertainty measures of a Bernoulli cell with occupancy probabili
 
 The information gain of a candidate ``f`` is ``I(f) = Σ_{c ∈ V(f)} H(p_c)`` over its
 occlusion-aware visible set (Eq. 4.3), and its utility is ``I(f) / |η(x, f)|`` (Eq. 4.6).
-:func:`information_gain` evaluates many entropies (e.g. seven α) in one pass over the visible
-cells, with a per-cell cache so a cell's entropies are looked up only when its belief changed,
-and a memo by log-odds value (:mod:`beexp.sim.memo`) so they are evaluated once per value.
+:class:`InformationGain` evaluates many entropies (e.g. seven α) in one pass over the visible
+cells, with a memo by log-odds value (:mod:`beexp.sim.memo`) so they are evaluated once per
+value, and each cell's row in it kept while the cell's belief stays.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.memo import memo_slot, new_memo
+from beexp.sim.memo import MEMO_SLOTS, memo_slot, new_memo
 from beexp.sim.sensing import probability, trace_visible_reference
 
 LN2 = math.log(2.0)
@@ -143,6 +143,61 @@ def cell_entropies(log_odds, kinds, params):
     return out
 
 
+LANES = 8  # entropies summed in registers at once; the memo rows are padded to a multiple
+
+
+@numba.njit(cache=True, nogil=True)
+def _trace(code, origin, offset, corner_a, corner_b, parent, passes, stamp, token, out):
+    """The cells visible from ``origin`` on a padded grid (``code``: 0 passes, 1 blocks,
+    2 outside), each once, into ``out``; returns their number.
+
+    The visibility trace of :func:`beexp.sim.sensing.trace_visible` with flat offsets into the
+    padded grid, so it needs no bounds checks; the occluding cell is not visible (§4.3.2).
+    """
+    count = 0
+    for i in range(offset.shape[0]):
+        p = parent[i]
+        if p >= 0 and not passes[p]:
+            passes[i] = False
+            continue
+        j = origin + offset[i]
+        if code[j] != 0 or (
+            corner_a[i] != 0 and code[origin + corner_a[i]] == 1 and code[origin + corner_b[i]] == 1
+        ):
+            passes[i] = False  # blocked, outside, or a sealed diagonal corner
+            continue
+        passes[i] = True
+        if stamp[j] != token:
+            stamp[j] = token
+            out[count] = j
+            count += 1
+    return count
+
+
+@numba.njit(cache=True, nogil=True)
+def _claim_slots(cells, count, log_odds, cell_log_odds, cell_slot, memo_keys, used, fresh_out):
+    """Give each of ``cells[:count]`` the memo row of its log odds, claiming rows for new
+    values (listed in ``fresh_out``, to be filled); returns how many are new, or -1 if a log
+    odds was not finite. No entropy is evaluated here: in this loop LLVM would evaluate
+    them for every cell, whether its value is new or not."""
+    n_fresh = 0
+    for q in range(count):
+        j = cells[q]
+        lo = log_odds[j]
+        if cell_log_odds[j] == lo:  # NaN marks a cell without a row
+            continue
+        slot, fresh = memo_slot(memo_keys, lo)
+        if slot < 0:
+            return -1
+        if fresh:
+            fresh_out[n_fresh] = slot
+            n_fresh += 1
+        cell_log_odds[j] = lo
+        cell_slot[j] = slot
+    used[0] += n_fresh
+    return n_fresh
+
+
 @numba.njit(cache=True, nogil=True)
 def _information_gain(
     code,
@@ -154,68 +209,72 @@ def _information_gain(
     parent,
     kinds,
     params,
-    cache_log_odds,
-    cache_entropy,
+    cell_log_odds,
+    cell_slot,
     memo_keys,
     memo_values,
+    used,
     stamp,
     token0,
     gain,
 ):
-    """IG of candidates on a padded grid (``code``: 0 passes, 1 blocks, 2 outside).
+    """IG of candidates on a padded grid: each candidate's visible cells (:func:`_trace`),
+    then the sum of their entropies, cell by cell in trace order, for every entropy.
 
-    The visibility trace of :func:`beexp.sim.sensing.trace_visible` with flat offsets into the
-    padded grid, so it needs no bounds checks; the occluding cell is not visible (§4.3.2).
-    A cell's entropies are cached per cell (``cache_*``, valid while its log odds are those
-    cached) and, across cells, per log-odds value (``memo_*``, :mod:`beexp.sim.memo`).
+    A cell's entropies are the memo row (``memo_*``, :mod:`beexp.sim.memo`, ``LANES``-wide
+    rows) of its log-odds value, remembered per cell (``cell_*``) while its log odds stay.
+    The memo has room for at least one candidate's cells: it is emptied between candidates
+    when it might not hold the next one's. Eight sums at a time run in registers.
+
+    Returns:
+        False if a log odds was not finite (``gain`` is then incomplete).
     """
-    n_nodes = offset.shape[0]
     n_kinds = kinds.shape[0]
+    n_nodes = offset.shape[0]
     passes = np.empty(n_nodes, np.bool_)
+    cells = np.empty(n_nodes, np.int64)
+    fresh = np.empty(n_nodes, np.int64)
     for f in range(cand_flat.shape[0]):
-        origin = cand_flat[f]
-        token = token0 + f
-        for k in range(n_kinds):
-            gain[k, f] = 0.0
-        for i in range(n_nodes):
-            p = parent[i]
-            if p >= 0 and not passes[p]:
-                passes[i] = False
-                continue
-            j = origin + offset[i]
-            if code[j] != 0 or (
-                corner_a[i] != 0
-                and code[origin + corner_a[i]] == 1
-                and code[origin + corner_b[i]] == 1
-            ):
-                passes[i] = False  # blocked, outside, or a sealed diagonal corner
-                continue
-            passes[i] = True
-            if stamp[j] == token:
-                continue
-            stamp[j] = token
-            lo = log_odds[j]
-            if cache_log_odds[j] != lo:  # NaN marks a cold cache entry
-                slot, fresh = memo_slot(memo_keys, lo)
-                if fresh:
-                    for k in range(n_kinds):
-                        memo_values[slot, k] = _cell_entropy(lo, kinds[k], params[k])
-                for k in range(n_kinds):
-                    cache_entropy[j, k] = (
-                        memo_values[slot, k]
-                        if slot >= 0
-                        else _cell_entropy(lo, kinds[k], params[k])
-                    )
-                cache_log_odds[j] = lo
+        if used[0] + n_nodes > memo_keys.shape[0]:
+            memo_keys[:] = np.nan
+            cell_log_odds[:] = np.nan
+            used[0] = 0
+        count = _trace(
+            code, cand_flat[f], offset, corner_a, corner_b, parent, passes, stamp, token0 + f, cells
+        )
+        n_fresh = _claim_slots(
+            cells, count, log_odds, cell_log_odds, cell_slot, memo_keys, used, fresh
+        )
+        if n_fresh < 0:
+            return False
+        for q in range(n_fresh):
+            slot = fresh[q]
             for k in range(n_kinds):
-                gain[k, f] += cache_entropy[j, k]
+                memo_values[slot, k] = _cell_entropy(memo_keys[slot], kinds[k], params[k])
+        for lane in range(0, n_kinds, LANES):
+            a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+            for q in range(count):
+                row = cell_slot[cells[q]]
+                a0 += memo_values[row, lane]
+                a1 += memo_values[row, lane + 1]
+                a2 += memo_values[row, lane + 2]
+                a3 += memo_values[row, lane + 3]
+                a4 += memo_values[row, lane + 4]
+                a5 += memo_values[row, lane + 5]
+                a6 += memo_values[row, lane + 6]
+                a7 += memo_values[row, lane + 7]
+            sums = (a0, a1, a2, a3, a4, a5, a6, a7)
+            for k in range(min(LANES, n_kinds - lane)):
+                gain[lane + k, f] = sums[k]
+    return True
 
 
 class InformationGain:
     """Information gain I(f) (Eq. 4.3) of candidates under several entropies at once.
 
-    Keeps a per-cell entropy cache across calls (valid for one scorer set and any belief: an
-    entry is recomputed whenever the cell's log odds differ from the cached ones).
+    Keeps, across calls, a memo of the entropies by log-odds value and each cell's row in it
+    (valid for one scorer set and any finite belief: a cell's row is looked up again
+    whenever its log odds differ from those it was looked up for).
 
     Args:
         scorers: entropy scorers (``shannon``, ``behavioral``, ``renyi``), K of them.
@@ -237,9 +296,11 @@ class InformationGain:
         diagonal = (parent_row != trie.d_row) & (parent_col != trie.d_col)
         self._corner_a = np.where(diagonal, parent_row * cols + trie.d_col, 0)
         self._corner_b = np.where(diagonal, trie.d_row * cols + parent_col, 0)
-        self._cache_log_odds = np.full(rows * cols, np.nan)
-        self._cache_entropy = np.zeros((rows * cols, len(self.scorers)))
-        self._memo = new_memo(len(self.scorers))
+        self._cell_log_odds = np.full(rows * cols, np.nan)
+        self._cell_slot = np.zeros(rows * cols, np.int64)
+        lanes = -(-len(self.scorers) // LANES) * LANES
+        self._memo = new_memo(lanes, max(MEMO_SLOTS, 2 * len(trie.d_row)))
+        self._memo_used = np.zeros(1, np.int64)
         self._stamp = np.zeros(rows * cols, np.int64)
         self._token = 0
         self._code = np.full((rows, cols), 2, np.int8)
@@ -262,7 +323,7 @@ class InformationGain:
         self._code[inner] = blocked
         self._log_odds[inner] = log_odds
         cand_flat = (candidates[:, 0] + pad) * self._width + candidates[:, 1] + pad
-        _information_gain(
+        finite = _information_gain(
             self._code.reshape(-1),
             self._log_odds.reshape(-1),
             cand_flat.astype(np.int64),
@@ -272,14 +333,17 @@ class InformationGain:
             self.trie.parent,
             self.kinds,
             self.params,
-            self._cache_log_odds,
-            self._cache_entropy,
+            self._cell_log_odds,
+            self._cell_slot,
             *self._memo,
+            self._memo_used,
             self._stamp,
             self._token + 1,
             gain,
         )
         self._token += n
+        if not finite:
+            raise BeexpError("log_odds holds a value that is not finite: a belief must be finite")
         return gain
 
 

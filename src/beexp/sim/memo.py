@@ -21,9 +21,11 @@ import numpy as np
 MEMO_SLOTS = 1024  # a power of two; far more than the distinct log odds of an episode
 
 
-def new_memo(values_per_key: int) -> tuple[np.ndarray, np.ndarray]:
-    """Empty (keys (MEMO_SLOTS,) float64 NaN, values (MEMO_SLOTS, values_per_key) float64)."""
-    return np.full(MEMO_SLOTS, np.nan), np.zeros((MEMO_SLOTS, values_per_key))
+def new_memo(values_per_key: int, slots: int = MEMO_SLOTS) -> tuple[np.ndarray, np.ndarray]:
+    """Empty (keys (slots,) float64 NaN, values (slots, values_per_key) float64); ``slots``
+    is rounded up to a power of two."""
+    slots = 1 << max(int(slots) - 1, 0).bit_length()
+    return np.full(slots, np.nan), np.zeros((slots, values_per_key))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
