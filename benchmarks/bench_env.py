@@ -1,17 +1,20 @@
-"""`make bench`: speed of the simulator on this machine (issue #2 targets).
+"""`make bench`: speed of the simulator on this machine (issues #2, #13).
 
-Measures, in one process and one run (the machine is shared: compare ratios):
-  * fixed-α (0.2) episodes per second on the default office map, median of repeats;
+Measures, in one run (the machine is shared: compare ratios):
+  * fixed-α (0.2) episodes per second on the default office map, median of repeats, in one
+    process and in two processes at once;
   * the median time of one decision (``step``: decide + drive) and of its decision part
     (frontiers → IG → planning);
-  * the ratio against the plain reference pipeline (beexp.sim.reference) on the same episode;
-  * the hot kernels one by one.
-Prints a Markdown table for docs/benchmarks.md.
+  * each stage's mean time per call inside whole episodes (as the env calls it);
+  * ms per decision on generated offices of 100², 200² and 400² cells;
+  * the ratio against the plain reference pipeline (beexp.sim.reference) on the same episode.
+Prints Markdown tables for docs/benchmarks.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import platform
 import statistics
 import time
@@ -70,46 +73,108 @@ def decision_times(episodes: int) -> tuple[float, float]:
     return statistics.median(step_ms), statistics.median(prepare_ms)
 
 
-def kernel_times(repeats: int = 200) -> dict:
-    """Median ms of each hot kernel at a mid-episode state of the default map."""
+def two_process_rate(episodes: int) -> float:
+    """Episodes/s of two processes running fixed-α episodes at once (sum of their rates)."""
+    context = multiprocessing.get_context("fork")
+    barrier = context.Barrier(2)
+    queue = context.Queue()
+    workers = [
+        context.Process(target=_rate_worker, args=(barrier, queue, episodes, w)) for w in range(2)
+    ]
+    for w in workers:
+        w.start()
+    rates = [queue.get() for _ in workers]
+    for w in workers:
+        w.join()
+    return sum(rates)
+
+
+def _rate_worker(barrier, queue, episodes: int, worker: int) -> None:
     env = ExplorationEnv(scorers=["behavioral:0.2"])
-    env.reset(seed=0)
-    for _ in range(12):  # about half an episode (~26 decisions)
-        env.step(0)
-    c = env.config
-    from beexp.sim.costmap import costmap
-    from beexp.sim.planning import dijkstra
-    from beexp.sim.sensing import probability
+    episode(env, 0)
+    barrier.wait()
+    start = time.perf_counter()
+    for i in range(episodes):
+        episode(env, 10_000 * worker + i)
+    queue.put(episodes / (time.perf_counter() - start))
 
-    p = probability(env._log_odds)
-    free, unknown, occupied = c.thresholds.classify(p)
-    candidates = env._candidates(free, unknown, occupied)
-    cost = costmap(occupied, free, unknown, c.resolution_m, c.planner)
-    log_odds = env._log_odds.copy()
 
-    def scan():
-        env._log_odds[...] = log_odds
-        env._scan()
+STAGES = {  # env method → what it is; all run through the env, as in an episode
+    "_candidates": "frontier mask + labels + candidates",
+    "_cost": "costmap (Eq. 3.14, incremental)",
+    "_distances": "Dijkstra to the candidates",
+    "_information": "IG, candidates × 7 entropies",
+    "_scan": "scan + log-odds update + coverage count (per motion step)",
+}
 
-    jobs = {
-        "scan + log-odds update (360 beams)": scan,
-        "frontier mask + labels + candidates": lambda: env._candidates(free, unknown, occupied),
-        f"IG, {len(candidates)} candidates x {len(env._entropy_scorers)} entropies": lambda: (
-            env._information(occupied, candidates)
-        ),
-        "costmap (Eq. 3.14)": lambda: costmap(occupied, free, unknown, c.resolution_m, c.planner),
-        f"Dijkstra to {len(candidates)} candidates": lambda: dijkstra(cost, env._robot, candidates),
-    }
-    out = {}
-    for name, job in jobs.items():
-        job()
-        times = []
-        for _ in range(repeats):
+
+def stage_times(episodes: int, **kwargs) -> tuple[dict, dict]:
+    """Mean ms per call of each stage over whole episodes, and the mean calls per decision."""
+    env = ExplorationEnv(scorers=["behavioral:0.2"], **kwargs)
+    episode(env, 0)
+    spent = dict.fromkeys(STAGES, 0.0)
+    calls = dict.fromkeys(STAGES, 0)
+
+    def timed(name, method):
+        def run(*args):
             start = time.perf_counter()
-            job()
-            times.append(1e3 * (time.perf_counter() - start))
-        out[name] = statistics.median(times)
-    return out
+            out = method(*args)
+            spent[name] += time.perf_counter() - start
+            calls[name] += 1
+            return out
+
+        return run
+
+    for name in STAGES:
+        setattr(env, name, timed(name, getattr(env, name)))
+    decisions = 0
+    for seed in range(episodes):
+        decisions += episode(env, seed)["decision_steps"]
+    per_call = {name: 1e3 * spent[name] / max(calls[name], 1) for name in STAGES}
+    per_decision = {name: calls[name] / decisions for name in STAGES}
+    return per_call, per_decision
+
+
+def size_curve(sizes=(100, 200, 400), decisions: int = 40, seeds: int = 3) -> list[dict]:
+    """ms per decision on generated offices of sizes² cells (0.1 m): median of ``decisions``
+    decisions from each of ``seeds`` episodes, with the cells a decision changes and the
+    cells known by then."""
+    return [_decisions_on(n, decisions, seeds) for n in sizes]
+
+
+def _decisions_on(n: int, decisions: int, seeds: int) -> dict:
+    env = ExplorationEnv(
+        scorers=["behavioral:0.2"], layout="office", map_rows=n, map_cols=n, max_steps=10**6
+    )
+    env.reset(seed=0)
+    env.step(0)  # compile / load the kernels
+    step_ms, changed, known = [], [0], []  # changed[-1]: cells changed by this decision
+    scan = env._scan
+
+    def counted_scan():
+        delta = scan()
+        changed[-1] += len(env._lidar.changed)
+        return delta
+
+    env._scan = counted_scan
+    for seed in range(seeds):
+        env.reset(seed=seed)
+        for _ in range(decisions):
+            changed[-1] = 0
+            start = time.perf_counter()
+            _, _, terminated, truncated, _ = env.step(0)
+            step_ms.append(1e3 * (time.perf_counter() - start))
+            known.append(int(np.count_nonzero(env._known)))
+            changed.append(0)
+            if terminated or truncated:
+                break
+    return {
+        "cells": n * n,
+        "step_ms": statistics.median(step_ms),
+        "changed": float(np.mean(changed[:-1])),
+        "known": float(np.mean(known)),
+        "decisions": len(step_ms),
+    }
 
 
 def reference_ratio(seed: int = 0) -> tuple[float, float]:
@@ -150,8 +215,27 @@ def main() -> None:
     )
     print(f"| one decision (step: decide + drive), median ms | {step_ms:.2f} |")
     print(f"| decision part only (frontiers, IG, planning), median ms | {prepare_ms:.2f} |")
-    for name, ms in kernel_times().items():
-        print(f"| {name}, median ms | {ms:.3f} |")
+    print(
+        f"| fixed-α episodes/s, two processes at once ({args.episodes} episodes each) "
+        f"| {two_process_rate(args.episodes):.1f} |"
+    )
+    per_call, per_decision = stage_times(args.episodes)
+    for name, title in STAGES.items():
+        print(
+            f"| {title}, mean ms per call ({per_decision[name]:.1f} calls per decision) "
+            f"| {per_call[name]:.3f} |"
+        )
+    print(
+        "\n| map (generated office, 0.1 m) | decisions | one decision, median ms "
+        "| cells changed per decision | cells known |"
+    )
+    print("| --- | --- | --- | --- | --- |")
+    for row in size_curve():
+        side = int(round(row["cells"] ** 0.5))
+        print(
+            f"| {side} × {side} | {row['decisions']} | {row['step_ms']:.2f} "
+            f"| {row['changed']:.0f} | {row['known']:.0f} |"
+        )
     if not args.no_reference:
         fast_s, reference_s = reference_ratio()
         print(
