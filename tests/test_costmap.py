@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from beexp.sim.belief import Thresholds
 from beexp.sim.costmap import Costmap, PlannerConfig, costmap
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.frontiers import Thresholds
 
 FAST = settings(max_examples=60, deadline=None, database=None)
 

@@ -16,17 +16,16 @@ from hypothesis import strategies as st
 from scipy import ndimage
 
 from beexp.errors import BeexpError
+from beexp.sim.belief import Thresholds, percent_to_log_odds
 from beexp.sim.frontiers import (
     NEIGHBOURS_3X3,
     FrontierConfig,
-    Thresholds,
     cluster_frontiers,
     frontier_candidates,
     frontier_labels,
     frontier_mask,
     frontier_mask_reference,
     is_frontier_cell,
-    percent_to_log_odds,
     representative_candidates,
     representative_candidates_reference,
 )

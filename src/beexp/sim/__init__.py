@@ -5,15 +5,18 @@ information gain → plan → act, and the gymnasium env that runs it.
 | --- | --- | --- |
 | :mod:`~beexp.sim.maps` | ground-truth grids: fixed offices, generators, ROS maps | §5.1 |
 | :mod:`~beexp.sim.sensing` | LiDAR ray casting, log-odds belief, map entropy | Eq. 3.1–3.7 |
-| :mod:`~beexp.sim.frontiers` | frontier cells, clusters, candidates | §4.3.1, Eq. 3.5 |
+| :mod:`~beexp.sim.belief` | belief classes free / unknown / occupied | §4.3.1, Eq. 3.5 |
+| :mod:`~beexp.sim.frontiers` | frontier cells, clusters, candidates | §4.3.1 |
 | :mod:`~beexp.sim.information` | Shannon/Rényi/behavioral entropy, gain | Eq. 3.10–3.13, 4.3, 4.6 |
 | :mod:`~beexp.sim.scorers` | a scorer's utility per candidate; the choice | Eq. 4.6–4.7 |
 | :mod:`~beexp.sim.distance` | distance transform, cells within a radius | Eq. 3.14 |
 | :mod:`~beexp.sim.costmap` | costmap | §3.5, Eq. 3.14 |
 | :mod:`~beexp.sim.planning` | Dijkstra, A*, path lengths | §3.5 |
+| :mod:`~beexp.sim.motion` | driving a path in motion steps, re-planning | §3.5, §4.3.4, §5.1 |
+| :mod:`~beexp.sim.memo` | entropies memoised by log-odds value | — |
 | :mod:`~beexp.sim.settings` | every env setting (:class:`EnvConfig`), validated | §5.1 |
 | :mod:`~beexp.sim.world` | a ground truth with its reachable and observable cells | §5.1.1 |
-| :mod:`~beexp.sim.env` | choose (Eq. 4.6–4.7), drive, reward (Eq. 4.1–4.2) | §4.3–4.4 |
+| :mod:`~beexp.sim.env` | choose (Eq. 4.6–4.7), reward (Eq. 4.1–4.2) | §4.3–4.4 |
 | :mod:`~beexp.sim.render` | ground truth, belief and frontiers as pictures | Fig. 2.1 |
 | :mod:`~beexp.sim.reference` | the env on the plain (non-numba) kernel twins | — |
 

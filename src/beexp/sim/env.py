@@ -19,20 +19,14 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim import maps
+from beexp.sim.belief import percent_to_log_odds
 from beexp.sim.costmap import Costmap
 from beexp.sim.distance import disk_offsets
-from beexp.sim.frontiers import (
-    frontier_candidates,
-    frontier_mask,
-    is_frontier_cell,
-    percent_to_log_odds,
-)
+from beexp.sim.frontiers import frontier_candidates, frontier_mask
 from beexp.sim.information import BEHAVIORAL, InformationGain
-from beexp.sim.motion import advance, path_blocked
+from beexp.sim.motion import Driving
 from beexp.sim.planning import (
     SearchWorkspace,
-    arc_lengths,
-    astar,
     dijkstra,
     trace_path,
 )
@@ -59,7 +53,7 @@ class _Decision:
     alpha_choices: dict = field(default_factory=dict)  # α → candidate (row, col)
 
 
-class ExplorationEnv(gym.Env):
+class ExplorationEnv(Driving, gym.Env):
     """Frontier exploration of an unknown occupancy grid with a learned risk attitude.
 
     A robot with a 360° LiDAR explores a 2-D grid. Each ``step(action)`` is one *decision*:
@@ -386,70 +380,6 @@ class ExplorationEnv(gym.Env):
     def _euclidean_m(self, cells: np.ndarray) -> np.ndarray:
         """Straight-line distance (m) from the robot to each of ``cells`` (n, 2)."""
         return np.hypot(*(cells - np.array(self._robot)).T) * self.config.resolution_m
-
-    def _drive(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
-        """Follow ``path`` to its goal in motion steps, scanning after each (§4.3.4, §5.1).
-
-        A motion step advances exactly ``motion_step_m`` of path (the last one the rest),
-        measured along the polyline of cell centres; the robot scans from the path cell
-        nearest to where it stopped. Before each step the rest of the path is checked against
-        the belief (§3.5: re-plan "when the current plan becomes invalid"): if a cell on it,
-        or a corner a diagonal move cuts, has become impassable, A* re-plans to the same goal
-        on the current costmap; if the goal is unreachable the decision ends.
-
-        Returns:
-            True when the robot arrived at the goal.
-        """
-        c = self.config
-        goal = (int(path[-1, 0]), int(path[-1, 1]))
-        free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
-        step_cells = c.motion_step_m / c.resolution_m
-        arc = arc_lengths(path)  # arc[i]: path length (cells) from path[0] to path[i]
-        at, s = 0, 0.0  # the robot's path cell and its exact arc position (cells)
-        while True:
-            if self._path_blocked(path[at:]):
-                self._replans += 1
-                path = self._plan_to(goal)
-                if path is None:
-                    return False
-                self._path = path
-                arc, at, s = arc_lengths(path), 0, 0.0
-            stop, end, target = advance(path, arc, at, s, step_cells, self._world.reachable)
-            self._path_m += (target - s) * c.resolution_m
-            s, at = target, stop
-            self._robot = (int(path[at, 0]), int(path[at, 1]))
-            self._steps += 1
-            self._map_entropy += self._scan()
-            self._coverage = self._compute_coverage()
-            step_coverage.append(self._coverage)
-            step_entropy.append(self._map_entropy)
-            if s >= arc[-1]:
-                return True
-            if self._steps >= c.max_steps:
-                return False
-            if stop < end and not self._path_blocked(path[at:]):
-                return False  # held back by ground truth the belief does not show: give up
-            if c.stop_at_seen_goal and not is_frontier_cell(
-                self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
-            ):
-                return False
-
-    def _path_blocked(self, path: np.ndarray) -> bool:
-        """Whether the rest of ``path`` crosses a cell the costmap now forbids
-        (:func:`beexp.sim.motion.path_blocked`)."""
-        return path_blocked(
-            np.ascontiguousarray(path, np.int64),
-            self._log_odds,
-            self.robot_footprint,
-            self._occupied_log_odds,
-        )
-
-    def _plan_to(self, goal: tuple[int, int]) -> np.ndarray | None:
-        """A* from the robot to ``goal`` on the current costmap; None if unreachable."""
-        free, unknown, occupied = self._classes()
-        cost = self._cost(occupied, free, unknown)
-        length, path = astar(cost, self._robot, goal, self._search_space)
-        return path if math.isfinite(length) else None
 
     def _compute_coverage(self) -> float:
         observable = len(self._world.observable)

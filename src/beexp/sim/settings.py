@@ -10,11 +10,9 @@ from functools import cached_property
 
 from beexp.errors import BeexpError
 from beexp.sim import maps
+from beexp.sim.belief import Thresholds
 from beexp.sim.costmap import PlannerConfig
-from beexp.sim.frontiers import (
-    FrontierConfig,
-    Thresholds,
-)
+from beexp.sim.frontiers import FrontierConfig
 from beexp.sim.information import BEHAVIORAL
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import SensorModel
