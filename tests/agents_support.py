@@ -14,7 +14,7 @@ import torch
 from beexp.agents.network import QNetwork
 from beexp.agents.replay import ReplayBuffer, quantized_observation
 from beexp.experiment.seeds import episode_seed
-from beexp.experiment.train import TrainJob
+from beexp.experiment.train_job import TrainJob
 from beexp.sim.env import ExplorationEnv
 from conftest import compose_job
 

@@ -7,6 +7,7 @@
 | :mod:`~beexp.experiment.rollout` | one episode of a method through the env, summarised |
 | :mod:`~beexp.experiment.seeds` | the episode, training and validation seed streams |
 | :mod:`~beexp.experiment.runner` | ``beexp eval``: paired episodes into the store |
+| :mod:`~beexp.experiment.train_job` | a validated ``beexp train`` job and its run id |
 | :mod:`~beexp.experiment.train` | ``beexp train``: the DQN loop, its table and checkpoints |
 | :mod:`~beexp.experiment.policy_source` | which checkpoint ``method=model`` uses, and its label |
 | :mod:`~beexp.experiment.schema` | the store's table schemas |

@@ -5,7 +5,7 @@ analysis and the tests turn ``beexp <app> <overrides>`` into a config or a job.
 ``--config-dir`` folders and returns the config without its ``hydra`` node and the group
 choices; Hydra and OmegaConf errors propagate (the CLI turns them into one line).
 ``build_job`` validates the composed config into an :class:`~beexp.experiment.runner.EvalJob`
-or a :class:`~beexp.experiment.train.TrainJob` (a BeexpError, one line, for a bad value).
+or a :class:`~beexp.experiment.train_job.TrainJob` (a BeexpError, one line, for a bad value).
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ def build_job(app: str, cfg, choices: dict, overrides=()):
             return EvalJob.from_config(
                 cfg, choices["method"], choices["env"], choices.get("ablation"), label
             )
-        from beexp.experiment.train import TrainJob
+        from beexp.experiment.train_job import TrainJob
 
         return TrainJob.from_config(
             cfg, choices["method"], choices["env"], choices["ablation"], label

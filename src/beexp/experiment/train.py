@@ -19,18 +19,14 @@ bit.
 from __future__ import annotations
 
 import copy
-import hashlib
 import json
 import sys
 import time
 from collections import deque
-from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import torch
-from omegaconf import DictConfig, OmegaConf
 
 from beexp.agents.checkpoint import (
     check_compatible,
@@ -38,7 +34,6 @@ from beexp.agents.checkpoint import (
     load_network,
     save_checkpoint,
 )
-from beexp.agents.config import DQNConfig
 from beexp.agents.dqn import (
     linear_schedule,
     make_optimizer,
@@ -48,85 +43,15 @@ from beexp.agents.dqn import (
 from beexp.agents.policy import architecture, build_network, greedy_action
 from beexp.agents.replay import ReplayBuffer
 from beexp.errors import BeexpError
-from beexp.experiment.config import env_settings
-from beexp.experiment.methods import Method
 from beexp.experiment.provenance import failed_status, now, run_row
 from beexp.experiment.rollout import make_env
-from beexp.experiment.seeds import check_seed, training_seed, validation_seed
-from beexp.experiment.store import Store, check_store_root, chunk_name
+from beexp.experiment.seeds import training_seed, validation_seed
+from beexp.experiment.store import Store, chunk_name
+from beexp.experiment.train_job import TrainJob
 from beexp.files import write_with
 from beexp.sim.env import SIMULATION_VERSION
 
-ABLATION_KEYS = ("dueling", "prioritized", "reward_mode")
 PROGRESS_WINDOW = 50  # episodes in the progress bar's moving averages
-
-
-@dataclass(frozen=True)
-class TrainJob:
-    """A validated training job."""
-
-    method: Method
-    env_choice: str
-    ablation_name: str
-    ablation: dict
-    env_kwargs: dict
-    dqn: DQNConfig
-    seed: int
-    store_root: str
-    progress: bool
-    config_yaml: str
-    env_label: str  # env_choice with the command line's env.* overrides (runs.env)
-
-    @classmethod
-    def from_config(
-        cls,
-        cfg: DictConfig,
-        method_name: str,
-        env_choice: str,
-        ablation_name: str,
-        env_label: str | None = None,
-    ) -> TrainJob:
-        check_seed(cfg.seed)
-        check_store_root(cfg.store.root)
-        method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
-        if method.policy != "model":
-            raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
-        ablation = OmegaConf.to_container(cfg.ablation, resolve=True)
-        env_kwargs = env_settings(cfg)
-        dqn = DQNConfig(**OmegaConf.to_container(cfg.train, resolve=True))
-        make_env(method, **env_kwargs).close()  # validates every env setting now
-        resolve_device(dqn.device)
-        return cls(
-            method,
-            env_choice,
-            ablation_name,
-            ablation,
-            env_kwargs,
-            dqn,
-            int(cfg.seed),
-            str(cfg.store.root),
-            bool(cfg.progress),
-            OmegaConf.to_yaml(cfg, resolve=True),
-            env_label or env_choice,
-        )
-
-    @property
-    def run_id(self) -> str:
-        learner = {k: v for k, v in asdict(self.dqn).items() if k not in ("device", "threads")}
-        identity = {
-            "kind": "train",
-            "simulation": SIMULATION_VERSION,
-            "scorers": list(self.method.scorers),
-            "ablation": self.ablation,
-            "env": self.env_kwargs,
-            "dqn": learner,
-            "seed": self.seed,
-        }
-        digest = hashlib.sha1(json.dumps(identity, sort_keys=True).encode()).hexdigest()
-        return f"train-{self.ablation_name}-{digest[:10]}"
-
-    def checkpoint_dir(self) -> Path:
-        return Path(self.store_root) / "checkpoints" / self.run_id
 
 
 class Trainer:

@@ -1,0 +1,88 @@
+"""A validated ``beexp train`` job: what it trains, under which ablation, and its run id."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from beexp.agents.config import DQNConfig
+from beexp.agents.dqn import resolve_device
+from beexp.errors import BeexpError
+from beexp.experiment.config import env_settings
+from beexp.experiment.methods import Method
+from beexp.experiment.rollout import make_env
+from beexp.experiment.seeds import check_seed
+from beexp.experiment.store import check_store_root
+from beexp.sim.env import SIMULATION_VERSION
+
+
+@dataclass(frozen=True)
+class TrainJob:
+    """A validated training job."""
+
+    method: Method
+    env_choice: str
+    ablation_name: str
+    ablation: dict
+    env_kwargs: dict
+    dqn: DQNConfig
+    seed: int
+    store_root: str
+    progress: bool
+    config_yaml: str
+    env_label: str  # env_choice with the command line's env.* overrides (runs.env)
+
+    @classmethod
+    def from_config(
+        cls,
+        cfg: DictConfig,
+        method_name: str,
+        env_choice: str,
+        ablation_name: str,
+        env_label: str | None = None,
+    ) -> TrainJob:
+        check_seed(cfg.seed)
+        check_store_root(cfg.store.root)
+        method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
+        if method.policy != "model":
+            raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
+        ablation = OmegaConf.to_container(cfg.ablation, resolve=True)
+        env_kwargs = env_settings(cfg)
+        dqn = DQNConfig(**OmegaConf.to_container(cfg.train, resolve=True))
+        make_env(method, **env_kwargs).close()  # validates every env setting now
+        resolve_device(dqn.device)
+        return cls(
+            method,
+            env_choice,
+            ablation_name,
+            ablation,
+            env_kwargs,
+            dqn,
+            int(cfg.seed),
+            str(cfg.store.root),
+            bool(cfg.progress),
+            OmegaConf.to_yaml(cfg, resolve=True),
+            env_label or env_choice,
+        )
+
+    @property
+    def run_id(self) -> str:
+        learner = {k: v for k, v in asdict(self.dqn).items() if k not in ("device", "threads")}
+        identity = {
+            "kind": "train",
+            "simulation": SIMULATION_VERSION,
+            "scorers": list(self.method.scorers),
+            "ablation": self.ablation,
+            "env": self.env_kwargs,
+            "dqn": learner,
+            "seed": self.seed,
+        }
+        digest = hashlib.sha1(json.dumps(identity, sort_keys=True).encode()).hexdigest()
+        return f"train-{self.ablation_name}-{digest[:10]}"
+
+    def checkpoint_dir(self) -> Path:
+        return Path(self.store_root) / "checkpoints" / self.run_id
