@@ -16,6 +16,6 @@ Reads only the store (:mod:`beexp.experiment.store`) and writes into an output f
 | :mod:`~beexp.analysis.report` | ``report.md`` | |
 | :mod:`~beexp.analysis.config` | the ``conf/figures.yaml`` schema and composition | |
 | :mod:`~beexp.analysis.pipeline` | every analysis in order | |
-| :mod:`~beexp.analysis.sections` | the report sections after Fig. 5.4: α composition, training, agreement, snapshot | Fig. 5.2–5.6 |
+| :mod:`~beexp.analysis.sections` | report sections: α mix, training, snapshot | Fig. 5.2–5.6 |
 | :mod:`~beexp.analysis.app` | ``main(argv)``, the ``beexp figures`` entry point | |
 """
