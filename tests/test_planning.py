@@ -358,6 +358,24 @@ def test_astar_equals_dijkstra_and_reference():
 
 
 @FAST
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.6))
+def test_astar_reaches_exactly_the_cells_the_graph_reaches(seed, p_inf):
+    """A* skips its search when the goal is unreachable (a breadth-first check): it must
+    agree with scipy's reachability on the kernels' graph, impassable starts included."""
+    rng = np.random.default_rng(seed)
+    cost = random_costmap(rng, max_side=18, p_inf=p_inf)
+    rows, cols = cost.shape
+    start = random_cell(rng, cost)
+    dist = csgraph_dijkstra(grid_graph(cost, start), indices=start[0] * cols + start[1])
+    for _ in range(8):
+        goal = random_cell(rng, cost)
+        c, path = astar(cost, start, goal)
+        reached = bool(np.isfinite(dist[goal[0] * cols + goal[1]]))
+        assert math.isfinite(c) == reached, (start, goal)
+        assert len(path) > 0 if reached else path.shape == (0, 2)
+
+
+@FAST
 @given(st.integers(0, 2**32 - 1))
 def test_astar_on_uniform_open_grid_is_octile_distance(seed):
     rng = np.random.default_rng(seed)

@@ -151,6 +151,39 @@ def _unpad(dist, length, via, rows, cols):
 
 
 @numba.njit(cache=True, nogil=True)
+def _can_reach(padded, width, start, goal, seen, queue):
+    """Whether the searches can reach ``goal`` from ``start`` (padded flat indices): a
+    breadth-first search from the goal over 4-connected passable cells that meets a passable
+    8-neighbour of the start. Exact for the search's moves: a diagonal move needs both corner
+    cells passable, so it joins 4-connected cells, and only moves out of the start, which may
+    go to any passable neighbour, are exempt. ``seen`` (bool) is left as it was found;
+    ``queue`` is scratch."""
+    if goal == start:
+        return True
+    if padded[goal] == np.inf:
+        return False
+    seen[goal] = True
+    queue[0] = goal
+    head, tail = 0, 1
+    found = False
+    while head < tail and not found:
+        node = queue[head]
+        head += 1
+        d = abs(node - start)
+        if d == 1 or d == width - 1 or d == width or d == width + 1:
+            found = True
+            break
+        for nxt in (node - width, node + width, node - 1, node + 1):
+            if padded[nxt] < np.inf and not seen[nxt]:
+                seen[nxt] = True
+                queue[tail] = nxt
+                tail += 1
+    for i in range(tail):
+        seen[queue[i]] = False
+    return found
+
+
+@numba.njit(cache=True, nogil=True)
 def _search(cost, start, goals, target, h_weight, padded, dist, length, via, done, is_goal):
     """Dijkstra / A* with an indexed binary heap; A* when ``target >= 0`` (octile heuristic
     × ``h_weight``). Each cell is at most once in the heap (decrease-key)."""
@@ -162,6 +195,10 @@ def _search(cost, start, goals, target, h_weight, padded, dist, length, via, don
     key = np.full(n, np.inf)
     heap = np.empty(n, np.int64)
     pos = np.full(n, -1, np.int64)
+    if target >= 0 and not _can_reach(
+        padded, width, s, (target // cols + 1) * width + target % cols + 1, done, heap
+    ):
+        return _unpad(dist, length, via, rows, cols)  # unreachable: no search floods the map
     tr, tc = (target // cols, target % cols) if target >= 0 else (0, 0)
     key[s] = 0.0
     heap[0] = s
