@@ -171,6 +171,7 @@ def _decisions_on(n: int, decisions: int, seeds: int) -> dict:
     return {
         "cells": n * n,
         "step_ms": statistics.median(step_ms),
+        "mean_ms": statistics.fmean(step_ms),
         "changed": float(np.mean(changed[:-1])),
         "known": float(np.mean(known)),
         "decisions": len(step_ms),
@@ -234,7 +235,7 @@ def main() -> None:
         side = int(round(row["cells"] ** 0.5))
         print(
             f"| {side} × {side} | {row['decisions']} | {row['step_ms']:.2f} "
-            f"| {row['changed']:.0f} | {row['known']:.0f} |"
+            f"| {row['mean_ms']:.2f} | {row['changed']:.0f} | {row['known']:.0f} |"
         )
     if not args.no_reference:
         fast_s, reference_s = reference_ratio()

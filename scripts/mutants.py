@@ -24,9 +24,8 @@ ROLLOUT_TESTS = ["tests/test_rollout.py", "tests/test_env.py"]
 MUTANTS = [
     (
         "src/beexp/sim/env.py",
-        "return float(np.count_nonzero((known < lo) | (known > hi))) / len(world.observable)",
-        "return float(np.count_nonzero((known < lo) | (known > hi))) / "
-        "int(np.count_nonzero(~world.occupied))",
+        "return self._known_observable / observable if observable else 1.0",
+        "return self._known_observable / int(np.count_nonzero(~self._world.occupied))",
         ENV_TESTS,
         "coverage over all free cells",
     ),
@@ -52,21 +51,21 @@ MUTANTS = [
         "step penalty per decision",
     ),
     (
-        "src/beexp/sim/env.py",
+        "src/beexp/sim/motion.py",
         "if self._steps >= c.max_steps:",
         "if self._steps > c.max_steps:",
         ENV_TESTS,
         "max_steps off by one",
     ),
     (
-        "src/beexp/sim/env.py",
+        "src/beexp/sim/motion.py",
         "target = min(s + step_cells, arc[-1])",
         "target = min(s + step_cells + 1.0, arc[-1])",
         ENV_TESTS,
         "motion step one cell long",
     ),
     (
-        "src/beexp/sim/env.py",
+        "src/beexp/sim/motion.py",
         "if self._path_blocked(path[at:]):",
         "if False:",
         ENV_TESTS,
