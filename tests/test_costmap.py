@@ -51,7 +51,7 @@ def test_incremental_costmap_follows_an_episode():
     while not done:
         _, _, terminated, truncated, _ = env.step(0)
         done = terminated or truncated
-        free, unknown, occupied = thresholds.classify(env._probability)
+        free, unknown, occupied = thresholds.classify(env._belief.probability)
         expected = costmap(occupied, free, unknown, c.resolution_m, c.planner)
         np.testing.assert_array_equal(env._cost(occupied, free, unknown), expected)
         decisions += 1

@@ -1,8 +1,9 @@
 """The incremental structures of the env equal their full recomputation exactly, at every
-decision of episodes on random generated maps (issue #13): the costmap (kept up to date from
-new obstacles), the coverage count (kept from the cells each scan changed), the frontier
-candidates (one fused kernel vs the reference chain) and the information gain for every α
-(memo rows by log-odds value vs each visible cell's entropies summed in trace order)."""
+decision of episodes on random generated maps (issue #13): the probabilities and classes (kept
+from the cells scans changed), the costmap (kept up to date from new obstacles), the coverage
+count (kept from the cells each scan changed), the frontier candidates (one fused kernel vs the
+reference chain) and the information gain for every α (memo rows by log-odds value vs each
+visible cell's entropies summed in trace order)."""
 
 import numpy as np
 from hypothesis import given, settings
@@ -13,7 +14,7 @@ from beexp.sim.costmap import costmap
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import frontier_mask_reference, representative_candidates_reference
 from beexp.sim.information import cell_entropies
-from beexp.sim.sensing import trace_visible
+from beexp.sim.sensing import probability, trace_visible
 
 EPISODES = settings(max_examples=6, deadline=None, database=None)
 
@@ -50,7 +51,11 @@ def exact_gain(env, blocked, candidates) -> np.ndarray:
 
 def check_decision(env):
     c = env.config
-    free, unknown, occupied = c.thresholds.classify(env._probability)
+    p = probability(env._log_odds)
+    free, unknown, occupied = c.thresholds.classify(p)
+    np.testing.assert_array_equal(env._belief.refresh().probability, p)
+    for kept, full in zip(env._classes(), (free, unknown, occupied), strict=True):
+        np.testing.assert_array_equal(kept, full)
     np.testing.assert_array_equal(
         env._cost(occupied, free, unknown),
         costmap(occupied, free, unknown, c.resolution_m, c.planner),

@@ -1,5 +1,7 @@
 """The belief's classes: free, unknown and occupied cells by occupancy probability (§4.3.1,
-Eq. 3.5), the thresholds every later stage (frontiers, costmap, coverage) reads them with.
+Eq. 3.5), the thresholds every later stage (frontiers, costmap, coverage) reads them with, and
+:class:`BeliefView`, the probabilities and classes of a log-odds grid kept up to date from the
+cells that changed.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from beexp.errors import BeexpError
+from beexp.sim.sensing import probability
 
 
 @dataclass(frozen=True)
@@ -53,3 +56,60 @@ def percent_to_log_odds(percent: float) -> float:
     if p >= 1.0:
         return math.inf
     return math.log(p / (1.0 - p))
+
+
+class ChangeLog:
+    """The cells whose log odds changed, scan after scan, in order; each reader keeps its own
+    place (:meth:`since`), so every one of them sees every change once (or more: a cell can
+    change in several scans, and readers' updates are idempotent)."""
+
+    def __init__(self):
+        self._parts: list[np.ndarray] = []
+
+    def append(self, cells: np.ndarray) -> None:
+        """Record ``cells`` (flat indices, copied)."""
+        if len(cells):
+            self._parts.append(np.array(cells, np.int64))
+
+    def __len__(self) -> int:
+        """The place after the last change (for :meth:`since`)."""
+        return len(self._parts)
+
+    def since(self, place: int) -> tuple[np.ndarray, int]:
+        """(cells recorded after ``place``, the new place)."""
+        parts = self._parts[place:]
+        cells = parts[0] if len(parts) == 1 else np.concatenate(parts or [np.zeros(0, np.int64)])
+        return cells, len(self._parts)
+
+
+class BeliefView:
+    """Occupancy probabilities (Eq. 3.4) and classes (Eq. 3.5) of a log-odds grid, brought up
+    to date at the cells a :class:`ChangeLog` recorded: the same values as classifying the
+    whole grid (numpy gives a cell the same bits whatever the array around it), in time
+    that grows with the changes, not the map.
+
+    Attributes (read-only, (rows, cols)): ``probability`` float64, ``free``, ``unknown``,
+    ``occupied`` bool.
+    """
+
+    def __init__(self, log_odds: np.ndarray, thresholds: Thresholds, log: ChangeLog):
+        self._log_odds = log_odds.reshape(-1)
+        self._thresholds = thresholds
+        self._log = log
+        self._place = 0
+        self.probability = probability(log_odds)
+        self.free, self.unknown, self.occupied = thresholds.classify(self.probability)
+
+    def refresh(self) -> BeliefView:
+        """Apply the changes recorded since the last refresh; returns self."""
+        cells, self._place = self._log.since(self._place)
+        if len(cells):
+            p = probability(self._log_odds[cells])
+            self.probability.reshape(-1)[cells] = p
+            for grid, value in zip(
+                (self.free, self.unknown, self.occupied),
+                self._thresholds.classify(p),
+                strict=True,
+            ):
+                grid.reshape(-1)[cells] = value
+        return self

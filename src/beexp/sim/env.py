@@ -19,7 +19,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim import maps
-from beexp.sim.belief import percent_to_log_odds
+from beexp.sim.belief import BeliefView, ChangeLog, percent_to_log_odds
 from beexp.sim.costmap import Costmap
 from beexp.sim.distance import disk_offsets
 from beexp.sim.frontiers import frontier_candidates, frontier_mask
@@ -31,7 +31,7 @@ from beexp.sim.planning import (
     trace_path,
 )
 from beexp.sim.scorers import Scorer
-from beexp.sim.sensing import Lidar, build_ray_trie, probability
+from beexp.sim.sensing import Lidar, build_ray_trie
 from beexp.sim.settings import EnvConfig
 from beexp.sim.world import World, draw_robot_mask, update_known
 
@@ -222,6 +222,9 @@ class ExplorationEnv(Driving, gym.Env):
         self._robot = (int(start[0]), int(start[1]))
         self._log_odds = np.zeros(self.shape, np.float64)
         self._costmap = Costmap(self.shape, self.config.resolution_m, self.config.planner)
+        self._changes = ChangeLog()  # the cells each scan changed, this episode
+        self._belief = BeliefView(self._log_odds, self.config.thresholds, self._changes)
+        self._gain_place = None  # where the IG's copy of the belief stands in self._changes
         self._known = np.zeros(self._log_odds.size, np.bool_)  # outside the unknown band
         self._known_observable = 0  # known cells among world.observable (coverage, §5.1.1)
         self._map_entropy = self._log_odds.size * math.log(2.0)
@@ -300,7 +303,7 @@ class ExplorationEnv(Driving, gym.Env):
         mask = frontier_mask(*self._classes(), self.config.frontier)
         return render_panels(
             self._world.occupied,
-            probability(self._log_odds),
+            self._belief.probability,
             mask,
             self._robot,
             self._path,
@@ -309,13 +312,14 @@ class ExplorationEnv(Driving, gym.Env):
 
     # ------------------------------------------------------------------------- internals
     def _classes(self):
-        return self.config.thresholds.classify(probability(self._log_odds))
+        """(free, unknown, occupied) of the current belief (read-only grids, Eq. 3.5)."""
+        belief = self._belief.refresh()
+        return belief.free, belief.unknown, belief.occupied
 
     def _prepare_decision(self) -> None:
         """Candidates, reachability, path lengths and utilities for the next decision."""
         c = self.config
-        p = probability(self._log_odds)
-        free, unknown, occupied = c.thresholds.classify(p)
+        free, unknown, occupied = self._classes()
         candidates = self._candidates(free, unknown, occupied)
         cost = self._cost(occupied, free, unknown)
         dist, length, parent = self._distances(cost, candidates)
@@ -332,7 +336,6 @@ class ExplorationEnv(Driving, gym.Env):
                 best = candidates[int(np.argmax(utility[row]))]
                 choices[a] = (int(best[0]), int(best[1]))
         self._decision = _Decision(candidates, path_m, utility, parent, choices)
-        self._probability = p
 
     # The kernels of a decision and a motion step; beexp.sim.reference swaps in plain twins.
     def _candidates(self, free, unknown, occupied) -> np.ndarray:
@@ -345,12 +348,17 @@ class ExplorationEnv(Driving, gym.Env):
         return dijkstra(cost, self._robot, candidates, self._search_space)
 
     def _information(self, occupied, candidates) -> np.ndarray:
-        return self._gain(self._log_odds, occupied, candidates)
+        changed = None  # the first call of an episode copies the whole belief
+        if self._gain_place is not None:
+            changed, _ = self._changes.since(self._gain_place)
+        self._gain_place = len(self._changes)
+        return self._gain(self._log_odds, occupied, candidates, changed)
 
     def _scan(self) -> float:
         """Scan at the robot and fuse it; returns the map-entropy change (nats). Keeps the
         count of known observable cells, for the coverage, from the cells the scan changed."""
         delta = self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
+        self._changes.append(self._lidar.changed)
         _, lo, hi = self._log_odds_thresholds
         self._known_observable += update_known(
             self._log_odds.reshape(-1),
@@ -387,7 +395,7 @@ class ExplorationEnv(Driving, gym.Env):
 
     def _frame(self) -> np.ndarray:
         frame = np.zeros((2, *self.shape), np.float32)
-        frame[0] = self._probability
+        frame[0] = self._belief.probability
         draw_robot_mask(frame[1], self.robot_footprint, self._robot)
         return frame
 

@@ -269,6 +269,16 @@ def _information_gain(
     return True
 
 
+@numba.njit(cache=True, nogil=True)
+def _copy_cells(code, padded_log_odds, blocked, log_odds, cells, cols, pad):
+    """Copy the belief at ``cells`` (flat indices of the grid) into the padded grids."""
+    width = cols + 2 * pad
+    for j in cells:
+        k = (j // cols + pad) * width + j % cols + pad
+        code[k] = blocked[j]
+        padded_log_odds[k] = log_odds[j]
+
+
 class InformationGain:
     """Information gain I(f) (Eq. 4.3) of candidates under several entropies at once.
 
@@ -306,22 +316,35 @@ class InformationGain:
         self._code = np.full((rows, cols), 2, np.int8)
         self._log_odds = np.zeros((rows, cols))
 
-    def __call__(self, log_odds, blocked, candidates) -> np.ndarray:
+    def __call__(self, log_odds, blocked, candidates, changed=None) -> np.ndarray:
         """IG of every candidate, (K, n) float64 nats.
 
         Args:
             log_odds: (rows, cols) float64 belief.
             blocked: (rows, cols) bool, cells with p ≥ obs_tol that stop a visibility beam.
             candidates: (n, 2) int64 candidate cells (row, col).
+            changed: flat indices of every cell whose log odds or blocking changed since the
+                previous call (None: any may have; the whole belief is copied).
         """
+        pad = self.pad
+        if changed is None:
+            inner = (slice(pad, pad + self.shape[0]), slice(pad, pad + self.shape[1]))
+            self._code[inner] = blocked
+            self._log_odds[inner] = log_odds
+        else:
+            _copy_cells(
+                self._code.reshape(-1),
+                self._log_odds.reshape(-1),
+                blocked.reshape(-1),
+                log_odds.reshape(-1),
+                np.asarray(changed, np.int64),
+                self.shape[1],
+                pad,
+            )
         n = len(candidates)
         gain = np.zeros((len(self.scorers), n))
         if n == 0 or len(self.scorers) == 0:
             return gain
-        pad = self.pad
-        inner = (slice(pad, pad + self.shape[0]), slice(pad, pad + self.shape[1]))
-        self._code[inner] = blocked
-        self._log_odds[inner] = log_odds
         cand_flat = (candidates[:, 0] + pad) * self._width + candidates[:, 1] + pad
         finite = _information_gain(
             self._code.reshape(-1),

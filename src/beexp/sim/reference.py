@@ -61,9 +61,11 @@ class ReferenceExplorationEnv(ExplorationEnv):
         occupied = self._world.occupied
         cells = trace_visible_reference(occupied, *self._robot, self._lidar.trie, True)
         before = shannon_map_entropy(self._log_odds)
+        old = self._log_odds.copy()
         self._log_odds[...] = integrate_scan_reference(
             self._log_odds, sorted(cells), occupied, self._lidar.model
         )
+        self._changes.append(np.flatnonzero(self._log_odds != old))
         _, lo, hi = self._log_odds_thresholds
         known = self._log_odds.reshape(-1)[self._world.observable]
         self._known_observable = int(np.count_nonzero((known < lo) | (known > hi)))
