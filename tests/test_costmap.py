@@ -32,14 +32,21 @@ def test_incremental_costmap_equals_the_full_one(seed, radii, through_unknown, s
     config = PlannerConfig(*radii, plan_through_unknown=through_unknown)
     resolution = float(rng.choice([0.05, 0.1]))
     incremental = Costmap(shape, resolution, config)
+    told = Costmap(shape, resolution, config)  # updated from the cells that changed
     occupied = np.zeros(shape, bool)
+    before = (np.zeros(shape, bool),) * 3
     for _ in range(6):
-        occupied |= rng.random(shape) < rng.uniform(0, 0.08)  # the set grows, as in an episode
+        occupied = occupied | (rng.random(shape) < rng.uniform(0, 0.08))  # grows, as in episodes
         if shrink and rng.random() < 0.4:  # and, off the simulator's rules, sometimes shrinks
-            occupied &= rng.random(shape) < 0.7
+            occupied = occupied & (rng.random(shape) < 0.7)
         free, unknown = classes(rng, shape, occupied)
+        changed = np.flatnonzero(
+            (occupied != before[0]) | (free != before[1]) | (unknown != before[2])
+        )
+        before = (occupied, free, unknown)
         expected = costmap(occupied, free, unknown, resolution, config)
         np.testing.assert_array_equal(incremental(occupied, free, unknown), expected)
+        np.testing.assert_array_equal(told(occupied, free, unknown, changed), expected)
 
 
 def test_incremental_costmap_follows_an_episode():

@@ -82,15 +82,17 @@ def _weights(resolution_m: float, config: PlannerConfig) -> tuple:
 
 
 class Costmap:
-    """The costmap of Eq. 3.14 of a changing belief, with obstacle distances kept up to date.
+    """The costmap of Eq. 3.14 of a changing belief, kept up to date from the cells that
+    changed.
 
     A cell's cost depends on its distance to the nearest occupied cell only while that
     distance is within the robot or inflation radius. So squared distances are kept only up
     to ``k = ⌈max(radii)⌉`` cells (``inf`` beyond, where the cost is the same as for any
-    larger distance): a newly occupied cell lowers them in its disc of radius ``k``; when a
-    cell stops being occupied (never in this simulator: a cell's belief only moves toward its
-    ground truth, so the occupied set only grows) they are recomputed from scratch. Each call
-    equals :func:`costmap` on the same belief exactly (tests/test_costmap.py).
+    larger distance): a newly occupied cell lowers them in its disc of radius ``k``, and the
+    cost is recomputed where a distance fell or a cell's class changed; when a cell stops
+    being occupied (never in this simulator: a cell's belief only moves toward its ground
+    truth, so the occupied set only grows) everything is recomputed. Each call equals
+    :func:`costmap` on the same belief exactly (tests/test_costmap.py, test_incremental.py).
 
     Args:
         shape: (rows, cols) of the belief.
@@ -107,11 +109,76 @@ class Costmap:
         self._disc = np.stack([d_row[keep], d_col[keep]], axis=1).astype(np.int64)
         self._occupied = np.zeros(shape, np.bool_)  # the occupied cells the distances know
         self._d2 = np.full(shape, np.inf)  # truncated squared distances, inf beyond k
+        self._cost = None  # the last costs, kept for an update
 
-    def __call__(self, occupied, free, unknown) -> np.ndarray:
-        """Cell costs of the belief with classes ``occupied``, ``free``, ``unknown``."""
-        _track_obstacles(occupied, self._occupied, self._d2, self._disc)
-        return _costmap(self._d2, free, unknown, occupied, *self._weights)
+    def __call__(self, occupied, free, unknown, changed=None) -> np.ndarray:
+        """Cell costs of the belief with classes ``occupied``, ``free``, ``unknown``; valid
+        until the next call (the array is updated in place then).
+
+        Args:
+            changed: flat indices of every cell whose class changed since the previous call
+                (None: any may have; every cost is recomputed).
+        """
+        if (
+            changed is None
+            or self._cost is None
+            or not _update(
+                np.asarray(changed, np.int64),
+                occupied,
+                free,
+                unknown,
+                self._occupied,
+                self._d2,
+                self._cost,
+                self._disc,
+                *self._weights,
+            )
+        ):
+            _track_obstacles(occupied, self._occupied, self._d2, self._disc)
+            self._cost = _costmap(self._d2, free, unknown, occupied, *self._weights)
+        return self._cost
+
+
+@numba.njit(cache=True, nogil=True)
+def _update(
+    changed,
+    occupied,
+    free,
+    unknown,
+    known,
+    d2,
+    cost,
+    disc,
+    radius,
+    reach,
+    w_inflation,
+    w_unknown,
+    w_unit,
+    through_unknown,
+):
+    """Bring ``d2`` and ``cost`` up to the belief at the ``changed`` cells: a newly occupied
+    cell lowers the distances in its disc (and the costs where they fell), every changed cell
+    gets its cost again. Returns False, having changed nothing, if a known occupied cell is no
+    longer occupied (the caller recomputes everything)."""
+    rows, cols = d2.shape
+    for j in changed:
+        r, c = j // cols, j % cols
+        if known[r, c] and not occupied[r, c]:
+            return False
+    args = (free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown)
+    for j in changed:
+        r, c = j // cols, j % cols
+        if occupied[r, c] and not known[r, c]:
+            known[r, c] = True
+            for k in range(disc.shape[0]):
+                rr, cc = r + disc[k, 0], c + disc[k, 1]
+                if 0 <= rr < rows and 0 <= cc < cols:
+                    value = float(disc[k, 0] ** 2 + disc[k, 1] ** 2)
+                    if value < d2[rr, cc]:
+                        d2[rr, cc] = value
+                        cost[rr, cc] = _cell_cost(d2[rr, cc], rr, cc, *args)
+        cost[r, c] = _cell_cost(d2[r, c], r, c, *args)
+    return True
 
 
 @numba.njit(cache=True, nogil=True)
@@ -146,23 +213,42 @@ def _track_obstacles(occupied, known, d2, disc):
 
 
 @numba.njit(cache=True, nogil=True)
+def _cell_cost(
+    d2,
+    r,
+    c,
+    free,
+    unknown,
+    occupied,
+    radius,
+    reach,
+    w_inflation,
+    w_unknown,
+    w_unit,
+    through_unknown,
+):
+    """Eq. 3.14 for cell (r, c) at squared obstacle distance ``d2``."""
+    d = math.sqrt(d2)
+    passable = free[r, c] or (through_unknown and unknown[r, c])
+    if not passable or occupied[r, c] or d <= radius:
+        return np.inf
+    value = w_unit
+    if reach > radius and d < reach:
+        value += w_inflation * (reach - d) / (reach - radius)
+    if through_unknown and unknown[r, c]:
+        value += w_unknown
+    return value
+
+
+@numba.njit(cache=True, nogil=True)
 def _costmap(
     d2, free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown
 ):
     """Eq. 3.14 from the squared obstacle distances ``d2`` (exact where the radii need them)."""
     rows, cols = d2.shape
     cost = np.empty((rows, cols))
+    args = (free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown)
     for r in range(rows):
         for c in range(cols):
-            d = math.sqrt(d2[r, c])
-            passable = free[r, c] or (through_unknown and unknown[r, c])
-            if not passable or occupied[r, c] or d <= radius:
-                cost[r, c] = np.inf
-                continue
-            value = w_unit
-            if reach > radius and d < reach:
-                value += w_inflation * (reach - d) / (reach - radius)
-            if through_unknown and unknown[r, c]:
-                value += w_unknown
-            cost[r, c] = value
+            cost[r, c] = _cell_cost(d2[r, c], r, c, *args)
     return cost

@@ -225,6 +225,7 @@ class ExplorationEnv(Driving, gym.Env):
         self._changes = ChangeLog()  # the cells each scan changed, this episode
         self._belief = BeliefView(self._log_odds, self.config.thresholds, self._changes)
         self._gain_place = None  # where the IG's copy of the belief stands in self._changes
+        self._cost_place = 0  # and the costmap (its first call computes every cost)
         self._known = np.zeros(self._log_odds.size, np.bool_)  # outside the unknown band
         self._known_observable = 0  # known cells among world.observable (coverage, §5.1.1)
         self._map_entropy = self._log_odds.size * math.log(2.0)
@@ -342,7 +343,8 @@ class ExplorationEnv(Driving, gym.Env):
         return frontier_candidates(free, unknown, occupied, self.config.frontier)
 
     def _cost(self, occupied, free, unknown) -> np.ndarray:
-        return self._costmap(occupied, free, unknown)
+        changed, self._cost_place = self._changes.since(self._cost_place)
+        return self._costmap(occupied, free, unknown, changed)
 
     def _distances(self, cost, candidates):
         return dijkstra(cost, self._robot, candidates, self._search_space)
