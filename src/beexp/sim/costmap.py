@@ -81,6 +81,9 @@ def _weights(resolution_m: float, config: PlannerConfig) -> tuple:
     )
 
 
+UPDATE_SHARE = 8  # update cell by cell when fewer than 1/UPDATE_SHARE of the cells changed
+
+
 class Costmap:
     """The costmap of Eq. 3.14 of a changing belief, kept up to date from the cells that
     changed.
@@ -119,8 +122,10 @@ class Costmap:
             changed: flat indices of every cell whose class changed since the previous call
                 (None: any may have; every cost is recomputed).
         """
+        # Updating a cell costs ~10 times a cell of the full pass: update only when few changed.
+        few = changed is not None and len(changed) * UPDATE_SHARE < self._d2.size
         if (
-            changed is None
+            not few
             or self._cost is None
             or not _update(
                 np.asarray(changed, np.int64),
@@ -165,7 +170,6 @@ def _update(
         r, c = j // cols, j % cols
         if known[r, c] and not occupied[r, c]:
             return False
-    args = (free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown)
     for j in changed:
         r, c = j // cols, j % cols
         if occupied[r, c] and not known[r, c]:
@@ -176,8 +180,30 @@ def _update(
                     value = float(disc[k, 0] ** 2 + disc[k, 1] ** 2)
                     if value < d2[rr, cc]:
                         d2[rr, cc] = value
-                        cost[rr, cc] = _cell_cost(d2[rr, cc], rr, cc, *args)
-        cost[r, c] = _cell_cost(d2[r, c], r, c, *args)
+                        cost[rr, cc] = _cell_cost(
+                            d2[rr, cc],
+                            free[rr, cc],
+                            unknown[rr, cc],
+                            occupied[rr, cc],
+                            radius,
+                            reach,
+                            w_inflation,
+                            w_unknown,
+                            w_unit,
+                            through_unknown,
+                        )
+        cost[r, c] = _cell_cost(
+            d2[r, c],
+            free[r, c],
+            unknown[r, c],
+            occupied[r, c],
+            radius,
+            reach,
+            w_inflation,
+            w_unknown,
+            w_unit,
+            through_unknown,
+        )
     return True
 
 
@@ -214,28 +240,17 @@ def _track_obstacles(occupied, known, d2, disc):
 
 @numba.njit(cache=True, nogil=True)
 def _cell_cost(
-    d2,
-    r,
-    c,
-    free,
-    unknown,
-    occupied,
-    radius,
-    reach,
-    w_inflation,
-    w_unknown,
-    w_unit,
-    through_unknown,
+    d2, free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown
 ):
-    """Eq. 3.14 for cell (r, c) at squared obstacle distance ``d2``."""
+    """Eq. 3.14 for one cell of the given classes at squared obstacle distance ``d2``."""
     d = math.sqrt(d2)
-    passable = free[r, c] or (through_unknown and unknown[r, c])
-    if not passable or occupied[r, c] or d <= radius:
+    passable = free or (through_unknown and unknown)
+    if not passable or occupied or d <= radius:
         return np.inf
     value = w_unit
     if reach > radius and d < reach:
         value += w_inflation * (reach - d) / (reach - radius)
-    if through_unknown and unknown[r, c]:
+    if through_unknown and unknown:
         value += w_unknown
     return value
 
@@ -247,8 +262,18 @@ def _costmap(
     """Eq. 3.14 from the squared obstacle distances ``d2`` (exact where the radii need them)."""
     rows, cols = d2.shape
     cost = np.empty((rows, cols))
-    args = (free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown)
     for r in range(rows):
         for c in range(cols):
-            cost[r, c] = _cell_cost(d2[r, c], r, c, *args)
+            cost[r, c] = _cell_cost(
+                d2[r, c],
+                free[r, c],
+                unknown[r, c],
+                occupied[r, c],
+                radius,
+                reach,
+                w_inflation,
+                w_unknown,
+                w_unit,
+                through_unknown,
+            )
     return cost

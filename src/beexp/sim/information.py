@@ -327,7 +327,7 @@ class InformationGain:
                 previous call (None: any may have; the whole belief is copied).
         """
         pad = self.pad
-        if changed is None:
+        if changed is None or len(changed) * 4 > log_odds.size:  # many: a copy is faster
             inner = (slice(pad, pad + self.shape[0]), slice(pad, pad + self.shape[1]))
             self._code[inner] = blocked
             self._log_odds[inner] = log_odds
