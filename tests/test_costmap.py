@@ -27,23 +27,30 @@ def classes(rng, shape, occupied):
     st.booleans(),
 )
 def test_incremental_costmap_equals_the_full_one(seed, radii, through_unknown, shrink):
+    """From scratch each call, and told the changed cells: both equal costmap(). Changes are
+    a few cells at a time (the cell-by-cell update) or many (the full pass)."""
     rng = np.random.default_rng(seed)
-    shape = tuple(int(x) for x in rng.integers(1, 40, 2))
+    shape = tuple(int(x) for x in rng.integers(1, 60, 2))
     config = PlannerConfig(*radii, plan_through_unknown=through_unknown)
     resolution = float(rng.choice([0.05, 0.1]))
     incremental = Costmap(shape, resolution, config)
     told = Costmap(shape, resolution, config)  # updated from the cells that changed
     occupied = np.zeros(shape, bool)
-    before = (np.zeros(shape, bool),) * 3
-    for _ in range(6):
-        occupied = occupied | (rng.random(shape) < rng.uniform(0, 0.08))  # grows, as in episodes
-        if shrink and rng.random() < 0.4:  # and, off the simulator's rules, sometimes shrinks
-            occupied = occupied & (rng.random(shape) < 0.7)
-        free, unknown = classes(rng, shape, occupied)
+    free, unknown = classes(rng, shape, occupied)
+    for _ in range(10):
+        before = (occupied, free, unknown)
+        share = rng.choice([0.01, 0.05, 0.5])  # of the cells that get a new class
+        redraw = rng.random(shape) < share
+        new_free, new_unknown = classes(rng, shape, occupied)
+        free = np.where(redraw, new_free, free)
+        unknown = np.where(redraw, new_unknown, unknown)
+        occupied = occupied | (redraw & (rng.random(shape) < 0.2))  # grows, as in episodes
+        if shrink and rng.random() < 0.3:  # and, off the simulator's rules, sometimes shrinks
+            occupied = occupied & ~(redraw & (rng.random(shape) < 0.5))
+        free, unknown = free & ~occupied, unknown & ~occupied & ~free
         changed = np.flatnonzero(
             (occupied != before[0]) | (free != before[1]) | (unknown != before[2])
         )
-        before = (occupied, free, unknown)
         expected = costmap(occupied, free, unknown, resolution, config)
         np.testing.assert_array_equal(incremental(occupied, free, unknown), expected)
         np.testing.assert_array_equal(told(occupied, free, unknown, changed), expected)
