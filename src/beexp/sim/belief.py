@@ -88,8 +88,8 @@ class BeliefView:
     whole grid (numpy gives a cell the same bits whatever the array around it), in time
     that grows with the changes, not the map.
 
-    Attributes (read-only, (rows, cols)): ``probability`` float64, ``free``, ``unknown``,
-    ``occupied`` bool.
+    Attributes (read-only, (rows, cols); a refresh may replace them): ``probability``
+    float64, ``free``, ``unknown``, ``occupied`` bool.
     """
 
     def __init__(self, log_odds: np.ndarray, thresholds: Thresholds, log: ChangeLog):
@@ -103,7 +103,10 @@ class BeliefView:
     def refresh(self) -> BeliefView:
         """Apply the changes recorded since the last refresh; returns self."""
         cells, self._place = self._log.since(self._place)
-        if len(cells):
+        if len(cells) * 5 > self._log_odds.size:  # many (a cell costs ~5 of a full pass)
+            self.probability = probability(self._log_odds.reshape(self.probability.shape))
+            self.free, self.unknown, self.occupied = self._thresholds.classify(self.probability)
+        elif len(cells):
             p = probability(self._log_odds[cells])
             self.probability.reshape(-1)[cells] = p
             for grid, value in zip(
