@@ -16,7 +16,7 @@ from beexp.sim.costmap import costmap
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import is_frontier_cell
 from beexp.sim.motion import advance
-from beexp.sim.planning import arc_lengths, astar, path_length_cells, trace_path
+from beexp.sim.planning import arc_lengths, astar, path_length_cells
 
 
 def record_scans(env):
@@ -36,7 +36,6 @@ def drive_episode(env, seed, action=0):
     """Step through an episode; per decision: info, the planned path, path/steps before."""
     env.reset(seed=seed)
     out, done = [], False
-    cols = env.shape[1]
     while not done:
         decision = env._decision
         steps0, path0 = env._steps, env._path_m
@@ -44,8 +43,8 @@ def drive_episode(env, seed, action=0):
         done = terminated or truncated
         planned = None
         if info["candidate"] is not None:
-            goal = info["candidate"][0] * cols + info["candidate"][1]
-            planned = trace_path(decision.parent, goal, cols)
+            pick = np.flatnonzero((decision.candidates == info["candidate"]).all(axis=1))[0]
+            planned = decision.path_to(int(pick))
         out.append(dict(info=info, planned=planned, steps0=steps0, path0=path0))
     return out
 

@@ -22,11 +22,13 @@ from beexp.sim.costmap import PlannerConfig, costmap
 from beexp.sim.distance import disk_offsets, obstacle_distance
 from beexp.sim.planning import (
     SQRT2,
+    SearchWorkspace,
     astar,
     astar_reference,
     dijkstra,
     grid_graph,
     path_length_cells,
+    shortest_paths,
     trace_path,
 )
 
@@ -355,6 +357,42 @@ def test_astar_equals_dijkstra_and_reference():
             assert tuple(path[0]) == start and tuple(path[-1]) == goal
             assert path_cost(cost, path) == pytest.approx(c, rel=1e-9, abs=1e-12)
     assert reachable > 100 and unreachable > 10
+
+
+@FAST
+@given(st.integers(0, 2**32 - 1))
+def test_a_reused_workspace_is_left_clean_and_goal_results_equal_the_full_ones(seed):
+    """Searches of every kind through one workspace give what fresh workspaces give, and
+    shortest_paths' goal results and paths are dijkstra's at the goals."""
+    rng = np.random.default_rng(seed)
+    shape = tuple(int(x) for x in rng.integers(2, 25, 2))
+    workspace = SearchWorkspace(shape)
+    for _ in range(6):
+        cost = random_costmap(rng, p_inf=float(rng.uniform(0, 0.5)))
+        cost = np.resize(cost, shape)
+        if rng.random() < 0.2:
+            cost[rng.random(shape) < 0.5] = rng.uniform(100, 300)  # too spread for buckets
+        start = random_cell(rng, cost)
+        goals = np.array([random_cell(rng, cost) for _ in range(int(rng.integers(0, 6)))])
+        goals = goals.reshape(-1, 2).astype(np.int64)
+        fresh = dijkstra(cost, start, goals)
+        for got, want in zip(dijkstra(cost, start, goals, workspace), fresh, strict=True):
+            np.testing.assert_array_equal(got, want)
+        paths = shortest_paths(cost, start, goals, workspace)
+        flat = goals @ np.array([shape[1], 1])
+        np.testing.assert_array_equal(paths.dist, fresh[0][flat])
+        np.testing.assert_array_equal(paths.length, fresh[1][flat])
+        for i, g in enumerate(flat):
+            if np.isfinite(paths.dist[i]):
+                np.testing.assert_array_equal(paths.trace(i), trace_path(fresh[2], g, shape[1]))
+        goal = random_cell(rng, cost)
+        c, path = astar(cost, start, goal, workspace)
+        c_fresh, path_fresh = astar(cost, start, goal)
+        assert c == c_fresh or (math.isnan(c) and math.isnan(c_fresh))
+        np.testing.assert_array_equal(path, path_fresh)
+    dist, length, via, done, is_goal = workspace.arrays[1:6]
+    assert np.isinf(dist).all() and np.isinf(length).all()
+    assert (via == -1).all() and not done.any() and not is_goal.any()
 
 
 @FAST

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -25,11 +26,7 @@ from beexp.sim.distance import disk_offsets
 from beexp.sim.frontiers import frontier_candidates, frontier_mask
 from beexp.sim.information import BEHAVIORAL, InformationGain
 from beexp.sim.motion import Driving
-from beexp.sim.planning import (
-    SearchWorkspace,
-    dijkstra,
-    trace_path,
-)
+from beexp.sim.planning import SearchWorkspace, ShortestPaths, shortest_paths
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import Lidar, build_ray_trie
 from beexp.sim.settings import EnvConfig
@@ -49,7 +46,7 @@ class _Decision:
     candidates: np.ndarray  # (n, 2) int64, reachable frontier candidates
     path_m: np.ndarray  # (n,) float64 planned path length
     utility: np.ndarray  # (K, n) float64, IG / path length per entropy scorer
-    parent: np.ndarray  # (rows * cols,) int64 shortest-path tree from the robot
+    path_to: Callable[[int], np.ndarray]  # candidate index → its planned path, (k, 2) cells
     alpha_choices: dict = field(default_factory=dict)  # α → candidate (row, col)
 
 
@@ -264,8 +261,7 @@ class ExplorationEnv(Driving, gym.Env):
         if pick is not None:
             goal = decision.candidates[pick]
             self._goal = (int(goal[0]), int(goal[1]))
-            cols = self.shape[1]
-            self._path = trace_path(decision.parent, self._goal[0] * cols + self._goal[1], cols)
+            self._path = decision.path_to(pick)
             goal_reached = self._drive(self._path, step_coverage, step_entropy)
         self._prepare_decision()
         terminated = len(self._decision.candidates) == 0 or pick is None
@@ -323,12 +319,12 @@ class ExplorationEnv(Driving, gym.Env):
         free, unknown, occupied = self._classes()
         candidates = self._candidates(free, unknown, occupied)
         cost = self._cost(occupied, free, unknown)
-        dist, length, parent = self._distances(cost, candidates)
+        paths = self._distances(cost, candidates)
         flat = candidates[:, 0] * self.shape[1] + candidates[:, 1]
         robot_flat = self._robot[0] * self.shape[1] + self._robot[1]
-        feasible = np.isfinite(dist[flat]) & (flat != robot_flat)
+        feasible = np.flatnonzero(np.isfinite(paths.dist) & (flat != robot_flat))
         candidates = candidates[feasible]
-        path_m = length[flat[feasible]] * c.resolution_m
+        path_m = paths.length[feasible] * c.resolution_m
         gain = self._information(occupied, candidates)
         utility = gain / np.maximum(path_m, c.resolution_m)
         choices = {}
@@ -336,7 +332,9 @@ class ExplorationEnv(Driving, gym.Env):
             for a, row in self._analysis_rows.items():
                 best = candidates[int(np.argmax(utility[row]))]
                 choices[a] = (int(best[0]), int(best[1]))
-        self._decision = _Decision(candidates, path_m, utility, parent, choices)
+        self._decision = _Decision(
+            candidates, path_m, utility, lambda i: paths.trace(int(feasible[i])), choices
+        )
 
     # The kernels of a decision and a motion step; beexp.sim.reference swaps in plain twins.
     def _candidates(self, free, unknown, occupied) -> np.ndarray:
@@ -346,8 +344,8 @@ class ExplorationEnv(Driving, gym.Env):
         changed, self._cost_place = self._changes.since(self._cost_place)
         return self._costmap(occupied, free, unknown, changed)
 
-    def _distances(self, cost, candidates):
-        return dijkstra(cost, self._robot, candidates, self._search_space)
+    def _distances(self, cost, candidates) -> ShortestPaths:
+        return shortest_paths(cost, self._robot, candidates, self._search_space)
 
     def _information(self, occupied, candidates) -> np.ndarray:
         changed = None  # the first call of an episode copies the whole belief

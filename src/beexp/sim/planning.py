@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -65,8 +67,9 @@ def _pop(heap, pos, key, size):
 
 
 class SearchWorkspace:
-    """Scratch arrays of the searches on grids of one shape, reused from call to call (they
-    hold nothing between calls; the results are new arrays)."""
+    """Scratch arrays of the searches on grids of one shape, reused from call to call. Between
+    calls they are clean (dist and length ∞, no moves, nothing done or a goal): each search
+    resets the cells it touched, so a search costs what it visits, not the map."""
 
     def __init__(self, shape):
         rows, cols = shape
@@ -74,37 +77,36 @@ class SearchWorkspace:
         self.shape = (int(rows), int(cols))
         self.arrays = (
             np.full(n, np.inf),  # padded costs; the border stays impassable
-            np.empty(n),  # dist
-            np.empty(n),  # length
-            np.empty(n, np.int64),  # via: the move (0–7) that reached the cell, −1 none
-            np.empty(n, np.bool_),  # done
-            np.empty(n, np.bool_),  # is_goal
-            np.empty(8 * n + 1, np.int64),  # bucket entries: cell
+            np.full(n, np.inf),  # dist
+            np.full(n, np.inf),  # length
+            np.full(n, -1, np.int8),  # via: the move (0–7) that reached the cell, −1 none
+            np.zeros(n, np.bool_),  # done
+            np.zeros(n, np.bool_),  # is_goal
+            np.empty(8 * n + 1, np.int64),  # bucket entries: cell (and the touched cells)
             np.empty(8 * n + 1, np.int64),  # bucket entries: next entry
         )
 
 
 @numba.njit(cache=True, nogil=True)
-def _grid(cost, start, goals, padded, dist, length, via, done, is_goal):
-    """Search state in the workspace: ``cost`` padded with an impassable border (no bounds
-    checks), dist / length / via / done reset, the goal mask.
+def _grid(cost, start, goals, padded, dist, length, is_goal):
+    """Search state in a clean workspace: ``cost`` padded with an impassable border (no
+    bounds checks), the goal mask, the start.
 
-    Returns the row width, the 8 neighbour offsets, the number of distinct goals and the
-    padded start.
+    Returns the row width, the 8 neighbour offsets, the number of distinct goals, the padded
+    start and the least and largest finite cost ((∞, −∞) when no cell is passable).
     """
     rows, cols = cost.shape
     width = cols + 2
+    least, largest = np.inf, -np.inf
     for r in range(rows):
         for c in range(cols):
-            padded[(r + 1) * width + c + 1] = cost[r, c]
+            value = cost[r, c]
+            padded[(r + 1) * width + c + 1] = value
+            least = min(least, value)  # branch-free: inf never lowers the least
+            largest = max(largest, value if value < np.inf else -np.inf)
     offsets = np.empty(8, np.int64)
     for m in range(8):
         offsets[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
-    dist[:] = np.inf
-    length[:] = np.inf
-    via[:] = -1
-    done[:] = False
-    is_goal[:] = False
     remaining = 0
     for g in goals:
         gp = (g // cols + 1) * width + g % cols + 1
@@ -114,7 +116,21 @@ def _grid(cost, start, goals, padded, dist, length, via, done, is_goal):
     s = (start // cols + 1) * width + start % cols + 1
     dist[s] = 0.0
     length[s] = 0.0
-    return width, offsets, remaining, s
+    return width, offsets, remaining, s, least, largest
+
+
+@numba.njit(cache=True, nogil=True)
+def _clean(touched, count, goals, cols, dist, length, via, done, is_goal):
+    """Reset the cells a search touched (``touched[:count]``, padded) and its goals."""
+    for i in range(count):
+        j = touched[i]
+        dist[j] = np.inf
+        length[j] = np.inf
+        via[j] = -1
+        done[j] = False
+    width = cols + 2
+    for g in goals:
+        is_goal[(g // cols + 1) * width + g % cols + 1] = False
 
 
 @numba.njit(cache=True, nogil=True)
@@ -184,21 +200,35 @@ def _can_reach(padded, width, start, goal, seen, queue):
 
 
 @numba.njit(cache=True, nogil=True)
-def _search(cost, start, goals, target, h_weight, padded, dist, length, via, done, is_goal):
+def _heap_search(
+    cols,
+    width,
+    offsets,
+    remaining,
+    s,
+    target,
+    h_weight,
+    padded,
+    dist,
+    length,
+    via,
+    done,
+    is_goal,
+    touched,
+):
     """Dijkstra / A* with an indexed binary heap; A* when ``target >= 0`` (octile heuristic
-    × ``h_weight``). Each cell is at most once in the heap (decrease-key)."""
-    rows, cols = cost.shape
-    width, offsets, remaining, s = _grid(
-        cost, start, goals, padded, dist, length, via, done, is_goal
-    )
+    × ``h_weight``, after a reachability check). Each cell is at most once in the heap
+    (decrease-key). Returns the number of cells touched (listed in ``touched``)."""
     n = padded.shape[0]
+    touched[0] = s
+    count = 1
+    if target >= 0:
+        goal = (target // cols + 1) * width + target % cols + 1
+        if not _can_reach(padded, width, s, goal, done, touched[1:]):
+            return count  # unreachable: no search floods the map
     key = np.full(n, np.inf)
     heap = np.empty(n, np.int64)
     pos = np.full(n, -1, np.int64)
-    if target >= 0 and not _can_reach(
-        padded, width, s, (target // cols + 1) * width + target % cols + 1, done, heap
-    ):
-        return _unpad(dist, length, via, rows, cols)  # unreachable: no search floods the map
     tr, tc = (target // cols, target % cols) if target >= 0 else (0, 0)
     key[s] = 0.0
     heap[0] = s
@@ -215,6 +245,9 @@ def _search(cost, start, goals, target, h_weight, padded, dist, length, via, don
                 continue
             new = dist[node] + padded[nxt] * (1.0 if m < 4 else SQRT2)
             if new < dist[nxt]:
+                if dist[nxt] == np.inf:
+                    touched[count] = nxt
+                    count += 1
                 dist[nxt] = new
                 length[nxt] = length[node] + (1.0 if m < 4 else SQRT2)
                 via[nxt] = m
@@ -229,14 +262,14 @@ def _search(cost, start, goals, target, h_weight, padded, dist, length, via, don
                     _sift_up(heap, pos, key, size - 1)
                 else:
                     _sift_up(heap, pos, key, pos[nxt])
-    return _unpad(dist, length, via, rows, cols)
+    return count
 
 
 @numba.njit(cache=True, nogil=True)
-def _bucket_dijkstra(
-    cost,
-    start,
-    goals,
+def _bucket_search(
+    offsets,
+    remaining,
+    s,
     bucket_width,
     longest_edge,
     padded,
@@ -254,12 +287,9 @@ def _bucket_dijkstra(
     improved by another cell of its own bucket: every cell of the current bucket is final and
     buckets need no ordering inside (exact costs, no heap). Stops once every goal is settled.
     Keys in the queue span less than one longest edge (``longest_edge``: the largest finite
-    cell cost), so a ring of buckets suffices.
+    cell cost), so a ring of buckets suffices. Returns the number of entries (every touched
+    cell is among ``entry_cell[:entries]``).
     """
-    rows, cols = cost.shape
-    width, offsets, remaining, s = _grid(
-        cost, start, goals, padded, dist, length, via, done, is_goal
-    )
     ring = int(longest_edge * SQRT2 / bucket_width) + 2
     head = np.full(ring, -1, np.int64)  # bucket b: a linked list of entries (cell, next)
     entry_cell[0], entry_next[0], head[0] = s, -1, 0
@@ -294,17 +324,133 @@ def _bucket_dijkstra(
                 entries += 1
                 pending += 1
         b += 1
-    return _unpad(dist, length, via, rows, cols)
+    return entries
 
 
 @numba.njit(cache=True, nogil=True)
-def _finite_range(cost):
-    """(least, largest) finite cost; (inf, -inf) when no cell is passable."""
-    least, largest = np.inf, -np.inf
-    for value in cost.ravel():
-        least = min(least, value)  # branch-free: inf never lowers the least
-        largest = max(largest, value if value < np.inf else -np.inf)
-    return least, largest
+def _shortest(
+    cost,
+    start,
+    goals,
+    target,
+    padded,
+    dist,
+    length,
+    via,
+    done,
+    is_goal,
+    entry_cell,
+    entry_next,
+    full,
+):
+    """One search in a clean workspace, its results, and the workspace cleaned again.
+
+    The bucket Dijkstra unless costs are too spread for buckets (or nothing is passable), or
+    ``target >= 0``: A* to that cell with the octile heuristic × the least cost.
+
+    Returns (dist, length, parent) over the grid when ``full``, else empty ones; the goals'
+    dist and length; the padded moves (a copy, for :func:`_moves_path`, when not ``full``).
+    """
+    rows, cols = cost.shape
+    width, offsets, remaining, s, least, largest = _grid(
+        cost, start, goals, padded, dist, length, is_goal
+    )
+    if target < 0 and least < np.inf and largest <= _MAX_BUCKET_SPREAD * least:
+        touched = _bucket_search(
+            offsets,
+            remaining,
+            s,
+            least,
+            largest,
+            padded,
+            dist,
+            length,
+            via,
+            done,
+            is_goal,
+            entry_cell,
+            entry_next,
+        )
+    else:
+        h_weight = least if least < np.inf else 0.0
+        touched = _heap_search(
+            cols,
+            width,
+            offsets,
+            remaining,
+            s,
+            target,
+            h_weight if target >= 0 else 0.0,
+            padded,
+            dist,
+            length,
+            via,
+            done,
+            is_goal,
+            entry_cell,
+        )
+    goal_dist = np.empty(goals.shape[0])
+    goal_length = np.empty(goals.shape[0])
+    for i in range(goals.shape[0]):
+        g = (goals[i] // cols + 1) * width + goals[i] % cols + 1
+        goal_dist[i], goal_length[i] = dist[g], length[g]
+    if full:
+        out_dist, out_length, out_parent = _unpad(dist, length, via, rows, cols)
+        moves = np.empty(0, np.int8)
+    else:
+        out_dist, out_length = np.empty(0), np.empty(0)
+        out_parent = np.empty(0, np.int64)
+        moves = via.copy()
+    _clean(entry_cell, touched, goals, cols, dist, length, via, done, is_goal)
+    return out_dist, out_length, out_parent, goal_dist, goal_length, moves
+
+
+@numba.njit(cache=True, nogil=True)
+def _moves_path(moves, goal, start, cols) -> np.ndarray:
+    """Cells (k, 2) int64 from ``start`` to ``goal`` (flat cells of the grid) by following the
+    padded ``moves`` back from the goal."""
+    width = cols + 2
+    back = np.empty(8, np.int64)
+    for m in range(8):
+        back[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
+    s = (start // cols + 1) * width + start % cols + 1
+    node = (goal // cols + 1) * width + goal % cols + 1
+    k = 1
+    while node != s:
+        node -= back[moves[node]]
+        k += 1
+    path = np.empty((k, 2), np.int64)
+    node = (goal // cols + 1) * width + goal % cols + 1
+    for i in range(k - 1, -1, -1):
+        path[i, 0], path[i, 1] = node // width - 1, node % width - 1
+        if i:
+            node -= back[moves[node]]
+    return path
+
+
+@dataclass(frozen=True)
+class ShortestPaths:
+    """Shortest paths from one start to each of m goals (one search).
+
+    Attributes:
+        dist: (m,) float64 path cost to each goal (∞: unreachable).
+        length: (m,) float64 path length in cells.
+        trace: goal index → (k, 2) int64 cells of its path from the start (reachable goals).
+    """
+
+    dist: np.ndarray
+    length: np.ndarray
+    trace: Callable[[int], np.ndarray]
+
+
+def _workspace(cost: np.ndarray, workspace: SearchWorkspace | None) -> tuple:
+    if workspace is None or workspace.shape != cost.shape:
+        workspace = SearchWorkspace(cost.shape)
+    return workspace.arrays
+
+
+def _flat(cells, cols: int) -> np.ndarray:
+    return np.asarray(cells, np.int64).reshape(-1, 2) @ np.array([cols, 1])
 
 
 def dijkstra(cost: np.ndarray, start, goals: np.ndarray, workspace: SearchWorkspace = None):
@@ -322,16 +468,22 @@ def dijkstra(cost: np.ndarray, start, goals: np.ndarray, workspace: SearchWorksp
         parent: (rows * cols,) int64 predecessor on that path (-1 for none).
     """
     cols = cost.shape[1]
-    flat_goals = np.asarray(goals, np.int64).reshape(-1, 2) @ np.array([cols, 1])
-    least, largest = _finite_range(cost)
     start_flat = int(start[0]) * cols + int(start[1])
-    if workspace is None or workspace.shape != cost.shape:
-        workspace = SearchWorkspace(cost.shape)
-    arrays = workspace.arrays
-    if np.isfinite(least) and largest <= _MAX_BUCKET_SPREAD * least:
-        return _bucket_dijkstra(cost, start_flat, flat_goals, least, largest, *arrays)
-    # Nothing passable, or costs so spread that buckets would be many and mostly empty.
-    return _search(cost, start_flat, flat_goals, -1, 0.0, *arrays[:6])
+    out = _shortest(cost, start_flat, _flat(goals, cols), -1, *_workspace(cost, workspace), True)
+    return out[0], out[1], out[2]
+
+
+def shortest_paths(
+    cost: np.ndarray, start, goals: np.ndarray, workspace: SearchWorkspace = None
+) -> ShortestPaths:
+    """:func:`dijkstra`'s search, with results for the goals only (no pass over the grid)."""
+    cols = cost.shape[1]
+    start_flat = int(start[0]) * cols + int(start[1])
+    flat = _flat(goals, cols)
+    *_, dist, length, moves = _shortest(
+        cost, start_flat, flat, -1, *_workspace(cost, workspace), False
+    )
+    return ShortestPaths(dist, length, lambda i: _moves_path(moves, flat[i], start_flat, cols))
 
 
 def astar(cost: np.ndarray, start, goal, workspace: SearchWorkspace = None):
@@ -344,15 +496,11 @@ def astar(cost: np.ndarray, start, goal, workspace: SearchWorkspace = None):
     cols = cost.shape[1]
     s = int(start[0]) * cols + int(start[1])
     g = int(goal[0]) * cols + int(goal[1])
-    finite = cost[np.isfinite(cost)]
-    h_weight = float(finite.min()) if finite.size else 0.0
-    if workspace is None or workspace.shape != cost.shape:
-        workspace = SearchWorkspace(cost.shape)
-    arrays = workspace.arrays[:6]
-    dist, _, parent = _search(cost, s, np.array([g], np.int64), g, h_weight, *arrays)
-    if not np.isfinite(dist[g]):
+    goals = np.array([g], np.int64)
+    *_, dist, _, moves = _shortest(cost, s, goals, g, *_workspace(cost, workspace), False)
+    if not np.isfinite(dist[0]):
         return math.inf, np.zeros((0, 2), np.int64)
-    return float(dist[g]), trace_path(parent, g, cols)
+    return float(dist[0]), _moves_path(moves, g, s, cols)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -18,7 +18,7 @@ from beexp.sim.costmap import costmap
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import frontier_mask_reference, representative_candidates_reference
 from beexp.sim.information import information_gain_reference
-from beexp.sim.planning import grid_graph, path_length_cells, trace_path
+from beexp.sim.planning import ShortestPaths, grid_graph, path_length_cells, trace_path
 from beexp.sim.sensing import integrate_scan_reference, shannon_map_entropy, trace_visible_reference
 
 
@@ -45,12 +45,10 @@ class ReferenceExplorationEnv(ExplorationEnv):
             grid_graph(cost, self._robot), indices=start, return_predecessors=True
         )
         parent = np.where(predecessors < 0, -1, predecessors).astype(np.int64)
-        length = np.full(dist.shape, np.inf)
-        for row, col in candidates:
-            goal = int(row) * cols + int(col)
-            if np.isfinite(dist[goal]):
-                length[goal] = path_length_cells(trace_path(parent, goal, cols))
-        return dist, length, parent
+        goals = [int(row) * cols + int(col) for row, col in candidates]
+        paths = [trace_path(parent, g, cols) if np.isfinite(dist[g]) else None for g in goals]
+        length = np.array([np.inf if p is None else path_length_cells(p) for p in paths])
+        return ShortestPaths(dist[goals], length, lambda i: paths[i])
 
     def _information(self, occupied, candidates):
         return information_gain_reference(
