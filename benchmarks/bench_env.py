@@ -227,10 +227,10 @@ def main() -> None:
             f"| {per_call[name]:.3f} |"
         )
     print(
-        "\n| map (generated office, 0.1 m) | decisions | one decision, median ms "
+        "\n| map (generated office, 0.1 m) | decisions | one decision, median ms | mean ms "
         "| cells changed per decision | cells known |"
     )
-    print("| --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- |")
     for row in size_curve():
         side = int(round(row["cells"] ** 0.5))
         print(
