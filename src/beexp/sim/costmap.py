@@ -166,6 +166,7 @@ def _update(
     gets its cost again. Returns False, having changed nothing, if a known occupied cell is no
     longer occupied (the caller recomputes everything)."""
     rows, cols = d2.shape
+    weights = (radius, reach, w_inflation, w_unknown, w_unit, through_unknown)
     for j in changed:
         r, c = j // cols, j % cols
         if known[r, c] and not occupied[r, c]:
@@ -181,29 +182,9 @@ def _update(
                     if value < d2[rr, cc]:
                         d2[rr, cc] = value
                         cost[rr, cc] = _cell_cost(
-                            d2[rr, cc],
-                            free[rr, cc],
-                            unknown[rr, cc],
-                            occupied[rr, cc],
-                            radius,
-                            reach,
-                            w_inflation,
-                            w_unknown,
-                            w_unit,
-                            through_unknown,
+                            d2[rr, cc], free[rr, cc], unknown[rr, cc], occupied[rr, cc], weights
                         )
-        cost[r, c] = _cell_cost(
-            d2[r, c],
-            free[r, c],
-            unknown[r, c],
-            occupied[r, c],
-            radius,
-            reach,
-            w_inflation,
-            w_unknown,
-            w_unit,
-            through_unknown,
-        )
+        cost[r, c] = _cell_cost(d2[r, c], free[r, c], unknown[r, c], occupied[r, c], weights)
     return True
 
 
@@ -239,10 +220,10 @@ def _track_obstacles(occupied, known, d2, disc):
 
 
 @numba.njit(cache=True, nogil=True)
-def _cell_cost(
-    d2, free, unknown, occupied, radius, reach, w_inflation, w_unknown, w_unit, through_unknown
-):
-    """Eq. 3.14 for one cell of the given classes at squared obstacle distance ``d2``."""
+def _cell_cost(d2, free, unknown, occupied, weights):
+    """Eq. 3.14 for one cell of the given classes at squared obstacle distance ``d2``
+    (``weights``: the tuple of :func:`_weights`)."""
+    radius, reach, w_inflation, w_unknown, w_unit, through_unknown = weights
     d = math.sqrt(d2)
     passable = free or (through_unknown and unknown)
     if not passable or occupied or d <= radius:
@@ -261,19 +242,9 @@ def _costmap(
 ):
     """Eq. 3.14 from the squared obstacle distances ``d2`` (exact where the radii need them)."""
     rows, cols = d2.shape
+    weights = (radius, reach, w_inflation, w_unknown, w_unit, through_unknown)
     cost = np.empty((rows, cols))
     for r in range(rows):
         for c in range(cols):
-            cost[r, c] = _cell_cost(
-                d2[r, c],
-                free[r, c],
-                unknown[r, c],
-                occupied[r, c],
-                radius,
-                reach,
-                w_inflation,
-                w_unknown,
-                w_unit,
-                through_unknown,
-            )
+            cost[r, c] = _cell_cost(d2[r, c], free[r, c], unknown[r, c], occupied[r, c], weights)
     return cost
