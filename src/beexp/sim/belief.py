@@ -65,6 +65,7 @@ class ChangeLog:
 
     def __init__(self):
         self._parts: list[np.ndarray] = []
+        self._last: tuple[int, int, np.ndarray] | None = None  # readers often ask alike
 
     def append(self, cells: np.ndarray) -> None:
         """Record ``cells`` (flat indices, copied)."""
@@ -76,10 +77,16 @@ class ChangeLog:
         return len(self._parts)
 
     def since(self, place: int) -> tuple[np.ndarray, int]:
-        """(cells recorded after ``place``, the new place)."""
-        parts = self._parts[place:]
-        cells = parts[0] if len(parts) == 1 else np.concatenate(parts or [np.zeros(0, np.int64)])
-        return cells, len(self._parts)
+        """(cells recorded after ``place`` — read-only, shared by readers asking alike —,
+        the new place)."""
+        end = len(self._parts)
+        if self._last is None or self._last[:2] != (place, end):
+            parts = self._parts[place:]
+            cells = (
+                parts[0] if len(parts) == 1 else np.concatenate(parts or [np.zeros(0, np.int64)])
+            )
+            self._last = (place, end, cells)
+        return self._last[2], end
 
 
 class BeliefView:

@@ -156,10 +156,11 @@ class ExplorationEnv(Driving, gym.Env):
         return tuple(dict.fromkeys(out))
 
     @cached_property
-    def _analysis_rows(self) -> dict[float, int]:
-        """Analysis α → its row in the IG / utility matrices."""
+    def _analysis_rows(self) -> tuple[tuple[float, ...], list[int]]:
+        """The analysis α and their rows in the IG / utility matrices."""
         rows = {s.param: k for k, s in enumerate(self._entropy_scorers) if s.kind == BEHAVIORAL}
-        return {a: rows[a] for a in self.config.analysis_alphas}
+        alphas = tuple(self.config.analysis_alphas)
+        return alphas, [rows[a] for a in alphas]
 
     @cached_property
     def robot_footprint(self) -> np.ndarray:
@@ -329,9 +330,9 @@ class ExplorationEnv(Driving, gym.Env):
         utility = gain / np.maximum(path_m, c.resolution_m)
         choices = {}
         if len(candidates):
-            for a, row in self._analysis_rows.items():
-                best = candidates[int(np.argmax(utility[row]))]
-                choices[a] = (int(best[0]), int(best[1]))
+            alphas, rows = self._analysis_rows
+            best = candidates[np.argmax(utility[rows], axis=1)].tolist()
+            choices = {a: (r, c) for a, (r, c) in zip(alphas, best, strict=True)}
         self._decision = _Decision(
             candidates, path_m, utility, lambda i: paths.trace(int(feasible[i])), choices
         )

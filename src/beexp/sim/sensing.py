@@ -301,6 +301,45 @@ def integrate_scan(
     return delta, changed
 
 
+@numba.njit(cache=True, nogil=True)
+def _scan(
+    occupied,
+    row,
+    col,
+    d_row,
+    d_col,
+    parent,
+    stamp,
+    token,
+    cells,
+    log_odds,
+    l_occ,
+    l_free,
+    l_min,
+    l_max,
+    memo_keys,
+    memo_values,
+    scratch,
+    changed,
+):
+    """:func:`trace_visible` (hits included) then :func:`integrate_scan`, in one call."""
+    n = trace_visible(occupied, row, col, d_row, d_col, parent, True, stamp, token, cells)
+    return integrate_scan(
+        log_odds,
+        cells,
+        n,
+        occupied.reshape(-1),
+        l_occ,
+        l_free,
+        l_min,
+        l_max,
+        memo_keys,
+        memo_values,
+        scratch,
+        changed,
+    )
+
+
 def integrate_scan_reference(log_odds, cells, occupied, model: SensorModel) -> np.ndarray:
     """Plain twin of :func:`integrate_scan`: Eq. 3.3 written out on a copy of the belief."""
     out = log_odds.copy()
@@ -333,6 +372,12 @@ class Lidar:
         self._token = 0
         self._cells = np.empty(len(self.trie.d_row), np.int64)
         self._memo = new_memo(1)
+        self._update = (
+            model.log_odds_occ,
+            model.log_odds_free,
+            model.log_odds_min,
+            model.log_odds_max,
+        )
         self._scratch = np.empty((3, 2 * len(self.trie.d_row)))
         self._changed = np.empty(len(self.trie.d_row), np.int64)
         self._n_changed = 0
@@ -370,17 +415,20 @@ class Lidar:
                 f"log_odds of dtype {log_odds.dtype}, C-contiguous={log_odds.flags.c_contiguous}: "
                 "the belief must be a C-contiguous float64 array to be updated in place"
             )
-        cells = self.visible(occupied, row, col, include_blocker=True)
-        m = self.model
-        delta, self._n_changed = integrate_scan(
+        self._token += 1
+        t = self.trie
+        delta, self._n_changed = _scan(
+            occupied,
+            row,
+            col,
+            t.d_row,
+            t.d_col,
+            t.parent,
+            self._stamp,
+            self._token,
+            self._cells,
             log_odds.reshape(-1),
-            cells,
-            len(cells),
-            occupied.reshape(-1),
-            m.log_odds_occ,
-            m.log_odds_free,
-            m.log_odds_min,
-            m.log_odds_max,
+            *self._update,
             *self._memo,
             self._scratch,
             self._changed,
