@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test bench figures reproduce clean
+.PHONY: setup run test bench figures reproduce generalisation clean
 
 setup: $(STAMP)
 
@@ -38,6 +38,28 @@ reproduce: setup
 	$(VENV)/bin/beexp train method=model
 	$(VENV)/bin/beexp eval -m method=$(ALL_METHODS) episodes=500 workers=2 progress=false
 	$(MAKE) figures
+
+# Issue #14, part (a)+(b): the thesis model and the layout-trained model (models/model_office.pt)
+# against the fixed α, nearest frontier and random α on the fixed map and on unseen generated
+# offices and classrooms, 500 paired episodes each, into runs-generalisation/; then a report per
+# env (docs/generalisation.md).
+GEN_ENVS ?= default office_random classroom
+GEN_METHODS ?= alpha_0.2,alpha_0.5,alpha_1.0,alpha_2.0,alpha_5.0,nearest_frontier,random_alpha
+GEN_STORE ?= runs-generalisation
+generalisation: setup
+	for env in $(GEN_ENVS); do \
+	  $(VENV)/bin/beexp eval -m method=$(GEN_METHODS) env=$$env episodes=500 workers=2 \
+	    progress=false store.root=$(GEN_STORE) && \
+	  $(VENV)/bin/beexp eval method=model env=$$env episodes=500 workers=2 progress=false \
+	    store.root=$(GEN_STORE) && \
+	  $(VENV)/bin/beexp eval method=model checkpoint=models/model_office.pt env=$$env \
+	    episodes=500 workers=2 progress=false store.root=$(GEN_STORE) || exit 1; \
+	done
+	for env in $(GEN_ENVS); do \
+	  $(VENV)/bin/beexp figures store.root=$(GEN_STORE) env_label=$$env reference=alpha_0.2 \
+	    'paired.metrics=[steps,path_m,t95]' snapshot.enabled=false \
+	    out=analysis-generalisation/$$env || exit 1; \
+	done
 
 test: setup
 	$(VENV)/bin/lint-imports

@@ -155,6 +155,16 @@ def test_exported_model_is_small_weights_only_and_checksummed(tmp_path):
     assert "\n" not in str(info.value)
 
 
+def test_of_two_shipped_models_for_one_action_set_the_methods_own_is_used(tmp_path):
+    from beexp.agents import shipped
+
+    tiny_checkpoint(tmp_path / "best.pt")
+    for name in ("model_office", "model", "a_first"):
+        shipped.export(tmp_path / "best.pt", name, tmp_path / "models")
+    assert shipped.shipped_checkpoint(SCORERS, tmp_path / "models", prefer="model")[1] == "model"
+    assert shipped.shipped_checkpoint(SCORERS, tmp_path / "models")[1] == "a_first"
+
+
 def test_model_checkpoint_order_explicit_store_then_shipped(trained, tmp_path, monkeypatch):
     """checkpoint=PATH or a training run id, else the newest run (of ablation=), else the
     shipped model; each policy gets its own method label."""

@@ -41,15 +41,19 @@ def manifest(folder: Path | None = None) -> dict:
     return json.loads(path.read_text())
 
 
-def shipped_checkpoint(scorers, folder: Path | None = None) -> tuple[Path, str, dict] | None:
+def shipped_checkpoint(
+    scorers, folder: Path | None = None, prefer: str | None = None
+) -> tuple[Path, str, dict] | None:
     """The verified shipped checkpoint for the action set ``scorers``, its name and manifest
-    entry, or None.
+    entry, or None. Of several for one action set (e.g. ``model`` and ``model_office``), the
+    one named ``prefer`` (the method's name), else the first by name.
 
     Raises:
         BeexpError: the file is missing or its SHA-256 differs from the manifest.
     """
     folder = folder or models_dir()
-    for name, entry in manifest(folder).items():
+    entries = sorted(manifest(folder).items(), key=lambda item: (item[0] != prefer, item[0]))
+    for name, entry in entries:
         if list(entry["scorers"]) != [str(s) for s in scorers]:
             continue
         path = folder / entry["file"]

@@ -155,7 +155,7 @@ def locate_checkpoint(
     except BeexpError as no_run:
         from beexp.agents.shipped import shipped_checkpoint
 
-        found = shipped_checkpoint(scorers)
+        found = shipped_checkpoint(scorers, prefer=method)
         if found is None:
             raise no_run from None
         path, name, entry = found
