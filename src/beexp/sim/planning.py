@@ -6,9 +6,11 @@ the robot may stand in a cell that became impassable when an obstacle next to it
 seen, and must be able to leave it (it may always leave, even diagonally, and its own cell's
 cost is not charged).
 
-:func:`astar` (octile heuristic) finds one path; :func:`dijkstra` finds the costs from the
-robot to many goals in one search — the same costs A* gives, which the tests check — and the
-chosen goal's path is traced from its parents.
+:func:`astar` (octile heuristic, after an exact reachability check) finds one path;
+:func:`dijkstra` finds the costs from the robot to many goals in one search — the same costs
+A* gives, which the tests check — over the whole grid, and :func:`shortest_paths` the same
+search's results for the goals only, with their paths (what the env uses). The searches share
+a :class:`SearchWorkspace` that each leaves clean, so a search costs what it visits.
 """
 
 from __future__ import annotations
