@@ -76,7 +76,7 @@ class EvalJob:
         check_seed(cfg.seed)
         check_store_root(cfg.store.root)
         method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
-        # A trained model's episodes earn the reward of the ablation it was trained under.
+        # A trained model's episodes earn the reward of the composed ablation (ablation=NAME).
         env_kwargs = env_settings(cfg, ablation=method.policy == "model")
         # Building the env validates every setting (and loads a map file) now.
         env = make_env(method, **env_kwargs)
