@@ -72,12 +72,11 @@ def forward_ms(device, repeats: int = 50) -> float:
 def replay_peak_mb(capacity: int) -> tuple[float, float]:
     """(RSS before, peak RSS after filling) in MB."""
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    footprint = np.array([[0, 0], [0, 1], [1, 0], [-1, 0], [0, -1]], np.int64)
-    buffer = ReplayBuffer(capacity, (100, 100), 3, footprint, prioritized=True)
-    frame = np.random.default_rng(0).random((100, 100))
-    buffer.start_episode(frame, (50, 50))
+    buffer = ReplayBuffer(capacity, (2, 100, 100), 3, prioritized=True)
+    frame = np.random.default_rng(0).random((2, 100, 100))
+    buffer.start_episode(frame)
     for i in range(capacity):
-        buffer.add(i % 2, 1.0, False, frame, (50, 50))
+        buffer.add(i % 2, 1.0, False, frame)
     buffer.sample(32, 0.4, np.random.default_rng(0))
     return before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 

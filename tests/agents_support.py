@@ -80,7 +80,14 @@ def record_episodes(n: int, frame_stack: int = 3, seed: int = 11) -> tuple[Explo
 
 def new_buffer(env: ExplorationEnv, capacity: int, prioritized: bool, **kw) -> ReplayBuffer:
     c = env.config
-    return ReplayBuffer(capacity, env.shape, c.frame_stack, env.robot_footprint, prioritized, **kw)
+    shape = env.observation_space.shape
+    frame_shape = (shape[0] // c.frame_stack, *shape[1:])
+    return ReplayBuffer(capacity, frame_shape, c.frame_stack, prioritized, **kw)
+
+
+def newest_frame(buffer: ReplayBuffer, observation: np.ndarray) -> np.ndarray:
+    """The newest frame of a stacked observation: its last ``frame_shape[0]`` channels."""
+    return observation[-buffer.frame_shape[0] :]
 
 
 class Feeder:
@@ -98,13 +105,12 @@ class Feeder:
         b = self.buffer
         for t, frame in enumerate(episode):
             if t == 0:
-                b.start_episode(frame["obs"][-2], frame["robot"])
+                b.start_episode(newest_frame(b, frame["obs"]))
             else:
                 prev = episode[t - 1]
                 b.add(
-                    prev["action"], prev["reward"], prev["terminal"], frame["obs"][-2],
-                    frame["robot"],
-                )  # fmt: skip
+                    prev["action"], prev["reward"], prev["terminal"], newest_frame(b, frame["obs"])
+                )
                 self.history[-1]["has_next"] = True
             self.history.append({**frame, "offset": t, "has_next": False})
             if after_write is not None:

@@ -125,10 +125,12 @@ def test_quantize_rounds_to_uint8_levels():
     p = np.array([0.0, 1.0, 0.5, 1 / 255, 0.499 / 255, 0.501 / 255])
     np.testing.assert_array_equal(quantize(p), [0, 255, 128, 1, 0, 1])
     obs = np.random.default_rng(0).random((6, 4, 4)).astype(np.float32)
+    obs[1::2] = obs[1::2] > 0.5  # robot masks: 0/1, which the uint8 grid holds exactly
     q = quantized_observation(obs)
+    assert q.dtype == np.float32
     np.testing.assert_array_equal(q[1::2], obs[1::2])
-    np.testing.assert_allclose(q[0::2], obs[0::2], atol=0.5 / 255 + 1e-7)
-    np.testing.assert_array_equal(np.rint(q[0::2] * 255) / 255, q[0::2].astype(np.float64))
+    np.testing.assert_allclose(q, obs, atol=0.5 / 255 + 1e-7)
+    np.testing.assert_array_equal(np.rint(q * 255) / 255, q.astype(np.float64))
 
 
 def test_replay_stacks_equal_env_observations(recorded):
@@ -210,7 +212,7 @@ def test_replay_add_before_start_and_tiny_capacity_are_refused(recorded):
         new_buffer(env, 4, prioritized=False)
     b = new_buffer(env, 10, prioritized=False)
     with pytest.raises(BeexpError, match="start_episode"):
-        b.add(0, 0.0, False, np.zeros(env.shape), (1, 1))
+        b.add(0, 0.0, False, np.zeros(b.frame_shape))
     with pytest.raises(BeexpError, match="no complete transition"):
         b.sample(4, 0.4, np.random.default_rng(0))
 

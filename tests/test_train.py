@@ -390,7 +390,7 @@ CLI_CASES = {
     "bad_loss": (["train", "train.loss=foo"], ["train.loss='foo'", "huber", "mse"]),
     # the shipped model is for {0.2, 5.0}: another action set has nothing to fall back on
     "empty_store": (["eval", "method=model", "method.scorers=[behavioral:0.2,behavioral:1.0]"],
-                    ["no trained model in the store"]),
+                    ["no trained model for actions", "in the store"]),
     "other_arch": (["eval", "method=model", "checkpoint={other_arch}"],
                    ["another architecture", "shape=[40, 40] (need [100, 100])"]),
     "truncated": (["eval", "method=model", "checkpoint={truncated}"],

@@ -1,7 +1,8 @@
 """DQN checkpoints: one torch file per checkpoint, loaded with ``weights_only=True``.
 
 A checkpoint is a dict of tensors and plain values (no pickled objects):
-``format``, ``architecture`` (in_channels, shape, n_actions, hidden, dueling), ``scorers``
+``format``, ``architecture`` (observation, in_channels, shape, n_actions, hidden, dueling;
+checkpoints from before the window design have no ``observation``: they read ``full``), ``scorers``
 (the α set the actions stand for), ``network`` (state dict), ``run_id``, ``config`` (YAML);
 the *latest* checkpoint of a training run adds ``target``, ``optimizer``, counters, RNG states,
 the steps history and the replay position (the replay's arrays live beside it in
@@ -57,15 +58,25 @@ def load_network(network, state_dict, path) -> None:
 
 
 def check_compatible(payload: dict, architecture: dict, scorers, path) -> None:
-    """Refuse a checkpoint whose network or α set differ from what the run needs."""
-    saved = payload.get("architecture", {})
+    """Refuse a checkpoint whose observation design, network or α set differ from what the run
+    needs."""
+    saved = {"observation": "full", **payload.get("architecture", {})}
+    if saved["observation"] != architecture["observation"]:
+        raise BeexpError(
+            f"checkpoint {str(path)!r} was trained on observation={saved['observation']!r}, "
+            f"this run has observation={architecture['observation']!r}: set "
+            f"env.observation={saved['observation']}"
+        )
     if saved != architecture:
         differences = ", ".join(
             f"{k}={saved.get(k)!r} (need {v!r})"
             for k, v in architecture.items()
             if saved.get(k) != v
         )
-        raise BeexpError(f"checkpoint {str(path)!r} has another architecture: {differences}")
+        hint = ""
+        if saved.get("shape") != architecture.get("shape") and saved["observation"] == "full":
+            hint = " (a checkpoint of observation=full reads one map size, one of window any)"
+        raise BeexpError(f"checkpoint {str(path)!r} has another architecture: {differences}{hint}")
     if list(payload.get("scorers", [])) != list(scorers):
         raise BeexpError(
             f"checkpoint {str(path)!r} was trained for actions {payload.get('scorers')}, "

@@ -22,7 +22,7 @@ class DQNConfig:
             the decision's motion steps (semi-MDP discounting; a decision lasts 1-27 steps).
         lr: Adam learning rate; fused_adam: use the fused Adam kernel (3× faster on CPU).
         batch_size: transitions per update.
-        buffer_capacity: replay slots (≈ 10 kB each on 100 × 100 grids).
+        buffer_capacity: replay slots (≈ 20 kB each for the thesis observation on 100 × 100 grids).
         learning_starts: decisions collected before the first update.
         train_frequency: decisions between gradient phases (default 4, as DQN as published;
             chosen by an equal-wall-clock comparison, docs/train.md).

@@ -10,9 +10,13 @@ from beexp.agents.network import QNetwork
 from beexp.agents.replay import quantized_observation
 
 
-def architecture(observation_shape, n_actions: int, hidden: int, dueling: bool) -> dict:
-    """The architecture record a checkpoint must match."""
+def architecture(
+    observation_shape, n_actions: int, hidden: int, dueling: bool, observation: str = "full"
+) -> dict:
+    """The architecture record a checkpoint must match; ``observation`` is the frame design
+    (:mod:`beexp.sim.observation`) the network reads."""
     return {
+        "observation": observation,
         "in_channels": int(observation_shape[0]),
         "shape": [int(observation_shape[1]), int(observation_shape[2])],
         "n_actions": int(n_actions),
@@ -41,11 +45,15 @@ def greedy_action(network: QNetwork, observation: np.ndarray, device) -> int:
 class GreedyQPolicy:
     """Acts greedily with the network of a checkpoint (thesis: the ``model`` method)."""
 
-    def __init__(self, checkpoint_path, observation_shape, scorers):
+    def __init__(self, checkpoint_path, observation_shape, scorers, observation: str = "full"):
         payload = load_checkpoint(checkpoint_path)
         arch = payload.get("architecture", {})
         needed = architecture(
-            observation_shape, len(scorers), arch.get("hidden", 0), arch.get("dueling", True)
+            observation_shape,
+            len(scorers),
+            arch.get("hidden", 0),
+            arch.get("dueling", True),
+            observation,
         )
         check_compatible(payload, needed, scorers, checkpoint_path)
         self.network = build_network(arch)

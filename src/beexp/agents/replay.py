@@ -1,12 +1,14 @@
 """Experience replay with compact frames: uniform and prioritized (thesis §4.4, PER [32]).
 
 **Storage.** A state is the stack of the last k decision frames (§4.4). Every frame is stored
-once, in a ring of ``capacity`` slots: the occupancy probability quantised to uint8
-(p·255 rounded) and the robot cell; the robot mask is redrawn from the cell. Slot i holds the
+once, in a ring of ``capacity`` slots, its channels quantised to uint8 (v·255 rounded: exact
+for the 0/1 robot channels, :func:`quantized_observation` applies the same to what a greedy
+policy sees). Slot i holds the
 newest frame of state s_i with the action, reward and termination that followed it; s_{i+1}'s
 newest frame is slot i + 1, and an episode's final frame gets a slot of its own that starts no
 transition. Stacks are rebuilt on sampling, clipped at the episode's first frame (the env
-repeats its first frame after ``reset``). About 10 kB per transition for 100 × 100 grids.
+repeats its first frame after ``reset``). About 20 kB per transition for the thesis' 2 × 100 ×
+100 frames, 30 kB for the window design's 3 × 100 × 100 (:mod:`beexp.sim.observation`).
 
 **Sampling.** One sum tree over the slots serves both kinds: a slot's priority is 0 while it
 cannot be sampled (no next frame yet, an episode's last frame, history overwritten). Uniform
@@ -21,7 +23,6 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.world import draw_robot_mask
 
 
 @numba.njit(cache=True, nogil=True)
@@ -78,9 +79,8 @@ class ReplayBuffer:
 
     Args:
         capacity: number of slots (≈ transitions).
-        shape: (rows, cols) of a frame.
+        frame_shape: (channels, rows, cols) of one frame.
         frame_stack: k, frames per state.
-        footprint: (m, 2) int64 cell offsets of the robot mask around the robot cell.
         prioritized: proportional prioritized replay (else uniform).
         alpha: priority exponent a; eps: ε added to |δ|.
     """
@@ -88,9 +88,8 @@ class ReplayBuffer:
     def __init__(
         self,
         capacity: int,
-        shape,
+        frame_shape,
         frame_stack: int,
-        footprint,
         prioritized: bool,
         alpha: float = 0.6,
         eps: float = 1e-3,
@@ -98,14 +97,12 @@ class ReplayBuffer:
         if capacity < frame_stack + 2:
             raise BeexpError(f"replay capacity={capacity}: must be >= {frame_stack + 2}")
         self.capacity = int(capacity)
-        self.shape = tuple(shape)
+        self.frame_shape = tuple(frame_shape)
         self.frame_stack = int(frame_stack)
-        self.footprint = np.asarray(footprint, np.int64)
         self.prioritized = bool(prioritized)
         self.alpha = float(alpha)
         self.eps = float(eps)
-        self.frames = np.zeros((capacity, *shape), np.uint8)
-        self.robot = np.zeros((capacity, 2), np.int16)
+        self.frames = np.zeros((capacity, *self.frame_shape), np.uint8)
         self.action = np.zeros(capacity, np.int64)
         self.reward = np.zeros(capacity, np.float32)
         self.terminal = np.zeros(capacity, np.bool_)
@@ -119,13 +116,12 @@ class ReplayBuffer:
         self._last = 0  # slot of the frame the next add() acts from
 
     # ------------------------------------------------------------------------ writing
-    def _write_frame(self, probability: np.ndarray, robot, offset: int) -> int:
+    def _write_frame(self, frame: np.ndarray, offset: int) -> int:
         slot = self.position
         # Overwriting slot j breaks j itself and the stacks of the k - 1 slots after it.
         for k in range(self.frame_stack):
             self.tree.set((slot + k) % self.capacity, 0.0)
-        self.frames[slot] = quantize(probability)
-        self.robot[slot] = robot
+        self.frames[slot] = quantize(frame)
         self.offset[slot] = offset
         self.action[slot], self.reward[slot], self.terminal[slot] = 0, 0.0, False
         self.duration[slot] = 1
@@ -133,15 +129,15 @@ class ReplayBuffer:
         self.size = min(self.size + 1, self.capacity)
         return slot
 
-    def start_episode(self, probability: np.ndarray, robot) -> None:
-        """The first frame of an episode (after ``env.reset``)."""
-        self._last = self._write_frame(probability, robot, 0)
+    def start_episode(self, frame: np.ndarray) -> None:
+        """The first frame of an episode (after ``env.reset``): the observation's last
+        ``frame_shape[0]`` channels."""
+        self._last = self._write_frame(frame, 0)
         self._open = True
 
-    def add(
-        self, action: int, reward: float, terminated: bool, probability, robot, duration: int = 1
-    ) -> None:
-        """The decision taken from the last frame, its reward, and the frame it led to.
+    def add(self, action: int, reward: float, terminated: bool, frame, duration: int = 1) -> None:
+        """The decision taken from the last frame, its reward, and the frame it led to (the
+        newest frame of the next observation).
 
         ``terminated`` is the env's termination only: a truncated episode's last transition
         is stored as non-terminal, so its target bootstraps. ``duration`` is the decision's
@@ -152,7 +148,7 @@ class ReplayBuffer:
         last = self._last
         self.action[last], self.reward[last], self.terminal[last] = action, reward, terminated
         self.duration[last] = duration
-        self._last = self._write_frame(probability, robot, self.offset[last] + 1)
+        self._last = self._write_frame(frame, self.offset[last] + 1)
         self.tree.set(last, self.max_priority if self.prioritized else 1.0)
 
     def end_episode(self) -> None:
@@ -165,21 +161,18 @@ class ReplayBuffer:
         return int(np.count_nonzero(self.tree.get(np.arange(self.capacity)) > 0))
 
     def stack(self, slot: int) -> np.ndarray:
-        """The float32 (2k, rows, cols) state whose newest frame is ``slot``."""
+        """The float32 (k·channels, rows, cols) state whose newest frame is ``slot``."""
         k = self.frame_stack
-        out = np.zeros((2 * k, *self.shape), np.float32)
         first = slot - self.offset[slot]
-        for j in range(k):
-            source = max(slot - (k - 1 - j), first) % self.capacity
-            out[2 * j] = self.frames[source] / np.float32(255.0)
-            draw_robot_mask(out[2 * j + 1], self.footprint, self.robot[source])
-        return out
+        sources = [max(slot - (k - 1 - j), first) % self.capacity for j in range(k)]
+        frames = self.frames[sources]
+        return (frames / np.float32(255.0)).reshape(-1, *self.frame_shape[1:])
 
     def sample(self, batch_size: int, beta: float, rng: np.random.Generator):
         """A batch of transitions.
 
         Returns:
-            dict with ``obs`` (B, 2k, rows, cols) float32, ``action`` (B,) int64, ``reward``
+            dict with ``obs`` (B, k·channels, rows, cols) float32, ``action`` (B,) int64, ``reward``
             (B,) float32, ``next_obs``, ``terminal`` (B,) float32, ``duration`` (B,) float32
             motion steps, ``weight`` (B,) float32 importance weights (1 for uniform replay)
             and ``index`` (B,) slots.
@@ -224,7 +217,6 @@ class ReplayBuffer:
         """Everything needed to restore the buffer, as plain arrays (for ``np.savez``)."""
         return {
             "frames": self.frames[: self.size],
-            "robot": self.robot[: self.size],
             "action": self.action[: self.size],
             "reward": self.reward[: self.size],
             "terminal": self.terminal[: self.size],
@@ -242,7 +234,7 @@ class ReplayBuffer:
                 f"replay state of frames {arrays['frames'].shape[1:]} and {size} slots does not "
                 f"fit a buffer of {self.frames.shape[1:]} and {self.capacity} slots"
             )
-        for name in ("frames", "robot", "action", "reward", "terminal", "duration", "offset"):
+        for name in ("frames", "action", "reward", "terminal", "duration", "offset"):
             getattr(self, name)[:size] = arrays[name]
         for i, p in enumerate(arrays["priority"]):
             self.tree.set(i, p)
@@ -251,13 +243,11 @@ class ReplayBuffer:
         self.max_priority = float(arrays["max_priority"][0])
 
 
-def quantize(probability: np.ndarray) -> np.ndarray:
-    """Occupancy probabilities in [0, 1] as uint8 levels round(p · 255)."""
-    return np.rint(np.asarray(probability) * 255.0).astype(np.uint8)
+def quantize(values: np.ndarray) -> np.ndarray:
+    """Values in [0, 1] (probabilities, 0/1 masks) as uint8 levels round(v · 255)."""
+    return np.rint(np.asarray(values) * 255.0).astype(np.uint8)
 
 
 def quantized_observation(observation: np.ndarray) -> np.ndarray:
-    """The env observation as the replay rebuilds it: probability channels on the uint8 grid."""
-    out = np.array(observation, np.float32, copy=True)
-    out[0::2] = quantize(out[0::2]) / np.float32(255.0)
-    return out
+    """The env observation as the replay rebuilds it: every channel on the uint8 grid."""
+    return quantize(observation) / np.float32(255.0)

@@ -42,11 +42,12 @@ def manifest(folder: Path | None = None) -> dict:
 
 
 def shipped_checkpoint(
-    scorers, folder: Path | None = None, prefer: str | None = None
+    scorers, folder: Path | None = None, prefer: str | None = None, observation: str = "full"
 ) -> tuple[Path, str, dict] | None:
-    """The verified shipped checkpoint for the action set ``scorers``, its name and manifest
-    entry, or None. Of several for one action set (e.g. ``model`` and ``model_office``), the
-    one named ``prefer`` (the method's name), else the first by name.
+    """The verified shipped checkpoint for the action set ``scorers`` and the ``observation``
+    design (an entry without one is ``full``), its name and manifest entry, or None. Of
+    several (e.g. ``model`` and ``model_office``), the one named ``prefer`` (the method's
+    name), else the first by name.
 
     Raises:
         BeexpError: the file is missing or its SHA-256 differs from the manifest.
@@ -55,6 +56,8 @@ def shipped_checkpoint(
     entries = sorted(manifest(folder).items(), key=lambda item: (item[0] != prefer, item[0]))
     for name, entry in entries:
         if list(entry["scorers"]) != [str(s) for s in scorers]:
+            continue
+        if entry.get("observation", "full") != observation:
             continue
         path = folder / entry["file"]
         if not path.is_file():
@@ -87,6 +90,7 @@ def export(checkpoint, name: str, folder: Path | None = None) -> Path:
         "file": path.name,
         "sha256": sha256(path),
         "scorers": list(payload["scorers"]),
+        "observation": payload.get("architecture", {}).get("observation", "full"),
         "run_id": payload.get("run_id", ""),
         "episode": int(payload.get("episode", -1)),
     }

@@ -92,11 +92,17 @@ class UniformPolicy:
         return int(self.rng.integers(self.n_actions))
 
 
-def make_policy(method: Method, rng: np.random.Generator, checkpoint=None, observation_shape=None):
+def make_policy(
+    method: Method,
+    rng: np.random.Generator,
+    checkpoint=None,
+    observation_shape=None,
+    observation: str = "full",
+):
     """The policy of ``method``; ``rng`` feeds its random draws (the episode's policy stream).
 
-    A ``model`` policy needs the ``checkpoint`` of a trained network and the env's
-    ``observation_shape`` it must fit.
+    A ``model`` policy needs the ``checkpoint`` of a trained network, and the env's
+    ``observation_shape`` and ``observation`` design (``EnvConfig.observation``) it must fit.
     """
     if method.policy == "constant":
         return ConstantPolicy()
@@ -109,12 +115,16 @@ def make_policy(method: Method, rng: np.random.Generator, checkpoint=None, obser
         )
     stat = Path(checkpoint).stat() if Path(checkpoint).is_file() else None
     version = (stat.st_mtime_ns, stat.st_size) if stat else None
-    return _greedy_policy(str(checkpoint), version, tuple(observation_shape), method.scorers)
+    return _greedy_policy(
+        str(checkpoint), version, tuple(observation_shape), method.scorers, observation
+    )
 
 
 @functools.lru_cache(maxsize=4)
-def _greedy_policy(checkpoint: str, version, observation_shape: tuple, scorers: tuple):
+def _greedy_policy(
+    checkpoint: str, version, observation_shape: tuple, scorers: tuple, observation: str
+):
     """One loaded network per checkpoint file version (a retrained file is reloaded)."""
     from beexp.agents.policy import GreedyQPolicy  # torch: only for trained models
 
-    return GreedyQPolicy(checkpoint, observation_shape, scorers)
+    return GreedyQPolicy(checkpoint, observation_shape, scorers, observation)

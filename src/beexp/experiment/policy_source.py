@@ -1,8 +1,9 @@
 """Which trained policy a ``method=model`` evaluation uses, and the label it is stored under.
 
 ``checkpoint=`` names a file or a training run id (``train-<ablation>-<hash>``: that run's
-``best.pt``). Without it, the newest training run in the store (of ``ablation=`` when given)
-is used, else the shipped model for the method's action set (:mod:`beexp.agents.shipped`).
+``best.pt``). Without it, the newest training run in the store for the method's actions and
+the env's observation design (and of ``ablation=`` when given) is used, else the shipped model
+for them (:mod:`beexp.agents.shipped`).
 Each trained policy gets its own method label, ``<method>@<policy>``: ``model@<training run
 without its train- prefix>`` for a run's ``best.pt``, with ``:<file stem>`` for another file of
 a run, ``model@shipped`` for the shipped model (found as such or given by path), so
@@ -55,7 +56,7 @@ def training_runs(store_root) -> pd.DataFrame:
     try:
         runs = Store(store_root).load("runs")
     except BeexpError:
-        return pd.DataFrame(columns=["run_id", "ablation", "updated_at"])
+        return pd.DataFrame(columns=["run_id", "ablation", "scorers", "config", "updated_at"])
     runs = runs[runs["kind"] == "train"]
     return runs.sort_values("updated_at", ascending=False, kind="stable")
 
@@ -70,8 +71,21 @@ def ablation_of(run_id: str | None) -> str | None:
     return match.group("ablation") if match else None
 
 
-def newest_best_checkpoint(store_root, ablation: str | None = None) -> tuple[Path, str]:
-    """(best checkpoint, run id) of the newest training run (of ``ablation``) that has one.
+def observation_of(config_yaml: str) -> str:
+    """The observation design (``EnvConfig.observation``) of a run's resolved config; runs
+    from before the designs have none: ``full``."""
+    import yaml
+
+    env = (yaml.safe_load(config_yaml or "") or {}).get("env") or {}
+    return str(env.get("observation", "full"))
+
+
+def newest_best_checkpoint(
+    store_root, ablation: str | None = None, scorers=None, observation: str | None = None
+) -> tuple[Path, str]:
+    """(best checkpoint, run id) of the newest training run that has one, among those of
+    ``ablation``, of the actions ``scorers`` and of the ``observation`` design (each: when
+    given).
 
     Raises:
         BeexpError: there is none.
@@ -79,11 +93,20 @@ def newest_best_checkpoint(store_root, ablation: str | None = None) -> tuple[Pat
     runs = training_runs(store_root)
     if ablation is not None:
         runs = runs[runs["ablation"] == ablation]
+    if scorers is not None:
+        wanted = [str(s) for s in scorers]
+        runs = runs[runs["scorers"].map(lambda r: list(r) == wanted).astype(bool)]
+    if observation is not None:
+        runs = runs[runs["config"].map(lambda c: observation_of(c) == observation).astype(bool)]
     for run_id in runs["run_id"]:
         path = run_checkpoint(store_root, run_id)
         if path.is_file():
             return path, str(run_id)
     of = f" of ablation {ablation!r}" if ablation is not None else ""
+    if scorers is not None:
+        of += f" for actions {[str(s) for s in scorers]}"
+    if observation not in (None, "full"):
+        of += f" on observation={observation}"
     raise BeexpError(
         f"no trained model{of} in the store at {store_root}: run `beexp train method=model"
         f"{f' ablation={ablation}' if ablation else ''}` first, or pass checkpoint=PATH"
@@ -125,7 +148,12 @@ def _shipped_policy(name: str, method: str) -> str:
 
 
 def locate_checkpoint(
-    store_root, method: str, scorers, checkpoint: str | None = None, ablation: str | None = None
+    store_root,
+    method: str,
+    scorers,
+    checkpoint: str | None = None,
+    ablation: str | None = None,
+    observation: str = "full",
 ) -> ModelSource:
     """The checkpoint a ``method=model`` eval uses (see the module docstring for the order).
 
@@ -150,12 +178,12 @@ def locate_checkpoint(
             )
         return from_file(path, method)
     try:
-        _, run_id = newest_best_checkpoint(store_root, ablation)
+        _, run_id = newest_best_checkpoint(store_root, ablation, scorers, observation)
         return _from_run(store_root, run_id, f"newest training run in {store_root}")
     except BeexpError as no_run:
         from beexp.agents.shipped import shipped_checkpoint
 
-        found = shipped_checkpoint(scorers, prefer=method)
+        found = shipped_checkpoint(scorers, prefer=method, observation=observation)
         if found is None:
             raise no_run from None
         path, name, entry = found

@@ -82,7 +82,13 @@ def run_episode(
     the episode, :mod:`beexp.analysis.snapshot`); it must not draw from the env's generator.
     """
     start = time.perf_counter()
-    policy = make_policy(method, policy_rng(seed), checkpoint, env.observation_space.shape)
+    policy = make_policy(
+        method,
+        policy_rng(seed),
+        checkpoint,
+        env.observation_space.shape,
+        env.unwrapped.config.observation,
+    )
     observation, info = env.reset(seed=int(seed))
     if on_step is not None:
         on_step(info)

@@ -32,7 +32,7 @@ from beexp.experiment.store import CHUNK_EPISODES, Store, check_store_root, chun
 from beexp.files import file_digest
 from beexp.formatting import mean_sd, sample_sd
 from beexp.sim.env import SIMULATION_VERSION
-from beexp.sim.settings import COVERAGE_THRESHOLDS
+from beexp.sim.settings import COVERAGE_THRESHOLDS, identity_settings
 
 
 @dataclass(frozen=True)
@@ -85,9 +85,20 @@ class EvalJob:
         model = None
         if method.policy == "model":
             model = locate_checkpoint(
-                cfg.store.root, method.name, method.scorers, cfg.checkpoint, ablation
+                cfg.store.root,
+                method.name,
+                method.scorers,
+                cfg.checkpoint,
+                ablation,
+                env.unwrapped.config.observation,
             )
-        make_policy(method, policy_rng(0), model and model.path, env.observation_space.shape)
+        make_policy(
+            method,
+            policy_rng(0),
+            model and model.path,
+            env.observation_space.shape,
+            env.unwrapped.config.observation,
+        )
         map_source = env.unwrapped.map_source
         env.close()
         return cls(
@@ -135,7 +146,7 @@ class EvalJob:
                 "scorers": list(self.method.scorers),
                 "policy": self.method.policy,
             },
-            "env": self.env_kwargs,
+            "env": identity_settings(self.env_kwargs),
             "seed": self.seed,
             "checkpoint": None if self.checkpoint is None else _file_digest(self.checkpoint),
         }

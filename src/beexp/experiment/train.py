@@ -67,9 +67,11 @@ class Trainer:
         self.validation_env = make_env(job.method, **job.env_kwargs)
         unwrapped = self.env.unwrapped
         self.n_actions = self.env.action_space.n
+        shape = self.env.observation_space.shape
         self.arch = architecture(
-            self.env.observation_space.shape, self.n_actions, c.hidden, job.ablation["dueling"]
+            shape, self.n_actions, c.hidden, job.ablation["dueling"], unwrapped.config.observation
         )
+        self.frame_shape = (shape[0] // unwrapped.config.frame_stack, *shape[1:])
         torch.manual_seed(job.seed)
         self.rng = np.random.default_rng([job.seed, 0xD09])
         self.online = build_network(self.arch).to(self.device)
@@ -77,9 +79,8 @@ class Trainer:
         self.optimizer = make_optimizer(self.online, c, self.device)
         self.replay = ReplayBuffer(
             c.buffer_capacity,
-            unwrapped.shape,
+            self.frame_shape,
             unwrapped.config.frame_stack,
-            unwrapped.robot_footprint,
             job.ablation["prioritized"],
             c.per_alpha,
             c.per_eps,
@@ -209,7 +210,7 @@ class Trainer:
         epsilon = linear_schedule(c.eps_start, c.eps_end, c.eps_fraction, progress)
         beta = c.per_beta0 + (1.0 - c.per_beta0) * progress
         obs, info = self.env.reset(seed=training_seed(job.seed, self.episode))
-        self.replay.start_episode(obs[-2], info["robot"])
+        self.replay.start_episode(obs[-self.frame_shape[0] :])
         losses, qs, total, done = [], [], 0.0, False
         while not done:
             if self.rng.random() < epsilon:
@@ -222,7 +223,7 @@ class Trainer:
             duration = max(1, info["steps"] - steps_before)
             # Truncation is stored as non-terminal: its target bootstraps (time is not state).
             self.replay.add(
-                action, reward * c.reward_scale, terminated, obs[-2], info["robot"], duration
+                action, reward * c.reward_scale, terminated, obs[-self.frame_shape[0] :], duration
             )
             total += reward
             self.decisions += 1

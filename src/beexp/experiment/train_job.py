@@ -18,6 +18,7 @@ from beexp.experiment.rollout import make_env
 from beexp.experiment.seeds import check_seed
 from beexp.experiment.store import check_store_root
 from beexp.sim.env import SIMULATION_VERSION
+from beexp.sim.settings import identity_settings
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,7 @@ class TrainJob:
             "simulation": SIMULATION_VERSION,
             "scorers": list(self.method.scorers),
             "ablation": self.ablation,
-            "env": self.env_kwargs,
+            "env": identity_settings(self.env_kwargs),
             "dqn": learner,
             "seed": self.seed,
         }

@@ -26,11 +26,12 @@ from beexp.sim.distance import disk_offsets
 from beexp.sim.frontiers import frontier_candidates, frontier_mask
 from beexp.sim.information import BEHAVIORAL, InformationGain
 from beexp.sim.motion import Driving
+from beexp.sim.observation import make_observation
 from beexp.sim.planning import SearchWorkspace, ShortestPaths, shortest_paths
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import Lidar, build_ray_trie
 from beexp.sim.settings import EnvConfig
-from beexp.sim.world import World, draw_robot_mask, update_known
+from beexp.sim.world import World, update_known
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
@@ -69,6 +70,9 @@ class ExplorationEnv(Driving, gym.Env):
     frames, oldest first, each as (occupancy probability, robot mask), so channel 2i is the
     probability and 2i + 1 the robot mask of frame i (§4.4). The robot mask marks the cells
     within ``robot_radius_m`` of the robot. After ``reset`` the first frame fills the stack.
+    With ``observation=window`` (any map size): ``Box(0, 1, (3k, n, n))``, n =
+    ``observation_cells``, each frame (egocentric window, whole-map overview, robot on the
+    overview) (:mod:`beexp.sim.observation`).
 
     ## Rewards (per decision)
     | ``reward_mode`` | reward |
@@ -79,7 +83,8 @@ class ExplorationEnv(Driving, gym.Env):
 
     ## Episode end
     Terminated when no reachable frontier candidate is left (success if coverage ≥
-    ``success_coverage``); truncated after ``max_steps`` motion steps.
+    ``success_coverage``); truncated after ``max_steps`` motion steps (more on a large map
+    when ``max_steps_per_m2`` > 0: :meth:`EnvConfig.budget`).
 
     ## Info
     | key | meaning |
@@ -98,6 +103,7 @@ class ExplorationEnv(Driving, gym.Env):
     | ``robot`` | robot cell (row, col) |
     | ``outcome`` | ``running``, ``success``, ``incomplete`` (ended below success), ``truncated`` |
     | ``map``, ``map_digest`` | (reset only) the map's source and identity (:class:`World`) |
+    | ``budget`` | (reset only) motion steps before truncation on this map |
 
     ## Arguments
     Every field of :class:`EnvConfig` as a keyword argument, plus ``render_mode``
@@ -120,8 +126,9 @@ class ExplorationEnv(Driving, gym.Env):
         self._file_map = maps.load_map(c.map_path, c.resolution_m) if c.map_path else None
         self.shape = self._file_map.shape if c.map_path else (c.map_rows, c.map_cols)
         self.action_space = gym.spaces.Discrete(len(c.scorers))
+        self._observer = make_observation(c, self.shape, self.robot_footprint)
         self.observation_space = gym.spaces.Box(
-            0.0, 1.0, (2 * c.frame_stack, *self.shape), np.float32
+            0.0, 1.0, (self._observer.channels * c.frame_stack, *self._observer.shape), np.float32
         )
         self._world: World | None = None
         self._decision: _Decision | None = None
@@ -218,6 +225,7 @@ class ExplorationEnv(Driving, gym.Env):
                     f"start {tuple(start)}: must be a reachable free cell (row, col) of the map"
                 )
         self._robot = (int(start[0]), int(start[1]))
+        self._budget = self.config.budget(len(world.observable))
         self._log_odds = np.zeros(self.shape, np.float64)
         self._costmap = Costmap(self.shape, self.config.resolution_m, self.config.planner)
         self._changes = ChangeLog()  # the cells each scan changed, this episode
@@ -266,7 +274,7 @@ class ExplorationEnv(Driving, gym.Env):
             goal_reached = self._drive(self._path, step_coverage, step_entropy)
         self._prepare_decision()
         terminated = len(self._decision.candidates) == 0 or pick is None
-        truncated = not terminated and self._steps >= c.max_steps
+        truncated = not terminated and self._steps >= self._budget
         self._done = terminated or truncated
         if c.reward_mode == "coverage":
             reward = c.coverage_weight * (self._coverage - coverage_before)
@@ -395,10 +403,7 @@ class ExplorationEnv(Driving, gym.Env):
         return self._known_observable / observable if observable else 1.0
 
     def _frame(self) -> np.ndarray:
-        frame = np.zeros((2, *self.shape), np.float32)
-        frame[0] = self._belief.probability
-        draw_robot_mask(frame[1], self.robot_footprint, self._robot)
-        return frame
+        return self._observer.frame(self._belief.probability, self._robot)
 
     def _observation(self) -> np.ndarray:
         return np.concatenate(self._frames, axis=0)
@@ -422,4 +427,5 @@ class ExplorationEnv(Driving, gym.Env):
             info["outcome"] = "running"
             info["map"] = self._world.name
             info["map_digest"] = self._world.digest
+            info["budget"] = self._budget
         return info

@@ -64,7 +64,7 @@ class Driving:
             step_entropy.append(self._map_entropy)
             if s >= arc[-1]:
                 return True
-            if self._steps >= c.max_steps:
+            if self._steps >= self._budget:
                 return False
             if stop < end and not self._path_blocked(path[at:]):
                 return False  # held back by ground truth the belief does not show: give up

@@ -14,6 +14,7 @@ from beexp.sim.belief import Thresholds
 from beexp.sim.costmap import PlannerConfig
 from beexp.sim.frontiers import FrontierConfig
 from beexp.sim.information import BEHAVIORAL
+from beexp.sim.observation import OBSERVATIONS
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import SensorModel
 
@@ -21,6 +22,15 @@ LAYOUTS = ("fixed", "office", "classroom", "random", "file")
 REWARD_MODES = ("coverage", "shannon")
 ANALYSIS_ALPHAS = (0.2, 0.5, 0.8, 1.0, 2.0, 3.0, 5.0)  # the α set of thesis Fig. 4.2
 COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5.3
+# Settings added after simulation version 2, each with the value that keeps the behaviour from
+# before it existed. A run's identity leaves such a setting out while it holds that value
+# (:func:`identity_settings`), so the run ids and results made before it stay valid.
+NEUTRAL_SETTINGS = {
+    "observation": "full",
+    "window_m": 10.0,
+    "observation_cells": 100,
+    "max_steps_per_m2": 0.0,
+}
 
 
 @dataclass
@@ -55,7 +65,9 @@ class EnvConfig:
         the last step of a decision the rest; a scan after each), stop_at_seen_goal (also end
         a decision as soon as its goal stops being a frontier; default False: a decision ends
         on arrival, §5.1, or when its goal becomes unreachable), max_steps (motion steps
-        before truncation).
+        before truncation), max_steps_per_m2 (when > 0 the budget grows with the map: at
+        least this many steps per m² of observable area, :attr:`EnvConfig.budget`; 0: always
+        max_steps).
     Reward (Eq. 4.1–4.2): reward_mode (``coverage`` or ``shannon``), coverage_weight λ_C
         (per unit coverage), entropy_weight λ_S (per nat), step_penalty λ_L (per motion
         step), failure_penalty (subtracted when the episode terminates below
@@ -63,6 +75,10 @@ class EnvConfig:
     Decisions: scorers (one per action, e.g. ``behavioral:0.2``, ``shannon``, ``renyi:2``,
         ``nearest``, ``random``), analysis_alphas (α whose choice is recorded each decision,
         Fig. 4.2), frame_stack (k of §4.4).
+    Observation (:mod:`beexp.sim.observation`): observation (``full``: the thesis' whole-map
+        frame; ``window``: an egocentric window plus a whole-map overview, any map size),
+        window_m (the window's side in metres), observation_cells (the window design's grid
+        side in cells).
     """
 
     layout: str = "fixed"
@@ -111,6 +127,10 @@ class EnvConfig:
     scorers: tuple = ("behavioral:0.2", "behavioral:5.0")
     analysis_alphas: tuple = ANALYSIS_ALPHAS
     frame_stack: int = 3
+    observation: str = NEUTRAL_SETTINGS["observation"]
+    window_m: float = NEUTRAL_SETTINGS["window_m"]
+    observation_cells: int = NEUTRAL_SETTINGS["observation_cells"]
+    max_steps_per_m2: float = NEUTRAL_SETTINGS["max_steps_per_m2"]
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -131,11 +151,25 @@ class EnvConfig:
             )
         if self.reward_mode not in REWARD_MODES:
             raise BeexpError(f"reward_mode {self.reward_mode!r}: allowed {', '.join(REWARD_MODES)}")
+        if self.observation not in OBSERVATIONS:
+            raise BeexpError(f"observation {self.observation!r}: allowed {', '.join(OBSERVATIONS)}")
+        if self.observation_cells < 40:
+            raise BeexpError(f"observation_cells={self.observation_cells}: must be >= 40")
+        if self.max_steps_per_m2 < 0:
+            raise BeexpError(
+                f"max_steps_per_m2={self.max_steps_per_m2}: must be >= 0 (0: max_steps only)"
+            )
         if not self.scorers:
             raise BeexpError("scorers is empty: give at least one, e.g. ['behavioral:0.2']")
         for a in self.analysis_alphas:
             Scorer(BEHAVIORAL, a)  # validates α > 0
-        positive = ("resolution_m", "sensor_range_m", "visibility_range_m", "motion_step_m")
+        positive = (
+            "resolution_m",
+            "sensor_range_m",
+            "visibility_range_m",
+            "motion_step_m",
+            "window_m",
+        )
         for name in positive:
             if not getattr(self, name) > 0:
                 raise BeexpError(f"{name}={getattr(self, name)}: must be > 0")
@@ -177,9 +211,26 @@ class EnvConfig:
     def planner(self) -> PlannerConfig:
         return self._part(PlannerConfig)
 
+    def budget(self, observable_cells: int) -> int:
+        """Motion steps before truncation on a map with ``observable_cells`` observable cells:
+        ``max_steps``, or more on a large map when ``max_steps_per_m2`` > 0."""
+        area_m2 = observable_cells * self.resolution_m**2
+        # rounded first, so that float noise (0.1² = 0.010000000000000002) adds no step
+        return max(self.max_steps, math.ceil(round(self.max_steps_per_m2 * area_m2, 6)))
+
     def to_dict(self) -> dict:
         """Plain values (scorers as strings), e.g. for run metadata."""
         out = dataclasses.asdict(self)
         out["scorers"] = [str(s) for s in self.scorers]
         out["analysis_alphas"] = list(self.analysis_alphas)
         return out
+
+
+def identity_settings(env_kwargs: dict) -> dict:
+    """The env settings that make a run's identity: ``env_kwargs`` without the settings of
+    :data:`NEUTRAL_SETTINGS` that hold their neutral value."""
+    return {
+        k: v
+        for k, v in env_kwargs.items()
+        if not (k in NEUTRAL_SETTINGS and v == NEUTRAL_SETTINGS[k])
+    }

@@ -1,4 +1,4 @@
-"""A ground-truth map with what the metrics need (:class:`World`), and the robot mask."""
+"""A ground-truth map with what the metrics need (:class:`World`)."""
 
 from __future__ import annotations
 
@@ -16,13 +16,6 @@ from beexp.sim.sensing import Lidar, visible_union
 from beexp.sim.settings import EnvConfig
 
 
-def draw_robot_mask(plane: np.ndarray, footprint: np.ndarray, cell) -> None:
-    """Set to 1 the cells of ``plane`` (rows, cols) that the robot at ``cell`` covers: the
-    robot channel of an observation frame. ``footprint``: (k, 2) offsets
-    (:attr:`ExplorationEnv.robot_footprint`); offsets off the grid are dropped."""
-    _draw_robot_mask(plane, footprint, int(cell[0]), int(cell[1]))
-
-
 @numba.njit(cache=True, nogil=True)
 def update_known(log_odds, cells, known, counted, unknown_lo, unknown_hi) -> int:
     """Refresh ``known`` (flat bool: log odds outside the unknown band) at ``cells`` (flat
@@ -37,15 +30,6 @@ def update_known(log_odds, cells, known, counted, unknown_lo, unknown_hi) -> int
             if counted[j]:
                 change += 1 if now else -1
     return change
-
-
-@numba.njit(cache=True, nogil=True)
-def _draw_robot_mask(plane, footprint, row, col):
-    rows, cols = plane.shape
-    for k in range(footprint.shape[0]):
-        r, c = row + footprint[k, 0], col + footprint[k, 1]
-        if 0 <= r < rows and 0 <= c < cols:
-            plane[r, c] = 1
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,125 @@
+"""What the policy sees: one observation *frame* per decision, k of them stacked (thesis §4.4).
+
+Two designs, chosen by ``EnvConfig.observation``:
+
+``full`` (the thesis, default)
+    Per frame 2 channels on the whole map: the occupancy probability P(m | z) and the robot
+    mask (the cells within the robot radius). Its shape is the map's, so a network trained
+    on one map size cannot read another.
+``window``
+    Per frame 3 channels of ``observation_cells`` × ``observation_cells``, on any map size:
+    (0) an egocentric window of ``window_m`` × ``window_m`` metres centred on the robot
+    (cells beyond the map read 1: occupied, nothing to explore there); (1) the whole map's
+    probability, block-averaged to the same grid (an overview); (2) the robot's cell on that
+    overview. Both grids are resampled by block means, so the same metric map at another
+    resolution gives nearly the same frame; at 0.1 m with the defaults the window is the
+    map's cells one to one.
+
+A frame is a deterministic function of the belief and the robot cell, so the replay buffer
+stores frames (quantised) and never needs the map.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from beexp.errors import BeexpError
+
+OBSERVATIONS = ("full", "window")
+
+
+def draw_robot_mask(plane: np.ndarray, footprint: np.ndarray, cell) -> None:
+    """Set to 1 the cells of ``plane`` (rows, cols) that the robot at ``cell`` covers: the
+    robot channel of an observation frame. ``footprint``: (k, 2) offsets
+    (:attr:`ExplorationEnv.robot_footprint`); offsets off the grid are dropped."""
+    _draw_robot_mask(plane, footprint, int(cell[0]), int(cell[1]))
+
+
+@numba.njit(cache=True, nogil=True)
+def _draw_robot_mask(plane, footprint, row, col):
+    rows, cols = plane.shape
+    for k in range(footprint.shape[0]):
+        r, c = row + footprint[k, 0], col + footprint[k, 1]
+        if 0 <= r < rows and 0 <= c < cols:
+            plane[r, c] = 1
+
+
+def block_mean(grid: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """``grid`` resampled to (rows, cols) by block means: output cell (i, j) is the mean of
+    input rows ⌊i·H/rows⌋ … ⌊(i+1)·H/rows⌋ − 1 and the same for columns; where the output is
+    finer than the input, a block is the single input cell ⌊i·H/rows⌋ (nearest neighbour)."""
+    grid = np.asarray(grid, np.float64)
+    out = grid
+    for axis, n in ((0, rows), (1, cols)):
+        size = grid.shape[axis]
+        if n == size:
+            continue
+        starts = (np.arange(n) * size) // n
+        counts = np.maximum(np.diff(starts, append=size), 1)
+        sums = np.add.reduceat(out, starts, axis=axis)
+        out = sums / (counts[:, None] if axis == 0 else counts[None, :])
+    return out
+
+
+class FullMapObservation:
+    """The thesis frame: probability and robot mask over the whole map (§4.4)."""
+
+    name = "full"
+    channels = 2
+
+    def __init__(self, map_shape, footprint: np.ndarray):
+        self.shape = tuple(map_shape)
+        self.footprint = footprint
+
+    def frame(self, probability: np.ndarray, robot) -> np.ndarray:
+        out = np.zeros((2, *self.shape), np.float32)
+        out[0] = probability
+        draw_robot_mask(out[1], self.footprint, robot)
+        return out
+
+
+class WindowObservation:
+    """An egocentric window, a whole-map overview and the robot on it (module docstring)."""
+
+    name = "window"
+    channels = 3
+
+    def __init__(self, map_shape, resolution_m: float, window_m: float, cells: int):
+        self.map_shape = tuple(map_shape)
+        self.shape = (cells, cells)
+        self.window = max(1, round(window_m / resolution_m))  # the window's side in map cells
+
+    def frame(self, probability: np.ndarray, robot) -> np.ndarray:
+        n = self.shape[0]
+        rows, cols = self.map_shape
+        out = np.empty((3, n, n), np.float32)
+        out[0] = block_mean(self._window(probability, robot), n, n)
+        out[1] = block_mean(probability, n, n)
+        out[2] = 0.0
+        out[2, robot[0] * n // rows, robot[1] * n // cols] = 1.0
+        return out
+
+    def _window(self, probability: np.ndarray, robot) -> np.ndarray:
+        """The ``window`` × ``window`` cells centred on the robot; 1 beyond the map."""
+        w = self.window
+        top, left = robot[0] - w // 2, robot[1] - w // 2
+        out = np.ones((w, w), np.float64)
+        r0, r1 = max(top, 0), min(top + w, self.map_shape[0])
+        c0, c1 = max(left, 0), min(left + w, self.map_shape[1])
+        if r0 < r1 and c0 < c1:
+            out[r0 - top : r1 - top, c0 - left : c1 - left] = probability[r0:r1, c0:c1]
+        return out
+
+
+def make_observation(config, map_shape, footprint: np.ndarray):
+    """The frame design of an :class:`beexp.sim.settings.EnvConfig` on a map of ``map_shape``."""
+    if config.observation == "full":
+        return FullMapObservation(map_shape, footprint)
+    if config.observation == "window":
+        return WindowObservation(
+            map_shape, config.resolution_m, config.window_m, config.observation_cells
+        )
+    raise BeexpError(
+        f"observation {config.observation!r}: allowed {', '.join(OBSERVATIONS)}"
+    )  # pragma: no cover (EnvConfig validates it first)
