@@ -77,18 +77,20 @@ def office_image() -> np.ndarray:
     return image
 
 
-def pgm_bytes(image: np.ndarray) -> bytes:
+def pgm_bytes(
+    image: np.ndarray, resolution_m: float = RESOLUTION_M, script: str = "make_sample_map.py"
+) -> bytes:
     """Binary PGM (P5) as ROS map_saver writes it."""
     rows, cols = image.shape
-    header = f"P5\n# CREATOR: beexp scripts/make_sample_map.py {RESOLUTION_M:.3f} m/pix\n"
+    header = f"P5\n# CREATOR: beexp scripts/{script} {resolution_m:.3f} m/pix\n"
     return header.encode() + f"{cols} {rows}\n255\n".encode() + image.tobytes()
 
 
-def yaml_text() -> str:
+def yaml_text(name: str = NAME, resolution_m: float = RESOLUTION_M) -> str:
     """The map_server YAML (origin: the bottom-left pixel at (0, 0), no rotation)."""
     return (
-        f"image: {NAME}.pgm\n"
-        f"resolution: {RESOLUTION_M:.6f}\n"
+        f"image: {name}.pgm\n"
+        f"resolution: {resolution_m:.6f}\n"
         "origin: [0.000000, 0.000000, 0.000000]\n"
         "negate: 0\n"
         "occupied_thresh: 0.65\n"

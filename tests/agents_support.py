@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from beexp.agents.checkpoint import save_checkpoint
 from beexp.agents.network import QNetwork
+from beexp.agents.policy import architecture, build_network
 from beexp.agents.replay import ReplayBuffer, quantized_observation
 from beexp.experiment.seeds import episode_seed
 from beexp.experiment.train_job import TrainJob
@@ -175,3 +177,20 @@ def tiny_batch(seed=0, n=8, reward_scale=1.0):
         "terminal": (rng.random(n) < 0.3).astype(np.float32),
         "weight": rng.uniform(0.2, 1.0, n).astype(np.float32),
     }
+
+
+def window_checkpoint(path, scorers=tuple(SCORERS), favour=None):
+    """A small network of the window design (9 × 100 × 100); ``favour``: the action it
+    always takes (its advantage head is zeroed but for that action's bias)."""
+    torch.manual_seed(0)
+    arch = architecture((9, 100, 100), len(scorers), 16, True, "window")
+    net = build_network(arch)
+    if favour is not None:  # Q(s, favour) > Q(s, other) for every s
+        with torch.no_grad():
+            for p in net.advantage.parameters():
+                p.zero_()
+            net.advantage.bias[favour] = 1.0
+    save_checkpoint(
+        path, {"architecture": arch, "scorers": list(scorers), "network": net.state_dict()}
+    )
+    return arch

@@ -23,6 +23,7 @@ def test_the_shipped_groups_are_the_documented_ones():
         "classroom",
         "ros",
         "ros_sample",
+        "ros_floor",
     }
     assert set(group_options("ablation")) == {
         "dueling_per_coverage",
@@ -34,6 +35,8 @@ def test_the_shipped_groups_are_the_documented_ones():
     assert {f"alpha_{a}" for a in ("0.2", "0.5", "0.8", "1.0", "2.0", "3.0", "5.0")} <= methods
     assert {
         "model",
+        "model_mixed",
+        "model_five",
         "shannon",
         "renyi",
         "random_alpha",

@@ -122,14 +122,21 @@ def test_citation_cff_is_complete_and_has_the_package_version():
 
 
 # ----------------------------------------------------------------------------- sample map
-def test_sample_map_is_the_output_of_its_script(tmp_path):
-    script = REPO / "scripts" / "make_sample_map.py"
+@pytest.mark.parametrize(
+    "script_name, map_name, max_bytes",
+    [
+        ("make_sample_map.py", "sample_office", 50_000),
+        ("make_floor_map.py", "generated_floor", 100_000),
+    ],
+)
+def test_shipped_maps_are_the_output_of_their_scripts(tmp_path, script_name, map_name, max_bytes):
+    script = REPO / "scripts" / script_name
     subprocess.run([sys.executable, str(script), "--out", str(tmp_path)], check=True, timeout=60)
     shipped = resources.files("beexp") / "data" / "maps"
-    for name in ("sample_office.pgm", "sample_office.yaml"):
+    for name in (f"{map_name}.pgm", f"{map_name}.yaml"):
         made = (tmp_path / name).read_bytes()
         assert made == (shipped / name).read_bytes(), f"{name}: run {script.name} and commit"
-        assert len(made) < 50_000
+        assert len(made) < max_bytes
 
 
 def test_sample_map_loads_by_package_path():

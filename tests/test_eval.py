@@ -738,3 +738,26 @@ def test_a_rerun_with_fewer_episodes_keeps_runs_episodes_at_the_rows_stored(tmp_
     assert list(fewer["episode"]) == [0, 1]  # the job's view: its own episodes
     assert table(root, "runs")["episodes"].tolist() == [3]  # never below the rows present
     assert len(table(root, "episodes")) == 3
+
+
+def test_a_window_model_runs_on_a_300_cell_map_server_map_within_its_budget(tmp_path):
+    """Issue #14: ``beexp eval method=model env=ros env.map_path=<300 × 300 map>`` runs (a
+    checkpoint of the window design reads any map size) and finishes within the budget the
+    map's area gives; the whole-map thesis model is refused there in one line."""
+    from agents_support import window_checkpoint
+
+    window_checkpoint(tmp_path / "w.pt")
+    floor = ("env=ros", "env.map_path=pkg://beexp/data/maps/generated_floor.yaml")
+    root = tmp_path / "runs"
+    args = (*floor, "env.max_steps_per_m2=5.4", "episodes=1", "method=model")
+    beexp_eval(tmp_path, root, *args, "env.observation=window", f"checkpoint={tmp_path / 'w.pt'}",
+               timeout=300)  # fmt: skip
+    episode = load(root, "episodes").iloc[0]
+    assert episode["outcome"] == "success" and episode["final_coverage"] >= 0.95
+    assert 500 < episode["steps"] < 4033  # beyond max_steps, within 5.4 steps per m² (747 m²)
+    proc = subprocess.run(eval_cmd(root, *args), cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120, env=_env())  # fmt: skip
+    assert proc.returncode != 0 and "Traceback" not in proc.stderr
+    (line,) = proc.stderr.strip().splitlines()
+    assert "model.pt' has another architecture: shape=[100, 100] (need [302, 302])" in line
+    assert "one of window any" in line

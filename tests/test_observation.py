@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 from gymnasium.utils.env_checker import check_env
 from hypothesis import given
 from hypothesis import strategies as st
 
-from beexp.agents.checkpoint import check_compatible, load_checkpoint, save_checkpoint
-from beexp.agents.policy import GreedyQPolicy, architecture, build_network
+from agents_support import window_checkpoint
+from beexp.agents.checkpoint import check_compatible, load_checkpoint
+from beexp.agents.policy import GreedyQPolicy
 from beexp.errors import BeexpError
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.observation import WindowObservation, block_mean, draw_robot_mask
@@ -163,21 +163,6 @@ def test_identity_leaves_out_added_settings_at_their_neutral_value():
 
 
 # ------------------------------------------------------------- checkpoints and designs
-def window_checkpoint(path, scorers=("behavioral:0.2", "behavioral:5.0"), favour=None):
-    torch.manual_seed(0)
-    arch = architecture((9, 100, 100), len(scorers), 16, True, "window")
-    net = build_network(arch)
-    if favour is not None:  # Q(s, favour) > Q(s, other) for every s
-        with torch.no_grad():
-            for p in net.advantage.parameters():
-                p.zero_()
-            net.advantage.bias[favour] = 1.0
-    save_checkpoint(
-        path, {"architecture": arch, "scorers": list(scorers), "network": net.state_dict()}
-    )
-    return arch
-
-
 def test_a_checkpoint_refuses_another_observation_design(tmp_path):
     arch = window_checkpoint(tmp_path / "w.pt")
     payload = load_checkpoint(tmp_path / "w.pt")
