@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents_support import window_checkpoint
@@ -32,6 +32,7 @@ def reference_block_mean(grid, rows, cols):
     return out
 
 
+@settings(deadline=None)  # the plain-loop reference is slow, not the kernel
 @given(
     st.integers(1, 40),
     st.integers(1, 40),

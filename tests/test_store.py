@@ -123,6 +123,13 @@ def test_env_label_lists_the_env_overrides_only():
     assert env_label("default", ["episodes=3", "env.p_free=0.25", "env.clamp=4"]) == (
         "default[clamp=4,p_free=0.25]"
     )
+    # The observation design is the policy's view, not the world: it pairs with the rest.
+    overrides = ["env.observation=window", "env.window_m=8", "env.observation_cells=64"]
+    assert env_label("office_random", overrides) == "office_random"
+    assert (
+        env_label("ros", ["env.observation=window", "env.map_path=m.yaml"])
+        == "ros[map_path=m.yaml]"
+    )
 
 
 def test_a_writer_bug_is_caught_by_the_schema():

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from beexp.errors import BeexpError
 from beexp.experiment.config import register_configs
+from beexp.sim.observation import OBSERVATION_SETTINGS
 
 TORCH_MISSING = (
     "{what} needs torch, which is not installed: pip install torch==2.13.0 (a CPU build; any "
@@ -46,8 +47,15 @@ def compose(app: str, overrides=(), config_dirs=()):
 
 def env_label(env_choice: str, overrides) -> str:
     """The env's name in the store: the config's name with the job's ``env.*`` overrides,
-    e.g. ``default[p_free=0.25]``, so runs of one env config with other settings differ."""
-    changed = sorted(o.removeprefix("env.") for o in overrides if o.startswith("env."))
+    e.g. ``default[p_free=0.25]``, so runs of one env config with other settings differ.
+    Overrides of the observation design (:data:`beexp.sim.observation.OBSERVATION_SETTINGS`)
+    are left out: they change what a policy sees, not the episodes' world, so a window-design
+    model's episodes pair with the heuristics' on the same env (its run id still differs)."""
+    changed = sorted(
+        o.removeprefix("env.")
+        for o in overrides
+        if o.startswith("env.") and o.removeprefix("env.").split("=")[0] not in OBSERVATION_SETTINGS
+    )
     return f"{env_choice}[{','.join(changed)}]" if changed else env_choice
 
 

@@ -27,6 +27,8 @@ import numpy as np
 from beexp.errors import BeexpError
 
 OBSERVATIONS = ("full", "window")
+# The env settings that choose the design: what a policy sees, not how the world behaves.
+OBSERVATION_SETTINGS = ("observation", "window_m", "observation_cells")
 
 
 def draw_robot_mask(plane: np.ndarray, footprint: np.ndarray, cell) -> None:
