@@ -139,7 +139,7 @@ class ExplorationEnv(Driving, gym.Env):
     def _lidar(self) -> Lidar:
         c = self.config
         cells = self.shape[0] * self.shape[1]
-        return Lidar(c.n_beams, c.sensor_range_m / c.resolution_m, c.sensor, cells)
+        return Lidar(c.beams(c.n_beams), c.sensor_range_m / c.resolution_m, c.sensor, cells)
 
     @cached_property
     def _gain(self) -> InformationGain:
@@ -147,7 +147,7 @@ class ExplorationEnv(Driving, gym.Env):
         trie = (
             self._lidar.trie
             if (c.visibility_beams, c.visibility_range_m) == (c.n_beams, c.sensor_range_m)
-            else build_ray_trie(c.visibility_beams, c.visibility_range_m / c.resolution_m)
+            else build_ray_trie(c.beams(c.visibility_beams), c.visibility_range_m / c.resolution_m)
         )
         return InformationGain(self._entropy_scorers, trie, self.shape)
 

@@ -30,6 +30,7 @@ NEUTRAL_SETTINGS = {
     "window_m": 10.0,
     "observation_cells": 100,
     "max_steps_per_m2": 0.0,
+    "cells_at_resolution_m": None,
 }
 
 
@@ -58,6 +59,12 @@ class EnvConfig:
     Frontiers (§4.3.1): strict_frontiers, min_clearance_cells, min_component_cells,
         border_cells, clustering, dbscan_eps_cells, dbscan_min_samples, candidates,
         candidate_spacing_cells (see :class:`beexp.sim.frontiers.FrontierConfig`).
+    Resolution: cells_at_resolution_m (None, the default: the settings counted in cells — the
+        five ``*_cells`` frontier settings — are cells of the map at any resolution; a value
+        r: they mean lengths of cells × r metres and are converted to the map's cells, and
+        the beam counts n_beams and visibility_beams grow by r / resolution_m (never shrink)
+        so that neighbouring beams stay as many cells apart at range: the same map at
+        another resolution is then explored alike, :meth:`EnvConfig.map_cells`).
     Information (§4.3.2): visibility_beams, visibility_range_m.
     Planning (Eq. 3.14): robot_radius_m, inflation_radius_m, w_inflation, w_unknown, w_unit,
         plan_through_unknown (see :class:`beexp.sim.costmap.PlannerConfig`).
@@ -131,6 +138,7 @@ class EnvConfig:
     window_m: float = NEUTRAL_SETTINGS["window_m"]
     observation_cells: int = NEUTRAL_SETTINGS["observation_cells"]
     max_steps_per_m2: float = NEUTRAL_SETTINGS["max_steps_per_m2"]
+    cells_at_resolution_m: float | None = NEUTRAL_SETTINGS["cells_at_resolution_m"]
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -155,6 +163,11 @@ class EnvConfig:
             raise BeexpError(f"observation {self.observation!r}: allowed {', '.join(OBSERVATIONS)}")
         if self.observation_cells < 40:
             raise BeexpError(f"observation_cells={self.observation_cells}: must be >= 40")
+        if self.cells_at_resolution_m is not None and not self.cells_at_resolution_m > 0:
+            raise BeexpError(
+                f"cells_at_resolution_m={self.cells_at_resolution_m}: must be > 0, or null "
+                "(cells are the map's cells)"
+            )
         if self.max_steps_per_m2 < 0:
             raise BeexpError(
                 f"max_steps_per_m2={self.max_steps_per_m2}: must be >= 0 (0: max_steps only)"
@@ -205,7 +218,29 @@ class EnvConfig:
 
     @cached_property
     def frontier(self) -> FrontierConfig:
-        return self._part(FrontierConfig, strict="strict_frontiers")
+        part = self._part(FrontierConfig, strict="strict_frontiers")
+        if self.cells_at_resolution_m is None:
+            return part
+        lengths = ("min_clearance_cells", "min_component_cells", "border_cells")
+        return dataclasses.replace(
+            part,
+            **{name: round(self.map_cells(getattr(part, name))) for name in lengths},
+            dbscan_eps_cells=self.map_cells(part.dbscan_eps_cells),
+            candidate_spacing_cells=max(1, round(self.map_cells(part.candidate_spacing_cells))),
+        )
+
+    def map_cells(self, cells: float) -> float:
+        """A setting counted in cells, in cells of this map: ``cells`` itself, or the same
+        length, cells × cells_at_resolution_m / resolution_m, when that is set."""
+        if self.cells_at_resolution_m is None:
+            return cells
+        # the ratio rounded first: 0.1 / 0.025 is 4.000000000000001 in floats
+        return cells * round(self.cells_at_resolution_m / self.resolution_m, 9)
+
+    def beams(self, count: int) -> int:
+        """A beam count (n_beams, visibility_beams) on this map: ``count``, or more at a finer
+        resolution than cells_at_resolution_m (the same spacing in cells at range)."""
+        return max(count, math.ceil(self.map_cells(count)))
 
     @cached_property
     def planner(self) -> PlannerConfig:

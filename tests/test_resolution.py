@@ -1,0 +1,44 @@
+"""Settings counted in cells as metric lengths (EnvConfig.cells_at_resolution_m, issue #14)."""
+
+from __future__ import annotations
+
+import pytest
+
+from beexp.errors import BeexpError
+from beexp.sim.env import ExplorationEnv
+from beexp.sim.settings import EnvConfig
+
+
+def test_cell_settings_keep_their_length_at_another_resolution():
+    default = EnvConfig().frontier
+    at_0025 = EnvConfig(resolution_m=0.025, cells_at_resolution_m=0.1)
+    f = at_0025.frontier
+    assert (f.min_clearance_cells, f.min_component_cells, f.border_cells) == (4, 12, 4)
+    assert f.candidate_spacing_cells == 40 and f.dbscan_eps_cells == pytest.approx(6.0)
+    assert at_0025.beams(360) == 1440  # 1° apart at 80 cells → 0.25°: 1.4 cells at range
+    coarse = EnvConfig(resolution_m=0.2, cells_at_resolution_m=0.1)
+    assert coarse.frontier.candidate_spacing_cells == 5 and coarse.beams(360) == 360  # never fewer
+    assert coarse.frontier.min_clearance_cells == 0  # 0.1 m is half a 0.2 m cell: rounds to 0
+    # Unset (the thesis), or set to the map's own resolution: the cells as given.
+    assert EnvConfig(resolution_m=0.025).frontier == default
+    same = EnvConfig(cells_at_resolution_m=0.1)
+    assert same.frontier == default and same.beams(360) == 360
+
+
+def test_at_its_own_resolution_the_setting_changes_no_episode():
+    def run(**kwargs):
+        env = ExplorationEnv(map_rows=60, map_cols=60, **kwargs)
+        env.reset(seed=7)
+        done, trace = False, []
+        while not done:
+            _, reward, terminated, truncated, info = env.step(0)
+            done = terminated or truncated
+            trace.append((info["robot"], info["steps"], reward))
+        return trace
+
+    assert run() == run(cells_at_resolution_m=0.1)
+
+
+def test_bad_reference_resolution_is_one_line():
+    with pytest.raises(BeexpError, match=r"cells_at_resolution_m=0.0: must be > 0, or null"):
+        EnvConfig(cells_at_resolution_m=0.0)
