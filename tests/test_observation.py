@@ -236,3 +236,39 @@ def test_the_newest_training_run_is_chosen_among_those_of_the_actions_and_design
     # The shipped models are whole-map ones: none serves the window design.
     assert shipped_checkpoint(base)[1] == "model"
     assert shipped_checkpoint(base, observation="window") is None
+
+
+def test_no_observation_changes_no_episode_and_passes_the_env_checker():
+    """observation=none (what beexp eval runs fixed and random scorers with) gives empty
+    observations and the same episodes."""
+
+    def run(**kwargs):
+        env = ExplorationEnv(map_rows=60, map_cols=60, **kwargs)
+        obs, _ = env.reset(seed=2)
+        done, trace = False, []
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(1)
+            done = terminated or truncated
+            trace.append((info["robot"], info["steps"], reward, info["coverage"]))
+        return obs, trace
+
+    empty, trace = run(observation="none")
+    assert empty.shape == (0, 60, 60) and trace == run()[1]
+    check_env(ExplorationEnv(map_rows=60, map_cols=60, observation="none"), skip_render_check=True)
+
+
+def test_heuristic_evals_run_without_observation_and_models_with():
+    from conftest import compose_job
+
+    heuristic = compose_job("eval", "method=alpha_0.2", "episodes=1")
+    assert heuristic.episode_env_kwargs["observation"] == "none"
+    assert heuristic.env_kwargs["observation"] == "full"  # the identity keeps the neutral value
+    model = compose_job("eval", "method=model", "episodes=1")
+    assert model.episode_env_kwargs == model.env_kwargs
+
+
+def test_training_refuses_no_observation():
+    from conftest import compose_job
+
+    with pytest.raises(BeexpError, match="env.observation=none: a learned policy needs"):
+        compose_job("train", "method=model", "env.observation=none")

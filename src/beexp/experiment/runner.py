@@ -117,6 +117,14 @@ class EvalJob:
         )
 
     @property
+    def episode_env_kwargs(self) -> dict:
+        """The env the episodes run in: ``env_kwargs``, and no observation
+        (``observation=none``) for a policy that reads none; the episodes are the same."""
+        if self.method.policy == "model":
+            return self.env_kwargs
+        return {**self.env_kwargs, "observation": "none"}
+
+    @property
     def checkpoint(self) -> str | None:
         return self.model.path if self.model else None
 
@@ -226,7 +234,7 @@ _WORKER: dict = {}
 
 def _init_worker(job: EvalJob) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    _WORKER.update(env=make_env(job.method, **job.env_kwargs), job=job)
+    _WORKER.update(env=make_env(job.method, **job.episode_env_kwargs), job=job)
 
 
 def _run_one(task: tuple[int, int]):

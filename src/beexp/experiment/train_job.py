@@ -53,6 +53,10 @@ class TrainJob:
             raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
         ablation = OmegaConf.to_container(cfg.ablation, resolve=True)
         env_kwargs = env_settings(cfg)
+        if env_kwargs.get("observation") == "none":
+            raise BeexpError(
+                "env.observation=none: a learned policy needs an observation, full or window"
+            )
         dqn = DQNConfig(**OmegaConf.to_container(cfg.train, resolve=True))
         make_env(method, **env_kwargs).close()  # validates every env setting now
         resolve_device(dqn.device)

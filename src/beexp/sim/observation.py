@@ -1,6 +1,6 @@
 """What the policy sees: one observation *frame* per decision, k of them stacked (thesis §4.4).
 
-Two designs, chosen by ``EnvConfig.observation``:
+Three designs, chosen by ``EnvConfig.observation``:
 
 ``full`` (the thesis, default)
     Per frame 2 channels on the whole map: the occupancy probability P(m | z) and the robot
@@ -14,6 +14,10 @@ Two designs, chosen by ``EnvConfig.observation``:
     overview. Both grids are resampled by block means, so the same metric map at another
     resolution gives nearly the same frame; at 0.1 m with the defaults the window is the
     map's cells one to one.
+``none``
+    No channels (an empty (0, rows, cols) array): for policies that read no observation (the
+    fixed and random scorers). ``beexp eval`` runs their episodes so, which spares building
+    and stacking whole-map frames at every decision and changes nothing else.
 
 A frame is a deterministic function of the belief and the robot cell, so the replay buffer
 stores frames (quantised) and never needs the map.
@@ -26,7 +30,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 
-OBSERVATIONS = ("full", "window")
+OBSERVATIONS = ("full", "window", "none")
 # The env settings that choose the design: what a policy sees, not how the world behaves.
 OBSERVATION_SETTINGS = ("observation", "window_m", "observation_cells")
 
@@ -114,10 +118,25 @@ class WindowObservation:
         return out
 
 
+class NoObservation:
+    """No channels: the observation of a policy that reads none (module docstring)."""
+
+    name = "none"
+    channels = 0
+
+    def __init__(self, map_shape):
+        self.shape = tuple(map_shape)
+
+    def frame(self, probability: np.ndarray, robot) -> np.ndarray:
+        return np.zeros((0, *self.shape), np.float32)
+
+
 def make_observation(config, map_shape, footprint: np.ndarray):
     """The frame design of an :class:`beexp.sim.settings.EnvConfig` on a map of ``map_shape``."""
     if config.observation == "full":
         return FullMapObservation(map_shape, footprint)
+    if config.observation == "none":
+        return NoObservation(map_shape)
     if config.observation == "window":
         return WindowObservation(
             map_shape, config.resolution_m, config.window_m, config.observation_cells
