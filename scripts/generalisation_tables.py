@@ -78,11 +78,29 @@ def against(store: Path, reference: str, metrics=("steps", "path_m", "t95")) -> 
     return "\n".join(lines)
 
 
+def resolution_table(store: Path) -> str:
+    """One map at several resolutions (``env.resolution_m`` × ``env.cells_at_resolution_m``
+    sweeps): per env label and method the coverage, success, path and steps."""
+    episodes = pd.read_parquet(store / "episodes")
+    lines = [
+        "| env (overrides) | method | episodes | final coverage | success % | path m | steps |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for (env, method), g in episodes.groupby(["env", "method"], sort=True):
+        lines.append(
+            f"| {env} | {method} | {len(g)} | {g.final_coverage.mean():.3f} "
+            f"| {100 * (g.outcome == 'success').mean():.0f} | {g.path_m.mean():.1f} "
+            f"| {g.steps.mean():.1f} |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("reports", nargs="?", default="analysis-generalisation", type=Path)
     parser.add_argument("--store", default="runs-generalisation", type=Path)
     parser.add_argument("--reference", default="model@shipped", help="policy to pair against")
+    parser.add_argument("--resolution", type=Path, help="also: the store of a resolution sweep")
     args = parser.parse_args(argv)
     for env in ENVS:
         folder = args.reports / env
@@ -91,6 +109,8 @@ def main(argv=None) -> None:
             continue
         print(f"### {env}\n\n{env_table(folder)}\n")
     print(f"### against {args.reference}\n\n{against(args.store, args.reference)}")
+    if args.resolution:
+        print(f"\n### resolutions\n\n{resolution_table(args.resolution)}")
 
 
 if __name__ == "__main__":
