@@ -233,9 +233,11 @@ def test_the_newest_training_run_is_chosen_among_those_of_the_actions_and_design
     assert newest(tmp_path, scorers=base, observation="full")[1] == "train-a-0000000001"
     with pytest.raises(BeexpError, match="for actions .* on observation=window"):
         newest(tmp_path, scorers=[*base, "nearest"], observation="window")
-    # The shipped models are whole-map ones: none serves the window design.
-    assert shipped_checkpoint(base)[1] == "model"
-    assert shipped_checkpoint(base, observation="window") is None
+    # A shipped model serves only its own design: `model` the whole map, `model_window` the
+    # window (although method=model prefers the one named `model`).
+    assert shipped_checkpoint(base, prefer="model")[1] == "model"
+    assert shipped_checkpoint(base, prefer="model", observation="window")[1] == "model_window"
+    assert shipped_checkpoint([*base, "nearest"], observation="window") is None
 
 
 def test_no_observation_changes_no_episode_and_passes_the_env_checker():
