@@ -159,8 +159,10 @@ def test_identity_leaves_out_added_settings_at_their_neutral_value():
         **before,
         "observation": "window",
     }
-    for name, neutral in NEUTRAL_SETTINGS.items():  # the neutral value is each default
-        assert getattr(EnvConfig(), name) == neutral
+    # The neutral value is each default, but metric lengths (neutral at the map's resolution).
+    for name, neutral in NEUTRAL_SETTINGS.items():
+        if name != "cells_at_resolution_m":
+            assert getattr(EnvConfig(), name) == neutral
 
 
 # ------------------------------------------------------------- checkpoints and designs

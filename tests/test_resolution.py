@@ -6,7 +6,7 @@ import pytest
 
 from beexp.errors import BeexpError
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.settings import EnvConfig
+from beexp.sim.settings import EnvConfig, identity_settings
 
 
 def test_cell_settings_keep_their_length_at_another_resolution():
@@ -19,10 +19,13 @@ def test_cell_settings_keep_their_length_at_another_resolution():
     coarse = EnvConfig(resolution_m=0.2, cells_at_resolution_m=0.1)
     assert coarse.frontier.candidate_spacing_cells == 5 and coarse.beams(360) == 360  # never fewer
     assert coarse.frontier.min_clearance_cells == 0  # 0.1 m is half a 0.2 m cell: rounds to 0
-    # Unset (the thesis), or set to the map's own resolution: the cells as given.
-    assert EnvConfig(resolution_m=0.025).frontier == default
+    # Metric by default: the thesis' cells at 0.1 m, so another resolution converts them.
+    assert EnvConfig(resolution_m=0.025).frontier == f
+    # Unset (cells of any map), or set to the map's own resolution: the cells as given.
+    assert EnvConfig(resolution_m=0.025, cells_at_resolution_m=None).frontier == default
     same = EnvConfig(cells_at_resolution_m=0.1)
     assert same.frontier == default and same.beams(360) == 360
+    assert EnvConfig(resolution_m=0.05, cells_at_resolution_m=0.05).frontier == default
 
 
 def test_at_its_own_resolution_the_setting_changes_no_episode():
@@ -36,7 +39,22 @@ def test_at_its_own_resolution_the_setting_changes_no_episode():
             trace.append((info["robot"], info["steps"], reward))
         return trace
 
-    assert run() == run(cells_at_resolution_m=0.1)
+    assert run() == run(cells_at_resolution_m=None)
+
+
+def test_the_identity_leaves_out_a_reference_equal_to_the_resolution():
+    """Runs at the map's own resolution keep the ids they had before the setting existed;
+    another resolution is part of the identity with the setting's value (metres or cells)."""
+    base = {"map_rows": 100}
+    assert identity_settings({**base, "cells_at_resolution_m": 0.1}) == base
+    assert identity_settings({**base, "cells_at_resolution_m": None}) == base
+    fine = {**base, "resolution_m": 0.05}
+    assert identity_settings({**fine, "cells_at_resolution_m": 0.05}) == fine
+    assert identity_settings({**fine, "cells_at_resolution_m": None}) == fine
+    assert identity_settings({**fine, "cells_at_resolution_m": 0.1}) == {
+        **fine,
+        "cells_at_resolution_m": 0.1,
+    }
 
 
 def test_bad_reference_resolution_is_one_line():

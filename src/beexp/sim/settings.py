@@ -25,6 +25,8 @@ COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5
 # Settings added after simulation version 2, each with the value that keeps the behaviour from
 # before it existed. A run's identity leaves such a setting out while it holds that value
 # (:func:`identity_settings`), so the run ids and results made before it stay valid.
+# cells_at_resolution_m is also neutral when it equals resolution_m (the cells as given:
+# its default 0.1 on a 0.1 m map), so only maps at another resolution see its default.
 NEUTRAL_SETTINGS = {
     "observation": "full",
     "window_m": 10.0,
@@ -59,12 +61,13 @@ class EnvConfig:
     Frontiers (§4.3.1): strict_frontiers, min_clearance_cells, min_component_cells,
         border_cells, clustering, dbscan_eps_cells, dbscan_min_samples, candidates,
         candidate_spacing_cells (see :class:`beexp.sim.frontiers.FrontierConfig`).
-    Resolution: cells_at_resolution_m (None, the default: the settings counted in cells — the
-        five ``*_cells`` frontier settings — are cells of the map at any resolution; a value
-        r: they mean lengths of cells × r metres and are converted to the map's cells, and
-        the beam counts n_beams and visibility_beams grow by r / resolution_m (never shrink)
-        so that neighbouring beams stay as many cells apart at range: the same map at
-        another resolution is then explored alike, :meth:`EnvConfig.map_cells`).
+    Resolution: cells_at_resolution_m (r = 0.1 m, the default: the settings counted in
+        cells — the five ``*_cells`` frontier settings — mean lengths of cells × r metres,
+        the thesis' values on its 0.1 m map, and are converted to the map's cells; the beam
+        counts n_beams and visibility_beams grow by r / resolution_m (never shrink) so that
+        neighbouring beams stay as many cells apart at range: the same map at another
+        resolution is then explored alike, :meth:`EnvConfig.map_cells`. At r = resolution_m
+        nothing changes. None: cells of the map at any resolution, as before issue #14).
     Information (§4.3.2): visibility_beams, visibility_range_m.
     Planning (Eq. 3.14): robot_radius_m, inflation_radius_m, w_inflation, w_unknown, w_unit,
         plan_through_unknown (see :class:`beexp.sim.costmap.PlannerConfig`).
@@ -138,7 +141,7 @@ class EnvConfig:
     window_m: float = NEUTRAL_SETTINGS["window_m"]
     observation_cells: int = NEUTRAL_SETTINGS["observation_cells"]
     max_steps_per_m2: float = NEUTRAL_SETTINGS["max_steps_per_m2"]
-    cells_at_resolution_m: float | None = NEUTRAL_SETTINGS["cells_at_resolution_m"]
+    cells_at_resolution_m: float | None = 0.1
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -263,9 +266,14 @@ class EnvConfig:
 
 def identity_settings(env_kwargs: dict) -> dict:
     """The env settings that make a run's identity: ``env_kwargs`` without the settings of
-    :data:`NEUTRAL_SETTINGS` that hold their neutral value."""
-    return {
-        k: v
-        for k, v in env_kwargs.items()
-        if not (k in NEUTRAL_SETTINGS and v == NEUTRAL_SETTINGS[k])
-    }
+    :data:`NEUTRAL_SETTINGS` that hold their neutral value, and without
+    ``cells_at_resolution_m`` when it equals the map's resolution (the same episodes as
+    None)."""
+    resolution = env_kwargs.get("resolution_m", EnvConfig.resolution_m)
+
+    def neutral(key, value) -> bool:
+        if key == "cells_at_resolution_m" and value == resolution:
+            return True
+        return key in NEUTRAL_SETTINGS and value == NEUTRAL_SETTINGS[key]
+
+    return {k: v for k, v in env_kwargs.items() if not neutral(k, v)}
