@@ -20,7 +20,7 @@ import pandas as pd
 
 from beexp.analysis.stats import bca_mean_ci
 
-ENVS = ("default", "office_random", "classroom", "ros_sample", "ros_floor")
+ENVS = ("default", "office_random", "classroom", "ros_sample", "ros_floor", "ros_tb3")
 
 
 def _ci(row) -> str:

@@ -21,9 +21,11 @@ def test_the_shipped_groups_are_the_documented_ones():
         "office_furnished",
         "office_random",
         "classroom",
+        "mixed_random",
         "ros",
         "ros_sample",
         "ros_floor",
+        "ros_tb3",
     }
     assert set(group_options("ablation")) == {
         "dueling_per_coverage",

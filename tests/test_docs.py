@@ -10,6 +10,7 @@ changed doc is a changed test. ``beexp eval`` runs in a subprocess with ``cwd=tm
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import os
 import re
@@ -149,6 +150,26 @@ def test_sample_map_loads_by_package_path():
         maps.load_map("pkg://no_such_package/map.yaml")
     with pytest.raises(MapError, match="does not exist"):
         maps.load_map("pkg://beexp/data/maps/missing.yaml")
+
+
+def test_the_real_map_ships_unchanged_with_its_licence():
+    """The TurtleBot3 world SLAM map (ROBOTIS, Apache-2.0) is shipped as its authors saved it,
+    with the licence text beside it, and loads as one connected free space."""
+    shipped = resources.files("beexp") / "data" / "maps"
+    digests = {
+        name: hashlib.sha256((shipped / name).read_bytes()).hexdigest()
+        for name in ("turtlebot3_world.pgm", "turtlebot3_world.yaml")
+    }
+    assert digests == {
+        "turtlebot3_world.pgm": "57eaad9291fcf02e068cbcd1874990694838a74a3304755bae1bd7b726c4522f",
+        "turtlebot3_world.yaml": "4841b5cc958b92f192cf5cf58445ee7b5f1d94dc63b580e2bc676737050e247d",
+    }
+    licence = (shipped / "LICENSE-turtlebot3_world").read_text()
+    assert "Apache License" in licence and "Version 2.0, January 2004" in licence
+    assert "turtlebot3_world" in (shipped / "README.md").read_text()
+    grid = maps.load_map("pkg://beexp/data/maps/turtlebot3_world.yaml", 0.1)
+    assert grid.shape == (54, 59)  # the scanned arena, its unknown surround cropped
+    assert maps.layout_problems(grid) == []
 
 
 def test_readme_ros_sample_command_explores_to_success(tmp_path):

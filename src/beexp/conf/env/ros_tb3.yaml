@@ -1,0 +1,9 @@
+# A real SLAM map shipped in the package: the TurtleBot3 world arena (ROBOTIS, Apache-2.0;
+# a 5.3 m x 5.8 m hexagon with nine pillars, scanned at 0.05 m; src/beexp/data/maps/README.md).
+#   beexp eval env=ros_tb3 method=alpha_0.2
+#   beexp eval env=ros_tb3 env.observation=window method=model
+layout: file
+map_path: pkg://beexp/data/maps/turtlebot3_world.yaml
+# A budget that grows with the map (issue #14): 5.4 motion steps per m² of observable area,
+# the thesis map's 500 steps for its 92.4 m²; never below max_steps.
+max_steps_per_m2: 5.4
