@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from beexp.agents.config import DQNConfig
-from beexp.agents.dqn import make_optimizer, resolve_device, td_update
+from beexp.agents.dqn import make_optimizer, native_bf16, resolve_device, td_update, use_bf16
 from beexp.agents.network import QNetwork
 from beexp.agents.replay import ReplayBuffer
 from beexp.sim.env import ExplorationEnv
@@ -112,7 +112,11 @@ def main() -> None:
     decisions, env_ms = decisions_per_episode()
     forward = forward_ms(device)
     before, peak = replay_peak_mb(args.capacity)
-    print(f"device: {device} ({torch.get_num_threads()} threads), torch {torch.__version__}")
+    print(
+        f"device: {device} ({torch.get_num_threads()} threads), torch {torch.__version__}, "
+        f"CPU capability {torch.backends.cpu.get_cpu_capability()}, "
+        f"native bf16: {native_bf16(device)} (train.bf16=null: {use_bf16(DQNConfig(), device)})"
+    )
     print("| measure | value |\n| --- | --- |")
     for name, rate in rates.items():
         print(f"| updates/s at batch 32, {name} | {rate:.1f} |")
@@ -122,14 +126,15 @@ def main() -> None:
         f"({before:.0f}) |"
     )
     c = DQNConfig()
-    rate = rates["bf16 autocast, fused Adam" if c.bf16 else "fp32, fused Adam"]
+    bf16 = use_bf16(c, device)
+    rate = rates["bf16 autocast, fused Adam" if bf16 else "fp32, fused Adam"]
     for frequency in sorted({1, c.train_frequency}):
         updates = c.gradient_steps / frequency
         per_decision_s = updates / rate + (forward + env_ms) / 1e3
         minutes = 3000 * decisions * per_decision_s / 60
         print(
             f"| estimated 3000 episodes ({decisions:.0f} decisions each, {updates:g} updates per "
-            f"decision, {'bf16' if c.bf16 else 'fp32'}) | {minutes:.0f} min |"
+            f"decision, {'bf16' if bf16 else 'fp32'}) | {minutes:.0f} min |"
         )
 
 

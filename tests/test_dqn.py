@@ -173,3 +173,21 @@ def test_gradient_norm_is_clipped():
         )
     )
     assert change <= 0.1 * 1.0 + 1e-5  # SGD lr 0.1 times the clipped norm
+
+
+def test_bf16_null_follows_the_hardware_and_keeps_old_run_ids(monkeypatch):
+    """``train.bf16=null`` (the default) is bf16 where the device computes it natively and
+    fp32 elsewhere; the train job resolves it, so its run id is that of the explicit value
+    (a run made with the old default ``true`` keeps its id on bf16 hardware)."""
+    from beexp.agents import dqn as dqn_module
+    from conftest import compose_job
+
+    cpu = torch.device("cpu")
+    assert dqn_module.use_bf16(DQNConfig(bf16=True), cpu) is True
+    assert dqn_module.use_bf16(DQNConfig(bf16=False), cpu) is False
+    assert dqn_module.use_bf16(DQNConfig(), cpu) == dqn_module.native_bf16(cpu)
+    for native in (True, False):
+        monkeypatch.setattr(dqn_module, "native_bf16", lambda device, n=native: n)
+        default = compose_job("train", "method=model", "train.device=cpu")
+        explicit = compose_job("train", "method=model", "train.device=cpu", f"train.bf16={native}")
+        assert default.dqn.bf16 is native and default.run_id == explicit.run_id

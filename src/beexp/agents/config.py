@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import typing
 from dataclasses import dataclass
 
 from beexp.errors import BeexpError
@@ -39,8 +40,12 @@ class DQNConfig:
         reward_scale: rewards are multiplied by this before learning (returns are logged
             unscaled); keeps Q values near 1 so the Huber loss is not always linear.
         device: ``auto`` (CUDA when present, else CPU), ``cpu`` or ``cuda``.
-        bf16: bfloat16 autocast for the forward/backward passes (CPU or CUDA; default on:
-            1.7× the fp32 updates per second here and a better policy for the same time).
+        bf16: bfloat16 autocast for the forward/backward passes: ``true``, ``false`` or
+            ``null`` (the default: on where the device computes bfloat16 natively — CUDA with
+            bf16, a CPU with AVX512-BF16 or AMX —, off elsewhere,
+            :func:`beexp.agents.dqn.native_bf16`). Where native, 1.7× the fp32 updates per
+            second and a better policy for the same time; where emulated (an AVX2-only CPU),
+            8–11× slower than fp32 per update (docs/train.md).
         threads: torch CPU threads (0: leave torch's default).
         checkpoint_every: episodes between checkpoints (and training-table writes).
         eval_every: episodes between greedy validations (0: none); ``best.pt`` is the network
@@ -72,7 +77,7 @@ class DQNConfig:
     hidden: int = 512
     reward_scale: float = 0.01
     device: str = "auto"
-    bf16: bool = True
+    bf16: typing.Optional[bool] = None  # noqa: UP045 (OmegaConf reads typing.Optional)
     threads: int = 0
     checkpoint_every: int = 25
     eval_every: int = 100

@@ -22,6 +22,21 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def native_bf16(device: torch.device) -> bool:
+    """Whether ``device`` computes bfloat16 natively: CUDA with bf16 support, or a CPU with
+    AVX512-BF16 or AMX tiles. Elsewhere torch emulates bf16 autocast: on the AVX2-only
+    development CPU an update took 8–11× as long as in fp32 (docs/train.md)."""
+    if device.type == "cuda":
+        return bool(torch.cuda.is_bf16_supported())
+    probes = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")  # torch.cpu, private
+    return any(bool(getattr(torch.cpu, name, lambda: False)()) for name in probes)
+
+
+def use_bf16(config: DQNConfig, device: torch.device) -> bool:
+    """``config.bf16``, or where it is null (the default) :func:`native_bf16`."""
+    return native_bf16(device) if config.bf16 is None else bool(config.bf16)
+
+
 def double_dqn_target(next_q_online, next_q_target, reward, terminal, gamma):
     """y = r + γ (1 − done) Q_θ⁻(s', argmax_a' Q_θ(s', a')) (Double DQN, thesis §4.4).
 
@@ -55,7 +70,8 @@ def td_update(
     reward, terminal, weight = tensor("reward"), tensor("terminal"), tensor("weight")
     # γ per decision (the thesis), or γ^Δsteps over the decision's motion steps (semi-MDP).
     gamma = config.gamma if config.discount == "decision" else config.gamma ** tensor("duration")
-    autocast = torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16)
+    bf16 = use_bf16(config, device)
+    autocast = torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16)
     with torch.no_grad(), autocast:
         y = double_dqn_target(
             online(next_obs).float(), target(next_obs).float(), reward, terminal, gamma

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
 from beexp.agents.config import DQNConfig
-from beexp.agents.dqn import resolve_device
+from beexp.agents.dqn import resolve_device, use_bf16
 from beexp.errors import BeexpError
 from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method
@@ -59,7 +59,9 @@ class TrainJob:
             )
         dqn = DQNConfig(**OmegaConf.to_container(cfg.train, resolve=True))
         make_env(method, **env_kwargs).close()  # validates every env setting now
-        resolve_device(dqn.device)
+        # bf16 null is resolved here, so the run id records what the run computes in
+        # (a bf16 run and an fp32 run are different runs; ids from before null existed stay).
+        dqn = replace(dqn, bf16=use_bf16(dqn, resolve_device(dqn.device)))
         return cls(
             method,
             env_choice,
