@@ -26,9 +26,9 @@ KEYS = {
 VARIES = ["wall_s"]  # differs between two runs of the same job
 
 
-def table(root, name: str) -> pd.DataFrame:
+def table(root, name: str, ignore=()) -> pd.DataFrame:
     frame = Store(root).load(name)
-    frame = frame.drop(columns=[c for c in VARIES if c in frame])
+    frame = frame.drop(columns=[c for c in (*VARIES, *ignore) if c in frame])
     return frame.sort_values(KEYS[name]).reset_index(drop=True)
 
 
@@ -36,9 +36,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("before")
     parser.add_argument("after")
+    parser.add_argument(
+        "--ignore",
+        action="append",
+        default=[],
+        metavar="COLUMN",
+        help="also leave out COLUMN, e.g. checkpoint (the model's path: two source trees)",
+    )
     args = parser.parse_args()
     for name in KEYS:
-        before, after = table(args.before, name), table(args.after, name)
+        before, after = table(args.before, name, args.ignore), table(args.after, name, args.ignore)
         try:
             pd.testing.assert_frame_equal(before, after, check_exact=True)
         except AssertionError as difference:

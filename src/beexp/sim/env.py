@@ -23,7 +23,8 @@ from beexp.sim import maps
 from beexp.sim.belief import BeliefView, ChangeLog, percent_to_log_odds
 from beexp.sim.costmap import Costmap
 from beexp.sim.distance import disk_offsets
-from beexp.sim.frontiers import frontier_candidates, frontier_mask
+from beexp.sim.frontier_tracking import FrontierTracker
+from beexp.sim.frontiers import frontier_mask
 from beexp.sim.information import BEHAVIORAL, InformationGain
 from beexp.sim.motion import Driving
 from beexp.sim.observation import make_observation
@@ -231,6 +232,8 @@ class ExplorationEnv(Driving, gym.Env):
         self._changes = ChangeLog()  # the cells each scan changed, this episode
         self._belief = BeliefView(self._log_odds, self.config.thresholds, self._changes)
         self._gain_place = None  # where the IG's copy of the belief stands in self._changes
+        self._frontiers = FrontierTracker(self.shape, self.config.frontier)
+        self._frontier_place = None  # and the frontier's (its first call reads every cell)
         self._cost_place = 0  # and the costmap (its first call computes every cost)
         self._known = np.zeros(self._log_odds.size, np.bool_)  # outside the unknown band
         self._known_observable = 0  # known cells among world.observable (coverage, §5.1.1)
@@ -347,7 +350,11 @@ class ExplorationEnv(Driving, gym.Env):
 
     # The kernels of a decision and a motion step; beexp.sim.reference swaps in plain twins.
     def _candidates(self, free, unknown, occupied) -> np.ndarray:
-        return frontier_candidates(free, unknown, occupied, self.config.frontier)
+        changed = None
+        if self._frontier_place is not None:
+            changed, _ = self._changes.since(self._frontier_place)
+        self._frontier_place = len(self._changes)
+        return self._frontiers(free, unknown, occupied, changed)
 
     def _cost(self, occupied, free, unknown) -> np.ndarray:
         changed, self._cost_place = self._changes.since(self._cost_place)

@@ -94,10 +94,10 @@ def frontier_labels(free, unknown, occupied, config: FrontierConfig = FrontierCo
     Labels number the components in row-major order of their first cell, as
     ``scipy.ndimage.label`` does (minus one).
     """
-    return _frontier_kernel(free, unknown, occupied, *_strict_rules(config))[:2]
+    return _frontier_kernel(free, unknown, occupied, *strict_rules(config))[:2]
 
 
-def _strict_rules(config: FrontierConfig) -> tuple:
+def strict_rules(config: FrontierConfig) -> tuple:
     return (
         config.strict,
         config.min_clearance_cells,
@@ -151,12 +151,25 @@ def _frontier_kernel(free, unknown, occupied, strict, clearance, min_cells, bord
     """(mask, labels, cells (n, 2) in row-major order, their labels) of the frontier.
 
     One pass over the grid finds the loose frontier; the strict rules then visit its cells
-    only.
+    only (:func:`finish_frontier`).
     """
     rows, cols = free.shape
     mask = np.zeros((rows, cols), np.bool_)
     labels = np.full((rows, cols), -1, np.int64)
-    flat_mask, flat_labels = mask.reshape(-1), labels.reshape(-1)
+    cells = np.empty(rows * cols, np.int64)
+    count = loose_frontier(free, unknown, mask, cells)
+    out, out_labels = finish_frontier(
+        cells, count, mask, labels, occupied, strict, clearance, min_cells, border
+    )
+    return mask, labels, out, out_labels
+
+
+@numba.njit(cache=True, nogil=True)
+def loose_frontier(free, unknown, mask, cells) -> int:
+    """The loose frontier (free cells with an unknown 8-neighbour) by one pass over the grid:
+    marked in ``mask`` (all False before) and listed in row-major order in ``cells`` (flat
+    indices); returns their number."""
+    rows, cols = free.shape
     # Unknown cells among each cell's 8 neighbours: a separable 3×3 count minus the cell.
     across = np.zeros((rows, cols), np.int8)
     for r in range(rows):
@@ -164,7 +177,6 @@ def _frontier_kernel(free, unknown, occupied, strict, clearance, min_cells, bord
             across[r, c] = (
                 unknown[r, c] + (c > 0 and unknown[r, c - 1]) + (c + 1 < cols and unknown[r, c + 1])
             )
-    cells = np.empty(rows * cols, np.int64)
     count = 0
     for r in range(rows):
         for c in range(cols):
@@ -179,6 +191,20 @@ def _frontier_kernel(free, unknown, occupied, strict, clearance, min_cells, bord
                 mask[r, c] = True
                 cells[count] = r * cols + c
                 count += 1
+    return count
+
+
+@numba.njit(cache=True, nogil=True)
+def finish_frontier(cells, count, mask, labels, occupied, strict, clearance, min_cells, border):
+    """The strict rules (§4.3.1) and the 8-connected labels of the loose frontier
+    ``cells[:count]`` (row-major flat indices, exactly the cells of ``mask``; ``labels`` −1
+    everywhere). Visits frontier cells only; ``cells`` is reused as scratch.
+
+    Returns (cells (n, 2), their labels) of the frontier; ``mask`` and ``labels`` then hold
+    the frontier and its labels (−1 elsewhere).
+    """
+    rows, cols = mask.shape
+    flat_mask, flat_labels = mask.reshape(-1), labels.reshape(-1)
     stack = np.empty(max(count, 1), np.int64)
     if strict:
         if clearance > 0:  # 1. hard-obstacle adjacency removal
@@ -226,7 +252,7 @@ def _frontier_kernel(free, unknown, occupied, strict, clearance, min_cells, bord
     for i in range(count):
         out[i, 0], out[i, 1] = cells[i] // cols, cells[i] % cols
         out_labels[i] = flat_labels[cells[i]]
-    return mask, labels, out, out_labels
+    return out, out_labels
 
 
 def frontier_mask_reference(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
@@ -375,9 +401,15 @@ def representative_candidates_reference(cells, labels, spacing_cells: int) -> np
 
 def frontier_candidates(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
     """The whole §4.3.1 chain: mask → clusters → representative candidates ((m, 2) int64)."""
-    _, _, cells, cell_labels = _frontier_kernel(free, unknown, occupied, *_strict_rules(config))
+    _, _, cells, cell_labels = _frontier_kernel(free, unknown, occupied, *strict_rules(config))
+    return candidates_of(cells, cell_labels, config, free.shape)
+
+
+def candidates_of(cells, cell_labels, config: FrontierConfig, shape) -> np.ndarray:
+    """Clusters and representative candidates of frontier ``cells`` ((n, 2), row-major) with
+    their component labels, on a grid of ``shape``."""
     cells, labels = _cluster(cells, cell_labels, config)
-    return representative_candidates(cells, labels, config.block_cells(free.shape))
+    return representative_candidates(cells, labels, config.block_cells(shape))
 
 
 @numba.njit(cache=True, nogil=True)
