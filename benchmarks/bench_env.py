@@ -135,16 +135,25 @@ def stage_times(episodes: int, **kwargs) -> tuple[dict, dict]:
     return per_call, per_decision
 
 
-def size_curve(sizes=(100, 200, 400), decisions: int = 40, seeds: int = 3) -> list[dict]:
+def size_curve(
+    sizes=(100, 200, 400), decisions: int = 40, seeds: int = 3, observation: str = "full"
+) -> list[dict]:
     """ms per decision on generated offices of sizes² cells (0.1 m): median of ``decisions``
     decisions from each of ``seeds`` episodes, with the cells a decision changes and the
-    cells known by then."""
-    return [_decisions_on(n, decisions, seeds) for n in sizes]
+    cells known by then. ``observation``: ``full`` (the thesis' whole-map frame, what
+    training and a model's eval build) or ``none`` (what ``beexp eval`` runs a fixed or
+    random scorer with)."""
+    return [_decisions_on(n, decisions, seeds, observation) for n in sizes]
 
 
-def _decisions_on(n: int, decisions: int, seeds: int) -> dict:
+def _decisions_on(n: int, decisions: int, seeds: int, observation: str = "full") -> dict:
     env = ExplorationEnv(
-        scorers=["behavioral:0.2"], layout="office", map_rows=n, map_cols=n, max_steps=10**6
+        scorers=["behavioral:0.2"],
+        layout="office",
+        map_rows=n,
+        map_cols=n,
+        max_steps=10**6,
+        observation=observation,
     )
     env.reset(seed=0)
     env.step(0)  # compile / load the kernels
@@ -227,15 +236,16 @@ def main() -> None:
             f"| {per_call[name]:.3f} |"
         )
     print(
-        "\n| map (generated office, 0.1 m) | decisions | one decision, median ms | mean ms "
-        "| cells changed per decision | cells known |"
+        "\n| map (generated office, 0.1 m) | decisions | one decision, median ms (mean) "
+        "| same, observation=none | cells changed per decision | cells known |"
     )
     print("| --- | --- | --- | --- | --- | --- |")
-    for row in size_curve():
+    for row, bare in zip(size_curve(), size_curve(observation="none"), strict=True):
         side = int(round(row["cells"] ** 0.5))
         print(
             f"| {side} × {side} | {row['decisions']} | {row['step_ms']:.2f} "
-            f"| {row['mean_ms']:.2f} | {row['changed']:.0f} | {row['known']:.0f} |"
+            f"({row['mean_ms']:.2f}) | {bare['step_ms']:.2f} ({bare['mean_ms']:.2f}) "
+            f"| {row['changed']:.0f} | {row['known']:.0f} |"
         )
     if not args.no_reference:
         fast_s, reference_s = reference_ratio()
