@@ -7,6 +7,7 @@ information gain → plan → act, and the gymnasium env that runs it.
 | :mod:`~beexp.sim.sensing` | LiDAR ray casting, log-odds belief, map entropy | Eq. 3.1–3.7 |
 | :mod:`~beexp.sim.belief` | belief classes free / unknown / occupied | §4.3.1, Eq. 3.5 |
 | :mod:`~beexp.sim.frontiers` | frontier cells, clusters, candidates | §4.3.1 |
+| :mod:`~beexp.sim.frontier_tracking` | an episode's frontier kept from the changed cells | §4.3.1 |
 | :mod:`~beexp.sim.information` | Shannon/Rényi/behavioral entropy, gain | Eq. 3.10–3.13, 4.3, 4.6 |
 | :mod:`~beexp.sim.scorers` | a scorer's utility per candidate; the choice | Eq. 4.6–4.7 |
 | :mod:`~beexp.sim.distance` | distance transform, cells within a radius | Eq. 3.14 |
