@@ -29,8 +29,9 @@ run: setup
 figures: setup
 	$(VENV)/bin/beexp figures store.root=runs out=analysis
 
-# The thesis experiment on the default map: train the model (3000 episodes, about 30 min on
-# the 2-core CPU: docs/train.md), evaluate it and every heuristic on 500 paired episodes
+# The thesis experiment on the default map: train the model (3000 episodes: 37 min on a 2-core
+# CPU with native bf16, ~46 min estimated in fp32 on one without: docs/train.md, benchmarks.md),
+# evaluate it and every heuristic on 500 paired episodes
 # (about 5 min), derive the figures. A re-run resumes or skips what is done.
 # Every shipped method config (beexp.experiment.config.group_options), read when the recipe runs.
 ALL_METHODS = $$($(PY) -c 'from beexp.experiment.config import group_options; print(",".join(group_options("method")))')
