@@ -45,7 +45,7 @@ class DQNConfig:
             bf16, a CPU with AVX512-BF16 or AMX —, off elsewhere,
             :func:`beexp.agents.dqn.native_bf16`). Where native, 1.7× the fp32 updates per
             second and a better policy for the same time; where emulated (an AVX2-only CPU),
-            8–11× slower than fp32 per update (docs/train.md).
+            ~11× slower than fp32 per update (docs/train.md).
         threads: torch CPU threads (0: leave torch's default).
         checkpoint_every: episodes between checkpoints (and training-table writes).
         eval_every: episodes between greedy validations (0: none); ``best.pt`` is the network

@@ -25,7 +25,7 @@ def resolve_device(name: str) -> torch.device:
 def native_bf16(device: torch.device) -> bool:
     """Whether ``device`` computes bfloat16 natively: CUDA with bf16 support, or a CPU with
     AVX512-BF16 or AMX tiles. Elsewhere torch emulates bf16 autocast: on the AVX2-only
-    development CPU an update took 8–11× as long as in fp32 (docs/train.md)."""
+    development CPU an update took ~11× as long as in fp32 (docs/train.md)."""
     if device.type == "cuda":
         return bool(torch.cuda.is_bf16_supported())
     probes = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")  # torch.cpu, private

@@ -8,7 +8,7 @@ row-major cell list and re-tests only the 3 × 3 neighbourhood of the changed ce
 or unknown class changed (most cells a scan changes were free and stay free); the strict
 rules, the labels and the candidates then visit frontier cells only, as the full pipeline
 does (:func:`beexp.sim.frontiers.finish_frontier`). The results equal the full pipeline's
-exactly (tests/test_incremental.py, tests/test_frontiers.py), in time that grows with the
+exactly (tests/test_frontier_tracking.py, tests/test_incremental.py), in time that grows with the
 changes and the frontier, not the map.
 """
 
