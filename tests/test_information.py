@@ -402,3 +402,51 @@ def test_information_gain_empty_inputs():
     assert out.shape == (1, 0)
     none = InformationGain([], trie, (5, 5))
     assert none(np.zeros((5, 5)), np.zeros((5, 5), bool), np.array([[2, 2]])).shape == (0, 1)
+
+
+@settings(max_examples=60, deadline=None, database=None)
+@given(seed=st.integers(0, 2**32 - 1), beams=st.sampled_from([8, 36, 90]))
+def test_kept_gains_equal_a_fresh_computation_after_any_changes(seed, beams):
+    """Issue #13: the gains kept from the previous call (candidates whose visibility square saw
+    no change) equal computing every candidate afresh, bit for bit, after any sequence of
+    changes: patches near the candidates, scattered cells, none at all."""
+    rng = np.random.default_rng(seed)
+    shape = tuple(int(x) for x in rng.integers(4, 45, 2))
+    scorers = [Scorer.parse(s) for s in ("behavioral:0.2", "shannon", "renyi:2")]
+    trie = build_ray_trie(beams, float(rng.uniform(1.5, 7.0)))
+    kept = InformationGain(scorers, trie, shape)
+    log_odds = np.zeros(shape)  # all unknown, as an episode starts
+    pool = np.stack([rng.integers(0, n, 12) for n in shape], axis=1).astype(np.int64)
+    changed = None  # the first call copies the whole belief
+    for _ in range(10):
+        blocked = probability(log_odds) >= 0.7
+        # Candidates mostly from a fixed pool, so many persist from call to call.
+        candidates = pool[rng.random(len(pool)) < 0.8]
+        got = kept(log_odds, blocked, candidates, changed)
+        fresh = InformationGain(scorers, trie, shape)(log_odds, blocked, candidates)
+        np.testing.assert_array_equal(got, fresh)
+        # A scan-like patch, a few scattered cells (with repeats), or nothing.
+        r, c = (int(rng.integers(0, n)) for n in shape)
+        size = int(rng.integers(0, 6))
+        rr, cc = np.mgrid[r : min(r + size, shape[0]), c : min(c + size, shape[1])]
+        scattered = rng.integers(0, log_odds.size, int(rng.integers(0, 3)))
+        changed = np.concatenate([(rr * shape[1] + cc).ravel(), scattered]).astype(np.int64)
+        log_odds.reshape(-1)[changed] = rng.choice([-4.0, -0.85, 0.0, 1.7, 4.0], len(changed))
+
+
+def test_a_kept_gain_is_recomputed_when_a_change_lies_in_its_view():
+    # A candidate far from a change keeps its gain; one that sees the change gets a new one.
+    scorers = [Scorer.parse("shannon")]
+    trie = build_ray_trie(36, 3.0)
+    shape = (10, 40)
+    gain = InformationGain(scorers, trie, shape)
+    log_odds = np.zeros(shape)
+    blocked = np.zeros(shape, bool)
+    candidates = np.array([[5, 3], [5, 35]], np.int64)
+    first = gain(log_odds, blocked, candidates)
+    log_odds[5, 5] = -4.0  # seen from (5, 3) only
+    second = gain(log_odds, blocked, candidates, np.array([5 * 40 + 5], np.int64))
+    assert second[0, 0] < first[0, 0]
+    assert second[0, 1] == first[0, 1]
+    fresh = InformationGain(scorers, trie, shape)(log_odds, blocked, candidates)
+    np.testing.assert_array_equal(second, fresh)

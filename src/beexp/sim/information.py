@@ -11,7 +11,8 @@ The information gain of a candidate ``f`` is ``I(f) = Σ_{c ∈ V(f)} H(p_c)`` o
 occlusion-aware visible set (Eq. 4.3), and its utility is ``I(f) / |η(x, f)|`` (Eq. 4.6).
 :class:`InformationGain` evaluates many entropies (e.g. seven α) in one pass over the visible
 cells, with a memo by log-odds value (:mod:`beexp.sim.memo`) so they are evaluated once per
-value, and each cell's row in it kept while the cell's belief stays.
+value, each cell's row in it kept while the cell's belief stays, and each candidate's gains
+kept from one call to the next while no cell within its view changed.
 """
 
 from __future__ import annotations
@@ -144,6 +145,7 @@ def cell_entropies(log_odds, kinds, params):
 
 
 LANES = 8  # entropies summed in registers at once; the memo rows are padded to a multiple
+REUSE_TILE = 8  # side (cells) of the blocks changes are stamped on for keeping gains
 
 
 @numba.njit(cache=True, nogil=True)
@@ -216,10 +218,14 @@ def _information_gain(
     used,
     stamp,
     token0,
+    reuse,
+    previous_gain,
     gain,
 ):
     """IG of candidates on a padded grid: each candidate's visible cells (:func:`_trace`),
-    then the sum of their entropies, cell by cell in trace order, for every entropy.
+    then the sum of their entropies, cell by cell in trace order, for every entropy; a
+    candidate with ``reuse[f] >= 0`` copies column ``reuse[f]`` of ``previous_gain`` instead
+    (:func:`_reusable`: the same sums, as nothing it can see changed).
 
     A cell's entropies are the memo row (``memo_*``, :mod:`beexp.sim.memo`, ``LANES``-wide
     rows) of its log-odds value, remembered per cell (``cell_*``) while its log odds stay.
@@ -235,6 +241,10 @@ def _information_gain(
     cells = np.empty(n_nodes, np.int64)
     fresh = np.empty(n_nodes, np.int64)
     for f in range(cand_flat.shape[0]):
+        if reuse[f] >= 0:
+            for k in range(n_kinds):
+                gain[k, f] = previous_gain[k, reuse[f]]
+            continue
         if used[0] + n_nodes > memo_keys.shape[0]:
             memo_keys[:] = np.nan
             cell_log_odds[:] = np.nan
@@ -270,6 +280,36 @@ def _information_gain(
 
 
 @numba.njit(cache=True, nogil=True)
+def _mark_tiles(tiles, tile_of, cells, token):
+    """Stamp ``token`` on the blocks (``tiles``, flat) that hold ``cells``; ``tile_of``: each
+    cell's block (a table: integer division per cell would cost more than the rest)."""
+    for j in cells:
+        tiles[tile_of[j]] = token
+
+
+@numba.njit(cache=True, nogil=True)
+def _reusable(candidates, previous, tiles, token, tile, extent, rows, cols):
+    """For each candidate (row, col), its column among the previous call's gains when it was
+    a candidate then and no block stamped ``token`` (a changed cell) meets the square of
+    half-side ``extent`` around it, which holds every cell its visibility trace reads;
+    otherwise -1 (computed afresh)."""
+    out = np.full(candidates.shape[0], -1, np.int64)
+    for f in range(candidates.shape[0]):
+        row, col = candidates[f, 0], candidates[f, 1]
+        i = previous[row * cols + col]
+        if i < 0:
+            continue
+        clean = True
+        for tr in range(max(row - extent, 0) // tile, min(row + extent, rows - 1) // tile + 1):
+            for tc in range(max(col - extent, 0) // tile, min(col + extent, cols - 1) // tile + 1):
+                if tiles[tr, tc] == token:
+                    clean = False
+        if clean:
+            out[f] = i
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
 def _copy_cells(code, padded_log_odds, blocked, log_odds, cells, cols, pad):
     """Copy the belief at ``cells`` (flat indices of the grid) into the padded grids."""
     width = cols + 2 * pad
@@ -284,7 +324,10 @@ class InformationGain:
 
     Keeps, across calls, a memo of the entropies by log-odds value and each cell's row in it
     (valid for one scorer set and any finite belief: a cell's row is looked up again
-    whenever its log odds differ from those it was looked up for).
+    whenever its log odds differ from those it was looked up for), and the previous call's
+    gains: a candidate of that call whose visibility square (the trie's extent around it) holds
+    no cell of ``changed`` keeps its gains — the same sums, bit for bit, since its visible
+    cells and their log odds are those it was summed over (issue #13).
 
     Args:
         scorers: entropy scorers (``shannon``, ``behavioral``, ``renyi``), K of them.
@@ -315,6 +358,16 @@ class InformationGain:
         self._token = 0
         self._code = np.full((rows, cols), 2, np.int8)
         self._log_odds = np.zeros((rows, cols))
+        # The previous call's gains, by candidate cell, and the blocks changes were stamped on.
+        self._previous = np.full(self.shape[0] * self.shape[1], -1, np.int64)  # cell → column
+        self._previous_cells = np.zeros(0, np.int64)
+        self._previous_gain = np.zeros((len(self.scorers), 0))
+        self._tiles = np.zeros(
+            (-(-self.shape[0] // REUSE_TILE), -(-self.shape[1] // REUSE_TILE)), np.int64
+        )
+        block_row, block_col = np.indices(self.shape) // REUSE_TILE
+        self._tile_of = (block_row * self._tiles.shape[1] + block_col).reshape(-1)
+        self._tile_token = 0
 
     def __call__(self, log_odds, blocked, candidates, changed=None) -> np.ndarray:
         """IG of every candidate, (K, n) float64 nats.
@@ -324,9 +377,19 @@ class InformationGain:
             blocked: (rows, cols) bool, cells with p ≥ obs_tol that stop a visibility beam.
             candidates: (n, 2) int64 candidate cells (row, col).
             changed: flat indices of every cell whose log odds or blocking changed since the
-                previous call (None: any may have; the whole belief is copied).
+                previous call (None: any may have; the whole belief is copied and no gain
+                of the previous call is kept).
         """
         pad = self.pad
+        rows, cols = self.shape
+        self._tile_token += 1
+        if changed is not None:
+            _mark_tiles(
+                self._tiles.reshape(-1),
+                self._tile_of,
+                np.asarray(changed, np.int64),
+                self._tile_token,
+            )
         if changed is None or len(changed) * 4 > log_odds.size:  # many: a copy is faster
             inner = (slice(pad, pad + self.shape[0]), slice(pad, pad + self.shape[1]))
             self._code[inner] = blocked
@@ -343,7 +406,25 @@ class InformationGain:
             )
         n = len(candidates)
         gain = np.zeros((len(self.scorers), n))
+        candidates = np.asarray(candidates, np.int64).reshape(-1, 2)
+        if changed is None or n == 0:
+            reuse = np.full(n, -1, np.int64)
+        else:
+            reuse = _reusable(
+                candidates,
+                self._previous,
+                self._tiles,
+                self._tile_token,
+                REUSE_TILE,
+                self.pad - 1,
+                rows,
+                cols,
+            )
+        self._previous[self._previous_cells] = -1
+        self._previous_cells = candidates[:, 0] * cols + candidates[:, 1]
+        self._previous[self._previous_cells] = np.arange(n)
         if n == 0 or len(self.scorers) == 0:
+            self._previous_gain = gain
             return gain
         cand_flat = (candidates[:, 0] + pad) * self._width + candidates[:, 1] + pad
         finite = _information_gain(
@@ -362,11 +443,15 @@ class InformationGain:
             self._memo_used,
             self._stamp,
             self._token + 1,
+            reuse,
+            self._previous_gain,
             gain,
         )
         self._token += n
         if not finite:
+            self._previous[self._previous_cells] = -1  # gain is incomplete: keep none of it
             raise BeexpError("log_odds holds a value that is not finite: a belief must be finite")
+        self._previous_gain = gain.copy()  # the caller may change what it is given
         return gain
 
 

@@ -289,17 +289,21 @@ def _bucket_search(
     improved by another cell of its own bucket: every cell of the current bucket is final and
     buckets need no ordering inside (exact costs, no heap). Stops once every goal is settled.
     Keys in the queue span less than one longest edge (``longest_edge``: the largest finite
-    cell cost), so a ring of buckets suffices. Returns the number of entries (every touched
-    cell is among ``entry_cell[:entries]``).
+    cell cost), so a ring of buckets suffices; its size is a power of two, so a bucket's place
+    in it is a mask, not a division. Returns the number of entries (every touched cell is
+    among ``entry_cell[:entries]``).
     """
-    ring = int(longest_edge * SQRT2 / bucket_width) + 2
+    ring = 1
+    while ring < int(longest_edge * SQRT2 / bucket_width) + 2:
+        ring *= 2
+    mask = ring - 1
     head = np.full(ring, -1, np.int64)  # bucket b: a linked list of entries (cell, next)
     entry_cell[0], entry_next[0], head[0] = s, -1, 0
     entries = pending = 1
     b = 0
     while pending > 0 and remaining > 0:
-        e = head[b % ring]
-        head[b % ring] = -1
+        e = head[b & mask]
+        head[b & mask] = -1
         while e >= 0:
             node = entry_cell[e]
             e = entry_next[e]
@@ -309,20 +313,21 @@ def _bucket_search(
             done[node] = True
             if is_goal[node]:
                 remaining -= 1
+            node_dist, node_length = dist[node], length[node]
             for m in range(8):
                 nxt = node + offsets[m]
                 # No test for an impassable (new = inf) or settled (final dist <= new) cell:
                 # neither passes ``new < dist``, and the unpredictable branches cost ~20 %.
-                new = dist[node] + padded[nxt] * (1.0 if m < 4 else SQRT2)
+                new = node_dist + padded[nxt] * (1.0 if m < 4 else SQRT2)
                 if not new < dist[nxt] or _corner_cut(padded, node, nxt, m, s):
                     continue
                 dist[nxt] = new
-                length[nxt] = length[node] + (1.0 if m < 4 else SQRT2)
+                length[nxt] = node_length + (1.0 if m < 4 else SQRT2)
                 via[nxt] = m
                 k = max(int(new / bucket_width), b + 1)  # > b as width <= least edge
                 entry_cell[entries] = nxt
-                entry_next[entries] = head[k % ring]
-                head[k % ring] = entries
+                entry_next[entries] = head[k & mask]
+                head[k & mask] = entries
                 entries += 1
                 pending += 1
         b += 1
