@@ -17,7 +17,6 @@ import sys
 from dataclasses import dataclass
 from functools import cached_property
 
-import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
@@ -171,7 +170,9 @@ def _file_digest(path) -> str:
 
 
 def episode_tables(job: EvalJob, episode: int, seed: int, result: EpisodeResult):
-    """The rows of one episode for the episodes, decisions, alpha_choices and steps tables."""
+    """One episode's part of the episodes, decisions, alpha_choices and steps tables: the
+    episode's row (a dict), then the other three as columns (name → values, all of one
+    length), which :func:`_frames` joins a chunk at a time."""
     key = {"run_id": job.run_id, "method": job.label, "episode": episode}
     t = result.time_to_coverage
     episode_row = {
@@ -195,37 +196,45 @@ def episode_tables(job: EvalJob, episode: int, seed: int, result: EpisodeResult)
         "outcome": result.outcome,
         "wall_s": result.wall_s,
     }
-    decisions, choices = [], []
-    for index, d in enumerate(result.decisions):
-        chosen = d["candidate"] or (None, None)
-        decisions.append(
-            {
-                **key,
-                "decision": index,
-                "step": d["steps"],
-                "action": d["action"],
-                "alpha": d["alpha"],
-                "scorer": d["scorer"],
-                "coverage": d["coverage"],
-                "map_entropy": d["map_entropy"],
-                "n_candidates": d["n_candidates"],
-                "chosen_row": chosen[0],
-                "chosen_col": chosen[1],
-                "utility": d["utility"],
-                "reward": d["reward"],
-                "goal_reached": d["goal_reached"],
-                "replans": d["replans"],
-            }
-        )
-        for alpha, (row, col) in d["alpha_choices"].items():
-            choices.append({**key, "decision": index, "alpha": alpha, "row": row, "col": col})
+    ds = result.decisions
+    chosen = [d["candidate"] or (None, None) for d in ds]
+    decisions = {
+        **_repeated(key, len(ds)),
+        "decision": list(range(len(ds))),
+        "step": [d["steps"] for d in ds],
+        "action": [d["action"] for d in ds],
+        "alpha": [d["alpha"] for d in ds],
+        "scorer": [d["scorer"] for d in ds],
+        "coverage": [d["coverage"] for d in ds],
+        "map_entropy": [d["map_entropy"] for d in ds],
+        "n_candidates": [d["n_candidates"] for d in ds],
+        "chosen_row": [c[0] for c in chosen],
+        "chosen_col": [c[1] for c in chosen],
+        "utility": [d["utility"] for d in ds],
+        "reward": [d["reward"] for d in ds],
+        "goal_reached": [d["goal_reached"] for d in ds],
+        "replans": [d["replans"] for d in ds],
+    }
+    picks = [(i, a, cell) for i, d in enumerate(ds) for a, cell in d["alpha_choices"].items()]
+    choices = {
+        **_repeated(key, len(picks)),
+        "decision": [i for i, _, _ in picks],
+        "alpha": [a for _, a, _ in picks],
+        "row": [cell[0] for _, _, cell in picks],
+        "col": [cell[1] for _, _, cell in picks],
+    }
     steps = {
-        **key,
-        "step": np.arange(1, result.steps + 1),
-        "coverage": result.step_coverage,
-        "map_entropy": result.step_entropy,
+        **_repeated(key, result.steps),
+        "step": list(range(1, result.steps + 1)),
+        "coverage": list(result.step_coverage),
+        "map_entropy": list(result.step_entropy),
     }
     return episode_row, decisions, choices, steps
+
+
+def _repeated(key: dict, n: int) -> dict:
+    """The key columns of ``n`` rows."""
+    return {name: [value] * n for name, value in key.items()}
 
 
 # -------------------------------------------------------------- episode workers (processes)
@@ -349,13 +358,17 @@ def _process_context():
 
 
 def _frames(chunk: dict[int, tuple]) -> dict[str, pd.DataFrame]:
+    """A chunk's tables from its episodes' parts (:func:`episode_tables`), in episode order.
+    Columns are joined as lists: a frame per episode or from row dicts costs the parent
+    process more than it can spare beside the workers."""
     episodes = [chunk[i] for i in sorted(chunk)]
-    return {
-        "episodes": pd.DataFrame([e[0] for e in episodes]),
-        "decisions": pd.DataFrame([row for e in episodes for row in e[1]]),
-        "alpha_choices": pd.DataFrame([row for e in episodes for row in e[2]]),
-        "steps": pd.concat([pd.DataFrame(e[3]) for e in episodes], ignore_index=True),
-    }
+    frames = {"episodes": pd.DataFrame([e[0] for e in episodes])}
+    for table, position in (("decisions", 1), ("alpha_choices", 2), ("steps", 3)):
+        parts = [e[position] for e in episodes]
+        frames[table] = pd.DataFrame(
+            {name: [v for part in parts for v in part[name]] for name in parts[0]}
+        )
+    return frames
 
 
 def summary(episodes: pd.DataFrame) -> str:
