@@ -46,10 +46,10 @@ reproduce: setup
 # model, the layout-trained one (models/model_office.pt), the mixed and five-α action sets and
 # the two window-design models (offices; offices and classrooms). (c) the shipped maps of
 # other sizes (the 12 m x 9 m sample office, the 30 m x 30 m generated floor, the real
-# TurtleBot3 arena; ENV:EPISODES, the floor's episodes are ~15x longer): only the window design
-# reads them.
+# TurtleBot3 arena, MRPT's real hall; ENV:EPISODES, the floor's episodes are ~15x longer):
+# only the window design reads them.
 GEN_ENVS ?= default office_random classroom
-GEN_MAP_ENVS ?= ros_sample:500 ros_floor:100 ros_tb3:500
+GEN_MAP_ENVS ?= ros_sample:500 ros_floor:100 ros_tb3:500 ros_hall:500
 GEN_METHODS ?= alpha_0.2,alpha_0.5,alpha_1.0,alpha_2.0,alpha_5.0,nearest_frontier,random_alpha
 GEN_STORE ?= runs-generalisation
 # -m first (Hydra's flags precede the overrides); a one-value sweep is one job

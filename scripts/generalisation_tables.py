@@ -20,7 +20,15 @@ import pandas as pd
 
 from beexp.analysis.stats import bca_mean_ci
 
-ENVS = ("default", "office_random", "classroom", "ros_sample", "ros_floor", "ros_tb3")
+ENVS = (
+    "default",
+    "office_random",
+    "classroom",
+    "ros_sample",
+    "ros_floor",
+    "ros_tb3",
+    "ros_hall",
+)
 
 
 def _ci(row) -> str:

@@ -26,6 +26,7 @@ def test_the_shipped_groups_are_the_documented_ones():
         "ros_sample",
         "ros_floor",
         "ros_tb3",
+        "ros_hall",
     }
     assert set(group_options("ablation")) == {
         "dueling_per_coverage",

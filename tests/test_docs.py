@@ -172,6 +172,33 @@ def test_the_real_map_ships_unchanged_with_its_licence():
     assert maps.layout_problems(grid) == []
 
 
+def test_the_mrpt_hall_is_its_original_converted_and_ships_with_its_licence(tmp_path):
+    """The real laser map of a hall from MRPT (BSD-3-Clause): the original grid map shipped
+    unchanged, the map_server files beside it exactly what scripts/convert_mrpt_gridmap.py
+    makes of it, the licence text, and the map loads as a hall with one reachable space."""
+    shipped = resources.files("beexp") / "data" / "maps"
+    original = shipped / "mrpt_uwb_hall.gridmap.gz"
+    assert hashlib.sha256(original.read_bytes()).hexdigest() == (
+        "eb7e9b3a611d024a4c9695fb9085be03bf6bd614c0e33bb7890bc938540bc3d3"
+    )
+    script = REPO / "scripts" / "convert_mrpt_gridmap.py"
+    command = [sys.executable, str(script), str(original), "mrpt_uwb_hall", "--out", str(tmp_path)]
+    subprocess.run(command, check=True, timeout=60, capture_output=True)
+    for name in ("mrpt_uwb_hall.pgm", "mrpt_uwb_hall.yaml"):
+        made = (tmp_path / name).read_bytes()
+        assert made == (shipped / name).read_bytes(), f"{name}: run {script.name} and commit"
+    licence = (shipped / "LICENSE-mrpt").read_text()
+    assert "License: BSD-3-clause" in licence and "Jose-Luis Blanco-Claraco" in licence
+    assert "mrpt_uwb_hall" in (shipped / "README.md").read_text()
+    grid = maps.load_map("pkg://beexp/data/maps/mrpt_uwb_hall.yaml", 0.1)
+    assert grid.shape == (193, 154)  # 0.04 m cells resampled to 0.1 m, the surround cropped
+    from beexp.sim.env import ExplorationEnv
+
+    env = ExplorationEnv(layout="file", map_path="pkg://beexp/data/maps/mrpt_uwb_hall.yaml")
+    env.reset(seed=0)
+    assert 120.0 < len(env._world.observable) * 0.01 < 130.0  # m² seen from reachable cells
+
+
 def test_readme_ros_sample_command_explores_to_success(tmp_path):
     bash = "\n".join(fenced(read("README.md"), "bash"))
     (line,) = [ln for ln in bash.splitlines() if "env=ros_sample" in ln]
