@@ -151,6 +151,53 @@ def test_env_truncates_at_the_map_scaled_budget():
     assert truncated and info["steps"] == budget
 
 
+# ------------------------------------------------------------------- maps of several sizes
+def test_maps_of_several_sizes_one_drawn_per_episode_seed():
+    """map_sides_m: each episode's square map has a side drawn from the list (both occur),
+    the window frame keeps one shape on all of them, the same seed gives the same map, and an
+    episode runs to its end on each size."""
+    env = ExplorationEnv(
+        layout="random", map_sides_m=[4.5, 7.0], observation="window", max_steps_per_m2=5.4
+    )
+    shapes = {}
+    for seed in range(8):
+        obs, info = env.reset(seed=seed)
+        assert obs.shape == env.observation_space.shape == (9, 100, 100)
+        assert env._log_odds.shape == env.shape and env._world.occupied.shape == env.shape
+        shapes[seed] = (env.shape, info["map_digest"])
+        assert info["map"].endswith(f":{env.shape[0]}x{env.shape[1]}")  # the size in its name
+    assert {shape for shape, _ in shapes.values()} == {(45, 45), (70, 70)}
+    obs, info = env.reset(seed=3)
+    assert (env.shape, info["map_digest"]) == shapes[3]
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(0)
+        assert obs.shape == (9, 100, 100)
+        done = terminated or truncated
+    assert info["outcome"] in ("success", "incomplete", "truncated")
+    check_env(ExplorationEnv(layout="office", map_sides_m=[4.5, 6.0], observation="window"),
+              skip_render_check=True)  # fmt: skip
+
+
+def test_map_sizes_change_nothing_when_not_asked_for():
+    # An empty list draws nothing: the episodes of the default configs are the same.
+    plain, listed = ExplorationEnv(layout="office"), ExplorationEnv(layout="office", map_sides_m=[])
+    for env in (plain, listed):
+        env.reset(seed=5)
+    np.testing.assert_array_equal(plain._world.occupied, listed._world.occupied)
+    assert identity_settings({"map_rows": 100, "map_sides_m": []}) == {"map_rows": 100}
+
+
+def test_map_sizes_are_validated():
+    for bad, match in (
+        ({"map_sides_m": [10.0], "observation": "window"}, "needs layout office, classroom"),
+        ({"map_sides_m": [10.0], "layout": "office"}, "with observation=full"),
+        ({"map_sides_m": [3.0], "layout": "office", "observation": "none"}, "3.0 m is 30 cells"),
+    ):
+        with pytest.raises(BeexpError, match=match):
+            EnvConfig(**bad)
+
+
 # ------------------------------------------------------------------------- identity
 def test_identity_leaves_out_added_settings_at_their_neutral_value():
     before = {"map_rows": 100, "max_steps": 500}

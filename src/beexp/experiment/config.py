@@ -19,7 +19,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from beexp.agents.config import DQNConfig
-from beexp.sim.settings import ANALYSIS_ALPHAS, EnvConfig
+from beexp.sim.settings import EnvConfig
 
 GROUPS = ("env", "method", "ablation")
 # Env settings another group supplies: the method its scorers, the ablation its reward.
@@ -40,10 +40,8 @@ def _env_schema():
     for f in dataclasses.fields(EnvConfig):
         if f.name in NOT_FROM_ENV_GROUP:
             continue
-        if f.name == "analysis_alphas":
-            specs.append(
-                (f.name, list[float], field(default_factory=lambda: list(ANALYSIS_ALPHAS)))
-            )
+        if isinstance(f.default, tuple):  # analysis_alphas, map_sides_m: lists of floats
+            specs.append((f.name, list[float], field(default_factory=lambda d=f.default: list(d))))
         else:
             specs.append((f.name, _schema_type(hints[f.name]), field(default=f.default)))
     return dataclasses.make_dataclass("EnvSchema", specs)

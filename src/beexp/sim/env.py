@@ -194,11 +194,24 @@ class ExplorationEnv(Driving, gym.Env):
                 grid = self._file_map if c.map_path else maps.fixed_office(c.fixed_map, self.shape)
                 self._world = World.build(np.asarray(grid, bool), c, self._lidar, self.map_source)
             return self._world
+        shape = c.map_shape(self.np_random)  # drawn first (map_sides_m), else fixed
+        if shape != self.shape:
+            self._resize(shape)
         layout = c.layout
         if layout == "random":
             layout = maps.LAYOUTS[int(self.np_random.integers(len(maps.LAYOUTS)))]
         grid = maps.generate(layout, self.np_random, self.shape)
-        return World.build(grid, c, self._lidar, f"generated:{layout}")
+        size = f":{self.shape[0]}x{self.shape[1]}" if c.map_sides_m else ""  # several sizes
+        return World.build(grid, c, self._lidar, f"generated:{layout}{size}")
+
+    def _resize(self, shape: tuple[int, int]) -> None:
+        """Make the per-shape parts for maps of ``shape`` (``map_sides_m``): the LiDAR's and
+        the information gain's scratch grids, the search workspace and the observer. The
+        observation space stays: the designs map_sides_m allows have one size on any map."""
+        self.shape = shape
+        for part in ("_lidar", "_gain", "_search_space"):
+            self.__dict__.pop(part, None)
+        self._observer = make_observation(self.config, shape, self.robot_footprint)
 
     @property
     def map_source(self) -> str:

@@ -19,6 +19,7 @@ from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import SensorModel
 
 LAYOUTS = ("fixed", "office", "classroom", "random", "file")
+GENERATED_LAYOUTS = ("office", "classroom", "random")  # a new map per episode seed
 REWARD_MODES = ("coverage", "shannon")
 ANALYSIS_ALPHAS = (0.2, 0.5, 0.8, 1.0, 2.0, 3.0, 5.0)  # the α set of thesis Fig. 4.2
 COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5.3
@@ -33,6 +34,7 @@ NEUTRAL_SETTINGS = {
     "observation_cells": 100,
     "max_steps_per_m2": 0.0,
     "cells_at_resolution_m": None,
+    "map_sides_m": (),
 }
 
 
@@ -51,6 +53,11 @@ class EnvConfig:
             ``furnished`` (:func:`beexp.sim.maps.fixed_office`).
         map_path: a ROS ``map_server`` YAML or a PNG/PGM image; overrides ``layout``.
         map_rows, map_cols: size of synthetic maps in cells.
+        map_sides_m: when not empty, generated maps are square with a side (metres) drawn
+            uniformly from this list for each episode seed, before the map itself (so a
+            policy sees maps of several sizes, issue #14; needs a generated layout and an
+            observation of one size on any map, ``window`` or ``none``); empty (the
+            default): every map is map_rows × map_cols.
         resolution_m: cell size in metres (loaded maps are resampled to it).
         start_clearance_m: starts are drawn among reachable cells at least this far from
             any obstacle (falls back to any reachable cell).
@@ -142,6 +149,7 @@ class EnvConfig:
     observation_cells: int = NEUTRAL_SETTINGS["observation_cells"]
     max_steps_per_m2: float = NEUTRAL_SETTINGS["max_steps_per_m2"]
     cells_at_resolution_m: float | None = 0.1
+    map_sides_m: tuple = NEUTRAL_SETTINGS["map_sides_m"]
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -195,6 +203,24 @@ class EnvConfig:
                 raise BeexpError(f"{name}={getattr(self, name)}: must be >= 1")
         if min(self.map_rows, self.map_cols) < 40:
             raise BeexpError(f"map size {self.map_rows}x{self.map_cols}: each side must be >= 40")
+        self.map_sides_m = tuple(float(side) for side in self.map_sides_m)
+        if self.map_sides_m:
+            if self.map_path is not None or self.layout not in GENERATED_LAYOUTS:
+                raise BeexpError(
+                    f"map_sides_m={list(self.map_sides_m)} sizes generated maps: needs layout "
+                    f"{', '.join(GENERATED_LAYOUTS)} and no map_path"
+                )
+            if self.observation == "full":
+                raise BeexpError(
+                    f"map_sides_m={list(self.map_sides_m)} with observation=full: the thesis "
+                    "frame has the map's shape; use observation=window (or none)"
+                )
+            for side in self.map_sides_m:
+                if round(side / self.resolution_m) < 40:
+                    raise BeexpError(
+                        f"map_sides_m: {side} m is {round(side / self.resolution_m)} cells at "
+                        f"{self.resolution_m} m; each side must be >= 40 cells"
+                    )
         if not 0 < self.success_coverage <= 1:
             raise BeexpError(f"success_coverage={self.success_coverage}: must lie in (0, 1]")
         if self.motion_step_m < self.resolution_m * math.sqrt(2):
@@ -249,6 +275,15 @@ class EnvConfig:
     def planner(self) -> PlannerConfig:
         return self._part(PlannerConfig)
 
+    def map_shape(self, rng=None) -> tuple[int, int]:
+        """The shape of the next generated map: map_rows × map_cols, or a square side drawn
+        from map_sides_m with ``rng`` (one draw) when that list is not empty."""
+        if not self.map_sides_m:
+            return (self.map_rows, self.map_cols)
+        side = self.map_sides_m[int(rng.integers(len(self.map_sides_m)))]
+        cells = round(side / self.resolution_m)
+        return (cells, cells)
+
     def budget(self, observable_cells: int) -> int:
         """Motion steps before truncation on a map with ``observable_cells`` observable cells:
         ``max_steps``, or more on a large map when ``max_steps_per_m2`` > 0."""
@@ -274,6 +309,8 @@ def identity_settings(env_kwargs: dict) -> dict:
     def neutral(key, value) -> bool:
         if key == "cells_at_resolution_m" and value == resolution:
             return True
+        if isinstance(value, list):  # a list from a config, a tuple as the default
+            value = tuple(value)
         return key in NEUTRAL_SETTINGS and value == NEUTRAL_SETTINGS[key]
 
     return {k: v for k, v in env_kwargs.items() if not neutral(k, v)}

@@ -45,7 +45,8 @@ class World:
             coverage is the known share of these (DESIGN.md §2).
         starts: (m, 2) int64 candidate start cells.
         name: where the map came from: ``fixed:<fixed_map>``, ``generated:<layout>`` (with
-            the episode seed) or ``file:<file name>``.
+            the episode seed; ``:<rows>x<cols>`` after it with ``map_sides_m``) or
+            ``file:<file name>``.
     """
 
     occupied: np.ndarray
