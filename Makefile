@@ -44,10 +44,10 @@ reproduce: setup
 # and random α, paired over the same episodes, into runs-generalisation/, and a report per env.
 # (a)+(b) the fixed map and unseen generated offices and classrooms, 500 episodes: the thesis
 # model, the layout-trained one (models/model_office.pt), the mixed and five-α action sets and
-# the two window-design models (offices; offices and classrooms). (c) the shipped maps of
-# other sizes (the 12 m x 9 m sample office, the 30 m x 30 m generated floor, the real
-# TurtleBot3 arena, MRPT's real hall; ENV:EPISODES, the floor's episodes are ~15x longer):
-# only the window design reads them.
+# the window-design models (offices for 3000 and 1500 episodes; offices and classrooms).
+# (c) the shipped maps of other sizes (the 12 m x 9 m sample office, the 30 m x 30 m generated
+# floor, the real TurtleBot3 arena, MRPT's real hall; ENV:EPISODES, the floor's episodes are
+# ~15x longer): only the window design reads them.
 GEN_ENVS ?= default office_random classroom
 GEN_MAP_ENVS ?= ros_sample:500 ros_floor:100 ros_tb3:500 ros_hall:500
 GEN_METHODS ?= alpha_0.2,alpha_0.5,alpha_1.0,alpha_2.0,alpha_5.0,nearest_frontier,random_alpha
@@ -56,19 +56,22 @@ GEN_STORE ?= runs-generalisation
 GEN_EVAL = $(VENV)/bin/beexp eval -m workers=2 progress=false store.root=$(GEN_STORE)
 GEN_WINDOW = method=model env.observation=window checkpoint=models/model_window.pt
 GEN_LAYOUTS = method=model env.observation=window checkpoint=models/model_window_layouts.pt
+GEN_WINDOW_1500 = method=model env.observation=window checkpoint=models/model_window_1500.pt
 generalisation: setup
 	for env in $(GEN_ENVS); do \
 	  $(GEN_EVAL) method=$(GEN_METHODS) env=$$env episodes=500 && \
 	  $(GEN_EVAL) method=model,model_mixed,model_five env=$$env episodes=500 && \
 	  $(GEN_EVAL) method=model checkpoint=models/model_office.pt env=$$env episodes=500 && \
 	  $(GEN_EVAL) $(GEN_WINDOW) env=$$env episodes=500 && \
-	  $(GEN_EVAL) $(GEN_LAYOUTS) env=$$env episodes=500 || exit 1; \
+	  $(GEN_EVAL) $(GEN_LAYOUTS) env=$$env episodes=500 && \
+	  $(GEN_EVAL) $(GEN_WINDOW_1500) env=$$env episodes=500 || exit 1; \
 	done
 	for pair in $(GEN_MAP_ENVS); do \
 	  env=$${pair%%:*}; n=$${pair##*:}; \
 	  $(GEN_EVAL) method=$(GEN_METHODS) env=$$env episodes=$$n && \
 	  $(GEN_EVAL) $(GEN_WINDOW) env=$$env episodes=$$n && \
-	  $(GEN_EVAL) $(GEN_LAYOUTS) env=$$env episodes=$$n || exit 1; \
+	  $(GEN_EVAL) $(GEN_LAYOUTS) env=$$env episodes=$$n && \
+	  $(GEN_EVAL) $(GEN_WINDOW_1500) env=$$env episodes=$$n || exit 1; \
 	done
 	for env in $(GEN_ENVS) $(foreach p,$(GEN_MAP_ENVS),$(firstword $(subst :, ,$(p)))); do \
 	  $(VENV)/bin/beexp figures store.root=$(GEN_STORE) env_label=$$env reference=alpha_0.2 \
