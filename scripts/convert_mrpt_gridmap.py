@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_sample_map import DEFAULT_OUT, FREE, OCCUPIED, UNKNOWN  # noqa: E402
+from make_sample_map import DEFAULT_OUT, FREE, OCCUPIED, UNKNOWN, pgm_bytes  # noqa: E402
 
 CLASS = b"COccupancyGridMap2D"
 LOGODD_K = 16.0  # MRPT: integer log-odds per unit of log-odds
@@ -81,9 +81,7 @@ def write(gridmap: Path, name: str, out: Path) -> list[Path]:
     image, (x0, y0) = crop_known(trinary_image(cells), x0, y0, resolution)
     out.mkdir(parents=True, exist_ok=True)
     pgm, yaml = out / f"{name}.pgm", out / f"{name}.yaml"
-    rows, cols = image.shape
-    header = f"P5\n# CREATOR: beexp scripts/convert_mrpt_gridmap.py {resolution:.3f} m/pix\n"
-    pgm.write_bytes(header.encode() + f"{cols} {rows}\n255\n".encode() + image.tobytes())
+    pgm.write_bytes(pgm_bytes(image, resolution, "convert_mrpt_gridmap.py"))
     yaml.write_text(
         f"image: {name}.pgm\n"
         f"resolution: {resolution:.6f}\n"
