@@ -19,7 +19,7 @@ from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import SensorModel
 
 LAYOUTS = ("fixed", "office", "classroom", "random", "file")
-GENERATED_LAYOUTS = ("office", "classroom", "random")  # a new map per episode seed
+GENERATED_LAYOUTS = (*maps.LAYOUTS, "random")  # a new map per episode seed
 REWARD_MODES = ("coverage", "shannon")
 ANALYSIS_ALPHAS = (0.2, 0.5, 0.8, 1.0, 2.0, 3.0, 5.0)  # the α set of thesis Fig. 4.2
 COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5.3
