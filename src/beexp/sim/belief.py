@@ -9,10 +9,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.sensing import probability
+from beexp.sim.memo import memo_slot, new_memo
+from beexp.sim.sensing import occupancy
 
 
 @dataclass(frozen=True)
@@ -92,34 +94,88 @@ class ChangeLog:
 class BeliefView:
     """Occupancy probabilities (Eq. 3.4) and classes (Eq. 3.5) of a log-odds grid, brought up
     to date at the cells a :class:`ChangeLog` recorded: the same values as classifying the
-    whole grid (numpy gives a cell the same bits whatever the array around it), in time
-    that grows with the changes, not the map.
+    whole grid with :meth:`Thresholds.classify` (one kernel, :func:`_classify_cells`, the
+    per-cell twin of it), in time that grows with the changes, not the map.
 
-    Attributes (read-only, (rows, cols); a refresh may replace them): ``probability``
-    float64, ``free``, ``unknown``, ``occupied`` bool.
+    Attributes (read-only, (rows, cols), updated in place): ``probability`` float64,
+    ``free``, ``unknown``, ``occupied`` bool.
     """
 
     def __init__(self, log_odds: np.ndarray, thresholds: Thresholds, log: ChangeLog):
         self._log_odds = log_odds.reshape(-1)
-        self._thresholds = thresholds
+        self._bands = (
+            thresholds.free_tol,
+            thresholds.unknown_lo,
+            thresholds.unknown_hi,
+            thresholds.obs_tol,
+        )
         self._log = log
         self._place = 0
-        self.probability = probability(log_odds)
-        self.free, self.unknown, self.occupied = thresholds.classify(self.probability)
+        self._memo = new_memo(4)
+        self._every_cell = np.arange(log_odds.size)
+        self.probability = np.empty(log_odds.shape)
+        self.free, self.unknown, self.occupied = (np.empty(log_odds.shape, np.bool_) for _ in "fuo")
+        self._classify(self._every_cell)
 
     def refresh(self) -> BeliefView:
         """Apply the changes recorded since the last refresh; returns self."""
         cells, self._place = self._log.since(self._place)
-        if len(cells) * 5 > self._log_odds.size:  # many (a cell costs ~5 of a full pass)
-            self.probability = probability(self._log_odds.reshape(self.probability.shape))
-            self.free, self.unknown, self.occupied = self._thresholds.classify(self.probability)
-        elif len(cells):
-            p = probability(self._log_odds[cells])
-            self.probability.reshape(-1)[cells] = p
-            for grid, value in zip(
-                (self.free, self.unknown, self.occupied),
-                self._thresholds.classify(p),
-                strict=True,
-            ):
-                grid.reshape(-1)[cells] = value
+        # The log repeats a cell once per scan that changed it: past a map's worth of
+        # entries, one pass over every cell is less work.
+        self._classify(self._every_cell if len(cells) > len(self._every_cell) else cells)
         return self
+
+    def _classify(self, cells: np.ndarray) -> None:
+        _classify_cells(
+            self._log_odds,
+            cells,
+            self.probability.reshape(-1),
+            self.free.reshape(-1),
+            self.unknown.reshape(-1),
+            self.occupied.reshape(-1),
+            *self._bands,
+            *self._memo,
+        )
+
+
+@numba.njit(cache=True, nogil=True)
+def _classify_cells(
+    log_odds,
+    cells,
+    probability,
+    free,
+    unknown,
+    occupied,
+    free_tol,
+    unknown_lo,
+    unknown_hi,
+    obs_tol,
+    memo_keys,
+    memo_values,
+):
+    """Probability (Eq. 3.4) and classes (Eq. 3.5) of the flat ``cells`` from their log odds,
+    written into the flat grids: :meth:`Thresholds.classify` of :func:`occupancy`, per cell,
+    each distinct log odds evaluated once (a memo, :mod:`beexp.sim.memo`: (p, free, unknown,
+    occupied) per value)."""
+    for j in cells:
+        value = log_odds[j]
+        slot, fresh = memo_slot(memo_keys, value)
+        if slot < 0 or fresh:
+            p = occupancy(value)
+            pct = p * 100.0
+            is_free, is_occupied = pct <= free_tol, pct >= obs_tol
+            is_unknown = pct >= unknown_lo and pct <= unknown_hi
+            if slot < 0:  # the memo is full: evaluate every time
+                probability[j], free[j], unknown[j], occupied[j] = (
+                    p,
+                    is_free,
+                    is_unknown,
+                    is_occupied,
+                )
+                continue
+            memo_values[slot, 0], memo_values[slot, 1] = p, is_free
+            memo_values[slot, 2], memo_values[slot, 3] = is_unknown, is_occupied
+        probability[j] = memo_values[slot, 0]
+        free[j] = memo_values[slot, 1] != 0.0
+        unknown[j] = memo_values[slot, 2] != 0.0
+        occupied[j] = memo_values[slot, 3] != 0.0

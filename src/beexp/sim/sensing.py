@@ -216,15 +216,26 @@ def logit(p: float) -> float:
     return math.log(p / (1.0 - p))
 
 
-def probability(log_odds: np.ndarray) -> np.ndarray:
-    """Occupancy probability from log odds, ``σ(l) = 1 / (1 + e^-l)`` (Eq. 3.4)."""
-    return 1.0 / (1.0 + np.exp(-log_odds))
+@numba.njit(cache=True, nogil=True)
+def occupancy(log_odds: float) -> float:
+    """Occupancy probability of one cell from its log odds, ``σ(l) = 1 / (1 + e^-l)``
+    (Eq. 3.4): the one definition every kernel and :func:`probability` evaluate, so a cell
+    gets the same bits wherever it is computed (numba calls the C library's ``exp``; numpy's
+    own SIMD ``exp`` may differ from it in the last bit on some CPUs)."""
+    return 1.0 / (1.0 + math.exp(-log_odds))
+
+
+@numba.vectorize(["float64(float64)"], cache=True)
+def probability(log_odds):
+    """Occupancy probability from log odds, element-wise (a ufunc of :func:`occupancy`,
+    Eq. 3.4): scalars and arrays of any shape."""
+    return occupancy(log_odds)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=False)
 def _shannon_from_log_odds(lo):
     # H(p) = -p ln p - (1-p) ln(1-p), with ln p = -log1p(e^-lo), ln(1-p) = -log1p(e^lo).
-    p = 1.0 / (1.0 + math.exp(-lo))
+    p = occupancy(lo)
     return p * math.log1p(math.exp(-lo)) + (1.0 - p) * math.log1p(math.exp(lo))
 
 
