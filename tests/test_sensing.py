@@ -386,7 +386,7 @@ def test_integrate_scan_matches_reference_and_entropy_change(p_occ, p_free, l_mi
         model.log_odds_free,
         model.log_odds_min,
         model.log_odds_max,
-        *new_memo(1),
+        *new_memo(3),
         np.empty((3, 2 * count)),
         changed,
     )
@@ -405,8 +405,9 @@ def test_integrate_scan_matches_reference_and_entropy_change(p_occ, p_free, l_mi
 @FAST
 @given(st.integers(0, 2**32 - 1), st.sampled_from([1, 2, 8, 1024]))
 def test_integrate_scan_is_bit_identical_through_any_memo(seed, slots):
-    """The memo (full after 1–8 values, or roomy) changes no bit of the entropy change: the
-    sum, in scan order, of H(new) − H(old) evaluated directly."""
+    """The memo (full after 1–8 keys, or roomy) changes no bit of the entropy change: the
+    sum, in scan order, of H(new) − H(old) evaluated directly; each key holds its entropy
+    and those after a pass and after a hit."""
     rng = np.random.default_rng(seed)
     model = SensorModel()
     l_occ, l_free = model.log_odds_occ, model.log_odds_free
@@ -418,7 +419,7 @@ def test_integrate_scan_is_bit_identical_through_any_memo(seed, slots):
     hits = rng.random(400) < 0.3
     cells = rng.permutation(400)[: int(rng.integers(0, 401))].astype(np.int64)
     before = log_odds.copy()
-    keys, values = np.full(slots, np.nan), np.zeros((slots, 1))
+    keys, values = np.full(slots, np.nan), np.zeros((slots, 3))
     delta, _ = integrate_scan(
         log_odds,
         cells,
@@ -439,9 +440,11 @@ def test_integrate_scan_is_bit_identical_through_any_memo(seed, slots):
             expected += _shannon_from_log_odds(log_odds[j]) - _shannon_from_log_odds(before[j])
     assert delta == expected
     filled = ~np.isnan(keys)
-    np.testing.assert_array_equal(
-        values[filled, 0], [_shannon_from_log_odds(k) for k in keys[filled]]
-    )
+    for column, update in enumerate((0.0, l_free, l_occ)):  # the key, after a pass, a hit
+        np.testing.assert_array_equal(
+            values[filled, column],
+            [_shannon_from_log_odds(np.clip(k + update, -4.0, 4.0)) for k in keys[filled]],
+        )
 
 
 def test_integrate_scan_honours_count():
@@ -457,7 +460,7 @@ def test_integrate_scan_honours_count():
         model.log_odds_free,
         model.log_odds_min,
         model.log_odds_max,
-        *new_memo(1),
+        *new_memo(3),
         np.empty((3, 20)),
         np.empty(10, np.int64),
     )

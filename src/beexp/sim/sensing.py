@@ -225,11 +225,19 @@ def occupancy(log_odds: float) -> float:
     return 1.0 / (1.0 + math.exp(-log_odds))
 
 
-@numba.vectorize(["float64(float64)"], cache=True)
-def probability(log_odds):
-    """Occupancy probability from log odds, element-wise (a ufunc of :func:`occupancy`,
-    Eq. 3.4): scalars and arrays of any shape."""
-    return occupancy(log_odds)
+def probability(log_odds) -> np.ndarray:
+    """Occupancy probability from log odds, element-wise (:func:`occupancy`, Eq. 3.4): an
+    array of the input's shape (a numpy scalar for a scalar)."""
+    values = np.asarray(log_odds, np.float64)
+    out = np.empty(values.shape)
+    _occupancies(values.reshape(-1), out.reshape(-1))
+    return out if out.ndim else out[()]
+
+
+@numba.njit(cache=True, nogil=True)
+def _occupancies(log_odds, out):
+    for i in range(log_odds.shape[0]):
+        out[i] = occupancy(log_odds[i])
 
 
 @numba.njit(cache=True, nogil=True, fastmath=False)
@@ -237,6 +245,17 @@ def _shannon_from_log_odds(lo):
     # H(p) = -p ln p - (1-p) ln(1-p), with ln p = -log1p(e^-lo), ln(1-p) = -log1p(e^lo).
     p = occupancy(lo)
     return p * math.log1p(math.exp(-lo)) + (1.0 - p) * math.log1p(math.exp(lo))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _updated(log_odds, update, l_min, l_max):
+    """A cell's log odds after one update (Eq. 3.3, l0 = 0), clamped to [l_min, l_max]."""
+    new = log_odds + update
+    if new < l_min:
+        return l_min
+    if new > l_max:
+        return l_max
+    return new
 
 
 @numba.njit(cache=True, nogil=True)
@@ -263,8 +282,10 @@ def integrate_scan(
         hit_mask: (rows * cols,) bool ground truth; a scanned occupied cell is a hit.
         l_occ, l_free: log odds of the inverse sensor model (Eq. 3.2), l0 = 0.
         l_min, l_max: clamp.
-        memo_keys, memo_values: a memo of the cell entropy (:func:`beexp.sim.memo.new_memo`
-            with one value per key), filled as the values appear.
+        memo_keys, memo_values: a memo of cell entropies keyed by the old log odds
+            (:func:`beexp.sim.memo.new_memo` with 3 values per key: the entropy of the key,
+            of the key after a pass and after a hit), filled as the keys appear; it must
+            belong to one (l_occ, l_free, l_min, l_max).
         scratch: (3, >= 2 * count) float64 work space.
         changed_cells: (>= count,) int64, receives the flat indices of the changed cells.
 
@@ -273,41 +294,44 @@ def integrate_scan(
         the update, in nats — the sum over the changed cells, in scan order, of
         H(new) − H(old) — and how many cells changed.
     """
-    # Entropies are evaluated in a loop of their own, over the values the memo lacks: in the
-    # update loop, LLVM would evaluate them on every pass whether the memo has them or not.
-    value, slot, pending = scratch[0], scratch[1], scratch[2]
+    # The memo is keyed by a cell's old log odds and holds (H(old), H(after a pass), H(after
+    # a hit)), so one look-up gives both entropies of a change. Entropies are evaluated in a
+    # loop of their own, for the keys the memo lacks: in the update loop, LLVM would
+    # evaluate them on every pass whether the memo has them or not.
+    value, slot, pending = scratch[0], scratch[1], scratch[2]  # per change c: 2c old, 2c + 1 new
     changed = missing = 0
     for k in range(count):
         j = cells[k]
         old = log_odds[j]
-        new = old + (l_occ if hit_mask[j] else l_free)
-        if new < l_min:
-            new = l_min
-        elif new > l_max:
-            new = l_max
+        new = _updated(old, l_occ if hit_mask[j] else l_free, l_min, l_max)
         if new != old:
             log_odds[j] = new
             changed_cells[changed] = j
-            for i, v in ((2 * changed, old), (2 * changed + 1, new)):
-                s, fresh = memo_slot(memo_keys, v)
-                value[i], slot[i] = v, s
-                if fresh or s < 0:
-                    pending[missing] = i
-                    missing += 1
+            s, fresh = memo_slot(memo_keys, old)
+            value[2 * changed], value[2 * changed + 1] = old, new
+            slot[2 * changed], slot[2 * changed + 1] = s, 2.0 if hit_mask[j] else 1.0
+            if fresh or s < 0:
+                pending[missing] = changed
+                missing += 1
             changed += 1
     for q in range(missing):
-        i = int(pending[q])
-        h = _shannon_from_log_odds(value[i])
-        if slot[i] >= 0:
-            memo_values[int(slot[i]), 0] = h
-        else:  # the memo is full: keep the entropy with the value
-            value[i] = h
-            slot[i] = -2.0
+        c = int(pending[q])
+        old, s = value[2 * c], int(slot[2 * c])
+        if s >= 0:
+            memo_values[s, 0] = _shannon_from_log_odds(old)
+            memo_values[s, 1] = _shannon_from_log_odds(_updated(old, l_free, l_min, l_max))
+            memo_values[s, 2] = _shannon_from_log_odds(_updated(old, l_occ, l_min, l_max))
+        else:  # the memo is full: keep the entropies with the change
+            value[2 * c] = _shannon_from_log_odds(old)
+            value[2 * c + 1] = _shannon_from_log_odds(value[2 * c + 1])
+            slot[2 * c] = -2.0
     delta = 0.0
     for c in range(changed):
-        i, k = 2 * c, 2 * c + 1
-        h_old = value[i] if slot[i] == -2.0 else memo_values[int(slot[i]), 0]
-        h_new = value[k] if slot[k] == -2.0 else memo_values[int(slot[k]), 0]
+        s = int(slot[2 * c])
+        if s == -2:
+            h_old, h_new = value[2 * c], value[2 * c + 1]
+        else:
+            h_old, h_new = memo_values[s, 0], memo_values[s, int(slot[2 * c + 1])]
         delta += h_new - h_old
     return delta, changed
 
@@ -382,7 +406,7 @@ class Lidar:
         self._stamp = np.zeros(cells, np.int64)
         self._token = 0
         self._cells = np.empty(len(self.trie.d_row), np.int64)
-        self._memo = new_memo(1)
+        self._memo = new_memo(3)
         self._update = (
             model.log_odds_occ,
             model.log_odds_free,
