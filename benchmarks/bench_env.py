@@ -104,7 +104,7 @@ STAGES = {  # env method → what it is; all run through the env, as in an episo
     "_cost": "costmap (Eq. 3.14, incremental)",
     "_distances": "Dijkstra to the candidates",
     "_information": "IG, candidates × 7 entropies",
-    "_scan": "scan + log-odds update + coverage count (per motion step)",
+    "_drive": "motion steps to the goal: scans, log-odds updates, coverage counts",
 }
 
 
@@ -157,31 +157,23 @@ def _decisions_on(n: int, decisions: int, seeds: int, observation: str = "full")
     )
     env.reset(seed=0)
     env.step(0)  # compile / load the kernels
-    step_ms, changed, known = [], [0], []  # changed[-1]: cells changed by this decision
-    scan = env._scan
-
-    def counted_scan():
-        delta = scan()
-        changed[-1] += len(env._lidar.changed)
-        return delta
-
-    env._scan = counted_scan
+    step_ms, changed, known = [], [], []
     for seed in range(seeds):
         env.reset(seed=seed)
         for _ in range(decisions):
-            changed[-1] = 0
+            place = len(env._changes)
             start = time.perf_counter()
             _, _, terminated, truncated, _ = env.step(0)
             step_ms.append(1e3 * (time.perf_counter() - start))
+            changed.append(len(env._changes.since(place)[0]))  # once per scan that changed it
             known.append(int(np.count_nonzero(env._known)))
-            changed.append(0)
             if terminated or truncated:
                 break
     return {
         "cells": n * n,
         "step_ms": statistics.median(step_ms),
         "mean_ms": statistics.fmean(step_ms),
-        "changed": float(np.mean(changed[:-1])),
+        "changed": float(np.mean(changed)),
         "known": float(np.mean(known)),
         "decisions": len(step_ms),
     }

@@ -92,6 +92,7 @@ def test_shannon_reward_is_eq_4_2_and_map_entropy_is_tracked_exactly():
 def test_coverage_is_the_known_share_of_the_observable_cells_after_every_scan():
     """The count kept from the cells each scan changed equals a count over the whole map."""
     env = ExplorationEnv(scorers=["behavioral:5.0"], max_steps=60)
+    env._drive = env._drive_stepwise  # scans through _scan (the kernel equals it: test_motion)
     env.reset(seed=11)
     scan = env._scan
     counts = []

@@ -20,7 +20,10 @@ from beexp.sim.planning import arc_lengths, astar, path_length_cells
 
 
 def record_scans(env):
-    """Wrap ``env._scan`` so every scan pose is recorded (the robot's motion-step cells)."""
+    """Wrap ``env._scan`` so every scan pose is recorded (the robot's motion-step cells); the
+    env drives with the stepwise loop, which scans through ``_scan`` (the drive kernel equals
+    it: test_the_drive_kernel_equals_the_stepwise_loop)."""
+    env._drive = env._drive_stepwise
     poses = []
     scan = env._scan
 
@@ -47,6 +50,46 @@ def drive_episode(env, seed, action=0):
             planned = decision.path_to(int(pick))
         out.append(dict(info=info, planned=planned, steps0=steps0, path0=path0))
     return out
+
+
+@pytest.mark.parametrize(
+    "settings, steps_per_call",
+    [
+        ({}, None),
+        ({"stop_at_seen_goal": True}, None),
+        ({"layout": "office", "map_rows": 80, "map_cols": 80, "max_steps": 400}, None),
+        ({"layout": "office", "map_rows": 80, "map_cols": 80, "max_steps": 400}, 2),
+    ],
+)
+def test_the_drive_kernel_equals_the_stepwise_loop(settings, steps_per_call):
+    """drive_steps runs _drive_stepwise's motion steps: the same episodes bit for bit, through
+    re-plans, the old seen-goal rule, the budget and (steps_per_call) calls cut short."""
+    fused = ExplorationEnv(scorers=["behavioral:0.2", "nearest", "random"], **settings)
+    stepwise = ExplorationEnv(scorers=["behavioral:0.2", "nearest", "random"], **settings)
+    stepwise._drive = stepwise._drive_stepwise
+    if steps_per_call:
+        nodes = len(fused._lidar.trie.d_row)
+        fused._drive_buffers = (
+            np.empty(steps_per_call),
+            np.empty(steps_per_call),
+            np.empty(steps_per_call * nodes, np.int64),
+        )
+    rng = np.random.default_rng(0)
+    replans = 0
+    for seed in range(3):
+        observations = fused.reset(seed=seed)[0], stepwise.reset(seed=seed)[0]
+        np.testing.assert_array_equal(*observations)
+        done = False
+        while not done:
+            action = int(rng.integers(3))
+            a, b = fused.step(action), stepwise.step(action)
+            np.testing.assert_array_equal(a[0], b[0])
+            assert a[1:] == b[1:]  # reward, terminated, truncated, info
+            np.testing.assert_array_equal(fused._log_odds, stepwise._log_odds)
+            assert fused._known_observable == stepwise._known_observable
+            replans += a[4]["replans"]
+            done = a[2] or a[3]
+    assert replans > 0 or not settings  # the maps with rooms make the robot re-plan
 
 
 @pytest.mark.parametrize("step_m", [0.58, 0.5, 0.3])

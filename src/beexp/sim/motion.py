@@ -13,20 +13,30 @@ calls; :func:`path_blocked_reference` its plain numpy twin.
 from __future__ import annotations
 
 import math
+from functools import cached_property
 
 import numba
 import numpy as np
 
 from beexp.sim.frontiers import is_frontier_cell
 from beexp.sim.planning import arc_lengths, astar
+from beexp.sim.sensing import scan_into
+from beexp.sim.world import update_known
+
+# Why :func:`drive_steps` returned.
+ARRIVED, ENDED, BLOCKED, PAUSED = 0, 1, 2, 3
 
 
 class Driving:
     """The drive loop of :class:`beexp.sim.env.ExplorationEnv`, a mixin: it moves the env's
     robot (``_robot``, ``_path``, ``_steps``, ``_path_m``, ``_replans``), fuses its scans
-    (``_scan``, ``_map_entropy``, ``_coverage``) and plans on its costmap (``_cost``)."""
+    (``_scan``, ``_map_entropy``, ``_coverage``) and plans on its costmap (``_cost``).
 
-    def _drive(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
+    :meth:`_drive_stepwise` is the loop written out, a kernel call per part of a motion step;
+    :meth:`_drive` runs the same loop in one kernel (:func:`drive_steps`) and returns to
+    Python only to re-plan: the same episodes, bit for bit (tests/test_motion.py)."""
+
+    def _drive_stepwise(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
         """Follow ``path`` to its goal in motion steps, scanning after each (§4.3.4, §5.1).
 
         A motion step advances exactly ``motion_step_m`` of path (the last one the rest),
@@ -73,6 +83,75 @@ class Driving:
             ):
                 return False
 
+    def _drive(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
+        """:meth:`_drive_stepwise` with its motion steps in :func:`drive_steps`; the
+        changed cells of each call's scans go to the change log as one entry."""
+        c = self.config
+        world = self._world
+        goal = (int(path[-1, 0]), int(path[-1, 1]))
+        free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
+        coverage, entropy, changed = self._drive_buffers
+        arc, at, s = arc_lengths(path), 0, 0.0
+        replanned = False
+        while True:
+            status, at, s, self._steps, self._path_m, self._map_entropy, known, taken, n = (
+                drive_steps(
+                    path,
+                    arc,
+                    at,
+                    s,
+                    replanned,
+                    c.motion_step_m / c.resolution_m,
+                    c.resolution_m,
+                    world.reachable,
+                    self._steps,
+                    self._budget,
+                    self._path_m,
+                    self._map_entropy,
+                    self._log_odds,
+                    self.robot_footprint,
+                    self._occupied_log_odds,
+                    world.occupied,
+                    self._lidar.kernel_state,
+                    self._known,
+                    world.observable_mask,
+                    unk_lo_l,
+                    unk_hi_l,
+                    self._known_observable,
+                    len(world.observable),
+                    c.stop_at_seen_goal,
+                    free_l,
+                    coverage,
+                    entropy,
+                    changed,
+                )
+            )
+            self._known_observable = known
+            if n:
+                self._changes.append(changed[:n])
+            if taken:
+                self._robot = (int(path[at, 0]), int(path[at, 1]))
+                self._coverage = float(coverage[taken - 1])
+                step_coverage.extend(coverage[:taken].tolist())
+                step_entropy.extend(entropy[:taken].tolist())
+            if status == BLOCKED:
+                self._replans += 1
+                path = self._plan_to(goal)
+                if path is None:
+                    return False
+                self._path = path
+                arc, at, s = arc_lengths(path), 0, 0.0
+            replanned = status == BLOCKED
+            if status not in (BLOCKED, PAUSED):
+                return status == ARRIVED
+
+    @cached_property
+    def _drive_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per call of :func:`drive_steps`: coverage and map entropy after each motion step,
+        the changed cells of its scans (room for ``DRIVE_STEPS`` scans)."""
+        nodes = len(self._lidar.trie.d_row)
+        return np.empty(DRIVE_STEPS), np.empty(DRIVE_STEPS), np.empty(DRIVE_STEPS * nodes, np.int64)
+
     def _path_blocked(self, path: np.ndarray) -> bool:
         """Whether the rest of ``path`` crosses a cell the costmap now forbids
         (:func:`beexp.sim.motion.path_blocked`)."""
@@ -89,6 +168,102 @@ class Driving:
         cost = self._cost(occupied, free, unknown)
         length, path = astar(cost, self._robot, goal, self._search_space)
         return path if math.isfinite(length) else None
+
+
+DRIVE_STEPS = 32  # motion steps per call of drive_steps at most (its buffers' size)
+
+
+@numba.njit(cache=True, nogil=True)
+def drive_steps(
+    path,
+    arc,
+    at,
+    s,
+    replanned,
+    step_cells,
+    resolution_m,
+    standable,
+    steps,
+    budget,
+    path_m,
+    map_entropy,
+    log_odds,
+    footprint,
+    occupied_log_odds,
+    occupied,
+    lidar,
+    known,
+    counted,
+    unknown_lo,
+    unknown_hi,
+    known_counted,
+    n_counted,
+    stop_at_seen_goal,
+    free_log_odds,
+    out_coverage,
+    out_entropy,
+    out_changed,
+):
+    """The motion steps of :meth:`Driving._drive_stepwise` from path cell ``at`` at arc
+    position ``s``, until the robot arrives, the decision ends, the path is blocked (the
+    caller re-plans) or the buffers are full (the caller calls again).
+
+    Args:
+        path, arc: (k, 2) int64 cells and their arc positions; step_cells: a motion step.
+        replanned: ``path`` was just planned, so the first step does not test it (as the
+            stepwise loop steps on after a re-plan).
+        standable: ground-truth cells the robot may stand on (:func:`advance`).
+        steps, budget, path_m, map_entropy: the episode's counts so far and its step budget.
+        log_odds: (rows, cols) belief, updated; footprint, occupied_log_odds: the blocked
+            test (:func:`path_blocked`); occupied: ground truth; lidar: the LiDAR's
+            :attr:`~beexp.sim.sensing.Lidar.kernel_state`.
+        known, counted, unknown_lo, unknown_hi, known_counted, n_counted: the coverage count
+            (:func:`beexp.sim.world.update_known`) and the number of observable cells.
+        stop_at_seen_goal, free_log_odds: the old rule that ends a decision once its goal is
+            no frontier cell (:func:`is_frontier_cell`).
+        out_coverage, out_entropy: receive the coverage and map entropy after each step;
+            out_changed: the changed cells of every scan, in order.
+
+    Returns:
+        (status, at, s, steps, path_m, map_entropy, known_counted, steps taken, changed
+        cells written); status ``ARRIVED``, ``ENDED`` (the goal not reached), ``BLOCKED`` or
+        ``PAUSED``.
+    """
+    flat = log_odds.reshape(-1)
+    nodes = lidar[0].shape[0]
+    goal_row, goal_col = path[-1, 0], path[-1, 1]
+    taken = written = 0
+    while True:
+        if taken == out_coverage.shape[0] or written + nodes > out_changed.shape[0]:
+            return PAUSED, at, s, steps, path_m, map_entropy, known_counted, taken, written
+        if not replanned and path_blocked(path[at:], log_odds, footprint, occupied_log_odds):
+            return BLOCKED, at, s, steps, path_m, map_entropy, known_counted, taken, written
+        replanned = False
+        stop, end, target = advance(path, arc, at, s, step_cells, standable)
+        path_m += (target - s) * resolution_m
+        s, at = target, stop
+        steps += 1
+        delta, n = scan_into(occupied, path[at, 0], path[at, 1], lidar, flat, out_changed[written:])
+        map_entropy += delta
+        cells = out_changed[written : written + n]
+        written += n
+        known_counted += update_known(flat, cells, known, counted, unknown_lo, unknown_hi)
+        out_coverage[taken] = known_counted / n_counted if n_counted else 1.0
+        out_entropy[taken] = map_entropy
+        taken += 1
+        status = -1
+        if s >= arc[-1]:
+            status = ARRIVED
+        elif steps >= budget:
+            status = ENDED
+        elif stop < end and not path_blocked(path[at:], log_odds, footprint, occupied_log_odds):
+            status = ENDED  # held back by ground truth the belief does not show: give up
+        elif stop_at_seen_goal and not is_frontier_cell(
+            log_odds, goal_row, goal_col, free_log_odds, unknown_lo, unknown_hi
+        ):
+            status = ENDED
+        if status >= 0:
+            return status, at, s, steps, path_m, map_entropy, known_counted, taken, written
 
 
 @numba.njit(cache=True, nogil=True)

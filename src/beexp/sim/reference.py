@@ -18,12 +18,15 @@ from beexp.sim.costmap import costmap
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import frontier_mask_reference, representative_candidates_reference
 from beexp.sim.information import information_gain_reference
+from beexp.sim.motion import Driving
 from beexp.sim.planning import ShortestPaths, grid_graph, path_length_cells, trace_path
 from beexp.sim.sensing import integrate_scan_reference, shannon_map_entropy, trace_visible_reference
 
 
 class ReferenceExplorationEnv(ExplorationEnv):
     """:class:`~beexp.sim.env.ExplorationEnv` on the reference twins of its kernels."""
+
+    _drive = Driving._drive_stepwise  # the drive loop in Python, scanning with _scan below
 
     def _candidates(self, free, unknown, occupied):
         c = self.config.frontier

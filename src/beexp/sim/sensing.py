@@ -337,28 +337,23 @@ def integrate_scan(
 
 
 @numba.njit(cache=True, nogil=True)
-def _scan(
-    occupied,
-    row,
-    col,
-    d_row,
-    d_col,
-    parent,
-    stamp,
-    token,
-    cells,
-    log_odds,
-    l_occ,
-    l_free,
-    l_min,
-    l_max,
-    memo_keys,
-    memo_values,
-    scratch,
-    changed,
-):
-    """:func:`trace_visible` (hits included) then :func:`integrate_scan`, in one call."""
-    n = trace_visible(occupied, row, col, d_row, d_col, parent, True, stamp, token, cells)
+def scan_into(occupied, row, col, state, log_odds, changed):
+    """One LiDAR scan at ``(row, col)`` fused into the belief: :func:`trace_visible` (hits
+    included) under a fresh stamp token, then :func:`integrate_scan`.
+
+    Args:
+        occupied: (rows, cols) bool ground truth.
+        state: a :class:`Lidar`'s :attr:`Lidar.kernel_state` (its token is advanced).
+        log_odds: (rows * cols,) float64 belief, updated in place.
+        changed: (>= trie nodes,) int64, receives the changed cells.
+
+    Returns:
+        (entropy change, number of changed cells), as :func:`integrate_scan`.
+    """
+    d_row, d_col, parent, stamp, token, cells = state[:6]
+    l_occ, l_free, l_min, l_max, keys, values, scratch = state[6:]
+    token[0] += 1
+    n = trace_visible(occupied, row, col, d_row, d_col, parent, True, stamp, token[0], cells)
     return integrate_scan(
         log_odds,
         cells,
@@ -368,8 +363,8 @@ def _scan(
         l_free,
         l_min,
         l_max,
-        memo_keys,
-        memo_values,
+        keys,
+        values,
         scratch,
         changed,
     )
@@ -404,18 +399,27 @@ class Lidar:
         self.trie = build_ray_trie(n_beams, range_cells)
         self.model = model
         self._stamp = np.zeros(cells, np.int64)
-        self._token = 0
+        self._token = np.zeros(1, np.int64)  # the last stamp token used, advanced by kernels
         self._cells = np.empty(len(self.trie.d_row), np.int64)
-        self._memo = new_memo(3)
-        self._update = (
+        self._changed = np.empty(len(self.trie.d_row), np.int64)
+        self._n_changed = 0
+        t = self.trie
+        self.kernel_state = (
+            t.d_row,
+            t.d_col,
+            t.parent,
+            self._stamp,
+            self._token,
+            self._cells,
             model.log_odds_occ,
             model.log_odds_free,
             model.log_odds_min,
             model.log_odds_max,
+            *new_memo(3),
+            np.empty((3, 2 * len(t.d_row))),
         )
-        self._scratch = np.empty((3, 2 * len(self.trie.d_row)))
-        self._changed = np.empty(len(self.trie.d_row), np.int64)
-        self._n_changed = 0
+        """What :func:`scan_into` needs: the trie, the stamp and its token, scratch, the
+        sensor model's log odds and clamp, and the entropy memo of :func:`integrate_scan`."""
 
     @property
     def changed(self) -> np.ndarray:
@@ -424,7 +428,7 @@ class Lidar:
 
     def visible(self, blocked: np.ndarray, row: int, col: int, include_blocker: bool):
         """Flat indices of the cells visible from ``(row, col)``; a view into a scratch buffer."""
-        self._token += 1
+        self._token[0] += 1
         t = self.trie
         n = trace_visible(
             blocked,
@@ -435,7 +439,7 @@ class Lidar:
             t.parent,
             include_blocker,
             self._stamp,
-            self._token,
+            self._token[0],
             self._cells,
         )
         return self._cells[:n]
@@ -445,30 +449,20 @@ class Lidar:
 
         ``log_odds`` is updated in place and must be a C-contiguous float64 array.
         """
-        if not (log_odds.flags.c_contiguous and log_odds.dtype == np.float64):
-            raise BeexpError(
-                f"log_odds of dtype {log_odds.dtype}, C-contiguous={log_odds.flags.c_contiguous}: "
-                "the belief must be a C-contiguous float64 array to be updated in place"
-            )
-        self._token += 1
-        t = self.trie
-        delta, self._n_changed = _scan(
-            occupied,
-            row,
-            col,
-            t.d_row,
-            t.d_col,
-            t.parent,
-            self._stamp,
-            self._token,
-            self._cells,
-            log_odds.reshape(-1),
-            *self._update,
-            *self._memo,
-            self._scratch,
-            self._changed,
+        check_belief(log_odds)
+        delta, self._n_changed = scan_into(
+            occupied, row, col, self.kernel_state, log_odds.reshape(-1), self._changed
         )
         return delta
+
+
+def check_belief(log_odds: np.ndarray) -> None:
+    """Refuse a belief the kernels cannot update in place (not C-contiguous float64)."""
+    if not (log_odds.flags.c_contiguous and log_odds.dtype == np.float64):
+        raise BeexpError(
+            f"log_odds of dtype {log_odds.dtype}, C-contiguous={log_odds.flags.c_contiguous}: "
+            "the belief must be a C-contiguous float64 array to be updated in place"
+        )
 
 
 @numba.njit(cache=True, nogil=True)
