@@ -28,6 +28,7 @@ from beexp.sim.planning import (
     dijkstra,
     grid_graph,
     path_length_cells,
+    reached_goals,
     shortest_paths,
     trace_path,
 )
@@ -500,3 +501,14 @@ def test_path_length_cells():
     assert path_length_cells(np.array([[0, 0]])) == 0.0
     path = np.array([[0, 0], [1, 1], [1, 2], [2, 3], [3, 3]])
     assert path_length_cells(path) == pytest.approx(2 + 2 * SQRT2, rel=1e-15)
+
+
+@FAST
+@given(st.integers(0, 2**32 - 1))
+def test_reached_goals_are_the_finite_ones_but_the_start(seed):
+    rng = np.random.default_rng(seed)
+    goals = rng.integers(0, 4, (int(rng.integers(0, 12)), 2)).astype(np.int64)
+    dist = np.where(rng.random(len(goals)) < 0.3, np.inf, rng.random(len(goals)))
+    start = tuple(int(v) for v in rng.integers(0, 4, 2))
+    expected = np.flatnonzero(np.isfinite(dist) & np.any(goals != start, axis=1))
+    np.testing.assert_array_equal(reached_goals(goals, dist, *start), expected)

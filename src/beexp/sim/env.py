@@ -28,7 +28,7 @@ from beexp.sim.frontiers import frontier_mask
 from beexp.sim.information import BEHAVIORAL, InformationGain
 from beexp.sim.motion import Driving
 from beexp.sim.observation import make_observation
-from beexp.sim.planning import SearchWorkspace, ShortestPaths, shortest_paths
+from beexp.sim.planning import SearchWorkspace, ShortestPaths, reached_goals, shortest_paths
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import Lidar, build_ray_trie
 from beexp.sim.settings import EnvConfig
@@ -345,9 +345,7 @@ class ExplorationEnv(Driving, gym.Env):
         candidates = self._candidates(free, unknown, occupied)
         cost = self._cost(occupied, free, unknown)
         paths = self._distances(cost, candidates)
-        flat = candidates[:, 0] * self.shape[1] + candidates[:, 1]
-        robot_flat = self._robot[0] * self.shape[1] + self._robot[1]
-        feasible = np.flatnonzero(np.isfinite(paths.dist) & (flat != robot_flat))
+        feasible = reached_goals(candidates, paths.dist, *self._robot)
         candidates = candidates[feasible]
         path_m = paths.length[feasible] * c.resolution_m
         gain = self._information(occupied, candidates)

@@ -511,6 +511,19 @@ def astar(cost: np.ndarray, start, goal, workspace: SearchWorkspace = None):
 
 
 @numba.njit(cache=True, nogil=True)
+def reached_goals(goals, dist, start_row, start_col) -> np.ndarray:
+    """Indices of the ``goals`` ((m, 2) int64 cells) a search reached (finite ``dist``),
+    the start cell excepted: the feasible frontier candidates of a decision."""
+    out = np.empty(goals.shape[0], np.int64)
+    n = 0
+    for i in range(goals.shape[0]):
+        if dist[i] < np.inf and (goals[i, 0] != start_row or goals[i, 1] != start_col):
+            out[n] = i
+            n += 1
+    return out[:n]
+
+
+@numba.njit(cache=True, nogil=True)
 def trace_path(parent: np.ndarray, goal_flat: int, cols: int) -> np.ndarray:
     """Cells (k, 2) int64 from the search start to ``goal_flat`` by following ``parent``."""
     k, node = 1, goal_flat
