@@ -9,6 +9,7 @@ method sees the same maps and starts.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import multiprocessing
@@ -238,18 +239,21 @@ def _repeated(key: dict, n: int) -> dict:
 
 
 # -------------------------------------------------------------- episode workers (processes)
-_WORKER: dict = {}
+_WORKER: dict = {}  # in a worker: the job whose env it holds ("job") and that env ("env")
+_POOLS: dict = {}  # workers → a pool kept for the jobs of this process (a multirun's)
 
 
-def _init_worker(job: EvalJob) -> None:
+def _init_worker() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    _WORKER.update(env=make_env(job.method, **job.episode_env_kwargs), job=job)
 
 
-def _run_one(task: tuple[int, int]):
-    episode, seed = task
-    env, job = _WORKER["env"], _WORKER["job"]
-    result = run_episode(env, job.method, seed, job.checkpoint)
+def _run_one(task: tuple[EvalJob, int, int]):
+    """Episode ``episode`` of ``job`` with ``seed``; a worker builds its env once per job."""
+    job, episode, seed = task
+    if _WORKER.get("job") is None or _WORKER["job"].run_id != job.run_id:
+        _WORKER.clear()  # the last job's env first: two maps' worth of scratch at most
+        _WORKER.update(env=make_env(job.method, **job.episode_env_kwargs), job=job)
+    result = run_episode(_WORKER["env"], job.method, seed, job.checkpoint)
     return episode, episode_tables(job, episode, seed, result)
 
 
@@ -339,18 +343,41 @@ def _run_tasks(job: EvalJob, store: Store, run_id: str, tasks, todo_chunks) -> N
 
 
 def _results(job: EvalJob, run_id: str, tasks):
+    jobs = [(job, episode, seed) for episode, seed in tasks]
     if job.workers == 1:
-        _init_worker(job)
-        yield from map(_run_one, tasks)
+        _init_worker()
+        yield from map(_run_one, jobs)
         return
-    with _process_context().Pool(job.workers, _init_worker, (job,)) as pool:
-        yield from pool.imap(_run_one, tasks)
+    pool = _worker_pool(job.workers)
+    try:
+        yield from pool.imap(_run_one, jobs)
+    except BaseException:  # a failed or interrupted job: its workers may still be busy
+        _POOLS.pop(job.workers).terminate()
+        raise
+
+
+def _worker_pool(workers: int):
+    """A pool of ``workers`` processes, started once per process and kept for its later jobs:
+    the jobs of a multirun (``-m``) skip starting workers and loading the kernels again."""
+    if workers not in _POOLS:
+        _POOLS[workers] = _process_context().Pool(workers, _init_worker)
+        if len(_POOLS) == 1:
+            atexit.register(_close_pools)
+    return _POOLS[workers]
+
+
+def _close_pools() -> None:
+    for pool in _POOLS.values():
+        pool.close()
+        pool.join()
+    _POOLS.clear()
 
 
 def _process_context():
     """``fork`` (workers start in ~0.1 s with every module imported) unless torch is loaded:
     its thread pools do not survive a fork, so a trained policy's workers are ``spawn``ed
-    (~1.5 s each to import and build the env). Episodes do not depend on the choice."""
+    (~1.5 s each to import and build the env). Episodes do not depend on the choice. A fork
+    pool started before torch was loaded stays safe: its workers import torch themselves."""
     methods = multiprocessing.get_all_start_methods()
     return multiprocessing.get_context(
         "fork" if "fork" in methods and "torch" not in sys.modules else "spawn"
