@@ -23,9 +23,9 @@ ROLLOUT_TESTS = ["tests/test_rollout.py", "tests/test_env.py"]
 # (file, original line's text, mutated text, tests, what the mutation means)
 MUTANTS = [
     (
-        "src/beexp/sim/env.py",
-        "return self._known_observable / observable if observable else 1.0",
-        "return self._known_observable / int(np.count_nonzero(~self._world.occupied))",
+        "src/beexp/sim/motion.py",
+        "out_coverage[taken] = known_counted / n_counted if n_counted else 1.0",
+        "out_coverage[taken] = known_counted / np.count_nonzero(~occupied)",
         ENV_TESTS,
         "coverage over all free cells",
     ),
@@ -52,8 +52,8 @@ MUTANTS = [
     ),
     (
         "src/beexp/sim/motion.py",
-        "if self._steps >= c.max_steps:",
-        "if self._steps > c.max_steps:",
+        "elif steps >= budget:",
+        "elif steps > budget:",
         ENV_TESTS,
         "max_steps off by one",
     ),
@@ -66,7 +66,7 @@ MUTANTS = [
     ),
     (
         "src/beexp/sim/motion.py",
-        "if self._path_blocked(path[at:]):",
+        "if not replanned and path_blocked(path[at:], log_odds, footprint, occupied_log_odds):",
         "if False:",
         ENV_TESTS,
         "never re-plan",
