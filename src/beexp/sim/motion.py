@@ -57,11 +57,9 @@ class Driving:
         at, s = 0, 0.0  # the robot's path cell and its exact arc position (cells)
         while True:
             if self._path_blocked(path[at:]):
-                self._replans += 1
-                path = self._plan_to(goal)
+                path = self._replan(goal)
                 if path is None:
                     return False
-                self._path = path
                 arc, at, s = arc_lengths(path), 0, 0.0
             stop, end, target = advance(path, arc, at, s, step_cells, self._world.reachable)
             self._path_m += (target - s) * c.resolution_m
@@ -135,11 +133,9 @@ class Driving:
                 step_coverage.extend(coverage[:taken].tolist())
                 step_entropy.extend(entropy[:taken].tolist())
             if status == BLOCKED:
-                self._replans += 1
-                path = self._plan_to(goal)
+                path = self._replan(goal)
                 if path is None:
                     return False
-                self._path = path
                 arc, at, s = arc_lengths(path), 0, 0.0
             replanned = status == BLOCKED
             if status not in (BLOCKED, PAUSED):
@@ -161,6 +157,15 @@ class Driving:
             self.robot_footprint,
             self._occupied_log_odds,
         )
+
+    def _replan(self, goal: tuple[int, int]) -> np.ndarray | None:
+        """Count a re-plan and plan to ``goal`` again; the new path (also the env's ``_path``),
+        or None when the goal is unreachable."""
+        self._replans += 1
+        path = self._plan_to(goal)
+        if path is not None:
+            self._path = path
+        return path
 
     def _plan_to(self, goal: tuple[int, int]) -> np.ndarray | None:
         """A* from the robot to ``goal`` on the current costmap; None if unreachable."""
