@@ -28,7 +28,7 @@ from pathlib import Path
 import pandas as pd
 
 from beexp.errors import BeexpError
-from beexp.experiment.store import load
+from beexp.experiment.store import CorruptStoreError, load
 
 TRAINING_TABLE = "training"
 
@@ -59,8 +59,11 @@ class StoreData:
 
 
 def _optional(root: Path, table: str, **filters) -> pd.DataFrame | None:
+    """The table, or None when the store has none; a corrupt file of it is still an error."""
     try:
         return load(root, table, **filters)
+    except CorruptStoreError:
+        raise
     except BeexpError:
         return None
 

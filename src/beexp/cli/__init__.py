@@ -1,4 +1,4 @@
-"""The ``beexp`` command line: ``beexp eval`` and ``beexp train`` (Hydra), ``figures``, ``demo``.
+"""The ``beexp`` command line: ``eval`` and ``train`` (Hydra), ``figures``, ``store``, ``demo``.
 
 ``beexp eval|train [-m] [overrides]`` composes ``conf/eval.yaml`` or ``conf/train.yaml`` with
 the env, method and ablation groups and runs each job into the result store. Before Hydra
@@ -47,6 +47,10 @@ def main(argv: list[str] | None = None) -> int:
         from beexp.analysis.app import main as figures_main
 
         return figures_main(rest)
+    if command == "store":
+        from beexp.cli.store import run_store
+
+        return run_store(rest)
     if command == "demo":
         return run_demo(rest)
     return fail(f"unknown command {command!r}: available {', '.join(COMMANDS)}")

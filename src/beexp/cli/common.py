@@ -6,14 +6,15 @@ import logging
 
 from beexp.errors import report
 
-COMMANDS = ("eval", "train", "figures", "demo")
+COMMANDS = ("eval", "train", "figures", "store", "demo")
 DESCRIPTIONS = {
     "eval": "run paired episodes of one method (or a -m sweep) into the result store",
     "train": "train the DQN that picks the Prelec alpha at every decision (needs torch)",
     "figures": "the tables, figures and report.md of thesis §5 from the result store",
+    "store": "check every file of a result store (store check), repair it (--repair)",
     "demo": "a quick paired comparison on the default map, without the store",
 }
-HELP = """usage: beexp {{eval,train,figures,demo}} [args ...]
+HELP = """usage: beexp {{eval,train,figures,store,demo}} [args ...]
        beexp <command> --help | beexp --version | beexp -sc install=bash
 
 Behavioral-entropy frontier exploration with a learned risk attitude (thesis reproduction).
@@ -26,6 +27,7 @@ examples:
   beexp eval -m method=alpha_0.2,alpha_5.0 episodes=100 workers=2
   beexp train method=model train.episodes=3000
   beexp figures store.root=runs out=analysis
+  beexp store check --repair store.root=runs           fsck: move corrupt files aside
   beexp demo --episodes 5 --seed 0
   beexp eval --cfg job method=shannon                   the composed config, nothing runs
 

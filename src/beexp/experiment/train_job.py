@@ -16,7 +16,7 @@ from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method
 from beexp.experiment.rollout import make_env
 from beexp.experiment.seeds import check_seed
-from beexp.experiment.store import check_store_root
+from beexp.experiment.store import Store, check_store_root
 from beexp.sim.env import SIMULATION_VERSION
 from beexp.sim.settings import identity_settings
 
@@ -92,4 +92,6 @@ class TrainJob:
         return f"train-{self.ablation_name}-{digest[:10]}"
 
     def checkpoint_dir(self) -> Path:
-        return Path(self.store_root) / "checkpoints" / self.run_id
+        """The run's checkpoint folder (:meth:`beexp.experiment.store.Store.checkpoint_dir`);
+        the job's lock removes the temporaries a kill mid-checkpoint left in it."""
+        return Store(self.store_root).checkpoint_dir(self.run_id)
