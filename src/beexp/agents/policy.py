@@ -8,6 +8,7 @@ import torch
 from beexp.agents.checkpoint import check_compatible, load_checkpoint, load_network
 from beexp.agents.network import QNetwork
 from beexp.agents.replay import quantized_observation
+from beexp.errors import BeexpError
 
 
 def architecture(
@@ -37,9 +38,29 @@ def build_network(arch: dict) -> QNetwork:
 
 @torch.no_grad()
 def greedy_action(network: QNetwork, observation: np.ndarray, device) -> int:
-    """argmax_a Q(s, a) of one observation, as the replay would store it."""
+    """argmax_a Q(s, a) of one observation, as the replay would store it.
+
+    Raises:
+        BeexpError: a Q value is not finite (the arg max of a NaN is action 0, silently).
+    """
     x = torch.as_tensor(quantized_observation(observation), device=device)[None]
-    return int(network(x).argmax(dim=1).item())
+    q = network(x)
+    if not bool(torch.isfinite(q).all()):
+        raise BeexpError(
+            f"the Q-network gave non-finite Q values {q[0].tolist()}: its weights are not "
+            "finite or overflow on this observation; retrain or use another checkpoint"
+        )
+    return int(q.argmax(dim=1).item())
+
+
+def check_finite_weights(network: QNetwork, checkpoint_path) -> None:
+    """Refuse (one line naming the checkpoint) a network with a NaN or infinite weight."""
+    for name, tensor in network.state_dict().items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise BeexpError(
+                f"checkpoint {str(checkpoint_path)!r}: non-finite weights ({name} holds NaN or "
+                "inf): it cannot act; retrain or use another checkpoint"
+            )
 
 
 class GreedyQPolicy:
@@ -58,6 +79,7 @@ class GreedyQPolicy:
         check_compatible(payload, needed, scorers, checkpoint_path)
         self.network = build_network(arch)
         load_network(self.network, payload["network"], checkpoint_path)
+        check_finite_weights(self.network, checkpoint_path)
         self.network.eval()
         self.device = torch.device("cpu")
 

@@ -83,6 +83,12 @@ def export(checkpoint, name: str, folder: Path | None = None) -> Path:
     keep = ("architecture", "scorers", "run_id", "config", "episode")
     small = {key: payload[key] for key in keep if key in payload}
     small["network"] = {k: v.to(torch.float16) for k, v in payload["network"].items()}
+    for key, tensor in small["network"].items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise BeexpError(
+                f"checkpoint {str(checkpoint)!r}: non-finite weights ({key} holds NaN or inf "
+                "in float16, whose largest value is 65504): not exported"
+            )
     path = folder / f"{name}.pt"
     save_checkpoint(path, small)
     entries = manifest(folder)

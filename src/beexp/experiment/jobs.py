@@ -6,15 +6,24 @@ analysis and the tests turn ``beexp <app> <overrides>`` into a config or a job.
 choices; Hydra and OmegaConf errors propagate (the CLI turns them into one line).
 ``build_job`` validates the composed config into an :class:`~beexp.experiment.runner.EvalJob`
 or a :class:`~beexp.experiment.train_job.TrainJob` (a BeexpError, one line, for a bad value).
+An ``eval`` or ``train`` config is checked as it is composed (:func:`check_config`: no key
+beyond the schema, the seed, episode counts, workers, threads), so ``--cfg job`` shows no
+config that would be refused for these.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import sys
 from pathlib import Path
 
 from beexp.errors import BeexpError
-from beexp.experiment.config import register_configs
+from beexp.experiment.config import EvalSchema, TrainSchema, register_configs
+from beexp.experiment.seeds import check_seed
 from beexp.sim.observation import OBSERVATION_SETTINGS
+
+MAX_EPISODES = 10**7  # per job: ~2 weeks of episodes at 0.1 s; the store's index lists fit
+SCHEMAS = {"eval": EvalSchema, "train": TrainSchema}
 
 TORCH_MISSING = (
     "{what} needs torch, which is not installed: pip install torch==2.13.0 (a CPU build; any "
@@ -42,7 +51,84 @@ def compose(app: str, overrides=(), config_dirs=()):
     choices = dict(cfg.hydra.runtime.choices)
     with open_dict(cfg):
         del cfg["hydra"]
+    if app in SCHEMAS:
+        check_config(app, cfg)
     return cfg, choices
+
+
+def _unknown_keys(node, schema, prefix: str = "") -> list[str]:
+    """Dotted keys of ``node`` that ``schema`` (a dataclass) lacks, e.g. from ``+foo=1``."""
+    from omegaconf import OmegaConf
+
+    fields = {f.name: f for f in dataclasses.fields(schema)}
+    unknown = []
+    for key in node:
+        name = f"{prefix}{key}"
+        if key not in fields:
+            unknown.append(name)
+            continue
+        default = fields[key].default_factory
+        if not (callable(default) and dataclasses.is_dataclass(default)):
+            continue
+        if OmegaConf.is_missing(node, key):  # a missing value is _check_missing's to report
+            continue
+        child = node[key]
+        if hasattr(child, "keys"):
+            unknown += _unknown_keys(child, default, name + ".")
+    return unknown
+
+
+def _count(cfg, name: str, low: int, high: int | None = None, meaning: str = "") -> None:
+    value = cfg
+    for part in name.split("."):
+        value = value[part]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise BeexpError(f"{name}={value!r}: must be an integer")
+    if value < low:
+        raise BeexpError(f"{name}={value}: must be >= {low}{meaning}")
+    if high is not None and value > high:
+        raise BeexpError(f"{name}={value}: must be <= {high} (at most 10^7 a job){meaning}")
+
+
+def check_config(app: str, cfg) -> None:
+    """The checks a composed ``eval`` or ``train`` config gets before it is shown or built
+    (one-line BeexpError): every key is in the schema (Hydra's ``+key=value`` appends any),
+    the seed lies in [0, 2^63), ``episodes`` in [1, 10^7], ``workers`` >= 1,
+    ``train.threads`` >= 0."""
+    unknown = _unknown_keys(cfg, SCHEMAS[app])
+    if unknown:
+        raise BeexpError(
+            f"unknown setting {unknown[0]!r}: beexp {app} has no such key (`beexp {app} --cfg "
+            "job` lists them)"
+        )
+    check_seed(cfg.seed)
+    if app == "eval":
+        _count(cfg, "episodes", 1, MAX_EPISODES)
+        _count(cfg, "workers", 1)
+    else:
+        _count(cfg, "train.episodes", 1, MAX_EPISODES)
+        _count(cfg, "train.threads", 0, meaning=" (0: torch's default; N: N threads)")
+
+
+_WARNED: set = set()  # (method, checkpoint) pairs warned about in this process
+
+
+def warn_unused_checkpoint(cfg, method_name: str) -> bool:
+    """One line on stderr when ``checkpoint=`` is given to a method that reads none (a
+    heuristic; a sweep over ``method=model,alpha_0.2 checkpoint=PATH`` is fine and warns for
+    the heuristics), once per method and checkpoint in a process; returns whether it did."""
+    checkpoint = cfg.get("checkpoint")
+    if checkpoint is None or cfg.method.policy == "model":
+        return False
+    if (method_name, checkpoint) in _WARNED:
+        return False
+    _WARNED.add((method_name, checkpoint))
+    print(
+        f"beexp: warning: checkpoint={checkpoint} is ignored by method={method_name} (only a "
+        "method with policy: model reads one)",
+        file=sys.stderr,
+    )
+    return True
 
 
 def env_label(env_choice: str, overrides) -> str:
@@ -62,10 +148,12 @@ def env_label(env_choice: str, overrides) -> str:
 def build_job(app: str, cfg, choices: dict, overrides=()):
     """The validated job of a composed ``eval`` or ``train`` config (raises BeexpError)."""
     label = env_label(choices["env"], overrides)
+    check_config(app, cfg)
     try:
         if app == "eval":
             from beexp.experiment.runner import EvalJob
 
+            warn_unused_checkpoint(cfg, choices["method"])
             return EvalJob.from_config(
                 cfg, choices["method"], choices["env"], choices.get("ablation"), label
             )

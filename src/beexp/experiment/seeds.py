@@ -32,12 +32,24 @@ def check_seed(seed, name: str = "seed") -> int:
     return int(seed)
 
 
-def _seed(*entropy: int) -> int:
-    return int(np.random.SeedSequence([int(v) for v in entropy]).generate_state(1)[0])
+def check_episode(episode, name: str = "episode") -> int:
+    """``episode`` as an int >= 0 (an index, not 1.5 or True), or a one-line BeexpError."""
+    from beexp.errors import BeexpError
+
+    if isinstance(episode, bool) or not isinstance(episode, (int, np.integer)) or episode < 0:
+        raise BeexpError(f"{name}={episode!r}: must be an integer >= 0")
+    return int(episode)
+
+
+def _seed(seed, episode, *stream: int) -> int:
+    # int(1.5) would be 1: refused instead, so no two inputs share a stream by truncation
+    entropy = [check_seed(seed), check_episode(episode), *stream]
+    return int(np.random.SeedSequence(entropy).generate_state(1)[0])
 
 
 def episode_seed(seed: int, episode: int) -> int:
-    """The env seed of evaluation episode ``episode`` of a job with master ``seed``."""
+    """The env seed of evaluation episode ``episode`` of a job with master ``seed``
+    (integers: ``seed`` in [0, 2^63), ``episode`` >= 0; anything else is a BeexpError)."""
     return _seed(seed, episode)
 
 

@@ -17,6 +17,7 @@ kept from one call to the next while no cell within its view changed.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba
@@ -142,6 +143,84 @@ def cell_entropies(log_odds, kinds, params):
         for k in range(kinds.shape[0]):
             out[k, j] = _cell_entropy(log_odds[j], kinds[k], params[k])
     return out
+
+
+# The log odds an entropy is checked at: the clamp's ends, the prior 0 (p = ½, where a
+# Rényi entropy of high order underflows) and points between (the beliefs values lie there).
+_CHECK_POINTS = 257
+
+
+def _checked_log_odds(log_odds_min: float, log_odds_max: float) -> np.ndarray:
+    return np.concatenate(
+        [np.linspace(log_odds_min, log_odds_max, _CHECK_POINTS), [0.0, log_odds_min, log_odds_max]]
+    )
+
+
+@functools.lru_cache(maxsize=4096)
+def entropy_is_finite(kind: str, param, log_odds_min: float, log_odds_max: float) -> bool:
+    """Whether the kernel's per-cell entropy ``kind`` (α or γ ``param``) is finite at every
+    log odds a belief clamped to [log_odds_min, log_odds_max] can hold: what the env sums.
+
+    The behavioral term ``β (−ln p)^α`` grows with −ln p, largest at a clamp's end, and
+    overflows there for large α; the Rényi sum ``p^γ + (1−p)^γ`` is smallest at p = ½ and
+    underflows to 0 for large γ (a log of 0); beyond |log odds| ≈ 709 every entropy's
+    ``exp`` overflows.
+    """
+    lo = _checked_log_odds(float(log_odds_min), float(log_odds_max))
+    kinds = np.array([_KIND_CODE[kind]], np.int64)
+    params = np.array([1.0 if param is None else float(param)], np.float64)
+    with np.errstate(all="ignore"):
+        return bool(np.isfinite(cell_entropies(lo, kinds, params)).all())
+
+
+def largest_finite_param(kind: str, log_odds_min: float, log_odds_max: float) -> float:
+    """The largest α (``behavioral``) or γ (``renyi``) whose entropy is finite on the clamp
+    (:func:`entropy_is_finite`), to 4 significant digits rounded down (so it is allowed
+    itself); NaN when not even 2 is."""
+    good, bad = 2.0, 4.0
+    if not entropy_is_finite(kind, good, log_odds_min, log_odds_max):
+        return math.nan
+    while entropy_is_finite(kind, bad, log_odds_min, log_odds_max):
+        good, bad = bad, 2 * bad
+        if bad > 1e300:
+            return math.inf
+    while bad - good > good * 1e-9:
+        mid = 0.5 * (good + bad)
+        finite = entropy_is_finite(kind, mid, log_odds_min, log_odds_max)
+        good, bad = (mid, bad) if finite else (good, mid)
+    digits = 10 ** (math.floor(math.log10(good)) - 3)
+    return float(f"{math.floor(good / digits) * digits:.4g}")
+
+
+def largest_finite_clamp() -> float:
+    """The largest L such that every entropy is finite on the clamp [−L, L] (Shannon's
+    ``exp(|log odds|)`` overflows beyond), to 4 significant digits rounded down."""
+    good, bad = 1.0, 2000.0
+    while bad - good > 1e-6:
+        mid = 0.5 * (good + bad)
+        good, bad = (mid, bad) if entropy_is_finite(SHANNON, None, -mid, mid) else (good, mid)
+    return math.floor(good * 10) / 10
+
+
+def check_entropy(kind: str, param, log_odds_min: float, log_odds_max: float) -> None:
+    """Refuse (one-line BeexpError) an entropy that is not finite on the log-odds clamp
+    [log_odds_min, log_odds_max] (:func:`entropy_is_finite`), naming the allowed range."""
+    if entropy_is_finite(kind, param, log_odds_min, log_odds_max):
+        return
+    clamp = f"[{float(log_odds_min)}, {float(log_odds_max)}]"
+    if not entropy_is_finite(SHANNON, None, log_odds_min, log_odds_max):
+        limit = largest_finite_clamp()
+        raise BeexpError(
+            f"log-odds clamp {clamp}: the entropies overflow beyond ±{limit} log odds; need "
+            f"-{limit} <= log_odds_min < 0 < log_odds_max <= {limit}"
+        )
+    top = largest_finite_param(kind, log_odds_min, log_odds_max)
+    name = "alpha" if kind == BEHAVIORAL else "gamma"
+    allowed = "(0, {top}]" if kind == BEHAVIORAL else "(0, 1) or (1, {top}]"
+    raise BeexpError(
+        f"scorer {kind}:{float(param)!r}: {name} must lie in {allowed.format(top=top)} for the "
+        f"log-odds clamp {clamp} (beyond, the {kind} entropy of a cell overflows)"
+    )
 
 
 LANES = 8  # entropies summed in registers at once; the memo rows are padded to a multiple

@@ -21,7 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.information import BEHAVIORAL, ENTROPY_KINDS, RENYI, SHANNON, entropy
+from beexp.sim.information import (
+    BEHAVIORAL,
+    ENTROPY_KINDS,
+    RENYI,
+    SHANNON,
+    check_entropy,
+    entropy,
+)
+from beexp.sim.sensing import SensorModel
 
 NEAREST, NEAREST_EUCLIDEAN, RANDOM = "nearest", "nearest_euclidean", "random"
 SCORER_KINDS = (*ENTROPY_KINDS, NEAREST, NEAREST_EUCLIDEAN, RANDOM)
@@ -47,6 +55,9 @@ class Scorer:
             raise BeexpError(f"renyi entropy order gamma={self.param}: must be > 0 and != 1")
         if self.kind in (SHANNON, NEAREST, NEAREST_EUCLIDEAN, RANDOM) and self.param is not None:
             raise BeexpError(f"scorer {self.kind!r} takes no parameter, got {self.param}")
+        if self.kind in (BEHAVIORAL, RENYI):
+            # finite at the default clamp; EnvConfig checks again at its own
+            check_entropy(self.kind, self.param, SensorModel.log_odds_min, SensorModel.log_odds_max)
 
     @classmethod
     def parse(cls, spec: str | Scorer) -> Scorer:
@@ -102,12 +113,38 @@ class Scorer:
                 ``nearest_euclidean`` calls it).
             rng: the env's generator (only ``random`` draws from it: one integer).
         """
-        if self.kind == NEAREST:
-            return -path_m
-        if self.kind == NEAREST_EUCLIDEAN:
-            return -euclidean_m()
         if self.kind == RANDOM:
             row = np.full(len(path_m), -np.inf)
             row[int(rng.integers(len(path_m)))] = 0.0
             return row
-        return gain_per_metre
+        if self.kind == NEAREST:
+            row = -path_m
+        elif self.kind == NEAREST_EUCLIDEAN:
+            row = -euclidean_m()
+        else:
+            row = gain_per_metre
+        check_utilities(row, self)
+        return row
+
+
+def check_utilities(utility: np.ndarray, scorer) -> None:
+    """Refuse (one-line BeexpError) utilities that are not all finite: no decision is taken
+    on a NaN or an infinity (``scorer`` names them in the message; ``random``'s −∞ for the
+    candidates it did not draw are its own and never checked). Cheap: one pass over the
+    decision's (n,) or (K, n) candidates."""
+    utility = np.asarray(utility)
+    if utility.size and not np.isfinite(utility).all():
+        bad = utility[~np.isfinite(utility)].flat[0]
+        raise BeexpError(
+            f"scorer {scorer}: a candidate's utility is {bad} (not finite); the decision is "
+            "refused (an entropy overflowed, or a path length or belief is not finite)"
+        )
+
+
+def check_utility_rows(utility: np.ndarray, scorers) -> None:
+    """:func:`check_utilities` for a decision's (K, n) utilities, row k of ``scorers[k]``
+    (the env's entropy scorers, analysis α included), naming the first row with a bad value."""
+    utility = np.asarray(utility)
+    if utility.size and not np.isfinite(utility).all():
+        k = int(np.flatnonzero(~np.isfinite(utility).all(axis=1))[0])
+        check_utilities(utility[k], scorers[k])

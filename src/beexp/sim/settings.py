@@ -5,15 +5,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+import os
+import types
+import typing
 from dataclasses import dataclass
 from functools import cached_property
 
+import numpy as np
+
 from beexp.errors import BeexpError
-from beexp.sim import maps
+from beexp.sim import budget, maps
 from beexp.sim.belief import Thresholds
 from beexp.sim.costmap import PlannerConfig
 from beexp.sim.frontiers import FrontierConfig
-from beexp.sim.information import BEHAVIORAL
+from beexp.sim.information import BEHAVIORAL, ENTROPY_KINDS, SHANNON, check_entropy
 from beexp.sim.observation import OBSERVATIONS
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import SensorModel
@@ -96,6 +102,12 @@ class EnvConfig:
         frame; ``window``: an egocentric window plus a whole-map overview, any map size),
         window_m (the window's side in metres), observation_cells (the window design's grid
         side in cells).
+
+    Validation (one-line BeexpError): every setting against its annotation (an int setting
+    takes integers, not 10.5 or True; a float setting numbers, not "2.0"), finite numbers,
+    each setting's range, every entropy finite on the log-odds clamp
+    (:func:`beexp.sim.information.check_entropy`), and the memory the env would need
+    (:meth:`memory_estimate`) against ``BEEXP_MAX_MEMORY_GB`` (:mod:`beexp.sim.budget`).
     """
 
     layout: str = "fixed"
@@ -154,7 +166,8 @@ class EnvConfig:
     def __post_init__(self):
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, float) and not math.isfinite(value):
+            _check_type(f.name, value)
+            if isinstance(value, numbers.Real) and not math.isfinite(value):
                 raise BeexpError(f"{f.name}={value}: must be a finite number")
         self.scorers = tuple(Scorer.parse(s) for s in self.scorers)
         self.analysis_alphas = tuple(float(a) for a in self.analysis_alphas)
@@ -230,6 +243,62 @@ class EnvConfig:
             )
         # Build the parts once so that every part validates its own fields now.
         _ = self.sensor, self.thresholds, self.frontier, self.planner
+        self._check_entropies()
+        budget.check(*self.memory_estimate())
+
+    def _check_entropies(self) -> None:
+        """Every entropy the env evaluates (the map's Shannon entropy, the scorers', the
+        analysis α) must be finite at every log odds of this clamp (a scorer alone is
+        checked at the default clamp)."""
+        clamp = (self.log_odds_min, self.log_odds_max)
+        entropies = [(SHANNON, None)]
+        entropies += [(s.kind, s.param) for s in self.scorers if s.kind in ENTROPY_KINDS]
+        entropies += [(BEHAVIORAL, a) for a in self.analysis_alphas]
+        for kind, param in dict.fromkeys(entropies):
+            check_entropy(kind, param, *clamp)
+
+    def memory_estimate(self) -> tuple[dict, str, str]:
+        """(bytes by part, what, what lowers it): the arguments of :func:`beexp.sim.budget.check`
+        for these settings. The map part is the largest generated map; a map file's cells are
+        checked when it is loaded (:mod:`beexp.sim.maps.loaders`)."""
+        if self.map_path is not None:
+            shape = (0, 0)
+        elif self.map_sides_m:
+            side = max(round(s / self.resolution_m) for s in self.map_sides_m)
+            shape = (side, side)
+        else:
+            shape = (self.map_rows, self.map_cols)
+        rays = [(self.beams(self.n_beams), self.sensor_range_m / self.resolution_m)]
+        if (self.visibility_beams, self.visibility_range_m) != (self.n_beams, self.sensor_range_m):
+            rays.append(
+                (self.beams(self.visibility_beams), self.visibility_range_m / self.resolution_m)
+            )
+        if self.observation == "full":
+            frame_values = 2 * shape[0] * shape[1]
+        elif self.observation == "window":
+            frame_values = 3 * self.observation_cells**2
+        else:
+            frame_values = 0
+        parts = budget.env_estimate(shape, rays, frame_values * self.frame_stack)
+        largest = max(parts, key=parts.get)
+        what = (
+            f"the env (map {shape[0]} x {shape[1]} cells, n_beams={self.n_beams} and "
+            f"sensor_range_m={self.sensor_range_m}, visibility_beams={self.visibility_beams} "
+            f"and visibility_range_m={self.visibility_range_m} at resolution_m="
+            f"{self.resolution_m}, frame_stack={self.frame_stack})"
+            if self.map_path is None
+            else f"the env (n_beams={self.n_beams} and sensor_range_m={self.sensor_range_m}, "
+            f"visibility_beams={self.visibility_beams} and visibility_range_m="
+            f"{self.visibility_range_m} at resolution_m={self.resolution_m}, "
+            f"frame_stack={self.frame_stack})"
+        )
+        lower = {
+            "map": "use a smaller map (map_rows, map_cols, map_sides_m) or a coarser resolution_m",
+            "rays": "lower sensor_range_m, visibility_range_m, n_beams or visibility_beams",
+            "padding": "lower sensor_range_m or visibility_range_m",
+            "frames": "lower frame_stack or observation_cells, or use observation=window",
+        }[largest]
+        return parts, what, lower
 
     def _part(self, cls, **renamed):
         """A part's config from the flat settings (its fields, some under other names here)."""
@@ -297,6 +366,68 @@ class EnvConfig:
         out["scorers"] = [str(s) for s in self.scorers]
         out["analysis_alphas"] = list(self.analysis_alphas)
         return out
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def _is_integer(value) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
+
+
+_CHECKS = {
+    int: (_is_integer, "an integer"),
+    float: (_is_number, "a number"),
+    bool: (lambda v: isinstance(v, bool | np.bool_), "true or false"),
+    str: (lambda v: isinstance(v, str), "a string"),
+    tuple: (lambda v: isinstance(v, tuple | list), "a list"),
+}
+# What the items of the list settings must be.
+_ITEMS = {
+    "scorers": (lambda v: isinstance(v, str | Scorer), "scorer names such as 'behavioral:0.2'"),
+    "analysis_alphas": (lambda v: _is_number(v) and math.isfinite(v), "finite numbers"),
+    "map_sides_m": (lambda v: _is_number(v) and math.isfinite(v), "finite numbers (metres)"),
+}
+
+
+def _check_type(name: str, value) -> None:
+    """Refuse (one line) a setting whose value is not of its annotated type: an int setting
+    takes integers (not bools, not 10.5), a float setting numbers, a bool setting bools, a
+    str setting strings (``map_path`` also a path), ``X | None`` also None."""
+    annotation = _annotations()[name]
+    optional = typing.get_origin(annotation) in (typing.Union, types.UnionType)
+    if optional:
+        if value is None:
+            return
+        annotation = next(a for a in typing.get_args(annotation) if a is not type(None))
+    check, what = _CHECKS[annotation]
+    if name == "map_path" and isinstance(value, os.PathLike):
+        return
+    if not check(value):
+        if optional:
+            what += " or null"
+        raise BeexpError(f"{name}={value!r}: must be {what}, not {type(value).__name__}")
+    if annotation is int and not -(2**63) <= value < 2**63:  # the kernels' int64
+        shown = f"{str(value)[:12]}…" if len(str(value)) > 20 else value
+        raise BeexpError(f"{name}={shown}: must be an integer in [-2^63, 2^63)")
+    if name in _ITEMS:
+        check, what = _ITEMS[name]
+        for item in value:
+            if not check(item):
+                raise BeexpError(
+                    f"{name}={list(value)!r}: the items must be {what}: {item!r} is not"
+                )
+
+
+_ANNOTATIONS: dict = {}
+
+
+def _annotations() -> dict:
+    """EnvConfig's field annotations, resolved once."""
+    if not _ANNOTATIONS:
+        _ANNOTATIONS.update(typing.get_type_hints(EnvConfig))
+    return _ANNOTATIONS
 
 
 def identity_settings(env_kwargs: dict) -> dict:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from beexp.errors import MapError
+from beexp.sim import budget
 from beexp.sim.maps.checks import checked_number, one_line, validate_ground_truth
 from beexp.sim.maps.resample import resample
 
@@ -165,7 +167,7 @@ def _load_image(path, image_res, res, negate, thresholds, mode, where) -> np.nda
             f"free_thresh {thresholds[1]!r} >= occupied_thresh {thresholds[0]!r}{where}: "
             "need free_thresh < occupied_thresh"
         )
-    gray, alpha = _read_gray(path)
+    gray, alpha = _read_gray(path, lambda size: _check_memory(path, size, image_res, res))
     if mode == "raw":
         known, occupied = gray <= 100, gray / 100 >= 0.5 * (free_th + occ_th)
     else:
@@ -185,12 +187,38 @@ def _load_image(path, image_res, res, negate, thresholds, mode, where) -> np.nda
     return validate_ground_truth(np.pad(resample(crop, image_res, res), 1, constant_values=True))
 
 
-def _read_gray(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
-    """Gray value (H, W) float64 in [0, 255], the mean of the color channels; alpha or None."""
+def _loaded_shape(size: tuple[int, int], image_res: float, res: float) -> tuple[int, int]:
+    """(rows, cols) of the ground truth of an image of ``size`` (width, height) pixels at
+    ``image_res`` m per pixel, resampled to ``res`` m cells with its 1-cell border, when no
+    unknown margin is cropped (the most it can have: :func:`beexp.sim.maps.resample`)."""
+    width, height = size
+    ratio = image_res / res
+    return tuple(max(1, math.ceil(n * ratio - 1e-9)) + 2 for n in (height, width))
+
+
+def _check_memory(path, size, image_res: float, res: float) -> None:
+    """Refuse (MapError) an image whose loading, or an env on whose cells, would need more
+    memory than :func:`beexp.sim.budget.memory_limit` allows; checked from the image's header,
+    before its pixels are decoded."""
+    rows, cols = _loaded_shape(size, image_res, res)
+    budget.check(
+        budget.map_file_estimate(size[0] * size[1], rows * cols),
+        f"map '{path}' ({size[0]} x {size[1]} pixels at {image_res} m, up to {rows} x {cols} "
+        f"cells at resolution_m={res})",
+        "crop the image to the known area or use a coarser resolution_m",
+        MapError,
+    )
+
+
+def _read_gray(path: Path, check_size=None) -> tuple[np.ndarray, np.ndarray | None]:
+    """Gray value (H, W) float64 in [0, 255], the mean of the color channels; alpha or None.
+    ``check_size`` is called with the image's (width, height) before its pixels are read."""
     from PIL import Image  # only the loaders need it
 
     try:
         with Image.open(path) as img:
+            if check_size is not None:
+                check_size(img.size)
             img.load()
             if img.mode in ("P", "PA"):
                 img = img.convert(
@@ -199,6 +227,8 @@ def _read_gray(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
             elif img.mode in ("1", "CMYK", "YCbCr", "RGBX"):
                 img = img.convert("L" if img.mode == "1" else "RGB")
             mode, data = img.mode, np.asarray(img, dtype=np.float64)
+    except MapError:
+        raise  # too large (check_size)
     except (OSError, ValueError, Image.DecompressionBombError) as exc:
         raise MapError(f"map image '{path}' is unreadable: {one_line(exc)}") from exc
     if mode not in ("L", "LA", "RGB", "RGBA"):
