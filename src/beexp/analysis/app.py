@@ -82,6 +82,8 @@ def main(argv: list[str]) -> int:
         request = pipeline.check_request(settings, data, argv)
     except BeexpError as exc:
         return fail(str(exc))
+    except OSError as exc:  # an unreadable store
+        return fail(f"cannot read: {_os_reason(exc)}")
     created = not out.exists()
     try:
         # sections done / total, on a terminal only (#11)
@@ -92,6 +94,8 @@ def main(argv: list[str]) -> int:
             published = staging.publish()
     except BeexpError as exc:
         return fail(str(exc))
+    except OSError as exc:  # a read-only or full out: the staged files are removed
+        return fail(_write_error(out, exc))
     finally:
         if created:
             _remove_if_empty(out)
@@ -126,6 +130,20 @@ def _config_flag(argv: list[str]) -> tuple[list[str], bool]:
             rest.append(arg)
         i += 1
     return rest, show
+
+
+def _os_reason(exc: OSError) -> str:
+    """The file and the error of ``exc``: ``PATH: No space left on device (ENOSPC)``."""
+    import errno
+
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
+    return f"{f'{exc.filename}: ' if exc.filename else ''}{reason}{f' ({code})' if code else ''}"
+
+
+def _write_error(out: Path, exc: OSError) -> str:
+    """One line for an ``out`` that could not be written: the path and the error."""
+    return f"out={out}: cannot write there: {_os_reason(exc)}"
 
 
 def _remove_if_empty(out: Path) -> None:

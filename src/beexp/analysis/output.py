@@ -169,10 +169,12 @@ class Staging:
 
     def publish(self) -> list[Path]:
         """Move every staged file into ``out`` (atomically per file); returns the final paths."""
+        files = self.files()
+        for relative in files:  # every folder first: a folder that cannot be made moves nothing
+            (self.out / relative).parent.mkdir(parents=True, exist_ok=True)
         published = []
-        for relative in self.files():
+        for relative in files:
             target = self.out / relative
-            target.parent.mkdir(parents=True, exist_ok=True)
             os.replace(self.folder / relative, target)
             published.append(target)
         return published

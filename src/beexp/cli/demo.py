@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from beexp.cli.common import DEMO_METHODS, fail
+from beexp.cli.hydra_app import os_error_text
 from beexp.errors import BeexpError
 
 
@@ -49,9 +52,11 @@ def run_demo(argv: list[str]) -> int:
         check_seed(args.seed, "--seed")
         if any(p.exists() and not p.is_dir() for p in (out, *out.parents)):
             raise BeexpError(f"--out={args.out}: a file is in the way, need a folder")
+        _check_writable(out)
     except BeexpError as exc:
         return fail(str(exc))
-    out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a read-only or full --out
+        return fail(f"--out={args.out}: cannot write there: {os_error_text(exc)}")
     print(
         f"{args.episodes} paired episodes per method on the default office map (seed {args.seed})"
     )
@@ -72,6 +77,26 @@ def run_demo(argv: list[str]) -> int:
             f"{stat([r.path_m for r in results]):>14}"
             f"{np.mean([r.final_coverage for r in results]):>10.3f}{ok:>4}/{len(results)}"
         )
-        Image.fromarray(env.unwrapped.render()).save(out / f"final_{method.name}.png")
+        try:
+            _save_png(Image.fromarray(env.unwrapped.render()), out / f"final_{method.name}.png")
+        except OSError as exc:
+            return fail(f"--out={args.out}: cannot write there: {os_error_text(exc)}")
     print(f"final snapshots (ground truth | belief and frontiers | occupancy) in {out}/")
     return 0
+
+
+def _check_writable(out: Path) -> None:
+    """Make ``out`` and write a file there, before any episode runs (raises OSError)."""
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=out, prefix=".beexp-demo-"):
+        pass
+
+
+def _save_png(image, path: Path) -> None:
+    """Write ``path`` whole or not at all: a partial file is removed, an old one is kept."""
+    partial = path.with_name(f".{path.name}.partial")
+    try:
+        image.save(partial, format="PNG")
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)

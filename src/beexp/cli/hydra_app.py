@@ -3,9 +3,11 @@ before Hydra starts, then Hydra's own command line (``-m`` sweeps, launchers, ``
 
 from __future__ import annotations
 
+import functools
 import itertools
 import re
 import sys
+from pathlib import Path
 
 from beexp.cli.common import fail, log
 from beexp.errors import BeexpError
@@ -86,16 +88,63 @@ def _jobs(overrides: list[str]) -> list[list[str]]:
 
 
 def _check_group_choices(job: list[str], config_dirs: list[str]) -> None:
+    """Each choice of a config group (``method=``, ``env=``, ``ablation=``, ``hydra/<group>=``)
+    names one of its options; a name Hydra reads as a number, boolean or null is refused with
+    the quoting that makes it a name."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
     from beexp.experiment.config import GROUPS, group_options
 
+    parser = OverridesParser.create()
     for item in job:
-        key, _, value = item.partition("=")
-        if key.lstrip("+") in GROUPS:
-            options = group_options(key.lstrip("+"), config_dirs)
-            if value not in options:
+        key, _, text = item.partition("=")
+        group = key.lstrip("+")
+        if group in GROUPS:
+            options = group_options(group, config_dirs)
+        elif group.startswith("hydra/"):
+            options = _hydra_group_options(group, tuple(config_dirs))
+        else:
+            continue
+        try:
+            value = parser.parse_override(item).value()
+        except Exception:  # Hydra's own message comes with the composition
+            value = text
+        if not isinstance(value, str):
+            if text in options:
+                kind = _HYDRA_TYPES.get(type(value), f"a {type(value).__name__}")
                 raise BeexpError(
-                    f"unknown {key.lstrip('+')} {value!r}: available {', '.join(options)}"
+                    f"{group}={text}: Hydra reads {text} as {kind}, not a config name: "
+                    f"quote it ({group}=\"'{text}'\") or rename {text}.yaml"
                 )
+            value = text
+        if value not in options:
+            raise BeexpError(f"unknown {group} {value!r}: available {', '.join(options)}")
+
+
+_HYDRA_TYPES = {float: "a number", int: "a number", bool: "a boolean", type(None): "null"}
+
+
+@functools.lru_cache(maxsize=16)
+def _hydra_group_options(group: str, config_dirs: tuple[str, ...]) -> list[str]:
+    """The options of one of Hydra's own groups (``hydra/launcher``: basic and the installed
+    launcher plugins), plus those of the ``--config-dir`` folders."""
+    from hydra import initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from beexp.experiment.config import register_configs
+
+    register_configs()
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module("beexp.conf", version_base="1.3"):
+            names = set(GlobalHydra.instance().config_loader().get_group_options(group))
+    finally:
+        GlobalHydra.instance().clear()
+    for root in config_dirs:
+        folder = Path(root) / group
+        if folder.is_dir():
+            names.update(p.stem for p in folder.glob("*.yaml"))
+    return sorted(names)
 
 
 # Env settings that another config group supplies (beexp.experiment.config.NOT_FROM_ENV_GROUP).
@@ -157,18 +206,63 @@ def _validate(app: str, overrides: list[str], config_dirs: list[str], build: boo
         except yaml.YAMLError as exc:  # e.g. a !!python tag (refused, never executed)
             raise BeexpError(_yaml_error(exc)) from None
         if build:
-            build_job(app, cfg, choices, plain)
+            try:
+                _check_missing(cfg, choices, plain)
+                build_job(app, cfg, choices, plain)
+            except OmegaConfBaseException as exc:  # e.g. an interpolation ${...} to nothing
+                raise BeexpError(_config_error(exc)) from None
+
+
+def _config_error(exc) -> str:
+    """One line for an OmegaConf error met while reading a composed config."""
+    first = (str(exc).splitlines() or [type(exc).__name__])[0]
+    key = getattr(exc, "full_key", None) or getattr(exc, "key", None)
+    return f"{key}: {first}" if key and not first.startswith(f"{key}:") else first
+
+
+def _check_missing(cfg, choices: dict, overrides=()) -> None:
+    """A value the config leaves unset (``???``), e.g. the scorers of an empty method YAML."""
+    from omegaconf import OmegaConf
+
+    missing = sorted(OmegaConf.missing_keys(cfg))
+    if not missing:
+        return
+    if any(o.partition("=")[0].lstrip("+~") == missing[0] for o in overrides):
+        raise BeexpError(f"{missing[0]}=???: give it a value")
+    group, _, key = missing[0].partition(".")
+    if key and group in choices:
+        raise BeexpError(
+            f"{group} {choices[group]!r}: no {key}: {group}/{choices[group]}.yaml is empty or "
+            f"does not set `{key}:` (or give {group}.{key}=VALUE)"
+        )
+    raise BeexpError(f"{missing[0]} has no value: give {missing[0]}=VALUE")
+
+
+def os_error_text(exc: OSError) -> str:
+    """One line for a file the job could not read or write (a full disk, a read-only folder)."""
+    import errno
+
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"{where}{reason}{f' ({code})' if code else ''}"
 
 
 def _task(app: str):
     def task(cfg) -> None:
         from hydra.core.hydra_config import HydraConfig
+        from omegaconf.errors import OmegaConfBaseException
 
         from beexp.experiment.jobs import build_job
 
         choices = HydraConfig.get().runtime.choices
         try:
-            job = build_job(app, cfg, choices, HydraConfig.get().overrides.task)
+            try:
+                overrides = HydraConfig.get().overrides.task
+                _check_missing(cfg, choices, overrides)
+                job = build_job(app, cfg, choices, overrides)
+            except OmegaConfBaseException as exc:
+                raise BeexpError(_config_error(exc)) from None
             if app == "eval":
                 from beexp.experiment.runner import run_eval, summary
 
@@ -199,6 +293,8 @@ def _task(app: str):
                 )
         except BeexpError as exc:
             sys.exit(fail(str(exc)))
+        except OSError as exc:  # a full disk, a read-only store: what is stored stays
+            sys.exit(fail(os_error_text(exc)))
 
     return task
 
@@ -212,6 +308,8 @@ def run_app(app: str, args: list[str]) -> int:
         _validate(app, overrides, config_dirs, build=not informational)
     except BeexpError as exc:
         return fail(str(exc))
+    except OSError as exc:
+        return fail(os_error_text(exc))
     run_hydra(app, args, f"beexp {app}")
     return 0
 

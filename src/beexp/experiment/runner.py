@@ -241,6 +241,7 @@ def _repeated(key: dict, n: int) -> dict:
 # -------------------------------------------------------------- episode workers (processes)
 _WORKER: dict = {}  # in a worker: the job whose env it holds ("job") and that env ("env")
 _POOLS: dict = {}  # workers → a pool kept for the jobs of this process (a multirun's)
+_ATEXIT: list = []  # _close_pools, once registered
 
 
 def _init_worker() -> None:
@@ -266,9 +267,36 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
     when the job raised; only a process killed outright leaves ``running`` behind, and the next
     job of the run (which can take the lock, so no process holds it) rewrites it.
     """
-    store = Store(job.store_root)
-    with store.job_lock(job.run_id):
-        return _run_eval_locked(job, store)
+    _check_first_map(job)
+    try:
+        store = Store(job.store_root)
+        with store.job_lock(job.run_id):
+            return _run_eval_locked(job, store)
+    except OSError as exc:  # a full disk, a read-only store: the chunks written are kept
+        raise BeexpError(_store_error(job, exc)) from None
+
+
+def _store_error(job: EvalJob, exc: OSError) -> str:
+    """One line for a store that could not be written or read: the path and the error."""
+    import errno
+
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
+    where = f"{exc.filename}: " if exc.filename else ""
+    return (
+        f"store.root={job.store_root}: {where}{reason}{f' ({code})' if code else ''}; the "
+        "episodes already stored are kept, and the same command resumes the job"
+    )
+
+
+def _check_first_map(job: EvalJob) -> None:
+    """Reset an env of the job with episode 0's seed, so that a map the episodes cannot use
+    (nowhere to start) is one line before anything is written to the store."""
+    env = make_env(job.method, **job.episode_env_kwargs)
+    try:
+        env.reset(seed=episode_seed(job.seed, 0))
+    finally:
+        env.close()
 
 
 def _run_eval_locked(job: EvalJob, store: Store) -> pd.DataFrame:
@@ -305,7 +333,10 @@ def _run_eval_locked(job: EvalJob, store: Store) -> pd.DataFrame:
             _run_tasks(job, store, run_id, tasks, todo_chunks)
         except BaseException as exc:  # also KeyboardInterrupt: the row must not stay "running"
             row.update(status=failed_status(exc), updated_at=now())
-            store.write_run(run_id, row)
+            try:
+                store.write_run(run_id, row)
+            except OSError:  # a full disk: the row stays "running", the next job rewrites it
+                pass
             raise
     row.update(status="complete", updated_at=now())
     store.write_run(run_id, row)
@@ -344,25 +375,28 @@ def _run_tasks(job: EvalJob, store: Store, run_id: str, tasks, todo_chunks) -> N
 
 def _results(job: EvalJob, run_id: str, tasks):
     jobs = [(job, episode, seed) for episode, seed in tasks]
-    if job.workers == 1:
+    workers = min(job.workers, len(jobs))  # no more processes than episodes left to run
+    if workers == 1:
         _init_worker()
         yield from map(_run_one, jobs)
         return
-    pool = _worker_pool(job.workers)
+    pool = _worker_pool(workers)
     try:
         yield from pool.imap(_run_one, jobs)
     except BaseException:  # a failed or interrupted job: its workers may still be busy
-        _POOLS.pop(job.workers).terminate()
+        _POOLS.pop(workers).terminate()
         raise
 
 
 def _worker_pool(workers: int):
     """A pool of ``workers`` processes, started once per process and kept for its later jobs:
-    the jobs of a multirun (``-m``) skip starting workers and loading the kernels again."""
+    the jobs of a multirun (``-m``) skip starting workers and loading the kernels again. One
+    pool at a time: a pool of another size is closed first."""
     if workers not in _POOLS:
+        _close_pools()
         _POOLS[workers] = _process_context().Pool(workers, _init_worker)
-        if len(_POOLS) == 1:
-            atexit.register(_close_pools)
+        if not _ATEXIT:
+            _ATEXIT.append(atexit.register(_close_pools))
     return _POOLS[workers]
 
 
