@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test bench figures reproduce generalisation clean
+.PHONY: setup run test soak bench figures reproduce generalisation clean
 
 setup: $(STAMP)
 
@@ -82,6 +82,11 @@ generalisation: setup
 test: setup
 	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -n 2
+
+# Every heuristic on 2,000+ episodes over generated maps at 0.1-0.025 m and every shipped map:
+# every decision makes progress, every truncated episode is explained (docs/testing.md).
+soak: setup
+	$(PY) -m beexp.experiment.soak --workers 2 --out soak-report.md
 
 bench: setup
 	$(PY) benchmarks/bench_env.py

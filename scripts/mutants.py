@@ -72,6 +72,13 @@ MUTANTS = [
         "never re-plan",
     ),
     (
+        "src/beexp/sim/motion.py",
+        "if replanned and s == 0.0:",
+        "if False:",
+        ENV_TESTS,
+        "re-plan a stalled path again (no progress rule)",
+    ),
+    (
         "src/beexp/sim/scorers.py",
         "return -euclidean_m()",
         "return -path_m",

@@ -50,3 +50,47 @@ def trained(tmp_path_factory):
     root = tmp_path_factory.mktemp("trained") / "runs"
     job = compose_job("train", *TINY_TRAIN, f"store.root={root}")
     return job, root, run_train(job)
+
+
+@pytest.fixture
+def diagonal_pocket_map(tmp_path):
+    """(map path, start) where a re-plan stalls (tests/test_motion.py, test_soak.py).
+
+    A 4 m x 4 m room at 0.05 m/cell split by a diagonal wall of single pixels with a 4-pixel
+    gap. At the start, the planner's first move crosses the gap diagonally past two cells
+    within the robot radius of the wall (the planner lets a path leave the robot's cell past
+    impassable corners, the blocked test does not), and the cell it moves to is standable
+    ground truth outside the main free component, so the robot is held back: without the
+    progress rule, every motion step re-plans the same path, without moving, until the budget
+    runs out."""
+    import numpy as np
+    from PIL import Image
+
+    from beexp.sim.distance import obstacle_distance
+    from beexp.sim.env import ExplorationEnv
+
+    n, centre = 80, 45
+    occupied = np.zeros((n, n), bool)
+    occupied[:2, :] = occupied[-2:, :] = occupied[:, :2] = occupied[:, -2:] = True
+    gap = {(centre + 2 - k, centre - 1 + k) for k in range(4)}
+    for r in range(n):
+        c = 2 * centre + 1 - r
+        if 0 <= c < n and (r, c) not in gap:
+            occupied[r, c] = True
+    path = tmp_path / "diagonal_pocket.png"
+    Image.fromarray(np.where(occupied, 0, 254).astype(np.uint8)).save(path)
+    env = ExplorationEnv(map_path=str(path), resolution_m=0.05, scorers=["nearest"])
+    env.reset(seed=0)
+    world = env._world
+    standable = ~world.occupied & (obstacle_distance(world.occupied) > 0.15 / 0.05)
+    starts = [
+        (int(r), int(c))
+        for r, c in np.argwhere(world.reachable)
+        for dr, dc in ((1, 1), (1, -1), (-1, 1), (-1, -1))
+        if standable[r + dr, c + dc]
+        and not world.reachable[r + dr, c + dc]
+        and not standable[r + dr, c]
+        and not standable[r, c + dc]
+    ]
+    assert len(starts) == 1  # the one reachable cell diagonally next to the pocket
+    return str(path), starts[0]

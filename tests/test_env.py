@@ -146,6 +146,37 @@ def test_episode_seed_fixes_map_and_start_for_every_method():
     assert len(starts) == 1
 
 
+@pytest.mark.parametrize("settings", [{}, {"layout": "office", "map_rows": 120, "map_cols": 90}])
+def test_a_clone_steps_like_the_original_and_leaves_it_alone(settings):
+    """A clone taken mid-episode gives the same steps as the original for the same actions
+    (observations, rewards, infos), and stepping the clone first does not change what the
+    original then gives: the same as a fresh env taken through the same actions."""
+    scorers = ["behavioral:0.2", "nearest", "random"]
+
+    def play(env, actions):
+        out = []
+        for a in actions:
+            obs, reward, terminated, truncated, info = env.step(int(a))
+            out.append((obs.tobytes(), reward, terminated, truncated, info))
+            if terminated or truncated:
+                break
+        return out
+
+    rng = np.random.default_rng(1)
+    prefix, rest = rng.integers(3, size=4), rng.integers(3, size=300)
+    original, fresh = (
+        ExplorationEnv(scorers=scorers, **settings),
+        ExplorationEnv(scorers=scorers, **settings),
+    )
+    for env in (original, fresh):
+        env.reset(seed=5)
+        play(env, prefix)
+    clone = original.clone()
+    from_clone = play(clone, rest)
+    assert len(from_clone) > 5 and from_clone[-1][2] | from_clone[-1][3]
+    assert play(original, rest) == from_clone == play(fresh, rest)
+
+
 def test_observation_stacks_probability_and_robot_mask():
     env = ExplorationEnv(frame_stack=3)
     obs, info = env.reset(seed=0)

@@ -195,6 +195,47 @@ def test_an_unreachable_goal_ends_the_decision(hidden_wall_map, tmp_path):
     assert env._robot[0] > 12 and env._replans >= 1
 
 
+def test_a_replanned_path_blocked_before_the_robot_moved_ends_the_decision(diagonal_pocket_map):
+    map_path, start = diagonal_pocket_map
+    env = ExplorationEnv(map_path=map_path, resolution_m=0.05, scorers=["nearest"], max_steps=300)
+    env.reset(seed=0, options={"start": start})
+    _, _, terminated, truncated, info = env.step(0)
+    # the first path is blocked at the start, re-planned once, the robot held back one step
+    assert info["decision_end"] == "stalled" and info["replans"] == 1
+    assert info["replans_at_m"] == [0.0] and info["path_m"] == 0.0
+    assert info["robot"] == start and info["steps"] == 1 and not info["goal_reached"]
+    goal = info["candidate"]
+    assert not terminated and not truncated
+    # the stalled goal is no candidate while the robot stands where it stalled
+    assert goal not in map(tuple, env._decision.candidates.tolist())
+    done, decisions = terminated or truncated, 1
+    while not done:
+        _, _, terminated, truncated, info = env.step(0)
+        done, decisions = terminated or truncated, decisions + 1
+        at_m = info["replans_at_m"]
+        assert all(b > a for a, b in zip(at_m, at_m[1:], strict=False))  # progress between re-plans
+    assert info["outcome"] != "truncated" and info["steps"] < 100
+    assert info["path_m"] > 0 and info["coverage"] > 0.9
+
+
+def test_the_drive_kernel_equals_the_stepwise_loop_where_a_replan_stalls(diagonal_pocket_map):
+    map_path, start = diagonal_pocket_map
+    kwargs = dict(map_path=map_path, resolution_m=0.05, scorers=["nearest", "behavioral:0.2"])
+    fused, stepwise = ExplorationEnv(**kwargs), ExplorationEnv(**kwargs)
+    stepwise._drive = stepwise._drive_stepwise
+    ends = set()
+    for env in (fused, stepwise):
+        env.reset(seed=0, options={"start": start})
+    done = False
+    while not done:
+        a, b = fused.step(0), stepwise.step(0)
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:] == b[1:]  # reward, terminated, truncated, info (decision_end included)
+        ends.add(a[4]["decision_end"])
+        done = a[2] or a[3]
+    assert "stalled" in ends
+
+
 def test_arc_lengths_are_the_path_length():
     path = np.array([[0, 0], [1, 1], [1, 2], [2, 3]])
     np.testing.assert_allclose(

@@ -13,9 +13,10 @@ information gain → plan → act, and the gymnasium env that runs it.
 | :mod:`~beexp.sim.distance` | distance transform, cells within a radius | Eq. 3.14 |
 | :mod:`~beexp.sim.costmap` | costmap | §3.5, Eq. 3.14 |
 | :mod:`~beexp.sim.planning` | Dijkstra, A*, path lengths | §3.5 |
-| :mod:`~beexp.sim.motion` | driving a path in motion steps, re-planning | §3.5, §4.3.4, §5.1 |
+| :mod:`~beexp.sim.motion` | driving a path in motion steps, re-planning, progress | §3.5, §4.3.4, §5.1 |
 | :mod:`~beexp.sim.memo` | entropies memoised by log-odds value | — |
 | :mod:`~beexp.sim.settings` | every env setting (:class:`EnvConfig`), validated | §5.1 |
+| :mod:`~beexp.sim.budget` | the memory an env needs, checked before it is built | — |
 | :mod:`~beexp.sim.world` | a ground truth with its reachable and observable cells | §5.1.1 |
 | :mod:`~beexp.sim.env` | choose (Eq. 4.6–4.7), reward (Eq. 4.1–4.2) | §4.3–4.4 |
 | :mod:`~beexp.sim.render` | ground truth, belief and frontiers as pictures | Fig. 2.1 |

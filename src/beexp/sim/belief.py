@@ -102,7 +102,7 @@ class BeliefView:
     """
 
     def __init__(self, log_odds: np.ndarray, thresholds: Thresholds, log: ChangeLog):
-        self._log_odds = log_odds.reshape(-1)
+        self._log_odds = log_odds  # the env's grid itself, no view: a copied env keeps it
         self._bands = (
             thresholds.free_tol,
             thresholds.unknown_lo,
@@ -127,7 +127,7 @@ class BeliefView:
 
     def _classify(self, cells: np.ndarray) -> None:
         _classify_cells(
-            self._log_odds,
+            self._log_odds.reshape(-1),
             cells,
             self.probability.reshape(-1),
             self.free.reshape(-1),

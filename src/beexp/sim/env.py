@@ -7,6 +7,7 @@ ground truth the metrics use.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections import deque
@@ -21,6 +22,7 @@ import numpy as np
 from beexp.errors import BeexpError
 from beexp.sim import maps
 from beexp.sim.belief import BeliefView, ChangeLog, percent_to_log_odds
+from beexp.sim.budget import announce_map
 from beexp.sim.costmap import Costmap
 from beexp.sim.distance import disk_offsets
 from beexp.sim.frontier_tracking import FrontierTracker
@@ -29,7 +31,7 @@ from beexp.sim.information import BEHAVIORAL, InformationGain
 from beexp.sim.motion import Driving
 from beexp.sim.observation import make_observation
 from beexp.sim.planning import SearchWorkspace, ShortestPaths, reached_goals, shortest_paths
-from beexp.sim.scorers import Scorer
+from beexp.sim.scorers import Scorer, check_utility_rows
 from beexp.sim.sensing import Lidar, build_ray_trie
 from beexp.sim.settings import EnvConfig
 from beexp.sim.world import World, update_known
@@ -60,7 +62,10 @@ class ExplorationEnv(Driving, gym.Env):
     information gain per metre for ``behavioral:α``, Eq. 4.6), A* plans to the best reachable
     one, and the robot moves in *motion steps* of ``motion_step_m`` of path, scanning after
     each, until it reaches the goal (§5.1); a path that becomes blocked is re-planned, and the
-    decision ends early if its goal becomes unreachable.
+    decision ends early if its goal becomes unreachable or a re-planned path is blocked again
+    before the robot advanced along it. A goal that a decision could not move the robot toward
+    is no candidate of later decisions until the robot has moved (every decision makes
+    progress: docs/simulation.md, "Motion").
 
     ## Action space
     ``Discrete(len(scorers))``: index into ``scorers``; by default ``Discrete(2)`` over
@@ -101,6 +106,8 @@ class ExplorationEnv(Driving, gym.Env):
     | ``step_coverage``, ``step_entropy`` | coverage, map entropy after each motion step |
     | ``goal_reached`` | the robot arrived at the goal (False: unreachable, or cut short) |
     | ``replans`` | times the path of this decision was re-planned because it became blocked |
+    | ``replans_at_m`` | ``path_m`` at each of those re-plans (strictly increasing) |
+    | ``decision_end`` | why it ended (:data:`beexp.sim.motion.DECISION_ENDS`; None: no goal) |
     | ``robot`` | robot cell (row, col) |
     | ``outcome`` | ``running``, ``success``, ``incomplete`` (ended below success), ``truncated`` |
     | ``map``, ``map_digest`` | (reset only) the map's source and identity (:class:`World`) |
@@ -192,6 +199,7 @@ class ExplorationEnv(Driving, gym.Env):
         if self._file_map is not None or c.layout == "fixed":
             if self._world is None:
                 grid = self._file_map if c.map_path else maps.fixed_office(c.fixed_map, self.shape)
+                announce_map(self.shape, self.map_source)
                 self._world = World.build(np.asarray(grid, bool), c, self._lidar, self.map_source)
             return self._world
         shape = c.map_shape(self.np_random)  # drawn first (map_sides_m), else fixed
@@ -257,6 +265,10 @@ class ExplorationEnv(Driving, gym.Env):
         self._path = np.array([self._robot], np.int64)
         self._goal = None
         self._replans = 0
+        self._replan_path_m = []  # path_m at each re-plan of the current decision
+        self._decision_end = None
+        self._failed_goals = set()  # goals a decision could not move toward from _failed_from
+        self._failed_from = None
         self._map_entropy += self._scan()
         self._coverage = self._compute_coverage()
         self._done = False
@@ -280,7 +292,8 @@ class ExplorationEnv(Driving, gym.Env):
         )
         pick, utility = self._choose(scorer, decision)
         self._decisions += 1
-        replans_before = self._replans
+        replans_before, path_m_before = self._replans, self._path_m
+        self._replan_path_m, self._decision_end = [], None
         step_coverage, step_entropy = [], []
         goal_reached = False
         if pick is not None:
@@ -288,6 +301,8 @@ class ExplorationEnv(Driving, gym.Env):
             self._goal = (int(goal[0]), int(goal[1]))
             self._path = decision.path_to(pick)
             goal_reached = self._drive(self._path, step_coverage, step_entropy)
+            if not goal_reached and self._path_m == path_m_before:
+                self._fail_goal_here(self._goal)
         self._prepare_decision()
         terminated = len(self._decision.candidates) == 0 or pick is None
         truncated = not terminated and self._steps >= self._budget
@@ -313,9 +328,22 @@ class ExplorationEnv(Driving, gym.Env):
             step_entropy=step_entropy,
             goal_reached=goal_reached,
             replans=self._replans - replans_before,
+            replans_at_m=self._replan_path_m,
+            decision_end=self._decision_end,
             outcome=self._outcome(terminated, truncated),
         )
         return self._observation(), float(reward), terminated, truncated, info
+
+    def clone(self) -> ExplorationEnv:
+        """A copy of the env in its current state that steps on independently of it, for a
+        lookahead (e.g. trying each candidate of a decision and finishing the episode). The
+        ground truth, the config and the LiDAR (its scratch and memo tables are rewritten
+        before they are read, in one process at a time) are shared; everything an episode
+        changes — belief, costmap, frontiers, kept gains, change log, generator — is copied.
+        A clone and the original give the same steps for the same actions (tests/test_env.py).
+        """
+        shared = (self.config, self._file_map, self._world, self._lidar)
+        return copy.deepcopy(self, {id(part): part for part in shared})
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -346,10 +374,13 @@ class ExplorationEnv(Driving, gym.Env):
         cost = self._cost(occupied, free, unknown)
         paths = self._distances(cost, candidates)
         feasible = reached_goals(candidates, paths.dist, *self._robot)
+        if self._failed_goals:
+            feasible = self._without_failed_goals(candidates, feasible)
         candidates = candidates[feasible]
         path_m = paths.length[feasible] * c.resolution_m
         gain = self._information(occupied, candidates)
         utility = gain / np.maximum(path_m, c.resolution_m)
+        check_utility_rows(utility, self._entropy_scorers)  # never act on a non-finite one
         choices = {}
         if len(candidates):
             alphas, rows = self._analysis_rows
@@ -358,6 +389,24 @@ class ExplorationEnv(Driving, gym.Env):
         self._decision = _Decision(
             candidates, path_m, utility, lambda i: paths.trace(int(feasible[i])), choices
         )
+
+    def _fail_goal_here(self, goal: tuple[int, int]) -> None:
+        """Treat ``goal`` as unreachable while the robot stays on its cell: a decision toward
+        it ended without moving the robot (held back, stalled or unreachable), and the same
+        belief would choose it again. Once the robot moves, every goal counts again."""
+        if self._failed_from != self._robot:
+            self._failed_goals, self._failed_from = set(), self._robot
+        self._failed_goals.add(goal)
+
+    def _without_failed_goals(self, candidates: np.ndarray, feasible: np.ndarray) -> np.ndarray:
+        """``feasible`` (indices into ``candidates``) less the goals :meth:`_fail_goal_here`
+        marked, while the robot is on the cell where they failed."""
+        if self._failed_from != self._robot:
+            self._failed_goals, self._failed_from = set(), None
+            return feasible
+        failed = self._failed_goals
+        keep = [(int(candidates[i, 0]), int(candidates[i, 1])) not in failed for i in feasible]
+        return feasible[np.asarray(keep, bool)]
 
     # The kernels of a decision and a motion step; beexp.sim.reference swaps in plain twins.
     def _candidates(self, free, unknown, occupied) -> np.ndarray:

@@ -8,6 +8,13 @@ moves cuts, lies within the robot radius of a cell believed occupied (Eq. 3.14).
 monotone (free cells are never hit, occupied ones never passed), so a cell that was passable
 stays passable unless an obstacle appears near it. :func:`path_blocked` is the kernel the env
 calls; :func:`path_blocked_reference` its plain numpy twin.
+
+Every decision makes progress (docs/simulation.md, "Motion"): a re-planned path that is found
+blocked again before the robot advanced along it ends the decision (``stalled``) instead of
+being re-planned once more. The planner may leave the robot's cell diagonally past an
+impassable corner, which the blocked test forbids, so without this rule a robot held back by
+the ground truth next to such a corner would re-plan the same path at every motion step until
+the budget ran out.
 """
 
 from __future__ import annotations
@@ -25,6 +32,12 @@ from beexp.sim.world import update_known
 
 # Why :func:`drive_steps` returned.
 ARRIVED, ENDED, BLOCKED, PAUSED = 0, 1, 2, 3
+
+# Why a decision ended (the env's ``decision_end`` info): the robot arrived; a re-plan found
+# the goal unreachable; a re-planned path was blocked again before the robot advanced along it;
+# the ground truth held the robot back where the belief shows nothing; the goal stopped being a
+# frontier (``stop_at_seen_goal``); the episode's step budget ran out.
+DECISION_ENDS = ("arrived", "unreachable", "stalled", "held_back", "goal_seen", "budget")
 
 
 class Driving:
@@ -44,10 +57,12 @@ class Driving:
         nearest to where it stopped. Before each step the rest of the path is checked against
         the belief (§3.5: re-plan "when the current plan becomes invalid"): if a cell on it,
         or a corner a diagonal move cuts, has become impassable, A* re-plans to the same goal
-        on the current costmap; if the goal is unreachable the decision ends.
+        on the current costmap; if the goal is unreachable, or a re-planned path is blocked
+        again before the robot advanced along it, the decision ends (:meth:`_replan`).
 
         Returns:
-            True when the robot arrived at the goal.
+            True when the robot arrived at the goal; why the decision ended is left in
+            ``_decision_end`` (one of :data:`DECISION_ENDS`).
         """
         c = self.config
         goal = (int(path[-1, 0]), int(path[-1, 1]))
@@ -55,12 +70,13 @@ class Driving:
         step_cells = c.motion_step_m / c.resolution_m
         arc = arc_lengths(path)  # arc[i]: path length (cells) from path[0] to path[i]
         at, s = 0, 0.0  # the robot's path cell and its exact arc position (cells)
+        from_replan = False  # path came from a re-plan of this decision
         while True:
             if self._path_blocked(path[at:]):
-                path = self._replan(goal)
+                path = self._replan(goal, from_replan, s)
                 if path is None:
                     return False
-                arc, at, s = arc_lengths(path), 0, 0.0
+                arc, at, s, from_replan = arc_lengths(path), 0, 0.0, True
             stop, end, target = advance(path, arc, at, s, step_cells, self._world.reachable)
             self._path_m += (target - s) * c.resolution_m
             s, at = target, stop
@@ -71,14 +87,18 @@ class Driving:
             step_coverage.append(self._coverage)
             step_entropy.append(self._map_entropy)
             if s >= arc[-1]:
+                self._decision_end = "arrived"
                 return True
             if self._steps >= self._budget:
+                self._decision_end = "budget"
                 return False
             if stop < end and not self._path_blocked(path[at:]):
-                return False  # held back by ground truth the belief does not show: give up
+                self._decision_end = "held_back"  # by ground truth the belief does not show
+                return False
             if c.stop_at_seen_goal and not is_frontier_cell(
                 self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
             ):
+                self._decision_end = "goal_seen"
                 return False
 
     def _drive(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
@@ -90,7 +110,8 @@ class Driving:
         free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
         coverage, entropy, changed = self._drive_buffers
         arc, at, s = arc_lengths(path), 0, 0.0
-        replanned = False
+        replanned = False  # the kernel's flag: path was planned just now, do not test it first
+        from_replan = False  # path came from a re-plan of this decision
         while True:
             status, at, s, self._steps, self._path_m, self._map_entropy, known, taken, n = (
                 drive_steps(
@@ -133,13 +154,28 @@ class Driving:
                 step_coverage.extend(coverage[:taken].tolist())
                 step_entropy.extend(entropy[:taken].tolist())
             if status == BLOCKED:
-                path = self._replan(goal)
+                path = self._replan(goal, from_replan, s)
                 if path is None:
                     return False
-                arc, at, s = arc_lengths(path), 0, 0.0
+                arc, at, s, from_replan = arc_lengths(path), 0, 0.0, True
             replanned = status == BLOCKED
+            if status == ARRIVED:
+                self._decision_end = "arrived"
+            elif status == ENDED:
+                self._decision_end = self._ended_why(goal)
             if status not in (BLOCKED, PAUSED):
                 return status == ARRIVED
+
+    def _ended_why(self, goal: tuple[int, int]) -> str:
+        """Why :func:`drive_steps` ended a decision before arriving (its checks' order)."""
+        free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
+        if self._steps >= self._budget:
+            return "budget"
+        if self.config.stop_at_seen_goal and not is_frontier_cell(
+            self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
+        ):
+            return "goal_seen"  # or held back as well: drive_steps tests that first
+        return "held_back"
 
     @cached_property
     def _drive_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -158,12 +194,22 @@ class Driving:
             self._occupied_log_odds,
         )
 
-    def _replan(self, goal: tuple[int, int]) -> np.ndarray | None:
-        """Count a re-plan and plan to ``goal`` again; the new path (also the env's ``_path``),
-        or None when the goal is unreachable."""
+    def _replan(self, goal: tuple[int, int], replanned: bool, s: float) -> np.ndarray | None:
+        """Plan to ``goal`` again because the path is blocked with the robot at arc position
+        ``s`` of it; ``replanned``: that path came from a re-plan of this decision. The new
+        path (also the env's ``_path``), or None when the decision ends: the goal is
+        unreachable, or the blocked path was re-planned and the robot has not advanced along
+        it (``s == 0``), which would only repeat the same re-plan (:data:`DECISION_ENDS`).
+        Each re-plan is counted and records the distance driven so far (``_replan_path_m``)."""
+        if replanned and s == 0.0:
+            self._decision_end = "stalled"
+            return None
         self._replans += 1
+        self._replan_path_m.append(self._path_m)
         path = self._plan_to(goal)
-        if path is not None:
+        if path is None:
+            self._decision_end = "unreachable"
+        else:
             self._path = path
         return path
 
