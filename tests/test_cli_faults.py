@@ -253,6 +253,16 @@ def test_a_map_with_nowhere_to_start_writes_nothing(tmp_path, capsys):
     assert not (root / "runs").exists() or not list((root / "runs").glob("*.parquet"))
 
 
+def test_a_map_file_whose_budget_is_above_10_7_steps_writes_nothing(tmp_path, capsys):
+    root = tmp_path / "runs"
+    status, _, err = run(capsys, "eval", "env=ros_floor", "env.max_steps_per_m2=1e7",
+                         "episodes=1", "progress=false", f"store.root={root}")  # fmt: skip
+    line = one_line_error(status, err, "max_steps_per_m2=10000000.0: a budget of ")
+    assert "motion steps on this map (746.7 m² observable), above 10000000 (10^7)" in line
+    assert "need max_steps_per_m2 <= 1.339e+04 on it" in line
+    assert not root.exists()
+
+
 # ------------------------------------------------------- 7. no more workers than episodes left
 def test_workers_are_capped_by_the_episodes_left(tmp_path, capsys, monkeypatch):
     from beexp.experiment import runner
@@ -285,6 +295,8 @@ def test_workers_are_capped_by_the_episodes_left(tmp_path, capsys, monkeypatch):
     "override, message",
     [
         ("env.max_steps=???", "beexp: error: env.max_steps=???: give it a value"),
+        ("seed=???", "beexp: error: seed=???: give it a value"),
+        ("workers=???", "beexp: error: workers=???: give it a value"),
         ("env.layout=${nope}", "beexp: error: env.layout: Interpolation key 'nope' not found"),
         ("progress=${nope}", "beexp: error: progress: Interpolation key 'nope' not found"),
     ],
@@ -294,3 +306,17 @@ def test_an_unset_or_dangling_value_is_one_line(tmp_path, capsys, override, mess
                          f"store.root={tmp_path / 'runs'}")  # fmt: skip
     assert one_line_error(status, err) == message
     assert not (tmp_path / "runs").exists()
+
+
+def test_every_command_words_an_os_error_with_the_one_helper():
+    from beexp.analysis import app
+    from beexp.cli import hydra_app
+    from beexp.errors import os_error_text
+    from beexp.experiment import runner
+
+    full = OSError(errno.ENOSPC, "No space left on device", "runs/x.parquet")
+    assert os_error_text(full) == "runs/x.parquet: No space left on device (ENOSPC)"
+    assert os_error_text(OSError("odd")) == "odd"
+    assert os_error_text(OSError()) == "OSError"
+    assert hydra_app.os_error_text is os_error_text  # beexp demo imports it from there
+    assert app.os_error_text is os_error_text and runner.os_error_text is os_error_text

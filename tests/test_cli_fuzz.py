@@ -11,9 +11,10 @@ time to coverage never reached, ...).
 
 Runs go through :func:`beexp.cli.main` in this process, on a 40 × 40 map with a budget of 10
 motion steps and one episode unless the example says otherwise. Sizes and budgets (map sides,
-beams, steps, episodes) are drawn small, so that a valid example runs in about a second; the
-inputs that still fail in modules other engineers are changing are kept out of the strategy
-and listed as strict xfail tests below (:data:`KNOWN_FAILURES`).
+beams, steps, episodes) are drawn small, so that a valid example runs in about a second;
+lengths and weights are drawn small or huge (1e308, 1e-308: outside the settings' ranges,
+:data:`beexp.sim.settings.RANGES`). The inputs the fuzzing once found failing are kept as
+regression tests below (:data:`FOUND`), each with its one line.
 """
 
 from __future__ import annotations
@@ -60,8 +61,6 @@ LENGTHS = {
     "cells_at_resolution_m", "start_clearance_m", "robot_radius_m", "inflation_radius_m",
     "motion_step_m", "dbscan_eps_cells", "map_sides_m",
 }  # fmt: skip
-# Reward weights: 1e308 makes a return of -inf (KNOWN_FAILURES), so they are drawn below it.
-WEIGHTS = {"coverage_weight", "entropy_weight", "step_penalty", "failure_penalty"}
 ENV_KEYS = [f.name for f in dataclasses.fields(EnvConfig)]
 
 
@@ -88,22 +87,23 @@ def _small(key: str):
     if key in SIZES:
         numbers = st.integers(-3, 45).map(str)
     elif key == "map_sides_m":
-        numbers = st.lists(_floats(-1, 6), max_size=2).map(lambda v: f"[{','.join(v)}]")
-    else:
-        numbers = st.one_of(st.integers(-2, 5).map(str), _floats(-1.0, 5.0))
+        side = st.one_of(_floats(-1, 6), HUGE_FLOATS)
+        numbers = st.lists(side, max_size=2).map(lambda v: f"[{','.join(v)}]")
+    else:  # a length: small, or huge (outside its range) or tiny
+        numbers = st.one_of(st.integers(-2, 5).map(str), _floats(-1.0, 5.0), HUGE_FLOATS)
     return st.one_of(numbers, SPECIAL_FLOATS, NOT_NUMBERS)
 
 
 def _any(key: str):
     if key in SIZES or key in LENGTHS:
         return _small(key)
-    huge = st.sampled_from(["1e300", "-1e300", "1e-300"]) if key in WEIGHTS else HUGE_FLOATS
     return st.one_of(
         st.integers(-(2**70), 2**70).map(str),
         st.integers(-3, 100).map(str),
         _floats(-1e6, 1e6),
         SPECIAL_FLOATS,
-        huge,
+        HUGE_FLOATS,
+        st.sampled_from(["1e300", "-1e300", "1e-300", "1e9", "-1e9", "1e10"]),
         NOT_NUMBERS,
         st.lists(st.one_of(_floats(-10, 10), SPECIAL_FLOATS), max_size=3).map(
             lambda v: f"[{','.join(v)}]"
@@ -128,8 +128,8 @@ TOP_LEVEL = {
     "workers": st.one_of(
         st.integers(-2, 3).map(str), st.just("1000"), SPECIAL_FLOATS, NOT_NUMBERS
     ),  # fmt: skip
-    # a checkpoint given to a heuristic warns (KNOWN_FAILURES): null only
-    "checkpoint": st.just("null"),
+    # a checkpoint for a heuristic warns once the job validated, a missing one is refused
+    "checkpoint": st.sampled_from(["null", "x.pt", "???"]),
     "progress": st.one_of(st.booleans().map(str), NOT_NUMBERS),
 }
 OVERRIDE = st.one_of(
@@ -208,64 +208,79 @@ def test_eval_exits_0_or_2_with_one_line_and_finite_numbers(overrides):
         check_outcome(overrides, Path(folder) / "runs")
 
 
-# Inputs the strategy leaves out: each fails today in a module another engineer is changing
-# (named in the reason); a fix there turns the xfail into a pass, and then it joins the
-# strategy.
-KNOWN_FAILURES = {
-    "sensor_range_m_1e308": (
-        {"env.sensor_range_m": "1e308"},
-        "OverflowError in sim/budget.py env_estimate (math.ceil of an infinite ray length)",
-    ),
+# Inputs the fuzzing found failing (a traceback, a return of ±inf stored, a warning line
+# before the error), each with the one line it ends in now (after ``beexp: error: ``).
+RANGE = "must lie in (0, 1000] m"
+WEIGHT = "must lie in [-1e9, 1e9] (so that a return stays finite)"
+STEPS_PER_M2 = "must lie in [0, 1e7] motion steps per m² (0: max_steps only)"
+FOUND = {
+    "sensor_range_m_1e308": ({"env.sensor_range_m": "1e308"}, f"sensor_range_m=1e+308: {RANGE}"),
     "visibility_range_m_1e308": (
         {"env.visibility_range_m": "1e308"},
-        "OverflowError in sim/budget.py env_estimate (math.ceil of an infinite ray length)",
+        f"visibility_range_m=1e+308: {RANGE}",
     ),
     "resolution_m_1e-308": (
         {"env.resolution_m": "1e-308"},
-        "OverflowError in sim/settings.py EnvConfig.beams (sensor_range_m / resolution_m = inf)",
+        "resolution_m=1e-308: must lie in [0.001, 10] m",
     ),
     "cells_at_resolution_m_1e308": (
         {"env.cells_at_resolution_m": "1e308"},
-        "OverflowError in sim/settings.py (round of an infinite cell count)",
+        "cells_at_resolution_m=1e+308: must lie in [0.001, 10] m, or null",
     ),
     "inflation_radius_m_1e308": (
         {"env.inflation_radius_m": "1e308"},
-        "OverflowError in sim/costmap.py Costmap.__init__ (math.ceil of an infinite weight)",
+        "inflation_radius_m=1e+308: must lie in [0, 1000] m",
     ),
     "max_steps_per_m2_1e308": (
         {"env.max_steps_per_m2": "1e308"},
-        "OverflowError in sim/settings.py EnvConfig.budget (math.ceil of an infinite budget)",
+        f"max_steps_per_m2=1e+308: {STEPS_PER_M2}",
     ),
     "max_steps_per_m2_1e300": (
         {"env.max_steps_per_m2": "1e300"},
-        "a budget beyond int64: traceback in sim/motion.py _drive (drive_steps)",
+        f"max_steps_per_m2=1e+300: {STEPS_PER_M2}",
     ),
-    "step_penalty_1e308": (
-        {"env.step_penalty": "1e308"},
-        "exit 0 with return = -inf stored and gymnasium's 'reward is an inf value' warning: "
-        "sim/settings.py accepts a weight whose sum overflows",
+    "step_penalty_1e308": ({"env.step_penalty": "1e308"}, f"step_penalty=1e+308: {WEIGHT}"),
+    "step_penalty_-1e308": ({"env.step_penalty": "-1e308"}, f"step_penalty=-1e+308: {WEIGHT}"),
+    "coverage_weight_1e308": (
+        {"env.coverage_weight": "1e308"},
+        f"coverage_weight=1e+308: {WEIGHT}",
     ),
-    "step_penalty_-1e308": (
-        {"env.step_penalty": "-1e308"},
-        "exit 0 with return = inf stored and gymnasium's 'reward is an inf value' warning",
+    "entropy_weight_-1e308": (
+        {"env.entropy_weight": "-1e308"},
+        f"entropy_weight=-1e+308: {WEIGHT}",
+    ),
+    "failure_penalty_1e308": (
+        {"env.failure_penalty": "1e308"},
+        f"failure_penalty=1e+308: {WEIGHT}",
     ),
     "checkpoint_warning_then_error": (
         {"checkpoint": "x.pt", "env.fixed_map": "nope"},
-        "two lines on an exit 2: experiment/jobs.py warn_unused_checkpoint prints its "
-        "'beexp: warning: checkpoint=x.pt is ignored' line before the job's error",
+        "fixed_map 'nope': allowed furnished, open",
     ),
+    "seed_missing": ({"seed": "???"}, "seed=???: give it a value"),
 }
 
 
 @pytest.mark.parametrize(
-    "overrides",
-    [
-        pytest.param(o, id=name, marks=pytest.mark.xfail(strict=True, reason=reason))
-        for name, (o, reason) in KNOWN_FAILURES.items()
-    ],
+    "overrides, line", [pytest.param(o, line, id=name) for name, (o, line) in FOUND.items()]
 )
-def test_known_failures_outside_the_cli(tmp_path, overrides):
+def test_inputs_the_fuzzing_found_end_in_one_line(tmp_path, overrides, line):
+    status, err = beexp_eval(overrides, tmp_path / "runs")
+    assert (status, err) == (2, f"beexp: error: {line}\n")
+    assert not (tmp_path / "runs").exists()  # nothing written
     check_outcome(overrides, tmp_path / "runs")
+
+
+def test_a_checkpoint_for_a_heuristic_warns_once_the_job_validated(tmp_path, monkeypatch):
+    from beexp.experiment import jobs
+
+    monkeypatch.setattr(jobs, "_WARNED", set())
+    status, err = beexp_eval({"checkpoint": "x.pt"}, tmp_path / "runs")
+    assert status == 0
+    assert err.splitlines() == [
+        "beexp: warning: checkpoint=x.pt is ignored by method=alpha_0.2 (only a method with "
+        "policy: model reads one)"
+    ]
 
 
 def test_the_checks_see_a_non_finite_number(tmp_path, monkeypatch):

@@ -57,13 +57,13 @@ def test_episodes_above_the_limit_are_refused(capsys, tmp_path):
 
 
 def test_a_sensor_range_whose_ray_trie_cannot_fit_is_refused(capsys, tmp_path):
-    line = cli_error(capsys, "eval", "env.sensor_range_m=1e9", f"store.root={tmp_path}")
-    assert line.startswith("the env (map 100 x 100 cells, n_beams=360 and sensor_range_m=1000000")
+    line = cli_error(capsys, "eval", "env.sensor_range_m=1000", f"store.root={tmp_path}")
+    assert line.startswith("the env (map 100 x 100 cells, n_beams=360 and sensor_range_m=1000.0,")
     assert "GB of memory" in line and "above the limit of 4 GB per episode process" in line
     assert "lower sensor_range_m or visibility_range_m" in line
     assert "BEEXP_MAX_MEMORY_GB=" in line
-    with pytest.raises(BeexpError, match=r"sensor_range_m=1000000000.0.*above the limit of 4 GB"):
-        EnvConfig(sensor_range_m=1e9)
+    with pytest.raises(BeexpError, match=r"sensor_range_m=1000.0.*above the limit of 4 GB"):
+        EnvConfig(sensor_range_m=1000.0)
     with pytest.raises(BeexpError, match="rays .* GB"):
         EnvConfig(n_beams=2_000_000, sensor_range_m=20.0)
 
@@ -101,9 +101,20 @@ def test_a_huge_generated_map_is_refused_and_the_limit_can_be_raised(monkeypatch
 def test_the_estimate_bounds_the_trie_and_counts_every_part():
     assert budget.ray_cells(360, 20.0) == 7201  # the trie of the defaults has 1905 nodes
     parts = EnvConfig().memory_estimate()[0]
-    assert set(parts) == {"map", "rays", "padding", "frames"}
+    assert set(parts) == {"map", "rays", "padding", "frames", "disc"}
     assert parts["map"] == 100 * 100 * budget.BYTES_PER_CELL
     assert parts["frames"] == 2 * 3 * 100 * 100 * budget.BYTES_PER_FRAME_VALUE
+    assert parts["disc"] == 11**2 * budget.BYTES_PER_DISC_CELL  # inflation 0.5 m: 5 cells
+    window = EnvConfig(observation="window", window_m=10.0).memory_estimate()[0]["frames"]
+    assert window == (3 * 3 * 100**2 * budget.BYTES_PER_FRAME_VALUE
+                      + 100**2 * budget.BYTES_PER_WINDOW_CELL)  # fmt: skip
+
+
+def test_a_costmap_disc_or_window_beyond_memory_is_refused():
+    with pytest.raises(BeexpError, match=r"disc 19\.2 GB.*lower inflation_radius_m and robot"):
+        EnvConfig(inflation_radius_m=1000.0)
+    with pytest.raises(BeexpError, match=r"frames 120 GB.*lower frame_stack, observation_cells or"):
+        EnvConfig(observation="window", window_m=1000.0, resolution_m=0.01)
 
 
 def test_setting_up_a_large_map_is_announced(caplog):
@@ -114,6 +125,67 @@ def test_setting_up_a_large_map_is_announced(caplog):
         "map file:big.pgm: 1001 x 1000 cells (1.0 M): setting it up (reachable and observable "
         "cells) takes a while"
     ]
+
+
+# ------------------------------------------- the physical ranges of the settings (RANGES)
+@pytest.mark.parametrize(
+    "settings, message",
+    [
+        ({"resolution_m": 1e-308}, "resolution_m=1e-308: must lie in [0.001, 10] m"),
+        ({"resolution_m": 20.0}, "resolution_m=20.0: must lie in [0.001, 10] m"),
+        ({"resolution_m": 0.0}, "resolution_m=0.0: must lie in [0.001, 10] m"),
+        ({"cells_at_resolution_m": 1e308},
+         "cells_at_resolution_m=1e+308: must lie in [0.001, 10] m, or null"),
+        ({"sensor_range_m": 1e308}, "sensor_range_m=1e+308: must lie in (0, 1000] m"),
+        ({"sensor_range_m": 0.0}, "sensor_range_m=0.0: must lie in (0, 1000] m"),
+        ({"visibility_range_m": 1001.0}, "visibility_range_m=1001.0: must lie in (0, 1000] m"),
+        ({"robot_radius_m": -0.1}, "robot_radius_m=-0.1: must lie in [0, 1000] m"),
+        ({"inflation_radius_m": 1e308}, "inflation_radius_m=1e+308: must lie in [0, 1000] m"),
+        ({"motion_step_m": 1e308}, "motion_step_m=1e+308: must lie in (0, 1000] m"),
+        ({"window_m": 1e308}, "window_m=1e+308: must lie in (0, 1000] m"),
+        ({"start_clearance_m": 1e308}, "start_clearance_m=1e+308: must lie in [0, 1000] m"),
+        ({"start_clearance_m": -1.0}, "start_clearance_m=-1.0: must lie in [0, 1000] m"),
+        ({"step_penalty": 1e308},
+         "step_penalty=1e+308: must lie in [-1e9, 1e9] (so that a return stays finite)"),
+        ({"coverage_weight": -1e10},
+         "coverage_weight=-10000000000.0: must lie in [-1e9, 1e9] (so that a return stays "
+         "finite)"),
+        ({"w_unit": 1e308}, "w_unit=1e+308: must lie in (0, 1e9]"),
+        ({"w_inflation": -1.0}, "w_inflation=-1.0: must lie in [0, 1e9]"),
+        ({"max_steps": 10**7 + 1}, "max_steps=10000001: must lie in [1, 1e7] motion steps"),
+        ({"max_steps_per_m2": 1e300},
+         "max_steps_per_m2=1e+300: must lie in [0, 1e7] motion steps per m² (0: max_steps only)"),
+        ({"max_steps_per_m2": 1e6},
+         "max_steps_per_m2=1000000.0: a budget of 100000000 motion steps on a 100 x 100 map "
+         "(100 m² if all of it is observable), above 10000000 (10^7): need max_steps_per_m2 "
+         "<= 1e+05 on it"),
+        ({"map_sides_m": [1e308], "layout": "office", "observation": "window"},
+         "map_sides_m=[1e+308]: each side must lie in (0, 1000] m, not 1e+308"),
+    ],
+)  # fmt: skip
+def test_settings_outside_their_physical_range_are_refused(settings, message):
+    with pytest.raises(BeexpError, match=f"^{re.escape(message)}$"):
+        EnvConfig(**settings)
+
+
+def test_the_ends_of_the_ranges_are_allowed(monkeypatch):
+    monkeypatch.setenv(budget.LIMIT_VARIABLE, "1000")
+    EnvConfig(resolution_m=0.001, cells_at_resolution_m=None, n_beams=8, visibility_beams=8,
+              sensor_range_m=0.01, visibility_range_m=0.01, motion_step_m=0.01,
+              robot_radius_m=0.0, inflation_radius_m=0.0, window_m=0.01)  # fmt: skip
+    EnvConfig(resolution_m=10.0, map_rows=40, map_cols=40, motion_step_m=1000.0,
+              sensor_range_m=1000.0, visibility_range_m=1000.0, inflation_radius_m=1000.0,
+              start_clearance_m=1000.0, cells_at_resolution_m=10.0)  # fmt: skip
+    weights = ("coverage_weight", "entropy_weight", "step_penalty", "failure_penalty")
+    EnvConfig(max_steps=10**7, w_unit=1e9, w_inflation=1e9, w_unknown=1e9,
+              **{w: -1e9 for w in weights})  # fmt: skip
+    EnvConfig(max_steps_per_m2=1e5)  # 10^7 steps on the 100 m² map, at most
+
+
+def test_the_budget_of_a_valid_setting_is_unchanged():
+    config = EnvConfig(max_steps_per_m2=5.4)
+    assert config.budget(100) == 500 and config.budget(9240) == 500
+    assert config.budget(10_000) == 540 and config.budget(10**6) == 54_000
 
 
 # ------------------------------------------------------------- B. non-finite numbers
@@ -237,6 +309,17 @@ def test_a_checkpoint_given_to_a_heuristic_is_warned_about_once(capsys, tmp_path
         "beexp: warning: checkpoint=some/model.pt is ignored by method=alpha_0.2 (only a method "
         "with policy: model reads one)"
     ]
+
+
+def test_a_sweep_warns_only_when_every_job_validated(capsys, tmp_path, monkeypatch):
+    from beexp.experiment import jobs
+
+    monkeypatch.setattr(jobs, "_WARNED", set())
+    root = tmp_path / "runs"
+    line = cli_error(capsys, "eval", "-m", "method=alpha_0.2", "checkpoint=x.pt",
+                     "env.fixed_map=open,nope", f"store.root={root}")  # fmt: skip
+    assert line == "fixed_map 'nope': allowed furnished, open"
+    assert not root.exists()
 
 
 @pytest.mark.parametrize(

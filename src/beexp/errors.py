@@ -15,3 +15,15 @@ def report(message, program: str = "beexp") -> int:
     """Print ``<program>: error: <message>`` as one line on stderr; returns exit status 2."""
     print(f"{program}: error: {' '.join(str(message).split())}", file=sys.stderr)
     return 2
+
+
+def os_error_text(exc: OSError) -> str:
+    """One line for a file that could not be read or written (a full disk, a read-only
+    folder): ``[PATH: ]<reason>[ (<errno name>)]``, e.g. ``runs/x: No space left on device
+    (ENOSPC)``."""
+    import errno
+
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"{where}{reason}{f' ({code})' if code else ''}"

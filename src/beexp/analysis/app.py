@@ -37,7 +37,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from beexp.errors import BeexpError, report
+from beexp.errors import BeexpError, os_error_text, report
 
 PROG = "beexp figures"
 
@@ -83,7 +83,7 @@ def main(argv: list[str]) -> int:
     except BeexpError as exc:
         return fail(str(exc))
     except OSError as exc:  # an unreadable store
-        return fail(f"cannot read: {_os_reason(exc)}")
+        return fail(f"cannot read: {os_error_text(exc)}")
     created = not out.exists()
     try:
         # sections done / total, on a terminal only (#11)
@@ -132,18 +132,9 @@ def _config_flag(argv: list[str]) -> tuple[list[str], bool]:
     return rest, show
 
 
-def _os_reason(exc: OSError) -> str:
-    """The file and the error of ``exc``: ``PATH: No space left on device (ENOSPC)``."""
-    import errno
-
-    reason = exc.strerror or str(exc) or type(exc).__name__
-    code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
-    return f"{f'{exc.filename}: ' if exc.filename else ''}{reason}{f' ({code})' if code else ''}"
-
-
 def _write_error(out: Path, exc: OSError) -> str:
     """One line for an ``out`` that could not be written: the path and the error."""
-    return f"out={out}: cannot write there: {_os_reason(exc)}"
+    return f"out={out}: cannot write there: {os_error_text(exc)}"
 
 
 def _remove_if_empty(out: Path) -> None:

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from beexp.cli.common import fail, log
-from beexp.errors import BeexpError
+from beexp.errors import BeexpError, os_error_text
 
 _HYDRA_FLAGS_WITH_VALUE = (
     "-cd", "--config-dir", "-cp", "--config-path", "-cn", "--config-name", "--cfg", "-c",
@@ -194,8 +194,9 @@ def _validate(app: str, overrides: list[str], config_dirs: list[str], build: boo
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    from beexp.experiment.jobs import build_job, compose
+    from beexp.experiment.jobs import build_job, compose, warn_unused_checkpoint
 
+    built = []
     for job in _jobs(overrides):
         _check_group_choices(job, config_dirs)
         plain = [o for o in job if not o.lstrip("+~").startswith("hydra")]
@@ -208,9 +209,13 @@ def _validate(app: str, overrides: list[str], config_dirs: list[str], build: boo
         if build:
             try:
                 _check_missing(cfg, choices, plain)
-                build_job(app, cfg, choices, plain)
+                build_job(app, cfg, choices, plain, warn=False)
             except OmegaConfBaseException as exc:  # e.g. an interpolation ${...} to nothing
                 raise BeexpError(_config_error(exc)) from None
+            built.append((cfg, choices))
+    if app == "eval":  # warnings once every job validated: a refused one is one error line
+        for cfg, choices in built:
+            warn_unused_checkpoint(cfg, choices["method"])
 
 
 def _config_error(exc) -> str:
@@ -236,16 +241,6 @@ def _check_missing(cfg, choices: dict, overrides=()) -> None:
             f"does not set `{key}:` (or give {group}.{key}=VALUE)"
         )
     raise BeexpError(f"{missing[0]} has no value: give {missing[0]}=VALUE")
-
-
-def os_error_text(exc: OSError) -> str:
-    """One line for a file the job could not read or write (a full disk, a read-only folder)."""
-    import errno
-
-    reason = exc.strerror or str(exc) or type(exc).__name__
-    code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
-    where = f"{exc.filename}: " if exc.filename else ""
-    return f"{where}{reason}{f' ({code})' if code else ''}"
 
 
 def _task(app: str):

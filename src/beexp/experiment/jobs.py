@@ -78,10 +78,20 @@ def _unknown_keys(node, schema, prefix: str = "") -> list[str]:
     return unknown
 
 
-def _count(cfg, name: str, low: int, high: int | None = None, meaning: str = "") -> None:
+def _value(cfg, name: str):
+    """The value of the dotted key ``name``; one line when it is left unset (``name=???``)."""
+    from omegaconf import OmegaConf
+
     value = cfg
     for part in name.split("."):
+        if OmegaConf.is_missing(value, part):
+            raise BeexpError(f"{name}=???: give it a value")
         value = value[part]
+    return value
+
+
+def _count(cfg, name: str, low: int, high: int | None = None, meaning: str = "") -> None:
+    value = _value(cfg, name)
     if isinstance(value, bool) or not isinstance(value, int):
         raise BeexpError(f"{name}={value!r}: must be an integer")
     if value < low:
@@ -101,7 +111,7 @@ def check_config(app: str, cfg) -> None:
             f"unknown setting {unknown[0]!r}: beexp {app} has no such key (`beexp {app} --cfg "
             "job` lists them)"
         )
-    check_seed(cfg.seed)
+    check_seed(_value(cfg, "seed"))
     if app == "eval":
         _count(cfg, "episodes", 1, MAX_EPISODES)
         _count(cfg, "workers", 1)
@@ -145,18 +155,24 @@ def env_label(env_choice: str, overrides) -> str:
     return f"{env_choice}[{','.join(changed)}]" if changed else env_choice
 
 
-def build_job(app: str, cfg, choices: dict, overrides=()):
-    """The validated job of a composed ``eval`` or ``train`` config (raises BeexpError)."""
+def build_job(app: str, cfg, choices: dict, overrides=(), warn: bool = True):
+    """The validated job of a composed ``eval`` or ``train`` config (raises BeexpError).
+
+    ``warn``: print the job's warnings (:func:`warn_unused_checkpoint`), only once the job
+    validated, so that a refused job ends in its one error line; False leaves them to the
+    caller (the CLI warns after every job of a sweep validated)."""
     label = env_label(choices["env"], overrides)
     check_config(app, cfg)
     try:
         if app == "eval":
             from beexp.experiment.runner import EvalJob
 
-            warn_unused_checkpoint(cfg, choices["method"])
-            return EvalJob.from_config(
+            job = EvalJob.from_config(
                 cfg, choices["method"], choices["env"], choices.get("ablation"), label
             )
+            if warn:
+                warn_unused_checkpoint(cfg, choices["method"])
+            return job
         from beexp.experiment.train_job import TrainJob
 
         return TrainJob.from_config(

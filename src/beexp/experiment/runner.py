@@ -21,7 +21,7 @@ from functools import cached_property
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from beexp.errors import BeexpError
+from beexp.errors import BeexpError, os_error_text
 from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method, make_policy
 from beexp.experiment.policy_source import ModelSource, locate_checkpoint
@@ -278,14 +278,9 @@ def run_eval(job: EvalJob) -> pd.DataFrame:
 
 def _store_error(job: EvalJob, exc: OSError) -> str:
     """One line for a store that could not be written or read: the path and the error."""
-    import errno
-
-    reason = exc.strerror or str(exc) or type(exc).__name__
-    code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
-    where = f"{exc.filename}: " if exc.filename else ""
     return (
-        f"store.root={job.store_root}: {where}{reason}{f' ({code})' if code else ''}; the "
-        "episodes already stored are kept, and the same command resumes the job"
+        f"store.root={job.store_root}: {os_error_text(exc)}; the episodes already stored are "
+        "kept, and the same command resumes the job"
     )
 
 

@@ -5,12 +5,13 @@ scratch, the ground truth's reachable and observable cells, the observation fram
 LiDAR's ray trie, which grows with beams × range. :func:`env_estimate` adds these up from the
 settings alone; :class:`beexp.sim.settings.EnvConfig` refuses settings whose estimate is above
 :func:`memory_limit` (the largest generated map, the tries, the visibility padding, the
-frames), and the map loaders refuse a map file whose image or grid would be (its cells are
-known only there). The limit is per episode process: ``workers=N`` runs N of them.
+frames and an observation window, the costmap's disc of offsets), and the map loaders refuse
+a map file whose image or grid would be (its cells are known only there). The limit is per
+episode process: ``workers=N`` runs N of them.
 
 The constants are measured peaks (``ru_maxrss`` of a reset and a decision on free maps of
-400² to 1200² cells, 2 m and 5–100 m ranges), rounded up, so the estimate is an upper bound
-of the same order, never an exact count.
+400² to 1200² cells, 2 m and 5–100 m ranges; the disc's and the window's with tracemalloc),
+rounded up, so the estimate is an upper bound of the same order, never an exact count.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ BYTES_PER_PIXEL = 32  # decoding, classifying and cropping a map image (~25 meas
 BYTES_PER_RAY_CELL = 160  # a ray-trie node while it is built and used (~156 measured)
 BYTES_PER_PADDED_CELL = 40  # the information gain's padded copies of the belief (33 allocated)
 BYTES_PER_FRAME_VALUE = 8  # float32, held in the frame stack and in the stacked observation
+BYTES_PER_DISC_CELL = 48  # the costmap's offsets within its radius, a (2k+1)² square (~42 measured)
+BYTES_PER_WINDOW_CELL = 12  # an observation window's map cells and block means (~9 measured)
 # A map file's cell, checked when it is loaded: the grids and the thesis' whole-map frames
 # (2 channels, frame_stack 3), which the loader cannot know better.
 BYTES_PER_FILE_MAP_CELL = BYTES_PER_CELL + 2 * 3 * BYTES_PER_FRAME_VALUE
@@ -61,19 +64,28 @@ def env_estimate(
     shape: tuple[int, int],
     rays: list[tuple[int, float]],
     frame_values: int,
+    radius_cells: float = 0.0,
+    window_cells: int = 0,
 ) -> dict[str, float]:
     """Bytes an env needs, by part: ``map`` (its grids on a map of ``shape``; (0, 0) when
     the map is not known yet), ``rays`` (one trie per (beams, range in cells) of ``rays``),
     ``padding`` (the border by which the information gain pads its belief copies: the
-    longest range on each side; the copies' map cells are in ``map``) and ``frames``
-    (``frame_values`` observation values, stacked)."""
+    longest range on each side; the copies' map cells are in ``map``), ``frames``
+    (``frame_values`` observation values, stacked, plus the ``window_cells`` × ``window_cells``
+    map cells an egocentric window crops) and ``disc`` (the costmap's offsets within
+    ``radius_cells``, the larger of the robot and inflation radii in cells).
+
+    The settings' ranges (:data:`beexp.sim.settings.RANGES`) keep every count finite."""
     rows, cols = (int(v) for v in shape)
     pad = 2 * (math.ceil(max(r for _, r in rays)) + 1)
+    side = 2 * math.ceil(radius_cells) + 1
     return {
         "map": float(rows) * cols * BYTES_PER_CELL,
         "rays": float(sum(ray_cells(b, r) for b, r in rays)) * BYTES_PER_RAY_CELL,
         "padding": (float(rows + pad) * (cols + pad) - float(rows) * cols) * BYTES_PER_PADDED_CELL,
-        "frames": float(frame_values) * BYTES_PER_FRAME_VALUE,
+        "frames": float(frame_values) * BYTES_PER_FRAME_VALUE
+        + float(window_cells) ** 2 * BYTES_PER_WINDOW_CELL,
+        "disc": float(side) ** 2 * BYTES_PER_DISC_CELL,
     }
 
 

@@ -29,6 +29,38 @@ GENERATED_LAYOUTS = (*maps.LAYOUTS, "random")  # a new map per episode seed
 REWARD_MODES = ("coverage", "shannon")
 ANALYSIS_ALPHAS = (0.2, 0.5, 0.8, 1.0, 2.0, 3.0, 5.0)  # the α set of thesis Fig. 4.2
 COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5.3
+# The physical range of the settings (docs/eval.md, "Validation before anything runs"), so that
+# every count derived from them (cells, ray lengths, radii, budgets, returns) stays finite and
+# the memory estimate refuses what would not fit. Lengths in metres: 1 km is beyond any indoor
+# LiDAR range and any robot; cells from 1 mm (below a LiDAR's accuracy) to 10 m.
+MAX_LENGTH_M = 1000.0
+RESOLUTION_RANGE_M = (1e-3, 10.0)
+# A weight or penalty of at most 10^9 keeps a return finite: 10^9 × (coverage 1 + the map's
+# entropy in nats + 10^7 steps + 1 failure) is far below the float maximum 1.8e308.
+MAX_WEIGHT = 1e9
+MAX_STEPS = 10**7  # the most motion steps of a budget, far beyond any map's need (the thesis' 500)
+RETURN_FINITE = " (so that a return stays finite)"
+# setting: (low, high, low included, unit and meaning); high is included.
+RANGES = {
+    "resolution_m": (*RESOLUTION_RANGE_M, True, " m"),
+    "cells_at_resolution_m": (*RESOLUTION_RANGE_M, True, " m, or null"),
+    "sensor_range_m": (0.0, MAX_LENGTH_M, False, " m"),
+    "visibility_range_m": (0.0, MAX_LENGTH_M, False, " m"),
+    "robot_radius_m": (0.0, MAX_LENGTH_M, True, " m"),
+    "inflation_radius_m": (0.0, MAX_LENGTH_M, True, " m"),
+    "motion_step_m": (0.0, MAX_LENGTH_M, False, " m"),
+    "window_m": (0.0, MAX_LENGTH_M, False, " m"),
+    "start_clearance_m": (0.0, MAX_LENGTH_M, True, " m"),
+    "coverage_weight": (-MAX_WEIGHT, MAX_WEIGHT, True, RETURN_FINITE),
+    "entropy_weight": (-MAX_WEIGHT, MAX_WEIGHT, True, RETURN_FINITE),
+    "step_penalty": (-MAX_WEIGHT, MAX_WEIGHT, True, RETURN_FINITE),
+    "failure_penalty": (-MAX_WEIGHT, MAX_WEIGHT, True, RETURN_FINITE),
+    "w_inflation": (0.0, MAX_WEIGHT, True, ""),
+    "w_unknown": (0.0, MAX_WEIGHT, True, ""),
+    "w_unit": (0.0, MAX_WEIGHT, False, ""),
+    "max_steps": (1, MAX_STEPS, True, " motion steps"),
+    "max_steps_per_m2": (0.0, float(MAX_STEPS), True, " motion steps per m² (0: max_steps only)"),
+}
 # Settings added after simulation version 2, each with the value that keeps the behaviour from
 # before it existed. A run's identity leaves such a setting out while it holds that value
 # (:func:`identity_settings`), so the run ids and results made before it stay valid.
@@ -108,6 +140,16 @@ class EnvConfig:
     each setting's range, every entropy finite on the log-odds clamp
     (:func:`beexp.sim.information.check_entropy`), and the memory the env would need
     (:meth:`memory_estimate`) against ``BEEXP_MAX_MEMORY_GB`` (:mod:`beexp.sim.budget`).
+
+    The physical ranges (:data:`RANGES`, docs/eval.md), so that no derived count overflows:
+    resolution_m and cells_at_resolution_m in [0.001, 10] m; sensor_range_m,
+    visibility_range_m, motion_step_m, window_m in (0, 1000] m; robot_radius_m,
+    inflation_radius_m, start_clearance_m in [0, 1000] m, each side of map_sides_m in
+    (0, 1000] m; the reward weights coverage_weight, entropy_weight, step_penalty,
+    failure_penalty in [-1e9, 1e9] (a return stays finite over any budget); w_inflation,
+    w_unknown in [0, 1e9], w_unit in (0, 1e9]; max_steps in [1, 10^7]; max_steps_per_m2 in
+    [0, 10^7], with the budget (:meth:`budget`) at most 10^7 steps: on the largest
+    generated map here, on a map file when its env resets.
     """
 
     layout: str = "fixed"
@@ -192,25 +234,13 @@ class EnvConfig:
                 f"cells_at_resolution_m={self.cells_at_resolution_m}: must be > 0, or null "
                 "(cells are the map's cells)"
             )
-        if self.max_steps_per_m2 < 0:
-            raise BeexpError(
-                f"max_steps_per_m2={self.max_steps_per_m2}: must be >= 0 (0: max_steps only)"
-            )
+        for name, limits in RANGES.items():
+            _check_range(name, getattr(self, name), *limits)
         if not self.scorers:
             raise BeexpError("scorers is empty: give at least one, e.g. ['behavioral:0.2']")
         for a in self.analysis_alphas:
             Scorer(BEHAVIORAL, a)  # validates α > 0
-        positive = (
-            "resolution_m",
-            "sensor_range_m",
-            "visibility_range_m",
-            "motion_step_m",
-            "window_m",
-        )
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise BeexpError(f"{name}={getattr(self, name)}: must be > 0")
-        at_least_one = ("n_beams", "visibility_beams", "max_steps", "frame_stack")
+        at_least_one = ("n_beams", "visibility_beams", "frame_stack")
         for name in at_least_one:
             if getattr(self, name) < 1:
                 raise BeexpError(f"{name}={getattr(self, name)}: must be >= 1")
@@ -229,6 +259,11 @@ class EnvConfig:
                     "frame has the map's shape; use observation=window (or none)"
                 )
             for side in self.map_sides_m:
+                if side > MAX_LENGTH_M:
+                    raise BeexpError(
+                        f"map_sides_m={list(self.map_sides_m)}: each side must lie in "
+                        f"(0, {_shown(MAX_LENGTH_M)}] m, not {side}"
+                    )
                 if round(side / self.resolution_m) < 40:
                     raise BeexpError(
                         f"map_sides_m: {side} m is {round(side / self.resolution_m)} cells at "
@@ -241,6 +276,7 @@ class EnvConfig:
                 f"motion_step_m={self.motion_step_m}: must be >= one diagonal cell "
                 f"({self.resolution_m * math.sqrt(2):.3f} m)"
             )
+        self._check_largest_budget()
         # Build the parts once so that every part validates its own fields now.
         _ = self.sensor, self.thresholds, self.frontier, self.planner
         self._check_entropies()
@@ -256,6 +292,18 @@ class EnvConfig:
         entropies += [(BEHAVIORAL, a) for a in self.analysis_alphas]
         for kind, param in dict.fromkeys(entropies):
             check_entropy(kind, param, *clamp)
+
+    def _check_largest_budget(self) -> None:
+        """The budget on the largest generated map (every cell observable) must stay within
+        :data:`MAX_STEPS`; a map file's is checked when its env resets (:meth:`budget`)."""
+        if self.map_path is not None or not self.max_steps_per_m2 > 0:
+            return
+        side = max((round(s / self.resolution_m) for s in self.map_sides_m), default=0)
+        rows, cols = (side, side) if self.map_sides_m else (self.map_rows, self.map_cols)
+        steps = self._budget_steps(rows * cols)
+        if steps > MAX_STEPS:
+            where = f"a {rows} x {cols} map ({{:.4g}} m² if all of it is observable)"
+            raise BeexpError(self._budget_error(rows * cols, steps, where))
 
     def memory_estimate(self) -> tuple[dict, str, str]:
         """(bytes by part, what, what lowers it): the arguments of :func:`beexp.sim.budget.check`
@@ -279,7 +327,13 @@ class EnvConfig:
             frame_values = 3 * self.observation_cells**2
         else:
             frame_values = 0
-        parts = budget.env_estimate(shape, rays, frame_values * self.frame_stack)
+        window = (
+            max(1, round(self.window_m / self.resolution_m)) if self.observation == "window" else 0
+        )
+        radius = max(self.robot_radius_m, self.inflation_radius_m) / self.resolution_m
+        parts = budget.env_estimate(
+            shape, rays, frame_values * self.frame_stack, radius_cells=radius, window_cells=window
+        )
         largest = max(parts, key=parts.get)
         what = (
             f"the env (map {shape[0]} x {shape[1]} cells, n_beams={self.n_beams} and "
@@ -296,7 +350,10 @@ class EnvConfig:
             "map": "use a smaller map (map_rows, map_cols, map_sides_m) or a coarser resolution_m",
             "rays": "lower sensor_range_m, visibility_range_m, n_beams or visibility_beams",
             "padding": "lower sensor_range_m or visibility_range_m",
-            "frames": "lower frame_stack or observation_cells, or use observation=window",
+            "frames": "lower frame_stack or observation_cells, or use observation=window"
+            if self.observation != "window"
+            else "lower frame_stack, observation_cells or window_m, or use a coarser resolution_m",
+            "disc": "lower inflation_radius_m and robot_radius_m, or use a coarser resolution_m",
         }[largest]
         return parts, what, lower
 
@@ -355,10 +412,27 @@ class EnvConfig:
 
     def budget(self, observable_cells: int) -> int:
         """Motion steps before truncation on a map with ``observable_cells`` observable cells:
-        ``max_steps``, or more on a large map when ``max_steps_per_m2`` > 0."""
+        ``max_steps``, or more on a large map when ``max_steps_per_m2`` > 0. A budget above
+        :data:`MAX_STEPS` is refused (one-line BeexpError, on a map file's first reset)."""
+        steps = self._budget_steps(observable_cells)
+        if steps > MAX_STEPS:
+            where = "this map ({:.4g} m² observable)"
+            raise BeexpError(self._budget_error(observable_cells, steps, where))
+        return steps
+
+    def _budget_steps(self, observable_cells: int) -> int:
         area_m2 = observable_cells * self.resolution_m**2
         # rounded first, so that float noise (0.1² = 0.010000000000000002) adds no step
         return max(self.max_steps, math.ceil(round(self.max_steps_per_m2 * area_m2, 6)))
+
+    def _budget_error(self, cells: int, steps: int, where: str) -> str:
+        """The line for a budget above MAX_STEPS; ``where`` names the map, {} its area."""
+        area_m2 = cells * self.resolution_m**2
+        return (
+            f"max_steps_per_m2={self.max_steps_per_m2}: a budget of {steps} motion steps on "
+            f"{where.format(area_m2)}, above {MAX_STEPS} (10^7): need max_steps_per_m2 <= "
+            f"{MAX_STEPS / area_m2:.4g} on it"
+        )
 
     def to_dict(self) -> dict:
         """Plain values (scorers as strings), e.g. for run metadata."""
@@ -418,6 +492,19 @@ def _check_type(name: str, value) -> None:
                 raise BeexpError(
                     f"{name}={list(value)!r}: the items must be {what}: {item!r} is not"
                 )
+
+
+def _shown(bound: float) -> str:
+    """A range's bound as a person writes it: 0.001, 1000, 1e9, 1e7."""
+    return f"{bound:g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+
+def _check_range(name: str, value, low, high, low_included: bool, unit: str) -> None:
+    """Refuse (one line) a setting outside its range of :data:`RANGES` (None passes: null)."""
+    if value is None or (low <= value <= high and (low_included or value > low)):
+        return
+    interval = f"{'[' if low_included else '('}{_shown(low)}, {_shown(high)}]"
+    raise BeexpError(f"{name}={value}: must lie in {interval}{unit}")
 
 
 _ANNOTATIONS: dict = {}
