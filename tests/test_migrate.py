@@ -17,9 +17,11 @@ import pytest
 from beexp.experiment.runner import run_eval
 from beexp.experiment.store import FORMAT_FILE, load
 from beexp.files import write_atomic
+from beexp.sim.env import SIMULATION_VERSION
 from conftest import compose_job
 
 REPO = Path(__file__).resolve().parents[1]
+MIGRATE = REPO / "scripts" / "migrate_store.py"
 NEW_EPISODE_COLUMNS = ["env", "simulation", "map", "map_digest", "ablation", "checkpoint",
                        "checkpoint_sha256", "train_run"]  # fmt: skip
 KEYS = {
@@ -70,7 +72,7 @@ def test_a_format_1_store_migrates_to_what_beexp_0_2_writes(tmp_path):
     _as_format_1(new, old)
     assert not (old / FORMAT_FILE).exists()
     proc = subprocess.run(
-        [sys.executable, str(REPO / "scripts" / "migrate_store.py"), str(old), "--simulation", "2"],
+        [sys.executable, str(MIGRATE), str(old), "--simulation", str(SIMULATION_VERSION)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
@@ -85,7 +87,7 @@ def test_a_format_1_store_migrates_to_what_beexp_0_2_writes(tmp_path):
             "status", "episodes", "seed", "config", "updated_at"]  # fmt: skip
     pd.testing.assert_frame_equal(runs_old[same], runs_new[same])
     again = subprocess.run(
-        [sys.executable, str(REPO / "scripts" / "migrate_store.py"), str(old), "--simulation", "2"],
+        [sys.executable, str(MIGRATE), str(old), "--simulation", str(SIMULATION_VERSION)],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert again.returncode == 2 and "format 2 already" in again.stderr

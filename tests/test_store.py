@@ -21,6 +21,7 @@ from beexp.experiment.runner import run_eval
 from beexp.experiment.schema import SCHEMAS, STORE_FORMAT, columns, to_arrow
 from beexp.experiment.store import FORMAT_FILE, Store, load
 from beexp.files import write_atomic
+from beexp.sim.env import SIMULATION_VERSION
 from conftest import compose_job
 
 CHUNK_TABLES = ("runs", "episodes", "decisions", "alpha_choices", "steps")
@@ -112,7 +113,7 @@ def test_episode_rows_name_their_env_map_and_simulation(two_configs):
     assert set(episodes.loc[default.run_id, "env"]) == {"default"}
     assert set(episodes.loc[other.run_id, "env"]) == {"default[analysis_alphas=[5.0],max_steps=40]"}
     assert set(episodes["map"]) == {"fixed:open"} and episodes["map_digest"].nunique() == 1
-    assert set(episodes["simulation"]) == {2}
+    assert set(episodes["simulation"]) == {SIMULATION_VERSION}
     runs = load(root, "runs").set_index("run_id")
     assert runs.loc[other.run_id, "env"] == episodes.loc[other.run_id, "env"].iloc[0]
     assert list(runs.loc[default.run_id, "scorers"]) == ["behavioral:0.2"]

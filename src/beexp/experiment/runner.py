@@ -286,12 +286,13 @@ def _store_error(job: EvalJob, exc: OSError) -> str:
 
 def _check_first_map(job: EvalJob) -> None:
     """Reset an env of the job with episode 0's seed, so that a map the episodes cannot use
-    (nowhere to start) is one line before anything is written to the store."""
+    (nowhere to start, a budget out of range) is one line before anything is written to the
+    store. The env is kept as this process's env of the job (:func:`_run_one`), so a fixed or
+    file map is set up once."""
+    _WORKER.clear()
     env = make_env(job.method, **job.episode_env_kwargs)
-    try:
-        env.reset(seed=episode_seed(job.seed, 0))
-    finally:
-        env.close()
+    env.reset(seed=episode_seed(job.seed, 0))
+    _WORKER.update(env=env, job=job)
 
 
 def _run_eval_locked(job: EvalJob, store: Store) -> pd.DataFrame:

@@ -13,7 +13,7 @@ information gain → plan → act, and the gymnasium env that runs it.
 | :mod:`~beexp.sim.distance` | distance transform, cells within a radius | Eq. 3.14 |
 | :mod:`~beexp.sim.costmap` | costmap | §3.5, Eq. 3.14 |
 | :mod:`~beexp.sim.planning` | Dijkstra, A*, path lengths | §3.5 |
-| :mod:`~beexp.sim.motion` | driving a path in motion steps, re-planning, progress | §3.5, §4.3.4, §5.1 |
+| :mod:`~beexp.sim.motion` | motion steps along a path, re-planning, progress | §3.5, §4.3.4, §5.1 |
 | :mod:`~beexp.sim.memo` | entropies memoised by log-odds value | — |
 | :mod:`~beexp.sim.settings` | every env setting (:class:`EnvConfig`), validated | §5.1 |
 | :mod:`~beexp.sim.budget` | the memory an env needs, checked before it is built | — |

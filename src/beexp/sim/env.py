@@ -39,8 +39,9 @@ from beexp.sim.world import World, update_known
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
 # semantics are never resumed into or mixed with new ones. 2: decisions end on arrival, exact
-# motion steps, blocked paths re-planned, calibrated defaults (docs/calibration.md).
-SIMULATION_VERSION = 2
+# motion steps, blocked paths re-planned, calibrated defaults (docs/calibration.md). 3: every
+# decision makes progress (docs/simulation.md, "Decisions, motion and episode end").
+SIMULATION_VERSION = 3
 
 
 @dataclass
@@ -282,15 +283,43 @@ class ExplorationEnv(Driving, gym.Env):
             raise BeexpError("step() called after the episode ended: call reset() first")
         if not (isinstance(action, (int, np.integer)) and 0 <= action < self.action_space.n):
             raise BeexpError(f"action {action!r}: allowed integers 0..{self.action_space.n - 1}")
+        scorer = self.config.scorers[int(action)]
+        pick, utility = self._choose(scorer, self._decision)
+        return self._decide(
+            pick, utility, scorer=str(scorer), alpha=scorer.alpha, action=int(action)
+        )
+
+    @property
+    def candidates(self) -> np.ndarray:
+        """The reachable frontier candidates of the next decision, (n, 2) int64 cells:
+        :meth:`step_to_candidate` ``(i)`` drives to row i."""
+        return self._decision.candidates
+
+    def step_to_candidate(self, index):
+        """One decision toward candidate ``index`` of :attr:`candidates`, chosen by the caller
+        (a lookahead, a policy that picks frontiers) instead of a scorer: the motion, reward and
+        info of :meth:`step`, with ``scorer`` ``"candidate"``, ``alpha`` and ``utility`` NaN
+        and ``action`` the index."""
+        if self._done:
+            raise BeexpError("step_to_candidate() called after the episode ended: call reset()")
+        n = len(self._decision.candidates)
+        if not (isinstance(index, (int, np.integer)) and 0 <= index < n):
+            raise BeexpError(f"candidate {index!r}: allowed integers 0..{n - 1}")
+        return self._decide(
+            int(index), math.nan, scorer="candidate", alpha=math.nan, action=int(index)
+        )
+
+    def _decide(self, pick: int | None, utility: float, **chosen_by):
+        """Drive to candidate ``pick`` of the prepared decision (None: there is none) and
+        prepare the next; the step's (observation, reward, terminated, truncated, info), the
+        info with ``chosen_by`` (scorer, alpha, action)."""
         c = self.config
-        scorer = c.scorers[int(action)]
         decision = self._decision
         coverage_before, entropy_before, steps_before = (
             self._coverage,
             self._map_entropy,
             self._steps,
         )
-        pick, utility = self._choose(scorer, decision)
         self._decisions += 1
         replans_before, path_m_before = self._replans, self._path_m
         self._replan_path_m, self._decision_end = [], None
@@ -317,9 +346,7 @@ class ExplorationEnv(Driving, gym.Env):
         self._frames.append(self._frame())
         info = self._info()
         info.update(
-            scorer=str(scorer),
-            alpha=scorer.alpha,
-            action=int(action),
+            **chosen_by,
             candidate=None if pick is None else self._goal,
             utility=utility,
             n_candidates=len(decision.candidates),
