@@ -31,7 +31,6 @@ import numpy as np
 from beexp.errors import BeexpError
 from beexp.experiment.methods import load_method
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.settings import COVERAGE_THRESHOLDS
 
 CANDIDATE_SETS = {
     "thesis": ("behavioral:0.2", "behavioral:5.0"),
@@ -87,8 +86,8 @@ def _finish(env: ExplorationEnv, action: int, info: dict, done: bool) -> int:
 
 
 def _t95(step_coverage: list) -> float:
-    threshold = 0.95 if 0.95 in COVERAGE_THRESHOLDS else COVERAGE_THRESHOLDS[-1]
-    reached = np.flatnonzero(np.asarray(step_coverage) >= threshold)
+    """The first motion step with coverage >= 0.95 (thesis §5.1.1's t95), NaN if never."""
+    reached = np.flatnonzero(np.asarray(step_coverage) >= 0.95)
     return float(reached[0] + 1) if len(reached) else math.nan
 
 
@@ -131,19 +130,8 @@ def bound_episode(
         _, _, terminated, truncated, info = step
         coverage += info["step_coverage"]
         done, decisions = terminated or truncated, decisions + 1
-    return BoundEpisode(
-        bound_label(candidates, completion),
-        env_name,
-        int(seed),
-        int(info["steps"]),
-        float(info["path_m"]),
-        float(info["coverage"]),
-        info["outcome"],
-        decisions,
-        looked_ahead,
-        _t95(coverage),
-        time.perf_counter() - start,
-    )
+    label = bound_label(candidates, completion)
+    return _episode(label, env_name, seed, info, decisions, looked_ahead, coverage, start)
 
 
 def method_episode(env_name: str, env_settings: dict, method_name: str, seed: int) -> BoundEpisode:
@@ -156,8 +144,13 @@ def method_episode(env_name: str, env_settings: dict, method_name: str, seed: in
         _, _, terminated, truncated, info = env.step(0)
         coverage += info["step_coverage"]
         done, decisions = terminated or truncated, decisions + 1
+    return _episode(method_name, env_name, seed, info, decisions, 0, coverage, start)
+
+
+def _episode(label, env_name, seed, info, decisions, looked_ahead, coverage, start) -> BoundEpisode:
+    """The row of an episode that ended with ``info``, ``coverage`` after every step."""
     return BoundEpisode(
-        method_name,
+        label,
         env_name,
         int(seed),
         int(info["steps"]),
@@ -165,7 +158,7 @@ def method_episode(env_name: str, env_settings: dict, method_name: str, seed: in
         float(info["coverage"]),
         info["outcome"],
         decisions,
-        0,
+        looked_ahead,
         _t95(coverage),
         time.perf_counter() - start,
     )
