@@ -57,6 +57,7 @@ class Case:
 def _generated(layout: str, resolution_m: float, side_m: float, episodes: int) -> Case:
     cells = round(side_m / resolution_m)
     env = dict(layout=layout, resolution_m=resolution_m, map_rows=cells, map_cols=cells)
+    env.update(max_steps_per_m2=5.4)  # the ros* configs' budget: larger maps get more steps
     return Case(f"{layout} {side_m:g} m @ {resolution_m:g} m", env, episodes)
 
 
