@@ -60,7 +60,7 @@ def test_the_command_writes_each_env_once_and_resumes(tmp_path, capsys):
         "nearest_frontier",
         "alpha_0.2",
     }
-    assert (tmp_path / "report.md").read_text().count("| default |") == 3
+    assert (tmp_path / "report.md").read_text().count("| default |") == 6  # two tables
     assert main([*args, "--out", str(tmp_path)]) == 0
     assert "measured already" in capsys.readouterr().out
     assert main([*args[:-4], "--candidates", "nope", "--out", str(tmp_path)]) == 2

@@ -6,7 +6,8 @@ and of the reference heuristics on the same seeds, per env config, and the paire
 
 Each env's episodes go to ``<out>/<env>.parquet`` when that env is done, so a re-run skips
 the envs already measured (delete a file to measure it again); ``<out>/report.md`` is the
-table of every env file in ``<out>``. Episode *i* is reset with ``episode_seed(seed, i)``,
+tables of every env file in ``<out>``: paired with the completing heuristic, then with each
+reference. Episode *i* is reset with ``episode_seed(seed, i)``,
 the seed of ``beexp eval`` episode *i*, so the bound pairs with the store's episodes.
 """
 
@@ -117,8 +118,12 @@ def main(argv: list[str] | None = None) -> int:
             write_atomic(path, pd.DataFrame(rows))
             print(f"{env}: {len(rows)} episodes in {time.perf_counter() - start:.0f} s", flush=True)
         episodes = pd.concat([pd.read_parquet(p) for p in sorted(out.glob("*.parquet"))])
-        reference = args.completion
-        text = markdown(paired_table(episodes, reference), reference)
+        tables = [
+            markdown(paired_table(episodes, ref), ref)
+            for ref in dict.fromkeys([args.completion, *references])
+            if ref in set(episodes.label)
+        ]
+        text = "\n\n".join(tables)
         write_text_atomic(out / "report.md", text + "\n")
         print(text)
     except BeexpError as exc:
