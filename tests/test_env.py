@@ -177,6 +177,32 @@ def test_a_clone_steps_like_the_original_and_leaves_it_alone(settings):
     assert play(original, rest) == from_clone == play(fresh, rest)
 
 
+def test_train_and_eval_starts_are_disjoint_and_at_least_1_m_apart():
+    """starts=train / starts=eval draw from two disjoint sets of the map's start cells, every
+    train start at least 1 m (10 cells) from every eval start; starts=all is the default and
+    leaves the run identity and the episodes as they were."""
+    from beexp.sim.settings import identity_settings
+
+    draws = {}
+    for kind in ("train", "eval"):
+        env = ExplorationEnv(scorers=["nearest"], starts=kind)
+        draws[kind] = {env.reset(seed=seed)[1]["robot"] for seed in range(200)}
+        assert all(env._world.reachable[cell] for cell in draws[kind])
+    train = np.array(sorted(draws["train"]))
+    held_out = np.array(sorted(draws["eval"]))
+    assert len(train) > 100 and len(held_out) > 100
+    gaps = np.hypot(*(train[:, None, :] - held_out[None, :, :]).transpose(2, 0, 1))
+    assert gaps.min() >= 10  # cells of 0.1 m
+    default, every = (
+        ExplorationEnv(scorers=["nearest"]),
+        ExplorationEnv(scorers=["nearest"], starts="all"),
+    )
+    assert default.reset(seed=3)[1]["robot"] == every.reset(seed=3)[1]["robot"]
+    assert identity_settings({"starts": "all"}) == {}
+    with pytest.raises(BeexpError, match="starts 'test': allowed all, train, eval"):
+        ExplorationEnv(starts="test")
+
+
 def test_observation_stacks_probability_and_robot_mask():
     env = ExplorationEnv(frame_stack=3)
     obs, info = env.reset(seed=0)

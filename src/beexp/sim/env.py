@@ -34,7 +34,7 @@ from beexp.sim.planning import SearchWorkspace, ShortestPaths, reached_goals, sh
 from beexp.sim.scorers import Scorer, check_utility_rows
 from beexp.sim.sensing import Lidar, build_ray_trie
 from beexp.sim.settings import EnvConfig
-from beexp.sim.world import World, update_known
+from beexp.sim.world import START_MARGIN_M, START_TILE_M, World, start_split, update_known
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
@@ -140,6 +140,7 @@ class ExplorationEnv(Driving, gym.Env):
             0.0, 1.0, (self._observer.channels * c.frame_stack, *self._observer.shape), np.float32
         )
         self._world: World | None = None
+        self._starts_of: tuple = (None, None)  # (world, its start set of config.starts)
         self._decision: _Decision | None = None
         self._done = True
 
@@ -237,7 +238,8 @@ class ExplorationEnv(Driving, gym.Env):
         self._world = world = self._make_world()
         start = (options or {}).get("start")
         if start is None:
-            start = world.starts[int(self.np_random.integers(len(world.starts)))]
+            starts = self._start_set(world)
+            start = starts[int(self.np_random.integers(len(starts)))]
         else:
             start = np.asarray(start, np.int64)
             inside = start.shape == (2,) and all(
@@ -416,6 +418,23 @@ class ExplorationEnv(Driving, gym.Env):
         self._decision = _Decision(
             candidates, path_m, utility, lambda i: paths.trace(int(feasible[i])), choices
         )
+
+    def _start_set(self, world: World) -> np.ndarray:
+        """The start cells episodes draw from on ``world`` (``EnvConfig.starts``), kept for
+        the env's fixed or file map."""
+        kind = self.config.starts
+        if kind == "all":
+            return world.starts
+        if self._starts_of[0] is not world:
+            self._starts_of = (world, start_split(world.starts, self.config.resolution_m)[kind])
+        starts = self._starts_of[1]
+        if len(starts) == 0:
+            raise BeexpError(
+                f"starts={kind!r}: no start cell of map {world.name} lies {START_MARGIN_M} m "
+                f"inside a {START_TILE_M} m tile of that set (beexp.sim.world.start_split); "
+                "use starts=all"
+            )
+        return starts
 
     def _fail_goal_here(self, goal: tuple[int, int]) -> None:
         """Treat ``goal`` as unreachable while the robot stays on its cell: a decision toward

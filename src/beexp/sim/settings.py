@@ -73,7 +73,9 @@ NEUTRAL_SETTINGS = {
     "max_steps_per_m2": 0.0,
     "cells_at_resolution_m": None,
     "map_sides_m": (),
+    "starts": "all",
 }
+START_SETS = ("all", "train", "eval")  # beexp.sim.world.start_split
 
 
 @dataclass
@@ -99,6 +101,11 @@ class EnvConfig:
         resolution_m: cell size in metres (loaded maps are resampled to it).
         start_clearance_m: starts are drawn among reachable cells at least this far from
             any obstacle (falls back to any reachable cell).
+        starts: which of those starts an episode draws from: ``all`` (the default), or one
+            of two disjoint sets at least 1 m apart, ``train`` and ``eval``
+            (:func:`beexp.sim.world.start_split`: a checkerboard of 2 m tiles, the cells
+            at least 0.5 m inside a tile), so that an evaluation on a fixed map starts where
+            training never did.
     Sensing (Eq. 3.2–3.4):
         n_beams, sensor_range_m: the LiDAR.
         p_occ, p_free, log_odds_min, log_odds_max: inverse sensor model and clamp.
@@ -204,6 +211,7 @@ class EnvConfig:
     max_steps_per_m2: float = NEUTRAL_SETTINGS["max_steps_per_m2"]
     cells_at_resolution_m: float | None = 0.1
     map_sides_m: tuple = NEUTRAL_SETTINGS["map_sides_m"]
+    starts: str = NEUTRAL_SETTINGS["starts"]
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -225,6 +233,8 @@ class EnvConfig:
             )
         if self.reward_mode not in REWARD_MODES:
             raise BeexpError(f"reward_mode {self.reward_mode!r}: allowed {', '.join(REWARD_MODES)}")
+        if self.starts not in START_SETS:
+            raise BeexpError(f"starts {self.starts!r}: allowed {', '.join(START_SETS)}")
         if self.observation not in OBSERVATIONS:
             raise BeexpError(f"observation {self.observation!r}: allowed {', '.join(OBSERVATIONS)}")
         if self.observation_cells < 40:

@@ -32,6 +32,26 @@ def update_known(log_odds, cells, known, counted, unknown_lo, unknown_hi) -> int
     return change
 
 
+START_TILE_M, START_MARGIN_M = 2.0, 0.5  # start_split's checkerboard
+
+
+def start_split(starts: np.ndarray, resolution_m: float) -> dict[str, np.ndarray]:
+    """The start cells ``starts`` ((m, 2) int64) split into two disjoint sets at least 1 m
+    apart, for training and for evaluation on the same map (``EnvConfig.starts``).
+
+    The map is tiled into a checkerboard of ``START_TILE_M`` = 2 m squares; a start belongs to
+    ``train`` on the even tiles and to ``eval`` on the odd ones if its cell centre lies at
+    least ``START_MARGIN_M`` = 0.5 m inside its tile, and to neither otherwise. A train and an
+    eval start lie in different tiles, each 0.5 m inside its own, so they are at least 1 m
+    apart. Returns ``{"all": starts, "train": …, "eval": …}``."""
+    centre = (starts + 0.5) * resolution_m
+    tile = np.floor(centre / START_TILE_M)
+    inside = centre - tile * START_TILE_M
+    kept = np.all((inside >= START_MARGIN_M) & (inside <= START_TILE_M - START_MARGIN_M), axis=1)
+    even = tile.sum(axis=1) % 2 == 0
+    return {"all": starts, "train": starts[kept & even], "eval": starts[kept & ~even]}
+
+
 @dataclass(frozen=True)
 class World:
     """A ground-truth map with what the metrics need, computed once per map.
