@@ -177,6 +177,24 @@ def test_a_clone_steps_like_the_original_and_leaves_it_alone(settings):
     assert play(original, rest) == from_clone == play(fresh, rest)
 
 
+def test_step_to_candidate_drives_where_the_scorer_would_and_checks_the_index():
+    """Choosing the nearest frontier's candidate by index gives the nearest scorer's step
+    (same reward, motion and next candidates); an index outside the candidates is refused."""
+    by_scorer, by_index = (ExplorationEnv(scorers=["nearest"]) for _ in range(2))
+    by_scorer.reset(seed=2)
+    by_index.reset(seed=2)
+    for _ in range(5):
+        candidates, path_m = by_index.candidates, by_index._decision.path_m
+        a = by_scorer.step(0)
+        b = by_index.step_to_candidate(int(np.argmin(path_m)))
+        assert b[4]["candidate"] == a[4]["candidate"] == tuple(candidates[np.argmin(path_m)])
+        assert (a[1], a[4]["steps"], a[4]["path_m"]) == (b[1], b[4]["steps"], b[4]["path_m"])
+        assert b[4]["scorer"] == "candidate" and np.isnan(b[4]["alpha"])
+        np.testing.assert_array_equal(by_scorer.candidates, by_index.candidates)
+    with pytest.raises(BeexpError, match=r"candidate 99: allowed integers 0\.\."):
+        by_index.step_to_candidate(99)
+
+
 def test_train_and_eval_starts_are_disjoint_and_at_least_1_m_apart():
     """starts=train / starts=eval draw from two disjoint sets of the map's start cells, every
     train start at least 1 m (10 cells) from every eval start; starts=all is the default and
