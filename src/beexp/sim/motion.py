@@ -89,16 +89,16 @@ class Driving:
             if s >= arc[-1]:
                 self._decision_end = "arrived"
                 return True
-            if self._steps >= self._budget:
-                self._decision_end = "budget"
-                return False
-            if stop < end and not self._path_blocked(path[at:]):
-                self._decision_end = "held_back"  # by ground truth the belief does not show
-                return False
-            if c.stop_at_seen_goal and not is_frontier_cell(
-                self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
+            held_back = stop < end and not self._path_blocked(path[at:])  # by ground truth
+            if (
+                self._steps >= self._budget
+                or held_back
+                or c.stop_at_seen_goal
+                and not is_frontier_cell(
+                    self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
+                )
             ):
-                self._decision_end = "goal_seen"
+                self._decision_end = self._ended_why(goal)  # labelled as drive_steps' ends
                 return False
 
     def _drive(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
@@ -167,14 +167,16 @@ class Driving:
                 return status == ARRIVED
 
     def _ended_why(self, goal: tuple[int, int]) -> str:
-        """Why :func:`drive_steps` ended a decision before arriving (its checks' order)."""
+        """Why a decision ended before arriving, for both drive loops alike: the budget, else
+        the goal seen (``stop_at_seen_goal``; the robot may have been held back as well),
+        else held back by ground truth the belief does not show."""
         free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
         if self._steps >= self._budget:
             return "budget"
         if self.config.stop_at_seen_goal and not is_frontier_cell(
             self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
         ):
-            return "goal_seen"  # or held back as well: drive_steps tests that first
+            return "goal_seen"
         return "held_back"
 
     @cached_property
