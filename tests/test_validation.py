@@ -290,9 +290,12 @@ def test_cfg_job_validates_before_printing(capsys):
 
 
 def test_negative_threads_are_refused(capsys):
-    assert cli_error(capsys, "train", "train.threads=-3") == (
-        "train.threads=-3: must be >= 0 (0: torch's default; N: N threads)"
-    )
+    message = "train.threads=-3: must be >= 0 (0: torch's default; N: N threads)"
+    assert cli_error(capsys, "train", "train.threads=-3") == message
+    from beexp.agents.config import DQNConfig  # the Python API refuses it alike
+
+    with pytest.raises(BeexpError, match=re.escape(message)):
+        DQNConfig(threads=-3)
 
 
 def test_a_checkpoint_given_to_a_heuristic_is_warned_about_once(capsys, tmp_path, monkeypatch):

@@ -105,6 +105,10 @@ class DQNConfig:
             raise BeexpError(f"train.discount={self.discount!r}: allowed {', '.join(DISCOUNTS)}")
         if self.eval_every < 0:
             raise BeexpError(f"train.eval_every={self.eval_every}: must be >= 0 (0: none)")
+        if self.threads < 0:
+            raise BeexpError(
+                f"train.threads={self.threads}: must be >= 0 (0: torch's default; N: N threads)"
+            )
         if not 0 <= self.gamma < 1:
             raise BeexpError(f"train.gamma={self.gamma}: must lie in [0, 1)")
         if not self.lr > 0:
