@@ -18,6 +18,7 @@ information gain → plan → act, and the gymnasium env that runs it.
 | :mod:`~beexp.sim.settings` | every env setting (:class:`EnvConfig`), validated | §5.1 |
 | :mod:`~beexp.sim.budget` | the memory an env needs, checked before it is built | — |
 | :mod:`~beexp.sim.world` | a ground truth with its reachable and observable cells | §5.1.1 |
+| :mod:`~beexp.sim.candidate_features` | what a frontier-choosing policy sees of a decision | §4.3 |
 | :mod:`~beexp.sim.env` | choose (Eq. 4.6–4.7), reward (Eq. 4.1–4.2) | §4.3–4.4 |
 | :mod:`~beexp.sim.render` | ground truth, belief and frontiers as pictures | Fig. 2.1 |
 | :mod:`~beexp.sim.reference` | the env on the plain (non-numba) kernel twins | — |

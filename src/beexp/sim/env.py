@@ -23,6 +23,7 @@ from beexp.errors import BeexpError
 from beexp.sim import maps
 from beexp.sim.belief import BeliefView, ChangeLog, percent_to_log_odds
 from beexp.sim.budget import announce_map
+from beexp.sim.candidate_features import candidate_features, context_features, frontier_groups
 from beexp.sim.costmap import Costmap
 from beexp.sim.distance import disk_offsets
 from beexp.sim.frontier_tracking import FrontierTracker
@@ -53,6 +54,7 @@ class _Decision:
     utility: np.ndarray  # (K, n) float64, IG / path length per entropy scorer
     path_to: Callable[[int], np.ndarray]  # candidate index → its planned path, (k, 2) cells
     alpha_choices: dict = field(default_factory=dict)  # α → candidate (row, col)
+    gain: np.ndarray | None = None  # (K, n) float64, IG (nats) per entropy scorer
 
 
 class ExplorationEnv(Driving, gym.Env):
@@ -311,6 +313,36 @@ class ExplorationEnv(Driving, gym.Env):
             int(index), math.nan, scorer="candidate", alpha=math.nan, action=int(index)
         )
 
+    def decision_features(self) -> tuple[np.ndarray, np.ndarray]:
+        """(candidate table, context) of the next decision, for a policy that chooses among
+        :attr:`candidates` (:mod:`beexp.sim.candidate_features`): (n, F) float32 rows in the
+        order of :attr:`candidates`, columns ``candidate_feature_names(analysis_alphas)``,
+        and the (4,) context."""
+        decision, c = self._decision, self.config
+        alphas, rows = self._analysis_rows
+        free, unknown, occupied = self._classes()
+        groups, frontier_cells = frontier_groups(
+            free, unknown, occupied, c.frontier, decision.candidates
+        )
+        table = candidate_features(
+            self._robot,
+            decision.candidates,
+            decision.path_m,
+            decision.gain[rows],
+            alphas,
+            c.resolution_m,
+            groups,
+        )
+        context = context_features(
+            self._coverage,
+            self._steps,
+            self._budget,
+            len(decision.candidates),
+            frontier_cells,
+            c.resolution_m,
+        )
+        return table, context
+
     def _decide(self, pick: int | None, utility: float, **chosen_by):
         """Drive to candidate ``pick`` of the prepared decision (None: there is none) and
         prepare the next; the step's (observation, reward, terminated, truncated, info), the
@@ -416,7 +448,7 @@ class ExplorationEnv(Driving, gym.Env):
             best = candidates[np.argmax(utility[rows], axis=1)].tolist()
             choices = {a: (r, c) for a, (r, c) in zip(alphas, best, strict=True)}
         self._decision = _Decision(
-            candidates, path_m, utility, lambda i: paths.trace(int(feasible[i])), choices
+            candidates, path_m, utility, lambda i: paths.trace(int(feasible[i])), choices, gain
         )
 
     def _start_set(self, world: World) -> np.ndarray:
