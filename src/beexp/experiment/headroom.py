@@ -21,7 +21,6 @@ Candidate sets:
 
 from __future__ import annotations
 
-import math
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
@@ -30,6 +29,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.experiment.methods import load_method
+from beexp.experiment.rollout import make_env, run_episode, time_to_coverage
 from beexp.sim.env import ExplorationEnv
 
 CANDIDATE_SETS = {
@@ -85,12 +85,6 @@ def _finish(env: ExplorationEnv, action: int, info: dict, done: bool) -> int:
     return int(info["steps"])
 
 
-def _t95(step_coverage: list) -> float:
-    """The first motion step with coverage >= 0.95 (thesis §5.1.1's t95), NaN if never."""
-    reached = np.flatnonzero(np.asarray(step_coverage) >= 0.95)
-    return float(reached[0] + 1) if len(reached) else math.nan
-
-
 def bound_episode(
     env_name: str, env_settings: dict, candidates: str, completion: str, seed: int
 ) -> BoundEpisode:
@@ -131,24 +125,6 @@ def bound_episode(
         coverage += info["step_coverage"]
         done, decisions = terminated or truncated, decisions + 1
     label = bound_label(candidates, completion)
-    return _episode(label, env_name, seed, info, decisions, looked_ahead, coverage, start)
-
-
-def method_episode(env_name: str, env_settings: dict, method_name: str, seed: int) -> BoundEpisode:
-    """One episode of a constant heuristic on the same seed, the bound's paired reference."""
-    start = time.perf_counter()
-    env = _env(env_settings, [_completion_scorer(method_name)])
-    _, info = env.reset(seed=int(seed))
-    coverage, done, decisions = [], False, 0
-    while not done:
-        _, _, terminated, truncated, info = env.step(0)
-        coverage += info["step_coverage"]
-        done, decisions = terminated or truncated, decisions + 1
-    return _episode(method_name, env_name, seed, info, decisions, 0, coverage, start)
-
-
-def _episode(label, env_name, seed, info, decisions, looked_ahead, coverage, start) -> BoundEpisode:
-    """The row of an episode that ended with ``info``, ``coverage`` after every step."""
     return BoundEpisode(
         label,
         env_name,
@@ -159,8 +135,29 @@ def _episode(label, env_name, seed, info, decisions, looked_ahead, coverage, sta
         info["outcome"],
         decisions,
         looked_ahead,
-        _t95(coverage),
+        time_to_coverage(coverage)[0.95],
         time.perf_counter() - start,
+    )
+
+
+def method_episode(env_name: str, env_settings: dict, method_name: str, seed: int) -> BoundEpisode:
+    """One episode of a constant heuristic on the same seed, the bound's paired reference
+    (:func:`beexp.experiment.rollout.run_episode`)."""
+    _completion_scorer(method_name)  # a constant heuristic
+    method = load_method(method_name)
+    result = run_episode(make_env(method, **{**env_settings, "observation": "none"}), method, seed)
+    return BoundEpisode(
+        method_name,
+        env_name,
+        int(seed),
+        result.steps,
+        result.path_m,
+        result.final_coverage,
+        result.outcome,
+        result.decision_steps,
+        0,
+        result.time_to_coverage[0.95],
+        result.wall_s,
     )
 
 

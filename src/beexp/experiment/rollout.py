@@ -58,6 +58,17 @@ class EpisodeResult:
         return self.return_ / self.decision_steps if self.decision_steps else math.nan
 
 
+def time_to_coverage(step_coverage) -> dict[float, float]:
+    """Threshold of :data:`COVERAGE_THRESHOLDS` → the first motion step (1-based) whose
+    coverage reaches it (§5.1.1's t50 … t98), NaN if none does (censored)."""
+    coverage = np.asarray(step_coverage)
+    out = {}
+    for threshold in COVERAGE_THRESHOLDS:
+        reached = np.flatnonzero(coverage >= threshold)
+        out[threshold] = float(reached[0] + 1) if len(reached) else math.nan
+    return out
+
+
 def make_env(method: Method, **env_kwargs) -> gym.Env:
     """The exploration env with ``method``'s scorers as its actions."""
     return gym.make(ENV_ID, scorers=list(method.scorers), **env_kwargs)
@@ -126,10 +137,7 @@ def run_episode(
                 "replans": info["replans"],
             }
         )
-    coverage = np.asarray(result.step_coverage)
-    for threshold in COVERAGE_THRESHOLDS:
-        reached = np.flatnonzero(coverage >= threshold)
-        result.time_to_coverage[threshold] = float(reached[0] + 1) if len(reached) else math.nan
+    result.time_to_coverage = time_to_coverage(result.step_coverage)
     result.steps = info["steps"]
     result.decision_steps = info["decision_steps"]
     result.path_m = float(info["path_m"])

@@ -308,24 +308,24 @@ class EnvConfig:
         :data:`MAX_STEPS`; a map file's is checked when its env resets (:meth:`budget`)."""
         if self.map_path is not None or not self.max_steps_per_m2 > 0:
             return
-        side = max((round(s / self.resolution_m) for s in self.map_sides_m), default=0)
-        rows, cols = (side, side) if self.map_sides_m else (self.map_rows, self.map_cols)
+        rows, cols = self._largest_generated_shape()
         steps = self._budget_steps(rows * cols)
         if steps > MAX_STEPS:
             where = f"a {rows} x {cols} map ({{:.4g}} m² if all of it is observable)"
             raise BeexpError(self._budget_error(rows * cols, steps, where))
 
+    def _largest_generated_shape(self) -> tuple[int, int]:
+        """The largest map :meth:`map_shape` can draw (every side of map_sides_m)."""
+        if not self.map_sides_m:
+            return (self.map_rows, self.map_cols)
+        side = max(round(s / self.resolution_m) for s in self.map_sides_m)
+        return (side, side)
+
     def memory_estimate(self) -> tuple[dict, str, str]:
         """(bytes by part, what, what lowers it): the arguments of :func:`beexp.sim.budget.check`
         for these settings. The map part is the largest generated map; a map file's cells are
         checked when it is loaded (:mod:`beexp.sim.maps.loaders`)."""
-        if self.map_path is not None:
-            shape = (0, 0)
-        elif self.map_sides_m:
-            side = max(round(s / self.resolution_m) for s in self.map_sides_m)
-            shape = (side, side)
-        else:
-            shape = (self.map_rows, self.map_cols)
+        shape = (0, 0) if self.map_path is not None else self._largest_generated_shape()
         rays = [(self.beams(self.n_beams), self.sensor_range_m / self.resolution_m)]
         if (self.visibility_beams, self.visibility_range_m) != (self.n_beams, self.sensor_range_m):
             rays.append(
@@ -345,15 +345,11 @@ class EnvConfig:
             shape, rays, frame_values * self.frame_stack, radius_cells=radius, window_cells=window
         )
         largest = max(parts, key=parts.get)
+        map_part = f"map {shape[0]} x {shape[1]} cells, " if self.map_path is None else ""
         what = (
-            f"the env (map {shape[0]} x {shape[1]} cells, n_beams={self.n_beams} and "
-            f"sensor_range_m={self.sensor_range_m}, visibility_beams={self.visibility_beams} "
-            f"and visibility_range_m={self.visibility_range_m} at resolution_m="
-            f"{self.resolution_m}, frame_stack={self.frame_stack})"
-            if self.map_path is None
-            else f"the env (n_beams={self.n_beams} and sensor_range_m={self.sensor_range_m}, "
-            f"visibility_beams={self.visibility_beams} and visibility_range_m="
-            f"{self.visibility_range_m} at resolution_m={self.resolution_m}, "
+            f"the env ({map_part}n_beams={self.n_beams} and sensor_range_m="
+            f"{self.sensor_range_m}, visibility_beams={self.visibility_beams} and "
+            f"visibility_range_m={self.visibility_range_m} at resolution_m={self.resolution_m}, "
             f"frame_stack={self.frame_stack})"
         )
         lower = {
