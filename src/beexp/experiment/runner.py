@@ -27,7 +27,7 @@ from beexp.experiment.methods import Method, make_policy
 from beexp.experiment.policy_source import ModelSource, locate_checkpoint
 from beexp.experiment.provenance import failed_status, now, run_row
 from beexp.experiment.rollout import EpisodeResult, make_env, policy_rng, run_episode
-from beexp.experiment.seeds import check_seed, episode_seed
+from beexp.experiment.seeds import episode_seed
 from beexp.experiment.store import CHUNK_EPISODES, Store, check_store_root, chunk_of
 from beexp.files import file_digest
 from beexp.formatting import mean_sd, sample_sd
@@ -70,11 +70,7 @@ class EvalJob:
                 newest training run of that ablation).
             env_label: the env's label for the store (default ``env_choice``).
         """
-        for name in ("episodes", "workers"):
-            if cfg[name] < 1:
-                raise BeexpError(f"{name}={cfg[name]}: must be >= 1")
-        check_seed(cfg.seed)
-        check_store_root(cfg.store.root)
+        check_store_root(cfg.store.root)  # episodes, workers, seed: jobs.check_config
         method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
         # A trained model's episodes earn the reward of the composed ablation (ablation=NAME).
         env_kwargs = env_settings(cfg, ablation=method.policy == "model")

@@ -15,7 +15,6 @@ from beexp.errors import BeexpError
 from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method
 from beexp.experiment.rollout import make_env
-from beexp.experiment.seeds import check_seed
 from beexp.experiment.store import Store, check_store_root
 from beexp.sim.env import SIMULATION_VERSION
 from beexp.sim.settings import identity_settings
@@ -46,8 +45,7 @@ class TrainJob:
         ablation_name: str,
         env_label: str | None = None,
     ) -> TrainJob:
-        check_seed(cfg.seed)
-        check_store_root(cfg.store.root)
+        check_store_root(cfg.store.root)  # the seed and episode counts: jobs.check_config
         method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
         if method.policy != "model":
             raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
