@@ -8,6 +8,11 @@ from dataclasses import dataclass
 from beexp.errors import BeexpError
 
 LOSSES = ("huber", "mse")
+ALGORITHMS = ("dqn", "rollout")
+# Learner settings added after the first training runs, each with the value that keeps the
+# learner as it was: a run's identity leaves such a setting out while it holds that value
+# (:func:`beexp.experiment.train_job.TrainJob.run_id`), so earlier run ids stay valid.
+NEUTRAL_LEARNER = {"algorithm": "dqn", "label_share": 0.25}
 DEVICES = ("auto", "cpu", "cuda")
 DISCOUNTS = ("decision", "step")
 
@@ -17,6 +22,12 @@ class DQNConfig:
     """Learner settings (``train.*`` in the configs; the ablation sets dueling/prioritized).
 
     Attributes:
+        algorithm: ``dqn``: Double DQN from the replay (thesis §4.4); ``rollout``: Q fitted to
+            Monte-Carlo returns of every candidate of sampled decisions, each candidate tried
+            on a copy of the env and the episode finished by the nearest frontier (one step
+            of policy improvement over it; a policy that chooses candidates only,
+            docs/frontier-policy.md).
+        label_share: (``rollout``) the share of decisions whose candidates are tried.
         episodes: training episodes (thesis: 3000).
         gamma: discount factor γ.
         discount: ``decision``: γ per decision (the thesis' DQN); ``step``: γ^Δsteps, Δsteps
@@ -55,6 +66,8 @@ class DQNConfig:
             validation, never a training or ``beexp eval`` episode: :mod:`beexp.experiment.seeds`).
     """
 
+    algorithm: str = NEUTRAL_LEARNER["algorithm"]
+    label_share: float = NEUTRAL_LEARNER["label_share"]
     episodes: int = 3000
     gamma: float = 0.99
     discount: str = "decision"
@@ -101,6 +114,10 @@ class DQNConfig:
         ):
             if getattr(self, name) < 1:
                 raise BeexpError(f"train.{name}={getattr(self, name)}: must be >= 1")
+        if self.algorithm not in ALGORITHMS:
+            raise BeexpError(f"train.algorithm={self.algorithm!r}: allowed {', '.join(ALGORITHMS)}")
+        if not 0 < self.label_share <= 1:
+            raise BeexpError(f"train.label_share={self.label_share}: must lie in (0, 1]")
         if self.discount not in DISCOUNTS:
             raise BeexpError(f"train.discount={self.discount!r}: allowed {', '.join(DISCOUNTS)}")
         if self.eval_every < 0:

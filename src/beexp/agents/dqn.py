@@ -101,3 +101,28 @@ def make_optimizer(network: nn.Module, config: DQNConfig, device: torch.device):
         return torch.optim.Adam(network.parameters(), lr=config.lr, fused=fused)
     except (RuntimeError, TypeError):  # a torch build without fused Adam for this device
         return torch.optim.Adam(network.parameters(), lr=config.lr)
+
+
+def rollout_update(online: nn.Module, optimizer, batch: dict, config: DQNConfig, device) -> dict:
+    """One gradient step of ``train.algorithm=rollout``: the Huber (or squared) error between
+    Q(s, i) and the scaled Monte-Carlo return G_i of every candidate row i of the batch's
+    tables (G_i: choose i, then the nearest frontier to the episode's end; undiscounted, so
+    Q is Q^nearest(s, i) of Eq. 4.1's return), averaged over the rows with a candidate; the
+    gradient clipped to norm ``grad_clip``. Returns the loss and the mean Q of those rows."""
+    obs = torch.as_tensor(batch["obs"], dtype=torch.float32, device=device)
+    returns = torch.as_tensor(batch["returns"], dtype=torch.float32, device=device)
+    valid = torch.isfinite(returns)
+    target = torch.where(valid, returns, torch.zeros_like(returns))
+    autocast = torch.autocast(device.type, dtype=torch.bfloat16, enabled=use_bf16(config, device))
+    with autocast:
+        q = online(obs).float()
+    q_valid, y_valid = q[valid], target[valid]
+    if config.loss == "huber":
+        loss = nn.functional.smooth_l1_loss(q_valid, y_valid)
+    else:
+        loss = (q_valid - y_valid).pow(2).mean()
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    nn.utils.clip_grad_norm_(online.parameters(), config.grad_clip)
+    optimizer.step()
+    return {"loss": float(loss.detach()), "q_mean": float(q_valid.detach().mean())}

@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from beexp.agents.checkpoint import check_compatible, load_checkpoint, load_network
-from beexp.agents.network import QNetwork
+from beexp.agents.network import CandidateQNetwork, QNetwork
 from beexp.agents.replay import quantized_observation
 from beexp.errors import BeexpError
 
@@ -15,7 +15,18 @@ def architecture(
     observation_shape, n_actions: int, hidden: int, dueling: bool, observation: str = "full"
 ) -> dict:
     """The architecture record a checkpoint must match; ``observation`` is the frame design
-    (:mod:`beexp.sim.observation`) the network reads."""
+    (:mod:`beexp.sim.observation`) the network reads. A ``candidates`` network reads tables of
+    any number of rows: its record holds the row width, ``n_actions`` 0 (any)."""
+    if observation == "candidates":
+        width = int(observation_shape[-1])
+        return {
+            "observation": observation,
+            "in_channels": width,
+            "shape": [width],
+            "n_actions": 0,
+            "hidden": int(hidden),
+            "dueling": bool(dueling),
+        }
     return {
         "observation": observation,
         "in_channels": int(observation_shape[0]),
@@ -26,7 +37,9 @@ def architecture(
     }
 
 
-def build_network(arch: dict) -> QNetwork:
+def build_network(arch: dict) -> QNetwork | CandidateQNetwork:
+    if arch.get("observation") == "candidates":
+        return CandidateQNetwork(arch["in_channels"], arch["hidden"], arch["dueling"])
     return QNetwork(
         arch["in_channels"],
         tuple(arch["shape"]),
@@ -37,13 +50,16 @@ def build_network(arch: dict) -> QNetwork:
 
 
 @torch.no_grad()
-def greedy_action(network: QNetwork, observation: np.ndarray, device) -> int:
-    """argmax_a Q(s, a) of one observation, as the replay would store it.
+def greedy_action(network: QNetwork | CandidateQNetwork, observation: np.ndarray, device) -> int:
+    """argmax_a Q(s, a) of one observation, as the replay would store it (a candidate table's
+    arg max is one of its candidate rows: the others hold ``INVALID_Q``).
 
     Raises:
         BeexpError: a Q value is not finite (the arg max of a NaN is action 0, silently).
     """
-    x = torch.as_tensor(quantized_observation(observation), device=device)[None]
+    if network.quantized:
+        observation = quantized_observation(observation)
+    x = torch.as_tensor(observation, dtype=torch.float32, device=device)[None]
     q = network(x)
     if not bool(torch.isfinite(q).all()):
         raise BeexpError(

@@ -83,6 +83,8 @@ class ReplayBuffer:
         frame_stack: k, frames per state.
         prioritized: proportional prioritized replay (else uniform).
         alpha: priority exponent a; eps: ε added to |δ|.
+        quantized: frames on uint8 levels (the grid designs), else float32 as given (the
+            candidate table, whose features are metres and nats, not shares).
     """
 
     def __init__(
@@ -93,6 +95,7 @@ class ReplayBuffer:
         prioritized: bool,
         alpha: float = 0.6,
         eps: float = 1e-3,
+        quantized: bool = True,
     ):
         if capacity < frame_stack + 2:
             raise BeexpError(f"replay capacity={capacity}: must be >= {frame_stack + 2}")
@@ -102,7 +105,8 @@ class ReplayBuffer:
         self.prioritized = bool(prioritized)
         self.alpha = float(alpha)
         self.eps = float(eps)
-        self.frames = np.zeros((capacity, *self.frame_shape), np.uint8)
+        self.quantized = bool(quantized)
+        self.frames = np.zeros((capacity, *self.frame_shape), np.uint8 if quantized else np.float32)
         self.action = np.zeros(capacity, np.int64)
         self.reward = np.zeros(capacity, np.float32)
         self.terminal = np.zeros(capacity, np.bool_)
@@ -121,7 +125,7 @@ class ReplayBuffer:
         # Overwriting slot j breaks j itself and the stacks of the k - 1 slots after it.
         for k in range(self.frame_stack):
             self.tree.set((slot + k) % self.capacity, 0.0)
-        self.frames[slot] = quantize(frame)
+        self.frames[slot] = quantize(frame) if self.quantized else frame
         self.offset[slot] = offset
         self.action[slot], self.reward[slot], self.terminal[slot] = 0, 0.0, False
         self.duration[slot] = 1
@@ -166,7 +170,9 @@ class ReplayBuffer:
         first = slot - self.offset[slot]
         sources = [max(slot - (k - 1 - j), first) % self.capacity for j in range(k)]
         frames = self.frames[sources]
-        return (frames / np.float32(255.0)).reshape(-1, *self.frame_shape[1:])
+        if self.quantized:
+            frames = frames / np.float32(255.0)
+        return frames.reshape(-1, *self.frame_shape[1:])
 
     def sample(self, batch_size: int, beta: float, rng: np.random.Generator):
         """A batch of transitions.
@@ -251,3 +257,54 @@ def quantize(values: np.ndarray) -> np.ndarray:
 def quantized_observation(observation: np.ndarray) -> np.ndarray:
     """The env observation as the replay rebuilds it: every channel on the uint8 grid."""
     return quantize(observation) / np.float32(255.0)
+
+
+class LabelledTables:
+    """A ring of candidate tables, each with a Monte-Carlo return per row: the data of
+    ``train.algorithm=rollout`` (:func:`beexp.agents.dqn.rollout_update`), sampled uniformly.
+
+    Slot i holds a decision's (rows, width) table and (rows,) returns, NaN on the rows without
+    a candidate. It has the persistence interface of :class:`ReplayBuffer` (``position``,
+    ``size``, :meth:`state_arrays`, :meth:`load_state_arrays`), so a training run checkpoints
+    and resumes it the same way.
+    """
+
+    def __init__(self, capacity: int, table_shape):
+        self.capacity = int(capacity)
+        self.tables = np.zeros((self.capacity, *table_shape), np.float32)
+        self.returns = np.full((self.capacity, table_shape[0]), np.nan, np.float32)
+        self.position = 0
+        self.size = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, table: np.ndarray, returns: np.ndarray) -> None:
+        self.tables[self.position] = table
+        self.returns[self.position] = returns
+        self.position = (self.position + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> dict:
+        """``obs`` (B, rows, width) and ``returns`` (B, rows) of uniformly drawn slots."""
+        if self.size == 0:
+            raise BeexpError("no labelled decision stored yet")
+        index = rng.integers(self.size, size=batch_size)
+        return {"obs": self.tables[index], "returns": self.returns[index], "index": index}
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "tables": self.tables[: self.size],
+            "returns": self.returns[: self.size],
+            "scalars": np.array([self.position, self.size], np.int64),
+        }
+
+    def load_state_arrays(self, arrays) -> None:
+        size = int(arrays["scalars"][1])
+        if arrays["tables"].shape[1:] != self.tables.shape[1:] or size > self.capacity:
+            raise BeexpError(
+                f"labelled tables {arrays['tables'].shape[1:]} × {size} do not fit a store of "
+                f"{self.tables.shape[1:]} × {self.capacity}"
+            )
+        self.tables[:size], self.returns[:size] = arrays["tables"], arrays["returns"]
+        self.position, self.size = int(arrays["scalars"][0]), size

@@ -64,14 +64,15 @@ def env_settings(cfg, ablation: bool = True) -> dict:
 
 @dataclass
 class MethodSchema:
-    """A method (:class:`beexp.experiment.methods.Method`): its scorers, one per action, and its
-    policy.
+    """A method (:class:`beexp.experiment.methods.Method`): its scorers, one per action, its
+    policy, and the observation design its policy reads (null: the env's).
 
     The method's name is its config file's name (the group choice), as for built-ins.
     """
 
     scorers: list[str] = MISSING
     policy: str = "constant"
+    observation: typing.Optional[str] = None  # noqa: UP045 (OmegaConf reads typing.Optional)
 
 
 @dataclass

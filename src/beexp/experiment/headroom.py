@@ -29,7 +29,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.experiment.methods import load_method
-from beexp.experiment.rollout import make_env, run_episode, time_to_coverage
+from beexp.experiment.rollout import make_env, play_out, run_episode, time_to_coverage
 from beexp.sim.env import ExplorationEnv
 
 CANDIDATE_SETS = {
@@ -79,10 +79,7 @@ def _env(env_settings: dict, scorers) -> ExplorationEnv:
 
 def _finish(env: ExplorationEnv, action: int, info: dict, done: bool) -> int:
     """Motion steps at the end of the episode when ``action`` takes every later decision."""
-    while not done:
-        _, _, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
-    return int(info["steps"])
+    return int(play_out(env, action, info, done)[1]["steps"])
 
 
 def bound_episode(

@@ -8,7 +8,8 @@ decision. The built-in methods are the YAML files of ``beexp/conf/method`` (``sc
 | --- | --- |
 | ``constant`` | always action 0 (one scorer: fixed α, Shannon, Rényi, nearest, random frontier) |
 | ``uniform`` | an action uniformly at random at every decision (``random_alpha``) |
-| ``model`` | the greedy action of a trained DQN (``beexp train``, later issue) |
+| ``model`` | the greedy action of a trained Q-network (``beexp train``): a scorer, or a |
+| | frontier candidate for a method with ``observation: candidates`` |
 """
 
 from __future__ import annotations
@@ -22,18 +23,27 @@ import numpy as np
 import yaml
 
 from beexp.errors import BeexpError
+from beexp.sim.observation import OBSERVATIONS
 from beexp.sim.scorers import Scorer
+from beexp.sim.settings import NEUTRAL_SETTINGS
 
 POLICIES = ("constant", "uniform", "model")
 
 
 @dataclass(frozen=True)
 class Method:
-    """A method: the scorers it may use (one per action) and the policy choosing among them."""
+    """A method: the scorers it may use (one per action) and the policy choosing among them.
+
+    ``observation``, when set, is the observation design the method's policy reads
+    (``EnvConfig.observation``), which its env then has whatever the env config says: a
+    policy that chooses frontiers reads ``candidates`` and its actions are the rows of the
+    candidate table (its scorers name what a row without a candidate plays: the nearest).
+    """
 
     name: str
     scorers: tuple[str, ...]
     policy: str = "constant"
+    observation: str | None = None
 
     def __post_init__(self):
         try:
@@ -47,6 +57,39 @@ class Method:
             )
         if not self.scorers:
             raise BeexpError(f"method {self.name!r}: scorers is empty")
+        if self.observation is not None and self.observation not in OBSERVATIONS:
+            raise BeexpError(
+                f"method {self.name!r}: observation {self.observation!r}, allowed "
+                f"{', '.join(OBSERVATIONS)} (or none given: the env's)"
+            )
+
+    @classmethod
+    def from_spec(cls, name: str, spec) -> Method:
+        """The method ``name`` of a method config (a YAML mapping or the composed
+        ``cfg.method``: scorers, policy, observation)."""
+        observation = spec.get("observation")
+        return cls(
+            name,
+            tuple(spec.get("scorers") or ()),
+            str(spec.get("policy") or "constant"),
+            None if observation is None else str(observation),
+        )
+
+    def env_kwargs(self, env_kwargs: dict) -> dict:
+        """``env_kwargs`` with the method's observation design, when it has one.
+
+        Raises:
+            BeexpError: the env settings ask for another design than the method reads.
+        """
+        if self.observation is None:
+            return env_kwargs
+        given = env_kwargs.get("observation", NEUTRAL_SETTINGS["observation"])
+        if given not in (NEUTRAL_SETTINGS["observation"], "none", self.observation):
+            raise BeexpError(
+                f"env.observation={given}: method {self.name!r} reads observation="
+                f"{self.observation}; leave env.observation unset"
+            )
+        return {**env_kwargs, "observation": self.observation}
         if self.policy == "constant" and len(self.scorers) != 1:
             raise BeexpError(
                 f"method {self.name!r}: policy 'constant' needs exactly one scorer, "
@@ -70,8 +113,7 @@ def load_method(name: str) -> Method:
     path = _method_files() / f"{name}.yaml"
     if not path.is_file():
         raise BeexpError(f"unknown method {name!r}: available {', '.join(available_methods())}")
-    spec = yaml.safe_load(path.read_text()) or {}
-    return Method(name, tuple(spec.get("scorers", ())), spec.get("policy", "constant"))
+    return Method.from_spec(name, yaml.safe_load(path.read_text()) or {})
 
 
 class ConstantPolicy:

@@ -72,12 +72,16 @@ def ablation_of(run_id: str | None) -> str | None:
 
 
 def observation_of(config_yaml: str) -> str:
-    """The observation design (``EnvConfig.observation``) of a run's resolved config; runs
-    from before the designs have none: ``full``."""
+    """The observation design (``EnvConfig.observation``) of a run's resolved config: its
+    method's, when the method has one (:class:`beexp.experiment.methods.Method`), else its
+    env's; runs from before the designs have none: ``full``."""
     import yaml
 
-    env = (yaml.safe_load(config_yaml or "") or {}).get("env") or {}
-    return str(env.get("observation", "full"))
+    config = yaml.safe_load(config_yaml or "") or {}
+    method = config.get("method") or {}
+    if method.get("observation"):
+        return str(method["observation"])
+    return str((config.get("env") or {}).get("observation", "full"))
 
 
 def newest_best_checkpoint(

@@ -69,9 +69,21 @@ def time_to_coverage(step_coverage) -> dict[float, float]:
     return out
 
 
+def play_out(env, action: int, info: dict, done: bool) -> tuple[float, dict]:
+    """(sum of the rewards, last info) of stepping ``env`` with ``action`` at every decision
+    until the episode ends (nothing when ``done``; ``info``: the last step's)."""
+    total = 0.0
+    while not done:
+        _, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        done = terminated or truncated
+    return total, info
+
+
 def make_env(method: Method, **env_kwargs) -> gym.Env:
-    """The exploration env with ``method``'s scorers as its actions."""
-    return gym.make(ENV_ID, scorers=list(method.scorers), **env_kwargs)
+    """The exploration env with ``method``'s scorers as its actions (and its observation
+    design, when it has one: :meth:`Method.env_kwargs`)."""
+    return gym.make(ENV_ID, scorers=list(method.scorers), **method.env_kwargs(env_kwargs))
 
 
 def policy_rng(seed: int) -> np.random.Generator:

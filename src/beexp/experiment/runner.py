@@ -71,9 +71,9 @@ class EvalJob:
             env_label: the env's label for the store (default ``env_choice``).
         """
         check_store_root(cfg.store.root)  # episodes, workers, seed: jobs.check_config
-        method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
+        method = Method.from_spec(method_name, cfg.method)
         # A trained model's episodes earn the reward of the composed ablation (ablation=NAME).
-        env_kwargs = env_settings(cfg, ablation=method.policy == "model")
+        env_kwargs = method.env_kwargs(env_settings(cfg, ablation=method.policy == "model"))
         # Building the env validates every setting (and loads a map file) now.
         env = make_env(method, **env_kwargs)
         # Only a trained model reads a checkpoint or an ablation; for the others (e.g. a sweep

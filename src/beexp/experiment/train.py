@@ -38,18 +38,19 @@ from beexp.agents.dqn import (
     linear_schedule,
     make_optimizer,
     resolve_device,
+    rollout_update,
     td_update,
 )
 from beexp.agents.policy import architecture, build_network, greedy_action
-from beexp.agents.replay import ReplayBuffer
+from beexp.agents.replay import LabelledTables, ReplayBuffer
 from beexp.errors import BeexpError
 from beexp.experiment.provenance import failed_status, now, run_row
-from beexp.experiment.rollout import make_env
+from beexp.experiment.rollout import make_env, play_out
 from beexp.experiment.seeds import training_seed, validation_seed
 from beexp.experiment.store import Store, chunk_name
 from beexp.experiment.train_job import TrainJob
 from beexp.files import write_with
-from beexp.sim.env import SIMULATION_VERSION
+from beexp.sim.env import SIMULATION_VERSION, ExplorationEnv
 
 PROGRESS_WINDOW = 50  # episodes in the progress bar's moving averages
 
@@ -71,20 +72,27 @@ class Trainer:
         self.arch = architecture(
             shape, self.n_actions, c.hidden, job.ablation["dueling"], unwrapped.config.observation
         )
-        self.frame_shape = (shape[0] // unwrapped.config.frame_stack, *shape[1:])
+        # A candidate table is the whole state (no frame stack): the replay keeps it as it is.
+        self.chooses_candidates = unwrapped.config.observation == "candidates"
+        frame_stack = 1 if self.chooses_candidates else unwrapped.config.frame_stack
+        self.frame_shape = (shape[0] // frame_stack, *shape[1:])
         torch.manual_seed(job.seed)
         self.rng = np.random.default_rng([job.seed, 0xD09])
         self.online = build_network(self.arch).to(self.device)
         self.target = copy.deepcopy(self.online)
         self.optimizer = make_optimizer(self.online, c, self.device)
-        self.replay = ReplayBuffer(
-            c.buffer_capacity,
-            self.frame_shape,
-            unwrapped.config.frame_stack,
-            job.ablation["prioritized"],
-            c.per_alpha,
-            c.per_eps,
-        )
+        if c.algorithm == "rollout":
+            self.replay = LabelledTables(c.buffer_capacity, shape)
+        else:
+            self.replay = ReplayBuffer(
+                c.buffer_capacity,
+                self.frame_shape,
+                frame_stack,
+                job.ablation["prioritized"],
+                c.per_alpha,
+                c.per_eps,
+                quantized=self.online.quantized,
+            )
         self.episode = self.decisions = self.updates = 0
         self.steps_history: list[int] = []
         self.best_score = (float("inf"), float("inf"))  # (−success rate, mean steps)
@@ -203,6 +211,30 @@ class Trainer:
         }
 
     # --------------------------------------------------------------------------- loop
+    def random_action(self, info: dict) -> int:
+        """ε-greedy's random action: uniform over the actions, or over the candidate rows of
+        the table (``info["action_mask"]``) when the policy chooses candidates."""
+        if self.chooses_candidates:
+            return int(self.rng.integers(max(1, int(info["action_mask"].sum()))))
+        return int(self.rng.integers(self.n_actions))
+
+    def label_decision(self, table: np.ndarray, losses: list, qs: list) -> None:
+        """``train.algorithm=rollout``: with probability ``label_share``, the return of every
+        candidate of this decision (:func:`candidate_returns`) joins the labelled tables, and
+        from ``learning_starts`` labelled decisions on ``gradient_steps`` updates follow."""
+        c = self.job.dqn
+        if self.rng.random() >= c.label_share:
+            return
+        self.replay.add(table, candidate_returns(self.env.unwrapped) * c.reward_scale)
+        if len(self.replay) < c.learning_starts:
+            return
+        for _ in range(c.gradient_steps):
+            batch = self.replay.sample(c.batch_size, self.rng)
+            out = rollout_update(self.online, self.optimizer, batch, c, self.device)
+            losses.append(out["loss"])
+            qs.append(out["q_mean"])
+            self.updates += 1
+
     def run_episode(self) -> dict:
         job, c = self.job, self.job.dqn
         start = time.perf_counter()
@@ -210,23 +242,29 @@ class Trainer:
         epsilon = linear_schedule(c.eps_start, c.eps_end, c.eps_fraction, progress)
         beta = c.per_beta0 + (1.0 - c.per_beta0) * progress
         obs, info = self.env.reset(seed=training_seed(job.seed, self.episode))
-        self.replay.start_episode(obs[-self.frame_shape[0] :])
+        rollout = c.algorithm == "rollout"
+        if not rollout:
+            self.replay.start_episode(obs[-self.frame_shape[0] :])
         losses, qs, total, done = [], [], 0.0, False
         while not done:
             if self.rng.random() < epsilon:
-                action = int(self.rng.integers(self.n_actions))
+                action = self.random_action(info)
             else:
                 action = greedy_action(self.online, obs, self.device)
+            if rollout:
+                self.label_decision(obs, losses, qs)
             steps_before = info["steps"]
             obs, reward, terminated, truncated, info = self.env.step(action)
             done = terminated or truncated
             duration = max(1, info["steps"] - steps_before)
+            total += reward
+            self.decisions += 1
+            if rollout:
+                continue
             # Truncation is stored as non-terminal: its target bootstraps (time is not state).
             self.replay.add(
                 action, reward * c.reward_scale, terminated, obs[-self.frame_shape[0] :], duration
             )
-            total += reward
-            self.decisions += 1
             if self.decisions >= c.learning_starts and self.decisions % c.train_frequency == 0:
                 for _ in range(c.gradient_steps):
                     batch = self.replay.sample(c.batch_size, beta, self.rng)
@@ -237,7 +275,8 @@ class Trainer:
                     self.updates += 1
                     if self.updates % c.target_update == 0:
                         self.target.load_state_dict(self.online.state_dict())
-        self.replay.end_episode()
+        if not rollout:
+            self.replay.end_episode()
         self.steps_history.append(int(info["steps"]))
         row = {
             "run_id": job.run_id,
@@ -268,6 +307,22 @@ class Trainer:
                 save_checkpoint(job.checkpoint_dir() / "best.pt", self._payload(latest=False))
         row["wall_s"] = time.perf_counter() - start
         return row
+
+
+def candidate_returns(env: ExplorationEnv) -> np.ndarray:
+    """(candidate_rows,) float32: the return of each row of the env's candidate table — the
+    row's decision on a copy of the env (:meth:`ExplorationEnv.clone`), then row 0, the nearest
+    frontier, at every later decision to the episode's end (Eq. 4.1's rewards, undiscounted);
+    NaN on the rows without a candidate. The rollouts run in the simulator, as the head-room
+    bound's do (docs/headroom.md); the policy trained on them reads only the table."""
+    mask = env._action_mask()
+    returns = np.full(len(mask), np.nan, np.float32)
+    for row in np.flatnonzero(mask):
+        trial = env.clone(observe=False)  # row 0 at every later decision: no table needed
+        _, reward, terminated, truncated, info = trial.step(int(row))
+        rest, _ = play_out(trial, 0, info, terminated or truncated)
+        returns[row] = reward + rest
+    return returns
 
 
 def run_train(job: TrainJob) -> pd.DataFrame:

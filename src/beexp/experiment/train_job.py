@@ -9,7 +9,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from beexp.agents.config import DQNConfig
+from beexp.agents.config import NEUTRAL_LEARNER, DQNConfig
 from beexp.agents.dqn import resolve_device, use_bf16
 from beexp.errors import BeexpError
 from beexp.experiment.config import env_settings
@@ -46,16 +46,21 @@ class TrainJob:
         env_label: str | None = None,
     ) -> TrainJob:
         check_store_root(cfg.store.root)  # the seed and episode counts: jobs.check_config
-        method = Method(method_name, tuple(cfg.method.scorers), str(cfg.method.policy))
+        method = Method.from_spec(method_name, cfg.method)
         if method.policy != "model":
             raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
         ablation = OmegaConf.to_container(cfg.ablation, resolve=True)
-        env_kwargs = env_settings(cfg)
+        env_kwargs = method.env_kwargs(env_settings(cfg))
         if env_kwargs.get("observation") == "none":
             raise BeexpError(
                 "env.observation=none: a learned policy needs an observation, full or window"
             )
         dqn = DQNConfig(**OmegaConf.to_container(cfg.train, resolve=True))
+        if dqn.algorithm == "rollout" and method.observation != "candidates":
+            raise BeexpError(
+                f"train.algorithm=rollout tries every candidate of a decision: it trains a "
+                f"method that chooses candidates (method=model_frontier), not {method_name!r}"
+            )
         make_env(method, **env_kwargs).close()  # validates every env setting now
         # bf16 null is resolved here, so the run id records what the run computes in
         # (a bf16 run and an fp32 run are different runs; ids from before null existed stay).
@@ -76,7 +81,11 @@ class TrainJob:
 
     @property
     def run_id(self) -> str:
-        learner = {k: v for k, v in asdict(self.dqn).items() if k not in ("device", "threads")}
+        learner = {
+            k: v
+            for k, v in asdict(self.dqn).items()
+            if k not in ("device", "threads") and NEUTRAL_LEARNER.get(k, object()) != v
+        }
         identity = {
             "kind": "train",
             "simulation": SIMULATION_VERSION,

@@ -22,6 +22,12 @@ for), at every analysis α (``EnvConfig.analysis_alphas``).
 
 Context: ``coverage``, ``budget_used`` (steps / budget), ``candidates`` (their count) and
 ``frontier_m`` (every frontier cell × cell side).
+
+**The table a policy reads** (``observation=candidates``, :func:`candidate_table`): one row
+per candidate, the nearest by path first, at most ``candidate_rows`` of them (the farthest are
+left out where there are more); each row is the candidate's features, the decision's context
+and ``valid`` (1; 0 on the rows after the last candidate, whose other columns are 0). Row i of
+the table is action i.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ import numpy as np
 from beexp.sim.frontiers import FrontierConfig, _cluster, _frontier_kernel, strict_rules
 
 CONTEXT_FEATURES = ("coverage", "budget_used", "candidates", "frontier_m")
+VALID = "valid"  # the last column of a candidate table: 1 on a candidate's row
 
 
 def candidate_feature_names(alphas) -> tuple[str, ...]:
@@ -116,3 +123,23 @@ def context_features(coverage, steps, budget, n_candidates, frontier_cells, reso
     """(4,) float32 context of a decision (:data:`CONTEXT_FEATURES`)."""
     values = (coverage, steps / budget, n_candidates, frontier_cells * resolution_m)
     return np.asarray(values, np.float32)
+
+
+def candidate_table_columns(alphas) -> tuple[str, ...]:
+    """The columns of :func:`candidate_table`: candidate features, context, ``valid``."""
+    return (*candidate_feature_names(alphas), *CONTEXT_FEATURES, VALID)
+
+
+def candidate_table(features, context, path_m, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """(table, order): the (rows, F + 5) float32 table of a decision (module docstring) from its
+    (n, F) ``features`` and (4,) ``context``, and the candidate index of each valid row
+    (``order[i]`` is the candidate row i stands for; the nearest by ``path_m`` first, ties
+    in candidate order)."""
+    order = np.argsort(np.asarray(path_m), kind="stable")[:rows]
+    width = features.shape[1] + len(CONTEXT_FEATURES) + 1
+    table = np.zeros((rows, width), np.float32)
+    n = len(order)
+    table[:n, : features.shape[1]] = features[order]
+    table[:n, features.shape[1] : -1] = context
+    table[:n, -1] = 1.0
+    return table, order

@@ -23,7 +23,13 @@ from beexp.errors import BeexpError
 from beexp.sim import maps
 from beexp.sim.belief import BeliefView, ChangeLog, percent_to_log_odds
 from beexp.sim.budget import announce_map
-from beexp.sim.candidate_features import candidate_features, context_features, frontier_groups
+from beexp.sim.candidate_features import (
+    candidate_features,
+    candidate_table,
+    candidate_table_columns,
+    context_features,
+    frontier_groups,
+)
 from beexp.sim.costmap import Costmap
 from beexp.sim.distance import disk_offsets
 from beexp.sim.frontier_tracking import FrontierTracker
@@ -72,7 +78,8 @@ class ExplorationEnv(Driving, gym.Env):
 
     ## Action space
     ``Discrete(len(scorers))``: index into ``scorers``; by default ``Discrete(2)`` over
-    α ∈ {0.2, 5.0} (thesis §4.2).
+    α ∈ {0.2, 5.0} (thesis §4.2). With ``observation=candidates``: ``Discrete(candidate_rows)``,
+    a row of the candidate table (below): the policy chooses the frontier itself.
 
     ## Observation space
     ``Box(0, 1, (2k, rows, cols), float32)``, k = ``frame_stack`` = 3: the last k decision
@@ -81,7 +88,10 @@ class ExplorationEnv(Driving, gym.Env):
     within ``robot_radius_m`` of the robot. After ``reset`` the first frame fills the stack.
     With ``observation=window`` (any map size): ``Box(0, 1, (3k, n, n))``, n =
     ``observation_cells``, each frame (egocentric window, whole-map overview, robot on the
-    overview) (:mod:`beexp.sim.observation`).
+    overview) (:mod:`beexp.sim.observation`). With ``observation=candidates``:
+    ``Box(0, inf, (candidate_rows, F + 5))``, the table of the decision's candidates, nearest
+    first, one row of metric features each and a ``valid`` column
+    (:func:`beexp.sim.candidate_features.candidate_table`).
 
     ## Rewards (per decision)
     | ``reward_mode`` | reward |
@@ -110,6 +120,8 @@ class ExplorationEnv(Driving, gym.Env):
     | ``goal_reached`` | the robot arrived at the goal (False: unreachable, or cut short) |
     | ``replans`` | times the path of this decision was re-planned because it became blocked |
     | ``replans_at_m`` | ``path_m`` at each of those re-plans (strictly increasing) |
+    | ``action_mask`` | (``candidates`` design) int8 per table row, 1 where it holds a candidate |
+    | ``action_valid`` | (``candidates`` design, step) the row held a candidate (else: row 0) |
     | ``decision_end`` | why it ended (:data:`beexp.sim.motion.DECISION_ENDS`; None: no goal) |
     | ``robot`` | robot cell (row, col) |
     | ``outcome`` | ``running``, ``success``, ``incomplete`` (ended below success), ``truncated`` |
@@ -136,11 +148,23 @@ class ExplorationEnv(Driving, gym.Env):
         c = self.config
         self._file_map = maps.load_map(c.map_path, c.resolution_m) if c.map_path else None
         self.shape = self._file_map.shape if c.map_path else (c.map_rows, c.map_cols)
-        self.action_space = gym.spaces.Discrete(len(c.scorers))
         self._observer = make_observation(c, self.shape, self.robot_footprint)
-        self.observation_space = gym.spaces.Box(
-            0.0, 1.0, (self._observer.channels * c.frame_stack, *self._observer.shape), np.float32
-        )
+        if c.observation == "candidates":
+            width = len(candidate_table_columns(c.analysis_alphas))
+            self.action_space = gym.spaces.Discrete(c.candidate_rows)
+            self.observation_space = gym.spaces.Box(
+                0.0, np.inf, (c.candidate_rows, width), np.float32
+            )
+        else:
+            self.action_space = gym.spaces.Discrete(len(c.scorers))
+            self.observation_space = gym.spaces.Box(
+                0.0,
+                1.0,
+                (self._observer.channels * c.frame_stack, *self._observer.shape),
+                np.float32,
+            )
+        self._table = self._table_order = None  # the candidate table of the next decision
+        self._observes = True  # False: a lookahead's clone (clone(observe=False))
         self._world: World | None = None
         self._starts_of: tuple = (None, None)  # (world, its start set of config.starts)
         self._decision: _Decision | None = None
@@ -287,6 +311,8 @@ class ExplorationEnv(Driving, gym.Env):
             raise BeexpError("step() called after the episode ended: call reset() first")
         if not (isinstance(action, (int, np.integer)) and 0 <= action < self.action_space.n):
             raise BeexpError(f"action {action!r}: allowed integers 0..{self.action_space.n - 1}")
+        if self.config.observation == "candidates":
+            return self._step_to_row(int(action))
         scorer = self.config.scorers[int(action)]
         pick, utility = self._choose(scorer, self._decision)
         return self._decide(
@@ -311,6 +337,19 @@ class ExplorationEnv(Driving, gym.Env):
             raise BeexpError(f"candidate {index!r}: allowed integers 0..{n - 1}")
         return self._decide(
             int(index), math.nan, scorer="candidate", alpha=math.nan, action=int(index)
+        )
+
+    def _step_to_row(self, row: int):
+        """``step`` of the ``candidates`` design: drive to the candidate of table row ``row``;
+        a row without one (``info["action_mask"]`` 0) drives to row 0, the nearest."""
+        if not self._observes and row == 0:  # row 0 without the table: the nearest
+            order = np.argsort(self._decision.path_m, kind="stable")[:1]
+        else:
+            order = self._candidate_table()[1]
+        valid = row < len(order)
+        pick = int(order[row if valid else 0]) if len(order) else None
+        return self._decide(
+            pick, math.nan, scorer="candidate", alpha=math.nan, action=row, action_valid=valid
         )
 
     def decision_features(self) -> tuple[np.ndarray, np.ndarray]:
@@ -395,16 +434,22 @@ class ExplorationEnv(Driving, gym.Env):
         )
         return self._observation(), float(reward), terminated, truncated, info
 
-    def clone(self) -> ExplorationEnv:
+    def clone(self, observe: bool = True) -> ExplorationEnv:
         """A copy of the env in its current state that steps on independently of it, for a
         lookahead (e.g. trying each candidate of a decision and finishing the episode). The
         ground truth, the config and the LiDAR (its scratch and memo tables are rewritten
         before they are read, in one process at a time) are shared; everything an episode
         changes — belief, costmap, frontiers, kept gains, change log, generator — is copied.
         A clone and the original give the same steps for the same actions (tests/test_env.py).
+
+        ``observe=False``: a clone of the ``candidates`` design whose steps return an empty
+        observation and build no candidate table, for a lookahead that finishes episodes with
+        row 0 (the nearest, ``argmin path``) and reads nothing; the steps are the same.
         """
         shared = (self.config, self._file_map, self._world, self._lidar)
-        return copy.deepcopy(self, {id(part): part for part in shared})
+        twin = copy.deepcopy(self, {id(part): part for part in shared})
+        twin._observes = observe
+        return twin
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -447,6 +492,7 @@ class ExplorationEnv(Driving, gym.Env):
             alphas, rows = self._analysis_rows
             best = candidates[np.argmax(utility[rows], axis=1)].tolist()
             choices = {a: (r, c) for a, (r, c) in zip(alphas, best, strict=True)}
+        self._table = self._table_order = None
         self._decision = _Decision(
             candidates, path_m, utility, lambda i: paths.trace(int(feasible[i])), choices, gain
         )
@@ -551,7 +597,25 @@ class ExplorationEnv(Driving, gym.Env):
         return self._observer.frame(self._belief.probability, self._robot)
 
     def _observation(self) -> np.ndarray:
+        if self.config.observation == "candidates":
+            if not self._observes:
+                return np.zeros((0, 0), np.float32)
+            return self._candidate_table()[0]
         return np.concatenate(self._frames, axis=0)
+
+    def _candidate_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(table, candidate index of each valid row) of the next decision, the
+        ``candidates`` design's observation (:func:`candidate_table`), built once a decision."""
+        if self._table is None:
+            features, context = self.decision_features()
+            self._table, self._table_order = candidate_table(
+                features, context, self._decision.path_m, self.config.candidate_rows
+            )
+        return self._table, self._table_order
+
+    def _action_mask(self) -> np.ndarray:
+        """int8 (candidate_rows,): 1 on the table's candidate rows (``candidates`` design)."""
+        return self._candidate_table()[0][:, -1].astype(np.int8)
 
     def _outcome(self, terminated: bool, truncated: bool) -> str:
         if terminated:
@@ -567,6 +631,8 @@ class ExplorationEnv(Driving, gym.Env):
             "map_entropy": self._map_entropy,
             "robot": self._robot,
         }
+        if self.config.observation == "candidates" and self._observes:
+            info["action_mask"] = self._action_mask()
         if start_info:
             info["n_candidates"] = len(self._decision.candidates)
             info["outcome"] = "running"

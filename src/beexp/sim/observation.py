@@ -14,6 +14,11 @@ Three designs, chosen by ``EnvConfig.observation``:
     overview. Both grids are resampled by block means, so the same metric map at another
     resolution gives nearly the same frame; at 0.1 m with the defaults the window is the
     map's cells one to one.
+``candidates``
+    Not a grid: the table of the decision's frontier candidates, one row of metric features
+    each (:mod:`beexp.sim.candidate_features`), for a policy that chooses the frontier
+    itself; the action is then a row of the table (:class:`beexp.sim.env.ExplorationEnv`).
+    No frames are built.
 ``none``
     No channels (an empty (0, rows, cols) array): for policies that read no observation (the
     fixed and random scorers). ``beexp eval`` runs their episodes so, which spares building
@@ -30,9 +35,9 @@ import numpy as np
 
 from beexp.errors import BeexpError
 
-OBSERVATIONS = ("full", "window", "none")
+OBSERVATIONS = ("full", "window", "candidates", "none")
 # The env settings that choose the design: what a policy sees, not how the world behaves.
-OBSERVATION_SETTINGS = ("observation", "window_m", "observation_cells")
+OBSERVATION_SETTINGS = ("observation", "window_m", "observation_cells", "candidate_rows")
 
 
 def draw_robot_mask(plane: np.ndarray, footprint: np.ndarray, cell) -> None:
@@ -135,7 +140,7 @@ def make_observation(config, map_shape, footprint: np.ndarray):
     """The frame design of an :class:`beexp.sim.settings.EnvConfig` on a map of ``map_shape``."""
     if config.observation == "full":
         return FullMapObservation(map_shape, footprint)
-    if config.observation == "none":
+    if config.observation in ("none", "candidates"):  # the candidate table is the env's
         return NoObservation(map_shape)
     if config.observation == "window":
         return WindowObservation(

@@ -70,6 +70,7 @@ NEUTRAL_SETTINGS = {
     "observation": "full",
     "window_m": 10.0,
     "observation_cells": 100,
+    "candidate_rows": 64,
     "max_steps_per_m2": 0.0,
     "cells_at_resolution_m": None,
     "map_sides_m": (),
@@ -140,7 +141,9 @@ class EnvConfig:
     Observation (:mod:`beexp.sim.observation`): observation (``full``: the thesis' whole-map
         frame; ``window``: an egocentric window plus a whole-map overview, any map size),
         window_m (the window's side in metres), observation_cells (the window design's grid
-        side in cells).
+        side in cells); ``candidates``: the table of the decision's frontier candidates, the
+        action a row of it, candidate_rows its rows (the nearest by path when there are more
+        candidates, :mod:`beexp.sim.candidate_features`).
 
     Validation (one-line BeexpError): every setting against its annotation (an int setting
     takes integers, not 10.5 or True; a float setting numbers, not "2.0"), finite numbers,
@@ -208,6 +211,7 @@ class EnvConfig:
     observation: str = NEUTRAL_SETTINGS["observation"]
     window_m: float = NEUTRAL_SETTINGS["window_m"]
     observation_cells: int = NEUTRAL_SETTINGS["observation_cells"]
+    candidate_rows: int = NEUTRAL_SETTINGS["candidate_rows"]
     max_steps_per_m2: float = NEUTRAL_SETTINGS["max_steps_per_m2"]
     cells_at_resolution_m: float | None = 0.1
     map_sides_m: tuple = NEUTRAL_SETTINGS["map_sides_m"]
@@ -237,6 +241,8 @@ class EnvConfig:
             raise BeexpError(f"starts {self.starts!r}: allowed {', '.join(START_SETS)}")
         if self.observation not in OBSERVATIONS:
             raise BeexpError(f"observation {self.observation!r}: allowed {', '.join(OBSERVATIONS)}")
+        if self.candidate_rows < 1:
+            raise BeexpError(f"candidate_rows={self.candidate_rows}: must be >= 1")
         if self.observation_cells < 40:
             raise BeexpError(f"observation_cells={self.observation_cells}: must be >= 40")
         if self.cells_at_resolution_m is not None and not self.cells_at_resolution_m > 0:
@@ -266,7 +272,7 @@ class EnvConfig:
             if self.observation == "full":
                 raise BeexpError(
                     f"map_sides_m={list(self.map_sides_m)} with observation=full: the thesis "
-                    "frame has the map's shape; use observation=window (or none)"
+                    "frame has the map's shape; use observation=window, candidates or none"
                 )
             for side in self.map_sides_m:
                 if side > MAX_LENGTH_M:
