@@ -92,6 +92,7 @@ bench: setup
 	$(PY) benchmarks/bench_env.py
 	$(PY) benchmarks/bench_eval.py
 	$(PY) benchmarks/bench_agents.py
+	$(PY) benchmarks/bench_frontier_policy.py
 	$(PY) benchmarks/bench_figures.py
 
 clean:

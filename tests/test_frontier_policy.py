@@ -243,6 +243,7 @@ def test_generated_maps_of_several_sizes_take_the_candidate_design():
 
 FRONTIER_TRAIN = (
     "method=model_frontier",
+    "ablation=dueling_coverage",
     "env.map_rows=50",
     "env.map_cols=50",
     "train.episodes=4",
@@ -365,6 +366,8 @@ def test_rollout_update_fits_the_returns_of_the_candidate_rows_only():
 def test_the_rollout_algorithm_trains_only_a_candidate_policy_and_keeps_old_run_ids(tmp_path):
     with pytest.raises(BeexpError, match="train.algorithm=rollout .* not 'model'"):
         compose_job("train", "method=model", "train.algorithm=rollout")
+    with pytest.raises(BeexpError, match="ablation=dueling_per_coverage has prioritized replay"):
+        compose_job("train", "method=model_frontier", "train.algorithm=rollout")
     default = compose_job("train", "method=model")
     explicit = compose_job("train", "method=model", "train.algorithm=dqn", "train.label_share=0.25")
     assert default.run_id == explicit.run_id

@@ -57,6 +57,11 @@ class Method:
             )
         if not self.scorers:
             raise BeexpError(f"method {self.name!r}: scorers is empty")
+        if self.policy == "constant" and len(self.scorers) != 1:
+            raise BeexpError(
+                f"method {self.name!r}: policy 'constant' needs exactly one scorer, "
+                f"got {len(self.scorers)}"
+            )
         if self.observation is not None and self.observation not in OBSERVATIONS:
             raise BeexpError(
                 f"method {self.name!r}: observation {self.observation!r}, allowed "
@@ -90,11 +95,6 @@ class Method:
                 f"{self.observation}; leave env.observation unset"
             )
         return {**env_kwargs, "observation": self.observation}
-        if self.policy == "constant" and len(self.scorers) != 1:
-            raise BeexpError(
-                f"method {self.name!r}: policy 'constant' needs exactly one scorer, "
-                f"got {len(self.scorers)}"
-            )
 
 
 def _method_files():

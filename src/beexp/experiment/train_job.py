@@ -61,6 +61,12 @@ class TrainJob:
                 f"train.algorithm=rollout tries every candidate of a decision: it trains a "
                 f"method that chooses candidates (method=model_frontier), not {method_name!r}"
             )
+        if dqn.algorithm == "rollout" and ablation["prioritized"]:
+            raise BeexpError(
+                f"ablation={ablation_name} has prioritized replay, which train.algorithm=rollout "
+                "does not use (it samples its labelled decisions uniformly): use "
+                "ablation=dueling_coverage"
+            )
         make_env(method, **env_kwargs).close()  # validates every env setting now
         # bf16 null is resolved here, so the run id records what the run computes in
         # (a bf16 run and an fp32 run are different runs; ids from before null existed stay).

@@ -1,0 +1,69 @@
+"""The seed-group verdict (beexp.analysis.verdict) on a constructed episodes table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from beexp.analysis.aggregate import iqm, probability_of_improvement
+from beexp.analysis.verdict import markdown, score_matrix, seed_runs, verdict
+
+
+def episodes_table() -> pd.DataFrame:
+    rng = np.random.default_rng(0)
+    rows = []
+    for env, base in (("small", 50.0), ("large", 200.0)):
+        nearest = base + rng.integers(0, 20, 30)
+        for e, n in enumerate(nearest):
+            rows.append({"env": env, "method": "nearest_frontier", "episode": e, "steps": n})
+            rows.append({"env": env, "method": "alpha_0.2", "episode": e, "steps": n * 1.1})
+            for seed, factor in enumerate((0.8, 0.9, 1.0)):
+                label = f"model_x@run{seed}"
+                rows.append({"env": env, "method": label, "episode": e, "steps": n * factor})
+    rows.append({"env": "small", "method": "model_y@other", "episode": 0, "steps": 1.0})
+    return pd.DataFrame(rows)
+
+
+def test_seed_runs_are_the_labels_of_one_learned_method():
+    assert seed_runs(episodes_table(), "model_x") == ["model_x@run0", "model_x@run1", "model_x@run2"]
+
+
+def test_scores_are_steps_relative_to_the_reference_on_each_episode():
+    table = episodes_table()
+    matrix = score_matrix(table, ["model_x@run0", "alpha_0.2"], "nearest_frontier", "large")
+    assert matrix.shape == (2, 30)
+    np.testing.assert_allclose(matrix[0], 0.8)
+    np.testing.assert_allclose(matrix[1], 1.1)
+
+
+def test_verdict_pools_the_seeds_with_intervals_and_improvement_probabilities():
+    table = verdict(episodes_table(), "model_x", ["nearest_frontier", "alpha_0.2"], reps=300)
+    assert list(table["env"].unique()) == ["large", "small"]
+    group = table[(table["env"] == "small") & (table["method"] == "model_x[3 seeds]")].iloc[0]
+    assert group["runs"] == 3 and group["episodes"] == 30
+    assert group["IQM rel."] == pytest.approx(iqm(np.repeat([[0.8], [0.9], [1.0]], 30, 1)))
+    lo, hi = group["IQM 95 %"]
+    assert lo <= group["IQM rel."] <= hi and lo >= 0.8 and hi <= 1.0
+    # per episode: seeds 0.8 and 0.9 beat 1.0, seed 1.0 ties: (1 + 1 + 0.5) / 3
+    assert group["P(better than nearest_frontier)"] == pytest.approx(2.5 / 3)
+    assert group["P(better than alpha_0.2)"] == pytest.approx(1.0)
+    nearest = table[(table["env"] == "small") & (table["method"] == "nearest_frontier")].iloc[0]
+    assert nearest["IQM rel."] == pytest.approx(1.0) and nearest["seed range"] is None
+    assert nearest["P(better than alpha_0.2)"] == pytest.approx(
+        probability_of_improvement(-np.ones((1, 30)), -np.full((1, 30), 1.1))
+    )
+    text = markdown(table)
+    assert text.count("\n") == len(table) + 2 and "model_x[3 seeds]" in text
+
+
+def test_an_env_without_every_method_is_refused_by_name():
+    table = episodes_table()
+    table = table[~((table["env"] == "small") & (table["method"] == "alpha_0.2"))]
+    assert set(verdict(table, "model_x", ["nearest_frontier", "alpha_0.2"], reps=50)["env"]) == {
+        "large"
+    }
+    with pytest.raises(ValueError, match="env 'small': no episodes of alpha_0.2"):
+        verdict(table, "model_x", ["nearest_frontier", "alpha_0.2"], ["small"], reps=50)
+    with pytest.raises(ValueError, match="no evaluation of a trained 'model_z'"):
+        verdict(table, "model_z", ["nearest_frontier"])
