@@ -70,8 +70,14 @@ def main() -> None:
     with ThreadPoolExecutor(args.parallel) as pool:
         if not args.skip_train:
             trainings = [
-                [*BEEXP, "train", *TRAIN, f"seed={s}", f"store.root={store}",
-                 f"hydra.run.dir={out}/train-{s}"]  # fmt: skip
+                [
+                    *BEEXP,
+                    "train",
+                    *TRAIN,
+                    f"seed={s}",
+                    f"store.root={store}",
+                    f"hydra.run.dir={out}/train-{s}",
+                ]  # fmt: skip
                 for s in seeds
             ]
             list(pool.map(run, trainings))

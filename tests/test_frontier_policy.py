@@ -289,6 +289,13 @@ def test_train_then_eval_the_frontier_policy(tmp_path):
     env = make_env(ev.method, **ev.env_kwargs)
     result = run_episode(env, ev.method, 123, ev.checkpoint)
     assert {d["scorer"] for d in result.decisions} == {"candidate"}
+    from beexp.analysis.snapshot import replay_episode
+    from beexp.experiment.store import Store
+
+    run = Store(root).load("runs").set_index("run_id").loc[ev.run_id]
+    first = episodes.sort_values("episode").iloc[0]
+    snap = replay_episode(run, first)  # the figures' replay, with the method's design
+    assert snap.steps == snap.stored_steps == first["steps"]
 
 
 # ------------------------------------------------------------- the rollout algorithm

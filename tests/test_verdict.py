@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from beexp.analysis.aggregate import iqm, probability_of_improvement
-from beexp.analysis.verdict import markdown, score_matrix, seed_runs, verdict
+from beexp.analysis.verdict import markdown, paired_steps, seed_runs, verdict
 
 
 def episodes_table() -> pd.DataFrame:
@@ -26,15 +26,15 @@ def episodes_table() -> pd.DataFrame:
 
 
 def test_seed_runs_are_the_labels_of_one_learned_method():
-    assert seed_runs(episodes_table(), "model_x") == ["model_x@run0", "model_x@run1", "model_x@run2"]
+    assert seed_runs(episodes_table(), "model_x") == [f"model_x@run{k}" for k in range(3)]
 
 
-def test_scores_are_steps_relative_to_the_reference_on_each_episode():
+def test_paired_steps_keep_the_episodes_every_label_played():
     table = episodes_table()
-    matrix = score_matrix(table, ["model_x@run0", "alpha_0.2"], "nearest_frontier", "large")
-    assert matrix.shape == (2, 30)
-    np.testing.assert_allclose(matrix[0], 0.8)
-    np.testing.assert_allclose(matrix[1], 1.1)
+    steps = paired_steps(table, ["model_x@run0", "nearest_frontier", "model_y@other"], "small")
+    assert steps.shape == (3, 1) and list(steps.columns) == [0]
+    steps = paired_steps(table, ["model_x@run0", "nearest_frontier"], "large")
+    np.testing.assert_allclose(steps.loc["model_x@run0"] / steps.loc["nearest_frontier"], 0.8)
 
 
 def test_verdict_pools_the_seeds_with_intervals_and_improvement_probabilities():
@@ -67,3 +67,24 @@ def test_an_env_without_every_method_is_refused_by_name():
         verdict(table, "model_x", ["nearest_frontier", "alpha_0.2"], ["small"], reps=50)
     with pytest.raises(ValueError, match="no evaluation of a trained 'model_z'"):
         verdict(table, "model_z", ["nearest_frontier"])
+
+
+def test_bound_episodes_join_the_store_episode_of_their_env_and_seed():
+    from beexp.analysis.verdict import with_bounds
+
+    episodes = episodes_table()
+    episodes["seed"] = episodes["episode"] * 7 + 1
+    bounds = pd.DataFrame(
+        {
+            "label": ["clairvoyant[all/x]", "clairvoyant[all/x]", "other"],
+            "env": ["small", "small", "small"],
+            "seed": [1 + 7 * 4, 1 + 7 * 9, 1],
+            "steps": [10, 11, 12],
+        }
+    )
+    combined = with_bounds(episodes, bounds, ["clairvoyant[all/x]"])
+    added = combined[combined["method"] == "clairvoyant[all/x]"]
+    assert sorted(added["episode"]) == [4, 9] and sorted(added["steps"]) == [10, 11]
+    assert "other" not in set(combined["method"])
+    table = verdict(combined, "model_x", ["nearest_frontier", "clairvoyant[all/x]"], ["small"], 50)
+    assert set(table["episodes"]) == {2}

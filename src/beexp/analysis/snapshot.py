@@ -121,8 +121,9 @@ def replay_episode(
         BeexpError: the episode cannot be replayed (no config, model without checkpoint, an
             env setting that no longer validates, a map file that is gone).
     """
-    env_settings, scorers, policy_name = run_settings(run["config"])
-    method = Method(str(run["method"]), tuple(scorers), policy_name)
+    env_settings, _, _ = run_settings(run["config"])
+    method_spec = (yaml.safe_load(run["config"]) or {})["method"]  # run_settings checked it
+    method = Method.from_spec(str(run["method"]), method_spec)  # with its observation design
     seed = int(episode["seed"])
     checkpoint = resolve_checkpoint(run, checkpoint) if method.policy == "model" else None
     env = make_env(method, render_mode="rgb_array", **env_settings)

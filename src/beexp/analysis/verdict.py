@@ -9,13 +9,16 @@ baseline steps``: 1 is a tie, below 1 fewer steps), so that maps of different si
 
 For each env and each method (the group and every baseline):
 
-* ``steps``: the mean motion steps (the group: the mean of the seeds' means, and their range);
+* ``steps``: the mean motion steps (the group: the mean of the seeds' means, and their range),
+  on the episodes every method played;
 * ``IQM rel.``: the interquartile mean of the relative steps over runs × episodes, with the 95 %
   bootstrap interval that redraws runs and episodes (``runs_and_tasks``) — so it includes the
   variance of training, not only of the episodes;
 * ``P(better than b)``: the probability of improvement (fewer steps) over each baseline b.
 
-``python -m beexp.analysis.verdict --store ROOT --learned model_frontier`` prints the tables.
+``python -m beexp.analysis.verdict --store ROOT --learned model_frontier`` prints the tables;
+``--bounds results/headroom`` adds one on the episodes the clairvoyant bound played
+(docs/headroom.md), with the bound as a method.
 """
 
 from __future__ import annotations
@@ -35,13 +38,11 @@ def seed_runs(episodes: pd.DataFrame, learned: str) -> list[str]:
     return sorted(label for label in labels if label.startswith(f"{learned}@"))
 
 
-def score_matrix(episodes: pd.DataFrame, labels, reference: str, env: str) -> np.ndarray:
-    """(len(labels), tasks) steps relative to ``reference``'s on each episode of ``env`` that
-    every label and the reference played."""
+def paired_steps(episodes: pd.DataFrame, labels, env: str) -> pd.DataFrame:
+    """(labels, episodes) motion steps on the episodes of ``env`` that every label played."""
     rows = episodes[episodes["env"] == env]
     steps = rows.pivot_table(index="method", columns="episode", values="steps", aggfunc="first")
-    steps = steps.loc[[*labels, reference]].dropna(axis=1)
-    return (steps.loc[list(labels)] / steps.loc[reference]).to_numpy(np.float64)
+    return steps.loc[list(dict.fromkeys(labels))].dropna(axis=1)
 
 
 def verdict(
@@ -66,16 +67,15 @@ def verdict(
         missing = sorted(needed - played.get(env, set()))
         if missing:
             raise ValueError(f"env {env!r}: no episodes of {', '.join(missing)}")
+        steps = paired_steps(episodes, sorted(needed), env)
         scores = {
-            name: score_matrix(episodes, labels, reference, env) for name, labels in groups.items()
+            name: (steps.loc[labels] / steps.loc[reference]).to_numpy(np.float64)
+            for name, labels in groups.items()
         }
-        tasks = min(s.shape[1] for s in scores.values())
+        tasks = steps.shape[1]
         for name, labels in groups.items():
             matrix = scores[name]
-            means = [
-                episodes[(episodes["env"] == env) & (episodes["method"] == label)]["steps"].mean()
-                for label in labels
-            ]
+            means = steps.loc[labels].mean(axis=1).tolist()
             lo, hi = bootstrap_interval(matrix, iqm, np.random.default_rng(0), reps)
             row = {
                 "env": env,
@@ -117,16 +117,42 @@ def markdown(table: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+def with_bounds(episodes: pd.DataFrame, bounds: pd.DataFrame, labels) -> pd.DataFrame:
+    """``episodes`` with the head-room bound's episodes of ``labels`` (rows of
+    :class:`beexp.experiment.headroom.BoundEpisode`, ``results/headroom/*.parquet``) as
+    methods of their own: each bound episode takes the index of the store's episode of the same
+    env and seed (the bound resets episode i with ``beexp eval``'s seed of episode i)."""
+    index = episodes[["env", "seed", "episode"]].drop_duplicates(["env", "seed"])
+    rows = bounds[bounds["label"].isin(list(labels))].rename(columns={"label": "method"})
+    rows = rows[["env", "seed", "method", "steps"]].merge(index, on=["env", "seed"])
+    return pd.concat([episodes, rows], ignore_index=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description="A learned method's verdict over its seeds.")
     parser.add_argument("--store", default="runs")
     parser.add_argument("--learned", default="model_frontier")
     parser.add_argument("--baselines", default="nearest_frontier,alpha_0.2")
     parser.add_argument("--envs", default=None, help="comma-separated (default: every env)")
+    parser.add_argument(
+        "--bounds",
+        default=None,
+        help="a folder of head-room bound episodes (results/headroom): a second table on "
+        "the episodes the bound played, with clairvoyant[all/nearest_frontier] among them",
+    )
     args = parser.parse_args()
     episodes = Store(args.store).load("episodes")
     envs = args.envs.split(",") if args.envs else None
-    print(markdown(verdict(episodes, args.learned, args.baselines.split(","), envs)))
+    baselines = args.baselines.split(",")
+    print(markdown(verdict(episodes, args.learned, baselines, envs)))
+    if args.bounds:
+        import glob
+
+        bound = "clairvoyant[all/nearest_frontier]"
+        files = sorted(glob.glob(f"{args.bounds}/*.parquet"))
+        combined = with_bounds(episodes, pd.concat(map(pd.read_parquet, files)), [bound])
+        print(f"\nOn the episodes the bound played ({bound}):\n")
+        print(markdown(verdict(combined, args.learned, [*baselines, bound], envs)))
 
 
 if __name__ == "__main__":
