@@ -634,3 +634,43 @@ def test_a_trained_model_run_is_replayed_and_its_training_curves_drawn(tmp_path,
     assert list(training["episodes"]) == [4] and list(training["ablation"]) == [
         "dueling_per_coverage"
     ]
+
+
+def test_the_bound_table_pairs_bound_episodes_with_the_store_and_figures_show_it(
+    real_store, tmp_path, capsys
+):
+    from beexp.analysis.tables import bound_table, load_bounds, paired_bound_rows
+
+    episodes = pd.read_parquet(real_store / "episodes")
+    reference = episodes[episodes["method"] == "alpha_0.2"].sort_values("episode")
+    folder = tmp_path / "headroom"
+    folder.mkdir()
+    bounds = pd.DataFrame(
+        {
+            "label": ["clairvoyant[all/nearest_frontier]"] * 2 + ["nearest_frontier"],
+            "env": reference["env"].iloc[0],
+            "seed": [reference["seed"].iloc[0], 12345, reference["seed"].iloc[1]],
+            "steps": [reference["steps"].iloc[0] - 3, 1, 99],
+            "t95": [10.0, 1.0, 5.0],
+            "outcome": "success",
+        }
+    )
+    bounds.to_parquet(folder / "default.parquet")
+    loaded = load_bounds(folder)
+    assert set(loaded["label"]) == {"clairvoyant[all/nearest_frontier]"}  # no reference rows
+    rows = paired_bound_rows(loaded, episodes)
+    assert rows["episode"].tolist() == [0]  # the seed 12345 pairs with no store episode
+    table = bound_table(loaded, episodes, "alpha_0.2", n_resamples=200)
+    assert table.data["n"].tolist() == [1]
+    assert table.data["mean_difference"].tolist() == [-3.0]
+    out = tmp_path / "analysis"
+    assert main([f"store.root={real_store}", f"out={out}", "bootstrap.resamples=200",
+                 f"bounds={folder}", "snapshot.enabled=false", "formats=[png]"]) == 0  # fmt: skip
+    report = (out / "report.md").read_text()
+    assert "| clairvoyant[all/nearest_frontier] |" in report
+    assert (out / "tables/bound.csv").is_file()
+    capsys.readouterr()
+    assert main([f"store.root={real_store}", f"out={tmp_path / 'x'}", "bounds=/nonexistent"]) == 2
+    err = capsys.readouterr().err
+    assert "bounds=/nonexistent: no head-room bound episodes" in err
+    assert not (tmp_path / "x").exists()

@@ -109,6 +109,10 @@ class FiguresSchema:
         formats: figure file formats.
         dpi: raster resolution of the figures.
         expected_methods: the methods of Table 5.1; those missing get a note in the report.
+        bounds: a folder of head-room bound episodes (``results/headroom``,
+            ``python -m beexp.analysis.headroom``): the clairvoyant bound's rows that pair with
+            the store's episodes, as a table beside the comparison (an upper bound, never a
+            method); null: none.
     """
 
     store: StoreSchema = field(default_factory=StoreSchema)
@@ -121,6 +125,7 @@ class FiguresSchema:
     formats: list[str] = field(default_factory=lambda: ["png", "pdf"])
     dpi: int = 150
     expected_methods: list[str] = field(default_factory=lambda: list(TABLE_5_1_METHODS))
+    bounds: typing.Optional[str] = None  # noqa: UP045
     bootstrap: BootstrapSchema = field(default_factory=BootstrapSchema)
     paired: PairedSchema = field(default_factory=PairedSchema)
     composition: CompositionSchema = field(default_factory=CompositionSchema)

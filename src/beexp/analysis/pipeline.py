@@ -67,6 +67,8 @@ def check_request(settings: FiguresSchema, data: StoreData, overrides: list[str]
                 f"paired.metrics: {metric!r} is not a numeric episodes column "
                 f"(e.g. steps, return, path_m)"
             )
+    if settings.bounds is not None:
+        tables.load_bounds(settings.bounds)  # a folder without bound episodes: refused now
     agreement_method = _analysed("agreement.method", settings.agreement.method, data.methods)
     reference, reason = tables.choose_reference(episodes, data.methods, settings.reference)
     given = {o.partition("=")[0].lstrip("+~") for o in overrides}
@@ -180,6 +182,16 @@ def build(
             result.warnings.append(message)
     else:
         report.notes.append(f"Paired comparison skipped: {request.reference_reason}.")
+    if settings.bounds is not None and request.reference is not None:
+        bound = tables.bound_table(
+            tables.load_bounds(settings.bounds),
+            episodes,
+            request.reference,
+            settings.bootstrap.resamples,
+            settings.bootstrap.confidence,
+            settings.seed,
+        )
+        section.table(bound, write_table(bound, staging))
     done("comparison")
 
     # Time to coverage (Fig. 5.4).

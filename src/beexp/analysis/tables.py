@@ -302,3 +302,106 @@ def time_to_coverage_table(episodes: pd.DataFrame, methods: list[str]) -> Table:
         data=data,
         text=text,
     )
+
+
+BOUND_PREFIX = "clairvoyant["  # the head-room bound's labels (beexp.experiment.headroom)
+
+
+def load_bounds(folder) -> pd.DataFrame:
+    """The head-room bound's episodes in ``folder`` (``*.parquet`` of
+    :class:`beexp.experiment.headroom.BoundEpisode` rows, e.g. ``results/headroom``), only the
+    clairvoyant rows (the files also hold their reference methods' episodes).
+
+    Raises:
+        BeexpError: the folder holds no such file.
+    """
+    from pathlib import Path
+
+    files = sorted(Path(folder).glob("*.parquet")) if Path(folder).is_dir() else []
+    if not files:
+        raise BeexpError(
+            f"bounds={folder}: no head-room bound episodes (*.parquet of "
+            "`python -m beexp.analysis.headroom`) in that folder"
+        )
+    rows = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    return rows[rows["label"].str.startswith(BOUND_PREFIX)].reset_index(drop=True)
+
+
+def paired_bound_rows(bounds: pd.DataFrame, episodes: pd.DataFrame) -> pd.DataFrame:
+    """``bounds`` as episode rows of the store's schema (``method`` the bound's label): each
+    bound episode takes the episode index and start of the store's episode of the same env and
+    reset seed (the bound resets episode i with ``beexp eval``'s seed of episode i), and those
+    without one are left out."""
+    index = episodes[["env", "seed", "episode", "start_row", "start_col"]]
+    rows = bounds.rename(columns={"label": "method"})[["method", "env", "seed", "steps",
+                                                       "t95", "outcome"]]  # fmt: skip
+    return rows.merge(index.drop_duplicates(["env", "seed"]), on=["env", "seed"])
+
+
+def bound_table(
+    bounds: pd.DataFrame,
+    episodes: pd.DataFrame,
+    reference: str,
+    n_resamples: int = 10_000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> Table:
+    """The clairvoyant head-room bound beside the store's methods: for each bound label, its
+    episodes that pair with the store's, their mean steps ± sd, mean t95 and success, and the
+    paired steps difference against ``reference`` (as :func:`paired_comparison`). An upper
+    bound with foresight of the true map, not a method (docs/headroom.md)."""
+    rows = paired_bound_rows(bounds, episodes)
+    labels = sorted(rows["method"].unique())
+    paired = paired_comparison(
+        pd.concat([episodes[episodes["method"] == reference], rows], ignore_index=True),
+        labels,
+        reference,
+        ("steps",),
+        n_resamples,
+        confidence,
+        seed,
+    ).data
+    data = pd.DataFrame(
+        {
+            "bound": labels,
+            "n": [int((rows["method"] == m).sum()) for m in labels],
+            "steps_mean": [float(rows.loc[rows["method"] == m, "steps"].mean()) for m in labels],
+            "steps_sd": [sample_sd(rows.loc[rows["method"] == m, "steps"]) for m in labels],
+            "t95_mean": [float(rows.loc[rows["method"] == m, "t95"].mean()) for m in labels],
+            "success_rate": [
+                float((rows.loc[rows["method"] == m, "outcome"] == "success").mean())
+                for m in labels
+            ],
+        }
+    )
+    if len(data):
+        data = data.merge(
+            paired[["method", "mean_difference", "ci_lo", "ci_hi", "relative_pct"]].rename(
+                columns={"method": "bound"}
+            ),
+            on="bound",
+        )
+    level = round(100 * confidence)
+    text = pd.DataFrame(index=pd.Index(data["bound"] if len(data) else [], name="bound"))
+    if len(data):
+        text["n"] = data["n"].astype(str).to_numpy()
+        text["Steps"] = [mean_sd(m, s) for m, s in zip(data["steps_mean"], data["steps_sd"],
+                                                       strict=True)]  # fmt: skip
+        text["t95"] = [significant(v, 4) for v in data["t95_mean"]]
+        text["Success %"] = [f"{100 * p:.1f}" for p in data["success_rate"]]
+        text[f"Δ steps vs {reference}"] = [significant(v, 3) for v in data["mean_difference"]]
+        text[f"{level} % CI"] = [
+            f"[{significant(a, 3)}, {significant(b, 3)}]"
+            for a, b in zip(data["ci_lo"], data["ci_hi"], strict=True)
+        ]
+        text["Δ %"] = [f"{v:+.2f}" for v in data["relative_pct"]]
+    return Table(
+        name="bound",
+        caption=(
+            "Clairvoyant head-room bound (an upper bound with foresight of the true map, not a "
+            f"method; docs/headroom.md): its episodes that pair with the store's, against "
+            f"{reference} (BCa {level} % CI)."
+        ),
+        data=data,
+        text=text,
+    )

@@ -15,6 +15,7 @@ methods: null
 runs: null
 env_label: null
 seed: 0
+bounds: null
 formats: [png, pdf]
 dpi: 150
 bootstrap:
