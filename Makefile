@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test soak bench figures reproduce generalisation clean
+.PHONY: setup run test soak bench figures reproduce generalisation frontier-policy clean
 
 setup: $(STAMP)
 
@@ -78,6 +78,14 @@ generalisation: setup
 	    'paired.metrics=[steps,path_m,t95]' snapshot.enabled=false \
 	    out=analysis-generalisation/$$env || exit 1; \
 	done
+
+# docs/frontier-policy.md: model_frontier trained with seeds 0-2 (rollout learner, ~25 min each,
+# two at a time), every seed's best.pt and the baselines on paired episodes of the fixed office,
+# unseen generated offices and classrooms and the shipped real maps, into runs-frontier/, and
+# the verdict over the seeds. A re-run resumes or skips what is done.
+FP_SEEDS ?= 0,1,2
+frontier-policy: setup
+	$(PY) scripts/frontier_policy.py --seeds $(FP_SEEDS) --store runs-frontier
 
 test: setup
 	$(VENV)/bin/lint-imports

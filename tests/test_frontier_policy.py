@@ -409,3 +409,19 @@ def test_rollout_training_resumes_to_the_same_network(tmp_path):
     theirs = load_checkpoint(whole.checkpoint_dir() / "latest.pt")["network"]
     for name, tensor in theirs.items():
         assert torch.equal(mine[name], tensor), name
+
+
+# -------------------------------------------------------------------- the shipped network
+def test_the_shipped_network_plays_maps_of_any_size_and_resolution(tmp_path):
+    from beexp.experiment.policy_source import locate_checkpoint
+
+    method = load_method("model_frontier")
+    source = locate_checkpoint(tmp_path / "runs", method.name, method.scorers,
+                               observation="candidates")  # fmt: skip
+    assert source.policy == "shipped" and source.path.endswith("model_frontier.pt")
+    for sizes in ({"resolution_m": 0.05, "map_sides_m": [6.0]}, {"map_sides_m": [14.0]}):
+        env = make_env(method, layout="office", **sizes)
+        result = run_episode(env, method, 7, source.path)
+        assert env.unwrapped.shape in ((120, 120), (140, 140))
+        assert result.outcome == "success"
+        assert {d["scorer"] for d in result.decisions} == {"candidate"}

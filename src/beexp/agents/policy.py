@@ -94,6 +94,11 @@ class GreedyQPolicy:
         )
         check_compatible(payload, needed, scorers, checkpoint_path)
         self.network = build_network(arch)
+        if observation == "candidates":
+            # A forward pass of ~10^5 weights at batch 1 gains nothing from more threads, and
+            # beside other processes their barriers made it 5× slower (docs/frontier-policy.md);
+            # parallel episodes come from the eval's workers. The Q values are the same.
+            torch.set_num_threads(1)
         load_network(self.network, payload["network"], checkpoint_path)
         check_finite_weights(self.network, checkpoint_path)
         self.network.eval()

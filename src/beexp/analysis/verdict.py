@@ -59,7 +59,8 @@ def verdict(
     reference = baselines[0]
     out = []
     played = episodes.groupby("env")["method"].agg(set)
-    groups = {f"{learned}[{len(runs)} seeds]": runs, **{b: [b] for b in baselines}}
+    seeds = f"{len(runs)} seed{'s' if len(runs) > 1 else ''}"
+    groups = {f"{learned}[{seeds}]": runs, **{b: [b] for b in baselines}}
     needed = {label for labels in groups.values() for label in labels}
     if envs is None:  # every env where all of them played
         envs = sorted(env for env, methods in played.items() if needed <= methods)
