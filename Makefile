@@ -17,9 +17,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-# A real small experiment: the shipped model and 5 heuristics x 30 paired episodes into runs/,
+# A real small experiment: the shipped thesis model, the shipped frontier-choosing model and 5
+# heuristics x 30 paired episodes into runs/,
 # then the figures.
-RUN_METHODS ?= model,alpha_0.2,alpha_5.0,shannon,nearest_frontier,random_alpha
+RUN_METHODS ?= model,model_frontier,alpha_0.2,alpha_5.0,shannon,nearest_frontier,random_alpha
 run: setup
 	$(VENV)/bin/beexp eval -m method=$(RUN_METHODS) episodes=30 progress=false \
 		hydra/launcher=joblib hydra.launcher.n_jobs=2

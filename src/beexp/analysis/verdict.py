@@ -16,7 +16,8 @@ For each env and each method (the group and every baseline):
   variance of training, not only of the episodes;
 * ``P(better than b)``: the probability of improvement (fewer steps) over each baseline b.
 
-``python -m beexp.analysis.verdict --store ROOT --learned model_frontier`` prints the tables;
+``python -m beexp.analysis.verdict --store ROOT --learned model_frontier`` prints the tables
+(``--episodes FILE``: from an episodes table, e.g. ``results/frontier-policy/episodes.parquet``);
 ``--bounds results/headroom`` adds one on the episodes the clairvoyant bound played
 (docs/headroom.md), with the bound as a method.
 """
@@ -132,6 +133,9 @@ def with_bounds(episodes: pd.DataFrame, bounds: pd.DataFrame, labels) -> pd.Data
 def main() -> None:
     parser = argparse.ArgumentParser(description="A learned method's verdict over its seeds.")
     parser.add_argument("--store", default="runs")
+    parser.add_argument(
+        "--episodes", default=None, help="an episodes table (Parquet) instead of a store's"
+    )
     parser.add_argument("--learned", default="model_frontier")
     parser.add_argument("--baselines", default="nearest_frontier,alpha_0.2")
     parser.add_argument("--envs", default=None, help="comma-separated (default: every env)")
@@ -142,7 +146,9 @@ def main() -> None:
         "the episodes the bound played, with clairvoyant[all/nearest_frontier] among them",
     )
     args = parser.parse_args()
-    episodes = Store(args.store).load("episodes")
+    episodes = (
+        pd.read_parquet(args.episodes) if args.episodes else Store(args.store).load("episodes")
+    )
     envs = args.envs.split(",") if args.envs else None
     baselines = args.baselines.split(",")
     print(markdown(verdict(episodes, args.learned, baselines, envs)))
