@@ -14,6 +14,7 @@ from gymnasium.utils.env_checker import check_env
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from agents_support import TINY_ENV, TINY_TRAIN
 from beexp.agents.dqn import double_dqn_target
 from beexp.agents.network import INVALID_Q, CandidateQNetwork
 from beexp.agents.policy import architecture, build_network, greedy_action
@@ -241,27 +242,7 @@ def test_generated_maps_of_several_sizes_take_the_candidate_design():
     assert len(shapes) == 2
 
 
-FRONTIER_TRAIN = (
-    "method=model_frontier",
-    "ablation=dueling_coverage",
-    "env.map_rows=50",
-    "env.map_cols=50",
-    "train.episodes=4",
-    "train.checkpoint_every=2",
-    "train.hidden=16",
-    "train.buffer_capacity=300",
-    "train.learning_starts=10",
-    "train.batch_size=8",
-    "train.target_update=10",
-    "train.eval_every=2",
-    "train.eval_episodes=2",
-    "train.train_frequency=1",
-    "train.bf16=false",
-    "train.threads=1",
-    "train.device=cpu",
-    "seed=1",
-    "progress=false",
-)
+FRONTIER_TRAIN = ("method=model_frontier", "ablation=dueling_coverage", *TINY_TRAIN)
 
 
 def test_train_then_eval_the_frontier_policy(tmp_path):
@@ -276,8 +257,7 @@ def test_train_then_eval_the_frontier_policy(tmp_path):
     ev = compose_job(
         "eval",
         "method=model_frontier",
-        "env.map_rows=50",
-        "env.map_cols=50",
+        *TINY_ENV,
         "episodes=3",
         "workers=1",
         "progress=false",
