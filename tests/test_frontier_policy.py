@@ -286,7 +286,7 @@ def test_candidate_returns_are_each_rows_episode_finished_by_the_nearest():
     env.reset(seed=3)
     env.step(0)
     returns = candidate_returns(env)
-    n = int(env._action_mask().sum())
+    n = int(env.action_mask().sum())
     assert np.isfinite(returns[:n]).all() and np.isnan(returns[n:]).all()
     for row in (0, n - 1):
         trial = env.clone()  # observing: the table is built at every step

@@ -315,7 +315,7 @@ def candidate_returns(env: ExplorationEnv) -> np.ndarray:
     frontier, at every later decision to the episode's end (Eq. 4.1's rewards, undiscounted);
     NaN on the rows without a candidate. The rollouts run in the simulator, as the head-room
     bound's do (docs/headroom.md); the policy trained on them reads only the table."""
-    mask = env._action_mask()
+    mask = env.action_mask()
     returns = np.full(len(mask), np.nan, np.float32)
     for row in np.flatnonzero(mask):
         trial = env.clone(observe=False)  # row 0 at every later decision: no table needed

@@ -613,7 +613,7 @@ class ExplorationEnv(Driving, gym.Env):
             )
         return self._table, self._table_order
 
-    def _action_mask(self) -> np.ndarray:
+    def action_mask(self) -> np.ndarray:
         """int8 (candidate_rows,): 1 on the table's candidate rows (``candidates`` design)."""
         return self._candidate_table()[0][:, -1].astype(np.int8)
 
@@ -632,7 +632,7 @@ class ExplorationEnv(Driving, gym.Env):
             "robot": self._robot,
         }
         if self.config.observation == "candidates" and self._observes:
-            info["action_mask"] = self._action_mask()
+            info["action_mask"] = self.action_mask()
         if start_info:
             info["n_candidates"] = len(self._decision.candidates)
             info["outcome"] = "running"
