@@ -116,6 +116,12 @@ def test_always_row_zero_is_the_nearest_frontier_episode():
         assert not a["action_mask"].any()  # the episode's end: no candidate left
 
 
+@pytest.mark.parametrize("rows", [0, -3, 10_001, 10**9])
+def test_a_table_of_no_rows_or_of_too_many_is_refused_in_one_line(rows):
+    with pytest.raises(BeexpError, match=rf"candidate_rows={rows}: must lie in \[1, 10000\]"):
+        ExplorationEnv(observation="candidates", candidate_rows=rows)
+
+
 def test_a_map_larger_than_the_table_keeps_the_nearest_candidates():
     env = ExplorationEnv(observation="candidates", candidate_rows=3, **SMALL)
     table, info = env.reset(seed=2)

@@ -76,6 +76,8 @@ NEUTRAL_SETTINGS = {
     "map_sides_m": (),
     "starts": "all",
 }
+# Table rows of the candidates design (the 30 m floor has ~40 candidates a decision).
+MAX_CANDIDATE_ROWS = 10_000
 START_SETS = ("all", "train", "eval")  # beexp.sim.world.start_split
 
 
@@ -142,8 +144,8 @@ class EnvConfig:
         frame; ``window``: an egocentric window plus a whole-map overview, any map size),
         window_m (the window's side in metres), observation_cells (the window design's grid
         side in cells); ``candidates``: the table of the decision's frontier candidates, the
-        action a row of it, candidate_rows its rows (the nearest by path when there are more
-        candidates, :mod:`beexp.sim.candidate_features`).
+        action a row of it, candidate_rows its rows (1–10,000; the nearest by path when there
+        are more candidates, :mod:`beexp.sim.candidate_features`).
 
     Validation (one-line BeexpError): every setting against its annotation (an int setting
     takes integers, not 10.5 or True; a float setting numbers, not "2.0"), finite numbers,
@@ -241,8 +243,10 @@ class EnvConfig:
             raise BeexpError(f"starts {self.starts!r}: allowed {', '.join(START_SETS)}")
         if self.observation not in OBSERVATIONS:
             raise BeexpError(f"observation {self.observation!r}: allowed {', '.join(OBSERVATIONS)}")
-        if self.candidate_rows < 1:
-            raise BeexpError(f"candidate_rows={self.candidate_rows}: must be >= 1")
+        if not 1 <= self.candidate_rows <= MAX_CANDIDATE_ROWS:
+            raise BeexpError(
+                f"candidate_rows={self.candidate_rows}: must lie in [1, {MAX_CANDIDATE_ROWS}]"
+            )
         if self.observation_cells < 40:
             raise BeexpError(f"observation_cells={self.observation_cells}: must be >= 40")
         if self.cells_at_resolution_m is not None and not self.cells_at_resolution_m > 0:
