@@ -411,3 +411,11 @@ def test_the_shipped_network_plays_maps_of_any_size_and_resolution(tmp_path):
         assert env.unwrapped.shape in ((120, 120), (140, 140))
         assert result.outcome == "success"
         assert {d["scorer"] for d in result.decisions} == {"candidate"}
+
+
+def test_a_replay_above_the_memory_limit_is_refused_before_training():
+    with pytest.raises(BeexpError, match=r"train.buffer_capacity=10000000 of 8.96 kB slots needs"):
+        compose_job("train", *FRONTIER_TRAIN, "train.buffer_capacity=10000000")
+    with pytest.raises(BeexpError, match=r"train.buffer_capacity=9000000 of 20 kB slots needs"):
+        compose_job("train", "method=model", "train.buffer_capacity=9000000")
+    compose_job("train", "method=model")  # the thesis' 100 000 slots: 2 GB, within the limit

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method
 from beexp.experiment.rollout import make_env
 from beexp.experiment.store import Store, check_store_root
+from beexp.sim import budget
 from beexp.sim.env import SIMULATION_VERSION
 from beexp.sim.settings import identity_settings
 
@@ -67,7 +69,9 @@ class TrainJob:
                 "does not use (it samples its labelled decisions uniformly): use "
                 "ablation=dueling_coverage"
             )
-        make_env(method, **env_kwargs).close()  # validates every env setting now
+        env = make_env(method, **env_kwargs)  # validates every env setting now
+        check_replay_memory(dqn, env.observation_space.shape, env.unwrapped.config)
+        env.close()
         # bf16 null is resolved here, so the run id records what the run computes in
         # (a bf16 run and an fp32 run are different runs; ids from before null existed stay).
         dqn = replace(dqn, bf16=use_bf16(dqn, resolve_device(dqn.device)))
@@ -108,3 +112,18 @@ class TrainJob:
         """The run's checkpoint folder (:meth:`beexp.experiment.store.Store.checkpoint_dir`);
         the job's lock removes the temporaries a kill mid-checkpoint left in it."""
         return Store(self.store_root).checkpoint_dir(self.run_id)
+
+
+def check_replay_memory(dqn: DQNConfig, observation_shape, env_config) -> None:
+    """Refuse (one line, :func:`beexp.sim.budget.check`) a replay whose slots would not fit the
+    memory limit: ``buffer_capacity`` frames of uint8 levels (a grid design's newest frame) or
+    float32 candidate tables (and their returns, for the rollout learner)."""
+    if env_config.observation == "candidates":
+        per_slot = 4 * math.prod(observation_shape) + 4 * observation_shape[0]
+    else:
+        per_slot = math.prod(observation_shape) // env_config.frame_stack
+    budget.check(
+        {"replay": float(dqn.buffer_capacity) * per_slot},
+        f"train.buffer_capacity={dqn.buffer_capacity} of {per_slot / 1e3:.3g} kB slots",
+        "lower train.buffer_capacity",
+    )
