@@ -74,12 +74,15 @@ def test_bound_episodes_join_the_store_episode_of_their_env_and_seed():
 
     episodes = episodes_table()
     episodes["seed"] = episodes["episode"] * 7 + 1
+    episodes["start_row"], episodes["start_col"] = episodes["episode"], 3
     bounds = pd.DataFrame(
         {
             "label": ["clairvoyant[all/x]", "clairvoyant[all/x]", "other"],
             "env": ["small", "small", "small"],
             "seed": [1 + 7 * 4, 1 + 7 * 9, 1],
             "steps": [10, 11, 12],
+            "t95": [9.0, 10.0, 11.0],
+            "outcome": "success",
         }
     )
     combined = with_bounds(episodes, bounds, ["clairvoyant[all/x]"])

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from beexp.analysis.aggregate import bootstrap_interval, iqm, probability_of_improvement
+from beexp.analysis.tables import load_bounds, paired_bound_rows
 from beexp.experiment.store import Store
 
 
@@ -120,13 +121,10 @@ def markdown(table: pd.DataFrame) -> str:
 
 
 def with_bounds(episodes: pd.DataFrame, bounds: pd.DataFrame, labels) -> pd.DataFrame:
-    """``episodes`` with the head-room bound's episodes of ``labels`` (rows of
-    :class:`beexp.experiment.headroom.BoundEpisode`, ``results/headroom/*.parquet``) as
-    methods of their own: each bound episode takes the index of the store's episode of the same
-    env and seed (the bound resets episode i with ``beexp eval``'s seed of episode i)."""
-    index = episodes[["env", "seed", "episode"]].drop_duplicates(["env", "seed"])
-    rows = bounds[bounds["label"].isin(list(labels))].rename(columns={"label": "method"})
-    rows = rows[["env", "seed", "method", "steps"]].merge(index, on=["env", "seed"])
+    """``episodes`` with the head-room bound's episodes of ``labels`` (:func:`load_bounds`) as
+    methods of their own, each at the index of the store's episode of the same env and seed
+    (:func:`beexp.analysis.tables.paired_bound_rows`)."""
+    rows = paired_bound_rows(bounds[bounds["label"].isin(list(labels))], episodes)
     return pd.concat([episodes, rows], ignore_index=True)
 
 
@@ -153,11 +151,8 @@ def main() -> None:
     baselines = args.baselines.split(",")
     print(markdown(verdict(episodes, args.learned, baselines, envs)))
     if args.bounds:
-        import glob
-
         bound = "clairvoyant[all/nearest_frontier]"
-        files = sorted(glob.glob(f"{args.bounds}/*.parquet"))
-        combined = with_bounds(episodes, pd.concat(map(pd.read_parquet, files)), [bound])
+        combined = with_bounds(episodes, load_bounds(args.bounds), [bound])
         print(f"\nOn the episodes the bound played ({bound}):\n")
         print(markdown(verdict(combined, args.learned, [*baselines, bound], envs)))
 
