@@ -199,7 +199,7 @@ def test_the_double_dqn_target_bootstraps_from_a_candidate_row(counts, seed):
         assert float(y[b]) == pytest.approx(float(q_target[b, best]), abs=1e-6)
 
 
-def test_greedy_action_picks_a_candidate_row_and_costs_little():
+def test_greedy_action_picks_a_candidate_row():
     env = ExplorationEnv(observation="candidates")
     table, info = env.reset(seed=0)
     arch = architecture(env.observation_space.shape, 0, 128, True, "candidates")

@@ -361,18 +361,18 @@ def bound_table(
         confidence,
         seed,
     ).data
-    data = pd.DataFrame(
-        {
-            "bound": labels,
-            "n": [int((rows["method"] == m).sum()) for m in labels],
-            "steps_mean": [float(rows.loc[rows["method"] == m, "steps"].mean()) for m in labels],
-            "steps_sd": [sample_sd(rows.loc[rows["method"] == m, "steps"]) for m in labels],
-            "t95_mean": [float(rows.loc[rows["method"] == m, "t95"].mean()) for m in labels],
-            "success_rate": [
-                float((rows.loc[rows["method"] == m, "outcome"] == "success").mean())
-                for m in labels
-            ],
-        }
+    data = (
+        rows.assign(success=rows["outcome"] == "success")
+        .groupby("method")  # sorted: the order of ``labels``
+        .agg(
+            n=("steps", "size"),
+            steps_mean=("steps", "mean"),
+            steps_sd=("steps", sample_sd),
+            t95_mean=("t95", "mean"),
+            success_rate=("success", "mean"),
+        )
+        .rename_axis("bound")
+        .reset_index()
     )
     if len(data):
         data = data.merge(
