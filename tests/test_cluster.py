@@ -41,3 +41,25 @@ def test_a_submitit_local_sweep_writes_every_job_into_one_store(tmp_path):
     again = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     assert len(load(root, "episodes")) == 6
+
+
+@pytest.mark.slow
+def test_a_seed_sweep_trains_one_run_per_seed_in_parallel_jobs(tmp_path):
+    """``beexp train -m seed=0,1 hydra/launcher=submitit_local``: one training run per seed
+    (two run ids, each complete with its own training table), as a seed group is trained."""
+    from agents_support import TINY_TRAIN
+
+    root, sweep = tmp_path / "runs", tmp_path / "sweep"
+    cmd = [
+        sys.executable, "-m", "beexp.cli", "train", "-m", *TINY_TRAIN, "seed=0,1",
+        "progress=false", "tensorboard=false", "hydra/launcher=submitit_local",
+        f"store.root={root}", f"hydra.sweep.dir={sweep}",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    runs = load(root, "runs")
+    assert sorted(runs["seed"]) == [0, 1] and set(runs["status"]) == {"complete"}
+    assert runs["run_id"].nunique() == 2
+    training = load(root, "training")
+    assert training.groupby("run_id")["episode"].apply(sorted).tolist() == [[0, 1, 2, 3]] * 2
+    assert not (root / "tensorboard").exists()  # tensorboard=false writes no events

@@ -195,6 +195,29 @@ def test_step_to_candidate_drives_where_the_scorer_would_and_checks_the_index():
         by_index.step_to_candidate(99)
 
 
+def test_a_length_power_ranks_the_gain_by_length_to_that_power():
+    """behavioral:α/m^λ chooses the arg max of I(f) / max(length, cell)^λ of the same
+    decision's gains: λ = 0 the largest gain, λ = 3 a near one; λ = 1 is the thesis' scorer."""
+    thesis = run(ExplorationEnv(scorers=["behavioral:0.2"]), seed=5)[0]
+    same = run(ExplorationEnv(scorers=["behavioral:0.2/m^1"]), seed=5)[0]
+    assert [i["candidate"] for i in thesis[1:]] == [i["candidate"] for i in same[1:]]
+    for power in (0.0, 3.0):
+        env = ExplorationEnv(scorers=[f"behavioral:0.2/m^{power}"], analysis_alphas=[0.2])
+        env.reset(seed=5)
+        chosen, done = 0, False
+        while not done:
+            decision = env._decision
+            utility = decision.gain[0] / np.maximum(decision.path_m, 0.1) ** power
+            expected = tuple(decision.candidates[int(np.argmax(utility))])
+            _, _, terminated, truncated, info = env.step(0)
+            assert info["candidate"] == expected
+            assert info["utility"] == pytest.approx(float(utility.max()), rel=1e-12)
+            chosen += 1
+            done = terminated or truncated
+        assert chosen > 3
+    assert env.action_space == gym.spaces.Discrete(1)
+
+
 def test_train_and_eval_starts_are_disjoint_and_at_least_1_m_apart():
     """starts=train / starts=eval draw from two disjoint sets of the map's start cells, every
     train start at least 1 m (10 cells) from every eval start; starts=all is the default and

@@ -106,3 +106,52 @@ def test_only_a_random_choice_reports_no_utility():
     assert all(Scorer.parse(s).reports_utility for s in ("nearest", "shannon", "renyi:2"))
     with pytest.raises(BeexpError, match="does not use an entropy"):
         Scorer.parse("nearest").entropy(np.array([0.5]))
+
+
+@pytest.mark.parametrize(
+    "spec, base, power",
+    [
+        ("behavioral:0.5/m^1.5", "behavioral:0.5", 1.5),
+        ("shannon/m^0", "shannon", 0.0),
+        ("renyi:2/m^2", "renyi:2.0", 2.0),
+        ("behavioral:0.2/m^1", "behavioral:0.2", 1.0),
+    ],
+)
+def test_a_length_power_parses_prints_and_keeps_the_entropy_row(spec, base, power):
+    scorer = Scorer.parse(spec)
+    assert scorer.length_power == power
+    assert Scorer.parse(str(scorer)) == scorer
+    assert str(scorer.information_scorer) == base
+    assert scorer.information_scorer.length_power == 1.0
+    if power == 1.0:  # the thesis' utility: the same scorer, the same text as before
+        assert scorer == Scorer.parse(base) and str(scorer) == base
+
+
+@pytest.mark.parametrize(
+    "spec, named",
+    [
+        ("nearest/m^2", "nearest"),
+        ("random/m^0", "random"),
+        ("behavioral:0.5/m^x", "'x'"),
+        ("behavioral:0.5/m^-1", "-1.0"),
+        ("behavioral:0.5/m^11", "11.0"),
+        ("behavioral:0.5/m^nan", "finite"),
+    ],
+)
+def test_a_bad_length_power_is_refused_in_one_line(spec, named):
+    with pytest.raises(BeexpError) as err:
+        Scorer.parse(spec)
+    assert "\n" not in str(err.value) and named in str(err.value)
+
+
+@given(lengths, st.sampled_from([0.0, 0.5, 1.5, 2.0, 3.0]), st.integers(0, 2**32 - 1))
+def test_a_length_power_divides_the_gain_by_the_length_to_that_power(path_m, power, seed):
+    rng = np.random.default_rng(seed)
+    gain = rng.random(len(path_m)) * 10
+    cell = 0.1
+    scorer = Scorer("behavioral", 0.2, power)
+    row = scorer.utilities(gain / np.maximum(path_m, cell), path_m, None, rng, gain, cell)
+    expected = [g / max(p, cell) ** power for g, p in zip(gain, path_m, strict=True)]
+    np.testing.assert_allclose(row, expected, rtol=1e-12)
+    if power == 0.0:
+        assert int(np.argmax(row)) == int(np.argmax(gain))

@@ -437,3 +437,39 @@ def test_cli_bad_input_exit_status_in_a_subprocess(bad_checkpoints, tmp_path):
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
         assert "Traceback" not in proc.stderr
     assert not root.exists()
+
+
+def test_the_training_curves_are_tensorboard_scalars_equal_to_the_training_table(trained):
+    """With the tensorboard extra (tensorboard=auto), every stored training row is a scalar
+    at its episode in <store>/tensorboard/<run id>, read back with TensorBoard's own reader."""
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from beexp.experiment.tensorboard import SCALARS
+
+    job, root, table = trained
+    board = EventAccumulator(str(root / "tensorboard" / job.run_id))
+    board.Reload()
+    tags = set(board.Tags()["scalars"])
+    assert {"episode/return", "episode/steps", "train/epsilon", "validation/steps"} <= tags
+    for column, tag in SCALARS.items():
+        expected = table[["episode", column]].dropna()
+        if expected.empty:
+            assert tag not in tags
+            continue
+        events = board.Scalars(tag)
+        assert [e.step for e in events] == expected["episode"].tolist()
+        np.testing.assert_allclose([e.value for e in events], expected[column], rtol=1e-6)
+
+
+def test_tensorboard_setting_is_checked_in_one_line(monkeypatch):
+    from beexp.experiment import tensorboard
+
+    with pytest.raises(BeexpError, match="tensorboard=maybe: allowed auto, true, false"):
+        tensorboard.check_mode("maybe")
+    monkeypatch.setattr(tensorboard, "installed", lambda: False)
+    with pytest.raises(BeexpError, match="the tensorboard package is not installed"):
+        tensorboard.check_mode("true")
+    assert tensorboard.check_mode("auto") == "auto"
+    assert tensorboard.open_board("auto", "/nonexistent", "run") is None
+    assert tensorboard.open_board("false", "/nonexistent", "run") is None

@@ -91,3 +91,26 @@ def performance_profile(scores, taus) -> np.ndarray:
     scores = np.asarray(scores, np.float64)
     taus = np.asarray(taus, np.float64)
     return (scores[None, :, :] > taus[:, None, None]).mean(axis=2).mean(axis=1)
+
+
+def performance_profile_interval(
+    scores,
+    taus,
+    rng: np.random.Generator | None = None,
+    reps: int = 2000,
+    confidence: float = 0.95,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pointwise percentile bootstrap band of :func:`performance_profile` at each τ, drawing
+    whole runs and whole tasks as :func:`bootstrap_interval`'s ``runs_and_tasks`` scheme."""
+    scores = np.asarray(scores, np.float64)
+    if scores.ndim != 2 or 0 in scores.shape:
+        raise ValueError(f"scores: need a non-empty (runs, tasks) matrix, got shape {scores.shape}")
+    rng = np.random.default_rng(0) if rng is None else rng
+    runs, tasks = scores.shape
+    values = np.empty((reps, len(np.atleast_1d(taus))))
+    for k in range(reps):
+        rows, columns = rng.integers(runs, size=runs), rng.integers(tasks, size=tasks)
+        values[k] = performance_profile(scores[np.ix_(rows, columns)], taus)
+    alpha = (1 - confidence) / 2
+    lo, hi = np.quantile(values, [alpha, 1 - alpha], axis=0)
+    return lo, hi

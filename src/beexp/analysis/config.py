@@ -71,6 +71,24 @@ class TrainingSchema:
 
 
 @dataclass
+class SeedsSchema:
+    """Training-seed groups (``model[5 seeds]``): IQM of steps relative to the reference with
+    95 % bootstrap intervals over runs and episodes, probability of improvement and
+    performance profiles (:mod:`beexp.analysis.verdict`).
+
+    Attributes:
+        baselines: the methods each group is compared with, after the reference (those in
+            the analysed methods; the others are left out).
+        resamples: bootstrap resamples of the intervals and the profile bands.
+    """
+
+    baselines: list[str] = field(
+        default_factory=lambda: ["nearest_frontier", "alpha_0.2", "tuned_heuristic"]
+    )
+    resamples: int = 2000
+
+
+@dataclass
 class SnapshotSchema:
     """Episode snapshot (Fig. 2.1), replayed from the store.
 
@@ -131,6 +149,7 @@ class FiguresSchema:
     composition: CompositionSchema = field(default_factory=CompositionSchema)
     agreement: AgreementSchema = field(default_factory=AgreementSchema)
     training: TrainingSchema = field(default_factory=TrainingSchema)
+    seeds: SeedsSchema = field(default_factory=SeedsSchema)
     snapshot: SnapshotSchema = field(default_factory=SnapshotSchema)
 
 

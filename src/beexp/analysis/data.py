@@ -68,6 +68,11 @@ def _optional(root: Path, table: str, **filters) -> pd.DataFrame | None:
         return None
 
 
+def load_runs(root: Path) -> pd.DataFrame | None:
+    """The whole ``runs`` table (eval and training runs), or None when the store has none."""
+    return _optional(Path(root), "runs")
+
+
 def load_training(root: Path) -> pd.DataFrame | None:
     """The ``training`` table, or None when the store has none (or it is empty)."""
     frame = _optional(root, TRAINING_TABLE)
@@ -118,7 +123,7 @@ def load_store(root, methods=None, runs=None, expected=(), env=None) -> StoreDat
         raise BeexpError(f"store.root={root}: no such folder (run `beexp eval` first)")
     episodes = load(root, "episodes")
     notes = []
-    run_table = _optional(root, "runs")
+    run_table = load_runs(root)
     if run_table is not None and "kind" in run_table:
         eval_runs = run_table.loc[run_table["kind"] == "eval", "run_id"]
         episodes = episodes[episodes["run_id"].isin(eval_runs)]

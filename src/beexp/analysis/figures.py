@@ -12,6 +12,7 @@ inside the functions.
 | :func:`training_figure` | Fig. 5.2 (steps), Fig. 5.3 (return), Fig. 5.6 (ablation) |
 | :func:`agreement_heatmap` | Fig. 4.2 |
 | :func:`snapshot_figure` | Fig. 2.1 |
+| :func:`performance_profile_figure` | (Agarwal et al. 2021's performance profiles) |
 """
 
 from __future__ import annotations
@@ -236,6 +237,34 @@ def training_figure(
     ax.set_xlabel("training episode")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return figure
+
+
+def performance_profile_figure(profiles: dict, reference: str, env: str):
+    """Performance profiles over training seeds and episodes: for each method the share of
+    its (run, episode) scores above τ, the score being the reference's steps over the
+    method's on the same episode (a speed-up: above 1 is fewer steps), with a 95 % band.
+
+    Args:
+        profiles: name → (taus, profile, lo, hi), from
+            :func:`beexp.analysis.aggregate.performance_profile` and
+            :func:`~beexp.analysis.aggregate.performance_profile_interval`.
+        reference: the method the scores are relative to.
+        env: the env the episodes were played in (the title).
+    """
+    figure = new_figure(7, 4.5)
+    ax = figure.subplots()
+    colours = method_colours(list(profiles))
+    for name, (taus, profile, lo, hi) in profiles.items():
+        ax.fill_between(taus, lo, hi, color=colours[name], alpha=0.2, lw=0)
+        ax.plot(taus, profile, color=colours[name], lw=1.6, label=name)
+    ax.axvline(1.0, color="grey", lw=0.8, ls="--")
+    ax.set_xlabel(f"τ: speed-up over {reference} (its steps / the method's, same episode)")
+    ax.set_ylabel("share of runs × episodes with speed-up > τ")
+    ax.set_ylim(0, 1.02)
+    ax.set_title(f"Performance profiles, {env} (higher is better; band: 95 % bootstrap)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return figure

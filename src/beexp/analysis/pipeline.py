@@ -105,8 +105,8 @@ def _analysed(setting: str, name: str | None, methods: list[str]) -> str | None:
 
 # The sections of :func:`build`, in order: a progress bar counts them (#11).
 SECTIONS = (
-    "comparison", "time to coverage", "α composition", "training", "agreement", "snapshot",
-    "report",
+    "comparison", "time to coverage", "α composition", "training", "seeds", "agreement",
+    "snapshot", "report",
 )  # fmt: skip
 
 
@@ -221,6 +221,8 @@ def build(
     done("α composition")
     sections.training_section(settings, data, report, staging, fmt)
     done("training")
+    sections.seeds_section(settings, data, request, report, staging, fmt)
+    done("seeds")
     sections.agreement_section(request, data, report, staging, fmt)
     done("agreement")
     sections.snapshot_section(settings, data, request, report, staging, fmt, result)

@@ -1,5 +1,6 @@
 """The report sections after the comparison and the coverage times: the α composition
-(Fig. 5.5), training curves, α agreement and the snapshot (Fig. 5.3), each written into the
+(Fig. 5.5), training curves, training-seed groups, α agreement and the snapshot (Fig. 5.3),
+each written into the
 staging folder and the report by :func:`beexp.analysis.pipeline.build` (``request`` and
 ``result`` are its :class:`~beexp.analysis.pipeline.Request` and ``Result``).
 """
@@ -8,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from beexp.analysis import agreement, figures, schedule, snapshot, training
-from beexp.analysis.data import StoreData
-from beexp.analysis.output import safe_name, save_figure, write_table
+from beexp.analysis import agreement, figures, schedule, snapshot, training, verdict
+from beexp.analysis.aggregate import performance_profile, performance_profile_interval
+from beexp.analysis.data import StoreData, load_runs
+from beexp.analysis.output import Table, safe_name, save_figure, write_table
 from beexp.analysis.report import Report
 from beexp.errors import BeexpError
 
@@ -104,6 +106,108 @@ def training_section(settings, data: StoreData, report: Report, staging, fmt) ->
     section.figure(
         save_figure(figure, staging, "training_ablation", **fmt),
         f"Smoothed steps per training episode for each ablation (Fig. 5.6), window {window}.",
+    )
+
+
+PROFILE_TAUS = np.linspace(0.5, 1.5, 101)  # speed-ups over the reference, 1 = a tie
+
+
+def seeds_section(settings, data: StoreData, request, report: Report, staging, fmt) -> None:
+    """Each group of training seeds of one configuration (:func:`verdict.seed_groups`) and
+    every seed on its own, against the reference and ``seeds.baselines``: IQM of relative
+    steps with intervals over runs × episodes, P(improvement), and per env the performance
+    profiles of the groups and baselines."""
+    section = report.section("Training seeds: IQM, probability of improvement, profiles")
+    groups = verdict.seed_groups(data.methods, load_runs(data.root))
+    if not groups:
+        report.notes.append(
+            "Seed groups skipped: no method has evaluations of two or more training runs "
+            "(labels method@run of one training configuration)."
+        )
+        return
+    if request.reference is None:
+        report.notes.append("Seed groups skipped: no reference method.")
+        return
+    grouped = {label for labels in groups.values() for label in labels}
+    baselines = [request.reference] + [
+        b for b in settings.seeds.baselines if b in data.methods and b != request.reference
+    ]
+    baselines = [b for b in dict.fromkeys(baselines) if b not in grouped]
+    if not baselines:
+        report.notes.append(f"Seed groups skipped: the reference {request.reference} is a seed.")
+        return
+    episodes = data.episodes if "env" in data.episodes else data.episodes.assign(env="store")
+    try:
+        frame = verdict.group_verdict(
+            episodes,
+            groups,
+            baselines,
+            reps=settings.seeds.resamples,
+            per_seed=True,
+            seed=settings.seed,
+            confidence=settings.bootstrap.confidence,
+        )
+    except ValueError as exc:
+        report.notes.append(f"Seed groups skipped: {exc}.")
+        return
+    if frame.empty:
+        report.notes.append("Seed groups skipped: no env where every group and baseline played.")
+        return
+    section.table(
+        seeds_table(frame, request.reference),
+        write_table(seeds_table(frame, request.reference), staging),
+    )
+    report.notes.append(
+        "Seed groups: "
+        + "; ".join(f"{name} = {', '.join(labels)}" for name, labels in groups.items())
+        + f". Relative steps = steps / {request.reference}'s on the same episode; the interval "
+        "redraws whole runs and whole episodes, so it includes the spread between training seeds."
+    )
+    for env in frame["env"].unique():
+        steps = verdict.paired_steps(episodes, sorted({*grouped, *baselines}), env)
+        profiles = {}
+        for name, labels in {**groups, **{b: [b] for b in baselines}}.items():
+            speedup = (steps.loc[request.reference] / steps.loc[labels]).to_numpy(np.float64)
+            lo, hi = performance_profile_interval(
+                speedup,
+                PROFILE_TAUS,
+                np.random.default_rng(settings.seed),
+                settings.seeds.resamples,
+                settings.bootstrap.confidence,
+            )
+            profiles[name] = (PROFILE_TAUS, performance_profile(speedup, PROFILE_TAUS), lo, hi)
+        figure = figures.performance_profile_figure(profiles, request.reference, env)
+        section.figure(
+            save_figure(figure, staging, f"performance_profile_{safe_name(env)}", **fmt),
+            f"{env}: performance profiles: the share of (run, episode) pairs whose speed-up "
+            f"over {request.reference} exceeds τ, with 95 % bootstrap bands over runs and "
+            "episodes.",
+        )
+
+
+def seeds_table(frame, reference: str) -> Table:
+    """The seed verdict (:func:`verdict.group_verdict` rows) as a report table."""
+    data = frame.copy()
+    data[["seed_min", "seed_max"]] = [
+        (np.nan, np.nan) if r is None else r for r in data.pop("seed range")
+    ]
+    data[["iqm_lo", "iqm_hi"]] = list(data.pop("IQM 95 %"))
+    text = frame.copy()
+    text["steps"] = [f"{v:.1f}" for v in frame["steps"]]
+    text["seed range"] = [
+        "" if r is None else f"{r[0]:.1f}–{r[1]:.1f}" for r in frame["seed range"]
+    ]
+    text["IQM rel."] = [f"{v:.3f}" for v in frame["IQM rel."]]
+    text["IQM 95 %"] = [f"[{lo:.3f}, {hi:.3f}]" for lo, hi in frame["IQM 95 %"]]
+    for column in [c for c in frame.columns if c.startswith("P(")]:
+        text[column] = ["" if np.isnan(v) else f"{v:.2f}" for v in frame[column].astype(float)]
+    text = text.set_index("env")
+    return Table(
+        "seeds",
+        f"Training seeds: steps relative to {reference} (IQM over runs × episodes, 95 % "
+        "bootstrap over runs and episodes) and P(fewer steps than each baseline)",
+        data,
+        text,
     )
 
 

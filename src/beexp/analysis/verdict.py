@@ -47,23 +47,51 @@ def paired_steps(episodes: pd.DataFrame, labels, env: str) -> pd.DataFrame:
     return steps.loc[list(dict.fromkeys(labels))].dropna(axis=1)
 
 
+def group_label(base: str, runs: int) -> str:
+    """The label of ``runs`` training seeds of one configuration of ``base``: ``model[5 seeds]``."""
+    return f"{base}[{runs} seed{'s' if runs > 1 else ''}]"
+
+
 def verdict(
     episodes: pd.DataFrame,
     learned: str,
     baselines: list[str],
     envs: list[str] | None = None,
     reps: int = 2000,
+    per_seed: bool = False,
 ) -> pd.DataFrame:
     """One row per env and method (the group of ``learned``'s seeds, then each baseline)."""
     runs = seed_runs(episodes, learned)
     if not runs:
         raise ValueError(f"no evaluation of a trained {learned!r} ({learned}@...) in the store")
+    return group_verdict(
+        episodes, {group_label(learned, len(runs)): runs}, baselines, envs, reps, per_seed
+    )
+
+
+def group_verdict(
+    episodes: pd.DataFrame,
+    groups: dict[str, list[str]],
+    baselines: list[str],
+    envs: list[str] | None = None,
+    reps: int = 2000,
+    per_seed: bool = False,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> pd.DataFrame:
+    """One row per env and method: each group of seed labels (name → labels; with
+    ``per_seed`` each of its labels after it, as a group of one), then each baseline. Scores
+    are steps relative to ``baselines[0]`` on the episodes every method played."""
     reference = baselines[0]
     out = []
     played = episodes.groupby("env")["method"].agg(set)
-    seeds = f"{len(runs)} seed{'s' if len(runs) > 1 else ''}"
-    groups = {f"{learned}[{seeds}]": runs, **{b: [b] for b in baselines}}
-    needed = {label for labels in groups.values() for label in labels}
+    rows_of = {}
+    for name, labels in groups.items():
+        rows_of[name] = labels
+        if per_seed and len(labels) > 1:
+            rows_of.update({label: [label] for label in labels})
+    rows_of.update({b: [b] for b in baselines})
+    needed = {label for labels in rows_of.values() for label in labels}
     if envs is None:  # every env where all of them played
         envs = sorted(env for env, methods in played.items() if needed <= methods)
     for env in envs:
@@ -73,13 +101,13 @@ def verdict(
         steps = paired_steps(episodes, sorted(needed), env)
         scores = {
             name: (steps.loc[labels] / steps.loc[reference]).to_numpy(np.float64)
-            for name, labels in groups.items()
+            for name, labels in rows_of.items()
         }
         tasks = steps.shape[1]
-        for name, labels in groups.items():
+        for name, labels in rows_of.items():
             matrix = scores[name]
             means = steps.loc[labels].mean(axis=1).tolist()
-            lo, hi = bootstrap_interval(matrix, iqm, np.random.default_rng(0), reps)
+            lo, hi = bootstrap_interval(matrix, iqm, np.random.default_rng(seed), reps, confidence)
             row = {
                 "env": env,
                 "method": name,
@@ -95,6 +123,58 @@ def verdict(
                     row[f"P(better than {b})"] = probability_of_improvement(-matrix, -scores[b])
             out.append(row)
     return pd.DataFrame(out)
+
+
+def seed_groups(labels, runs: pd.DataFrame | None = None) -> dict[str, list[str]]:
+    """The training-seed groups among the method ``labels`` of a store: the labels
+    ``<base>@<training run>`` of one base with two or more runs (``@shipped`` excluded: a
+    shipped network is not one of a store's seeds); the runs' other files
+    (``<base>@<run>:latest``, the final network beside the best) are a group of their own,
+    ``<base>:latest[…]``. Where ``runs`` (the store's runs table)
+    holds the evaluations' training runs and their configs, the runs of one base are split by
+    their training config without its seed, so that two ablations are never pooled; a base
+    with several such configurations gets ``<base>#1[…]``, ``<base>#2[…]``."""
+    by_base: dict[str, list[str]] = {}
+    for label in sorted(set(labels)):
+        base, at, policy = label.partition("@")
+        run, colon, stem = policy.partition(":")
+        if at and run != "shipped":  # <run>:<stem>, another file of the run (latest.pt)
+            by_base.setdefault(f"{base}:{stem}" if colon else base, []).append(label)
+    configs = _training_configs(runs)
+    groups = {}
+    for base, members in by_base.items():
+        split: dict[str, list[str]] = {}
+        for label in members:
+            split.setdefault(configs.get(label, ""), []).append(label)
+        parts = [m for m in split.values() if len(m) > 1]
+        for j, part in enumerate(parts, start=1):
+            name = base if len(parts) == 1 else f"{base}#{j}"
+            groups[group_label(name, len(part))] = part
+    return groups
+
+
+def _training_configs(runs: pd.DataFrame | None) -> dict[str, str]:
+    """Method label → its training run's config without ``seed`` and ``store`` (YAML text),
+    for the labels whose training run is in ``runs``."""
+    import yaml
+
+    if runs is None or not {"method", "train_run", "run_id", "config"} <= set(runs.columns):
+        return {}
+    configs = dict(zip(runs["run_id"], runs["config"], strict=True))
+    out = {}
+    for label, train_run in zip(runs["method"], runs["train_run"], strict=True):
+        text = configs.get(train_run) if isinstance(train_run, str) else None
+        if not isinstance(text, str):
+            continue
+        try:
+            config = yaml.safe_load(text) or {}
+        except yaml.YAMLError:
+            continue
+        if isinstance(config, dict):
+            for key in ("seed", "store", "progress"):
+                config.pop(key, None)
+            out[label] = yaml.safe_dump(config, sort_keys=True)
+    return out
 
 
 def markdown(table: pd.DataFrame) -> str:

@@ -121,6 +121,10 @@ class TrainSchema:
     Attributes:
         train: learner settings (:class:`beexp.agents.dqn.DQNConfig`).
         seed: master seed of the env episodes, the network and the replay sampling.
+        progress: show a progress bar.
+        tensorboard: the training curves also as TensorBoard scalars in
+            ``<store.root>/tensorboard/<run id>/`` (:mod:`beexp.experiment.tensorboard`):
+            ``auto`` when the package is installed, ``true`` (required), ``false``.
     """
 
     env: EnvSchema = field(default_factory=EnvSchema)
@@ -130,6 +134,7 @@ class TrainSchema:
     train: DQNConfig = field(default_factory=DQNConfig)
     seed: int = 0
     progress: bool = True
+    tensorboard: str = "auto"
 
 
 def register_configs() -> None:

@@ -48,6 +48,7 @@ from beexp.experiment.provenance import failed_status, now, run_row
 from beexp.experiment.rollout import make_env, play_out
 from beexp.experiment.seeds import training_seed, validation_seed
 from beexp.experiment.store import Store, chunk_name
+from beexp.experiment.tensorboard import open_board
 from beexp.experiment.train_job import TrainJob
 from beexp.files import write_with
 from beexp.sim.env import SIMULATION_VERSION, ExplorationEnv
@@ -366,20 +367,23 @@ def _run_train_locked(job: TrainJob, store: Store) -> pd.DataFrame:
         unit="ep",
         file=sys.stderr,
     )
+    board = open_board(job.tensorboard, job.store_root, job.run_id)
     try:
-        _train_loop(job, trainer, bar)
+        _train_loop(job, trainer, bar, board)
     except BaseException as exc:  # also KeyboardInterrupt: the row must not stay "running"
         row.update(status=failed_status(exc), updated_at=now())
         store.write_run(job.run_id, row)
         raise
     finally:
         bar.close()
+        if board is not None:
+            board.close()
     row.update(status="complete", updated_at=now())
     store.write_run(job.run_id, row)
     return store.load("training", run_id=job.run_id).sort_values("episode")
 
 
-def _train_loop(job: TrainJob, trainer: Trainer, bar) -> None:
+def _train_loop(job: TrainJob, trainer: Trainer, bar, board=None) -> None:
     rows: list[dict] = []  # training rows since the last checkpoint
     returns: deque = deque(maxlen=PROGRESS_WINDOW)
     validated = "—"
@@ -399,4 +403,6 @@ def _train_loop(job: TrainJob, trainer: Trainer, bar) -> None:
         bar.update()
         if trainer.episode % job.dqn.checkpoint_every == 0 or trainer.episode == job.dqn.episodes:
             trainer.save(rows)
+            if board is not None:  # after the store has them: a resume never writes a row twice
+                board.write(rows)
             rows = []

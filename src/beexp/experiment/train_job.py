@@ -17,6 +17,7 @@ from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method
 from beexp.experiment.rollout import make_env
 from beexp.experiment.store import Store, check_store_root
+from beexp.experiment.tensorboard import check_mode
 from beexp.sim import budget
 from beexp.sim.env import SIMULATION_VERSION
 from beexp.sim.settings import identity_settings
@@ -37,6 +38,7 @@ class TrainJob:
     progress: bool
     config_yaml: str
     env_label: str  # env_choice with the command line's env.* overrides (runs.env)
+    tensorboard: str = "auto"  # beexp.experiment.tensorboard.MODES
 
     @classmethod
     def from_config(
@@ -48,6 +50,7 @@ class TrainJob:
         env_label: str | None = None,
     ) -> TrainJob:
         check_store_root(cfg.store.root)  # the seed and episode counts: jobs.check_config
+        tensorboard = check_mode(cfg.get("tensorboard", "auto"))
         method = Method.from_spec(method_name, cfg.method)
         if method.policy != "model":
             raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
@@ -87,6 +90,7 @@ class TrainJob:
             bool(cfg.progress),
             OmegaConf.to_yaml(cfg, resolve=True),
             env_label or env_choice,
+            tensorboard,
         )
 
     @property

@@ -194,7 +194,7 @@ class ExplorationEnv(Driving, gym.Env):
     @cached_property
     def _entropy_scorers(self) -> tuple[Scorer, ...]:
         """Entropy scorers of the actions, then the analysis α not already among them."""
-        out = [s for s in self.config.scorers if s.uses_information]
+        out = [s.information_scorer for s in self.config.scorers if s.uses_information]
         out += [Scorer(BEHAVIORAL, a) for a in self.config.analysis_alphas]
         return tuple(dict.fromkeys(out))
 
@@ -576,11 +576,17 @@ class ExplorationEnv(Driving, gym.Env):
         reports none); (None, NaN) when there is no candidate."""
         if len(decision.candidates) == 0:
             return None, math.nan
-        gain = None
+        per_metre = gain = None
         if scorer.uses_information:
-            gain = decision.utility[self._entropy_scorers.index(scorer)]
+            row = self._entropy_scorers.index(scorer.information_scorer)
+            per_metre, gain = decision.utility[row], decision.gain[row]
         utilities = scorer.utilities(
-            gain, decision.path_m, lambda: self._euclidean_m(decision.candidates), self.np_random
+            per_metre,
+            decision.path_m,
+            lambda: self._euclidean_m(decision.candidates),
+            self.np_random,
+            gain,
+            self.config.resolution_m,
         )
         pick = int(np.argmax(utilities))
         return pick, float(utilities[pick]) if scorer.reports_utility else math.nan

@@ -6,11 +6,14 @@ utility (Eq. 4.7) — one arg max for every kind:
 | kind | utility of candidate f | thesis |
 | --- | --- | --- |
 | ``behavioral:α``, ``shannon``, ``renyi:γ`` | gain per metre, I(f) / length of η(x, f) | Eq. 4.6 |
+| ``behavioral:α/m^λ`` (any entropy kind) | I(f) / length^λ: λ = 1 is Eq. 4.6, 0 the gain alone | |
 | ``nearest`` | − planned path length (m) | the nearest-frontier baseline |
 | ``nearest_euclidean`` | − straight-line distance from the robot (m) | |
 | ``random`` | 0 for one candidate drawn uniformly, −∞ for the others | the random baseline |
 
-Ties go to the first candidate. A random choice has no utility to report (NaN).
+Ties go to the first candidate. A random choice has no utility to report (NaN). The length
+power λ is the heuristics' tuning knob beside α (docs/scorers.md, "Tuned heuristic"); a length
+below one cell counts as one cell, as in Eq. 4.6's denominator.
 """
 
 from __future__ import annotations
@@ -33,14 +36,18 @@ from beexp.sim.sensing import SensorModel
 
 NEAREST, NEAREST_EUCLIDEAN, RANDOM = "nearest", "nearest_euclidean", "random"
 SCORER_KINDS = (*ENTROPY_KINDS, NEAREST, NEAREST_EUCLIDEAN, RANDOM)
+LENGTH_POWER = "/m^"  # the spec's separator before λ: "behavioral:0.5/m^1.5"
+MAX_LENGTH_POWER = 10.0
 
 
 @dataclass(frozen=True)
 class Scorer:
-    """A scorer: its kind and parameter (α for ``behavioral``, γ for ``renyi``)."""
+    """A scorer: its kind, parameter (α for ``behavioral``, γ for ``renyi``) and, for the
+    entropy kinds, the power λ of the path length the gain is divided by (1: Eq. 4.6)."""
 
     kind: str
     param: float | None = None
+    length_power: float = 1.0
 
     def __post_init__(self):
         if self.kind not in SCORER_KINDS:
@@ -55,6 +62,19 @@ class Scorer:
             raise BeexpError(f"renyi entropy order gamma={self.param}: must be > 0 and != 1")
         if self.kind in (SHANNON, NEAREST, NEAREST_EUCLIDEAN, RANDOM) and self.param is not None:
             raise BeexpError(f"scorer {self.kind!r} takes no parameter, got {self.param}")
+        power = self.length_power
+        if isinstance(power, bool) or not isinstance(power, (int, float)):
+            raise BeexpError(f"scorer {self.kind}: length power {power!r} is not a number")
+        if power != 1.0 and not self.uses_information:
+            raise BeexpError(
+                f"scorer {self.kind!r} takes no length power (only "
+                f"{', '.join(ENTROPY_KINDS)} do), got {power}"
+            )
+        if not 0.0 <= power <= MAX_LENGTH_POWER:
+            raise BeexpError(
+                f"scorer {self.kind}: length power {power} outside [0, {MAX_LENGTH_POWER:g}]"
+            )
+        object.__setattr__(self, "length_power", float(power))
         if self.kind in (BEHAVIORAL, RENYI):
             # finite at the default clamp; EnvConfig checks again at its own
             check_entropy(self.kind, self.param, SensorModel.log_odds_min, SensorModel.log_odds_max)
@@ -62,15 +82,27 @@ class Scorer:
     @classmethod
     def parse(cls, spec: str | Scorer) -> Scorer:
         """Parse ``"behavioral:0.2"``, ``"renyi:2"``, ``"shannon"``, ``"nearest"``,
-        ``"nearest_euclidean"``, ``"random"``."""
+        ``"nearest_euclidean"``, ``"random"``; an entropy kind may end in ``/m^λ``
+        (``"behavioral:0.5/m^1.5"``, ``"shannon/m^0"``)."""
         if isinstance(spec, Scorer):
             return spec
-        kind, _, param = str(spec).partition(":")
+        body, separator, power_text = str(spec).partition(LENGTH_POWER)
+        kind, _, param = body.partition(":")
         try:
             value = float(param) if param else None
         except ValueError:
             raise BeexpError(f"scorer {spec!r}: parameter {param!r} is not a number") from None
-        return cls(kind.strip(), value)
+        power = 1.0
+        if separator:
+            try:
+                power = float(power_text)
+            except ValueError:
+                raise BeexpError(
+                    f"scorer {spec!r}: length power {power_text!r} is not a number"
+                ) from None
+            if not math.isfinite(power):
+                raise BeexpError(f"scorer {spec!r}: the length power must be finite")
+        return cls(kind.strip(), value, power)
 
     @property
     def uses_information(self) -> bool:
@@ -88,8 +120,16 @@ class Scorer:
             return float(self.param)
         return 1.0 if self.kind == SHANNON else math.nan
 
+    @property
+    def information_scorer(self) -> Scorer:
+        """The scorer of the same entropy at λ = 1: the row of the env's gain matrices."""
+        return Scorer(self.kind, self.param) if self.length_power != 1.0 else self
+
     def __str__(self) -> str:
-        return self.kind if self.param is None else f"{self.kind}:{float(self.param)!r}"
+        text = self.kind if self.param is None else f"{self.kind}:{float(self.param)!r}"
+        if self.length_power != 1.0:
+            text += f"{LENGTH_POWER}{self.length_power!r}"
+        return text
 
     def entropy(self, p):
         """The per-cell entropy this scorer sums (Eq. 4.3), vectorised over ``p``."""
@@ -103,12 +143,16 @@ class Scorer:
         path_m: np.ndarray,
         euclidean_m,
         rng: np.random.Generator,
+        gain: np.ndarray | None = None,
+        cell_m: float = 0.0,
     ) -> np.ndarray:
         """The utility of each of the n candidates (see the module table).
 
         Args:
             gain_per_metre: (n,) this scorer's Eq. 4.6 row (entropy scorers; else unused).
             path_m: (n,) planned path lengths, metres.
+            gain, cell_m: (n,) the information gains I(f) (nats) and the cell side (m), for
+                a length power λ != 1 only: the utility is then I(f) / max(length, cell)^λ.
             euclidean_m: a callable giving the (n,) straight-line distances (only
                 ``nearest_euclidean`` calls it).
             rng: the env's generator (only ``random`` draws from it: one integer).
@@ -121,8 +165,10 @@ class Scorer:
             row = -path_m
         elif self.kind == NEAREST_EUCLIDEAN:
             row = -euclidean_m()
-        else:
+        elif self.length_power == 1.0:
             row = gain_per_metre
+        else:
+            row = gain / np.maximum(path_m, cell_m) ** self.length_power
         check_utilities(row, self)
         return row
 

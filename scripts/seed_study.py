@@ -1,0 +1,144 @@
+"""The seed study of docs/results.md: the thesis learner (``model``, and ``model_mixed``)
+trained with several seeds on the fixed office's training starts, every seed's best and final
+network and every heuristic evaluated on the held-out starts, and the tables of the doc.
+
+    python scripts/seed_study.py run --seeds 0,1,2,3,4 --store runs-seeds
+    python scripts/seed_study.py export --store runs-seeds      # -> results/seeds/episodes.parquet
+    python scripts/seed_study.py tables                         # the doc's tables, from that file
+
+``run`` is a sequence of ``beexp`` commands (printed before each runs), so a re-run resumes a
+stopped training from its checkpoint and skips finished evaluations; two run at a time
+(``--parallel``). Training draws its starts from ``env.starts=train`` (validation episodes
+too: ``best.pt`` is selected on them), evaluation from ``env.starts=eval``: cells at least
+1 m from every training start (docs/simulation.md, "Starts"). ``tables`` needs only the
+committed episodes file, so a reader re-derives every number without re-running.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+BEEXP = [sys.executable, "-m", "beexp.cli"]
+TRAIN = ("env=default", "env.starts=train", "train.threads=1", "progress=false")
+EVAL = ("env=default", "env.starts=eval", "episodes=500", "workers=1", "progress=false")
+HEURISTICS = ("alpha_0.2", "alpha_0.5", "alpha_0.8", "alpha_1.0", "alpha_2.0", "alpha_3.0",
+              "alpha_5.0", "shannon", "renyi", "random_alpha", "nearest_frontier",
+              "random_frontier", "tuned_heuristic")  # fmt: skip
+BASELINES = ("alpha_0.2", "nearest_frontier", "tuned_heuristic")
+EPISODES = Path("results/seeds/episodes.parquet")
+EPISODE_COLUMNS = ("method", "env", "episode", "seed", "start_row", "start_col", "steps",
+                   "decision_steps", "path_m", "return", "final_coverage", "t50", "t90", "t95",
+                   "t98", "outcome", "ent_per_step", "return_per_decision")  # fmt: skip
+
+
+def run(command: list[str]) -> None:
+    print("+", " ".join(command[2:]), flush=True)
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+
+
+def train_run_id(method: str, seed: int, store: str) -> str:
+    from beexp.experiment.jobs import compose_job
+
+    return compose_job("train", f"method={method}", *TRAIN, f"seed={seed}",
+                       f"store.root={store}").run_id  # fmt: skip
+
+
+def run_study(args) -> None:
+    seeds = [int(s) for s in args.seeds.split(",")]
+    methods = args.methods.split(",")
+    out = Path("outputs/seed-study")
+    common = [f"store.root={args.store}"]
+    with ThreadPoolExecutor(args.parallel) as pool:
+        trainings = [
+            [
+                *BEEXP,
+                "train",
+                f"method={m}",
+                *TRAIN,
+                f"seed={s}",
+                *common,
+                f"hydra.run.dir={out}/train-{m}-{s}",
+            ]  # fmt: skip
+            for m in methods
+            for s in seeds
+        ]
+        list(pool.map(run, trainings))
+        evals = [[*BEEXP, "eval", f"method={h}", *EVAL, *common,
+                  f"hydra.run.dir={out}/eval-{h}"] for h in HEURISTICS]  # fmt: skip
+        for m in methods:
+            for s in seeds:
+                run_id = train_run_id(m, s, args.store)
+                final = Path(args.store) / "checkpoints" / run_id / "latest.pt"
+                for checkpoint, tag in ((run_id, "best"), (str(final), "final")):
+                    folder = f"hydra.run.dir={out}/eval-{m}-{s}-{tag}"
+                    evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={checkpoint}",
+                                  *EVAL, *common, folder])  # fmt: skip
+        list(pool.map(run, evals))
+
+
+def export(args) -> None:
+    """The store's eval episodes (episode rows only) as one small Parquet file."""
+    from beexp.experiment.store import Store
+    from beexp.files import write_atomic
+
+    store = Store(args.store)
+    runs = store.load("runs")
+    episodes = store.load("episodes")
+    episodes = episodes[episodes["run_id"].isin(runs.loc[runs["kind"] == "eval", "run_id"])]
+    frame = episodes[list(EPISODE_COLUMNS)].sort_values(["method", "episode"])
+    write_atomic(Path(args.out), frame.reset_index(drop=True))
+    print(f"{len(frame)} episodes of {frame['method'].nunique()} labels -> {args.out}")
+
+
+def tables(args) -> None:
+    """Every table of docs/results.md's seed sections, from the episodes file alone."""
+    import pandas as pd
+
+    from beexp.analysis.verdict import group_verdict, markdown, seed_groups
+
+    episodes = pd.read_parquet(args.episodes)
+    groups = seed_groups(episodes["method"].unique())
+    for reference in BASELINES:
+        others = [reference, *[b for b in BASELINES if b != reference]]
+        print(f"\n### Relative to {reference}\n")
+        table = group_verdict(episodes, groups, others, reps=args.reps, per_seed=args.per_seed)
+        print(markdown(table))
+    heuristics = episodes[~episodes["method"].str.contains("@")]
+    summary = (
+        heuristics.groupby("method")
+        .agg(
+            steps=("steps", "mean"),
+            t95=("t95", "mean"),
+            success=("outcome", lambda o: (o == "success").mean()),
+        )  # fmt: skip
+        .sort_values("steps")
+    )
+    print("\n### Heuristics on the held-out starts\n")
+    print(summary.round(2).to_markdown() if hasattr(summary, "to_markdown") else summary)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    study = sub.add_parser("run", help="train and evaluate (resumable)")
+    study.add_argument("--seeds", default="0,1,2,3,4")
+    study.add_argument("--methods", default="model,model_mixed")
+    study.add_argument("--store", default="runs-seeds")
+    study.add_argument("--parallel", type=int, default=2)
+    dump = sub.add_parser("export", help="the store's eval episodes to a Parquet file")
+    dump.add_argument("--store", default="runs-seeds")
+    dump.add_argument("--out", default=str(EPISODES))
+    show = sub.add_parser("tables", help="the doc's tables from the episodes file")
+    show.add_argument("--episodes", default=str(EPISODES))
+    show.add_argument("--reps", type=int, default=2000)
+    show.add_argument("--per-seed", action="store_true", help="also every seed on its own")
+    args = parser.parse_args()
+    {"run": run_study, "export": export, "tables": tables}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()
