@@ -332,3 +332,29 @@ def test_formatting_imports_no_analysis_module():
     )
     subprocess.run([sys.executable, "-c", code], check=True)
     assert tables.mean_sd is mean_sd and tables.significant is significant  # one copy
+
+
+def test_the_trend_table_reports_the_episode_clustered_interval_and_p():
+    """Decisions of one episode share its map and start: the trend's CI and p in the table
+    come from the cluster-robust covariance by episode; the Fisher ones stand beside them."""
+    from scipy import stats as scipy_stats
+
+    rng = np.random.default_rng(4)
+    episode = np.repeat(np.arange(30), 12)
+    step = np.tile(np.arange(12) * 10.0, 30)
+    bold = rng.random(30)[episode] < 0.5  # a per-episode tendency: strongly clustered
+    y = (rng.random(len(step)) < np.where(bold, 0.7, 0.3) - 0.002 * step).astype(float)
+    fit = fit_logistic(step + 1.0, y, groups=episode)
+    row = schedule.trend_row("m", 5.0, fit)
+    z = float(scipy_stats.norm.ppf(0.975))
+    se = float(np.sqrt(fit.cov_cluster[1, 1]))
+    assert row["slope_se_cluster"] == pytest.approx(se)
+    assert (row["slope_lo_cluster"], row["slope_hi_cluster"]) == pytest.approx(
+        (fit.slope - z * se, fit.slope + z * se)
+    )
+    p = 2 * scipy_stats.norm.sf(abs(fit.slope / se))
+    assert row["slope_p_cluster"] == pytest.approx(p)
+    table = schedule.trend_table([row])
+    assert table.text.loc["m", "p"] == f"{p:.3g}"
+    assert table.text.loc["m", "p (decisions independent)"] == f"{row['slope_p']:.3g}"
+    assert row["slope_se_cluster"] != pytest.approx(row["slope_se"], rel=0.01)

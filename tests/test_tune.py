@@ -45,8 +45,11 @@ def test_tuning_plays_the_training_validation_episodes_and_ranks_by_mean_steps()
 
 def test_ties_go_to_the_simpler_rule():
     episodes = pd.DataFrame(
-        {"scorer": ["behavioral:5.0/m^2.0", "behavioral:0.2/m^2.0", "behavioral:0.2", "nearest"],
-         "steps": [10, 10, 10, 10], "success": [True] * 4}  # fmt: skip
+        {
+            "scorer": ["behavioral:5.0/m^2.0", "behavioral:0.2/m^2.0", "behavioral:0.2", "nearest"],
+            "steps": [10, 10, 10, 10],
+            "success": [True] * 4,
+        }  # fmt: skip
     )
     assert tune.ranking(episodes)["scorer"].tolist() == [
         "behavioral:0.2", "behavioral:0.2/m^2.0", "behavioral:5.0/m^2.0", "nearest",

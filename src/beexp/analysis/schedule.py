@@ -141,6 +141,11 @@ def trend_row(method: str, target: float, fit: LogisticFit, confidence: float = 
     se_b0, se_b1 = fit.se
     rse_b0, rse_b1 = fit.se_cluster
     wald = fit.slope / se_b1 if se_b1 > 0 else math.nan
+    wald_cluster = fit.slope / rse_b1 if rse_b1 > 0 else math.nan
+
+    def p_of(statistic: float) -> float:
+        return float(2 * stats.norm.sf(abs(statistic))) if np.isfinite(statistic) else math.nan
+
     return {
         "method": method,
         "target_alpha": target,
@@ -152,9 +157,12 @@ def trend_row(method: str, target: float, fit: LogisticFit, confidence: float = 
         "slope_se": se_b1,
         "slope_lo": fit.slope - z * se_b1,
         "slope_hi": fit.slope + z * se_b1,
-        "slope_p": float(2 * stats.norm.sf(abs(wald))) if np.isfinite(wald) else math.nan,
+        "slope_p": p_of(wald),
         "intercept_se_cluster": rse_b0,
         "slope_se_cluster": rse_b1,
+        "slope_lo_cluster": fit.slope - z * rse_b1,
+        "slope_hi_cluster": fit.slope + z * rse_b1,
+        "slope_p_cluster": p_of(wald_cluster),
         "converged": fit.converged,
         "log_likelihood": fit.log_likelihood,
     }
@@ -204,17 +212,22 @@ def trend_table(rows: list[dict]) -> Table:
     text["slope per 100 steps [95 % CI]"] = [
         f"{_fixed(100 * b)} [{_fixed(100 * lo)}, {_fixed(100 * hi)}]"
         for b, lo, hi in zip(
-            data["slope_per_step"], data["slope_lo"], data["slope_hi"], strict=True
+            data["slope_per_step"], data["slope_lo_cluster"], data["slope_hi_cluster"], strict=True
         )
     ]
-    text["p"] = [f"{p:.3g}" if np.isfinite(p) else "—" for p in data["slope_p"]]
+    text["p"] = [f"{p:.3g}" if np.isfinite(p) else "—" for p in data["slope_p_cluster"]]
     text["cluster SE ×100"] = [_fixed(100 * v) for v in data["slope_se_cluster"]]
+    text["Fisher SE ×100"] = [_fixed(100 * v) for v in data["slope_se"]]
+    text["p (decisions independent)"] = [
+        f"{p:.3g}" if np.isfinite(p) else "—" for p in data["slope_p"]
+    ]
     return Table(
         name="alpha_trend",
         caption=(
             "Logistic regression logit Pr(α = target | step) = intercept + slope · step (§5.3.1); "
-            "Wald CI and p from the Fisher information, cluster-robust SE by episode for "
-            "comparison."
+            "Wald CI and p from the cluster-robust covariance by episode (an episode's "
+            "decisions are not independent); the Fisher SE and its p, which treat every "
+            "decision as independent, beside them."
         ),
         data=data,
         text=text,
