@@ -29,6 +29,7 @@ HEURISTICS = ("alpha_0.2", "alpha_0.5", "alpha_0.8", "alpha_1.0", "alpha_2.0", "
               "alpha_5.0", "shannon", "renyi", "random_alpha", "nearest_frontier",
               "random_frontier", "tuned_heuristic")  # fmt: skip
 BASELINES = ("alpha_0.2", "nearest_frontier", "tuned_heuristic")
+TUNED = "behavioral:0.5/m^2.0"  # conf/method/tuned_heuristic.yaml
 EPISODES = Path("results/seeds/episodes.parquet")
 EPISODE_COLUMNS = ("method", "env", "episode", "seed", "start_row", "start_col", "steps",
                    "decision_steps", "path_m", "return", "final_coverage", "t50", "t90", "t95",
@@ -81,26 +82,79 @@ def run_study(args) -> None:
 
 
 def export(args) -> None:
-    """The store's eval episodes (episode rows only) as one small Parquet file."""
+    """The store's eval episodes (episode rows only) and its training runs' validations as
+    small files beside each other."""
     from beexp.experiment.store import Store
-    from beexp.files import write_atomic
+    from beexp.files import write_atomic, write_text_atomic
 
     store = Store(args.store)
     runs = store.load("runs")
     episodes = store.load("episodes")
     episodes = episodes[episodes["run_id"].isin(runs.loc[runs["kind"] == "eval", "run_id"])]
     frame = episodes[list(EPISODE_COLUMNS)].sort_values(["method", "episode"])
-    write_atomic(Path(args.out), frame.reset_index(drop=True))
-    print(f"{len(frame)} episodes of {frame['method'].nunique()} labels -> {args.out}")
+    out = Path(args.out)
+    write_atomic(out, frame.reset_index(drop=True))
+    print(f"{len(frame)} episodes of {frame['method'].nunique()} labels -> {out}")
+    training = store.load("training")
+    trained = runs[runs["kind"] == "train"].drop_duplicates("run_id", keep="last")
+    seeds = dict(zip(trained["run_id"], trained["seed"], strict=True))
+    columns = ["run_id", "method", "episode", "eval_steps", "eval_success"]
+    validations = training.loc[training["eval_steps"].notna(), columns]
+    validations.insert(1, "seed", validations["run_id"].map(seeds))
+    text = validations.sort_values(["run_id", "episode"]).to_csv(index=False)
+    write_text_atomic(out.with_name("validations.csv"), text)
+    print(f"{len(validations)} validations of {validations['run_id'].nunique()} runs")
+
+
+def seed_table(validations, tuned_grid=None):
+    """Per training run: its best validation (the checkpoint ``best.pt`` holds: the most
+    successful, then the fewest steps, then the earliest) and its final one, beside the
+    heuristics on the same validation episodes (from the tuning grid's episodes)."""
+    import pandas as pd
+
+    rows = []
+    for run_id, part in validations.groupby("run_id"):
+        part = part.sort_values("episode")
+        best = part.sort_values(["eval_success", "eval_steps", "episode"],
+                                ascending=[False, True, True]).iloc[0]  # fmt: skip
+        row = {"method": part["method"].iloc[0], "seed": int(part["seed"].iloc[0]),
+               "run": run_id, "best validation": best["eval_steps"],
+               "best at episode": int(best["episode"]) + 1,
+               "final validation": part["eval_steps"].iloc[-1]}  # fmt: skip
+        if tuned_grid is not None:
+            same = tuned_grid[tuned_grid["seed"] == row["seed"]]
+            for label, spec in (("alpha_0.2", "behavioral:0.2"),
+                                ("nearest_frontier", "nearest"),
+                                ("tuned_heuristic", TUNED)):  # fmt: skip
+                row[label] = same.loc[same["scorer"] == spec, "steps"].mean()
+        rows.append(row)
+    return pd.DataFrame(rows).sort_values(["method", "seed"])
+
+
+def markdown_rows(frame, digits: int = 1) -> str:
+    """A plain Markdown table of ``frame`` (floats rounded to ``digits``)."""
+    columns = list(frame.columns)
+    lines = ["| " + " | ".join(columns) + " |", "|" + " --- |" * len(columns)]
+    for _, row in frame.iterrows():
+        cells = [f"{v:.{digits}f}" if isinstance(v, float) else str(v) for v in row]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def tables(args) -> None:
-    """Every table of docs/results.md's seed sections, from the episodes file alone."""
+    """Every table of docs/results.md's seed sections, from the committed files alone."""
     import pandas as pd
 
     from beexp.analysis.verdict import group_verdict, markdown, seed_groups
 
     episodes = pd.read_parquet(args.episodes)
+    folder = Path(args.episodes).parent
+    grid_file = Path(args.tuned)
+    grid = pd.read_csv(grid_file) if grid_file.is_file() else None
+    if (folder / "validations.csv").is_file():
+        validations = pd.read_csv(folder / "validations.csv")
+        print("\n### Training runs: validation (steps, 20 validation episodes per seed)\n")
+        print(markdown_rows(seed_table(validations, grid)))
     groups = seed_groups(episodes["method"].unique())
     for reference in BASELINES:
         others = [reference, *[b for b in BASELINES if b != reference]]
@@ -108,17 +162,15 @@ def tables(args) -> None:
         table = group_verdict(episodes, groups, others, reps=args.reps, per_seed=args.per_seed)
         print(markdown(table))
     heuristics = episodes[~episodes["method"].str.contains("@")]
-    summary = (
-        heuristics.groupby("method")
-        .agg(
-            steps=("steps", "mean"),
-            t95=("t95", "mean"),
-            success=("outcome", lambda o: (o == "success").mean()),
-        )  # fmt: skip
-        .sort_values("steps")
+    summary = heuristics.groupby("method").agg(
+        episodes=("steps", "size"),
+        steps=("steps", "mean"),
+        path_m=("path_m", "mean"),
+        t95=("t95", "mean"),
+        success=("outcome", lambda o: 100 * (o == "success").mean()),
     )
     print("\n### Heuristics on the held-out starts\n")
-    print(summary.round(2).to_markdown() if hasattr(summary, "to_markdown") else summary)
+    print(markdown_rows(summary.sort_values("steps").reset_index()))
 
 
 def main() -> None:
@@ -134,6 +186,7 @@ def main() -> None:
     dump.add_argument("--out", default=str(EPISODES))
     show = sub.add_parser("tables", help="the doc's tables from the episodes file")
     show.add_argument("--episodes", default=str(EPISODES))
+    show.add_argument("--tuned", default="results/tuned/default.csv", help="the tuning grid")
     show.add_argument("--reps", type=int, default=2000)
     show.add_argument("--per-seed", action="store_true", help="also every seed on its own")
     args = parser.parse_args()
