@@ -271,7 +271,7 @@ def test_the_newest_training_run_is_chosen_among_those_of_the_actions_and_design
         ("train-a-0000000001", base, "env:\n  layout: fixed\n"),  # before the designs: full
     ]
     for run_id, _, _ in runs:
-        best = source.run_checkpoint(tmp_path, run_id)
+        best = source.best_checkpoint(tmp_path, run_id)
         best.parent.mkdir(parents=True)
         best.write_bytes(b"x")
     table = pd.DataFrame(runs, columns=["run_id", "scorers", "config"]).assign(ablation="a")

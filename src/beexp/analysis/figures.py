@@ -22,7 +22,7 @@ import pandas as pd
 
 from beexp.analysis.output import new_figure
 from beexp.analysis.stats import ecdf, logistic_band
-from beexp.analysis.tables import THRESHOLD_COLUMNS
+from beexp.sim.settings import COVERAGE_COLUMNS
 
 ALPHA_COLOURS = {0.2: "#1f77b4", 5.0: "#ff7f0e"}  # the thesis' blue (careful) / orange (bold)
 
@@ -50,7 +50,7 @@ def time_to_coverage_cdf(episodes: pd.DataFrame, methods: list[str]):
     colours = method_colours(methods)
     figure = new_figure(11, 8)
     axes = figure.subplots(2, 2, sharey=True).ravel()
-    for ax, column in zip(axes, THRESHOLD_COLUMNS, strict=True):
+    for ax, column in zip(axes, COVERAGE_COLUMNS, strict=True):
         values = episodes[column].to_numpy(np.float64)
         reached_all = values[np.isfinite(values)]
         left = 0.9 * reached_all.min() if len(reached_all) else 0.0
@@ -90,7 +90,7 @@ def time_to_coverage_violin(episodes: pd.DataFrame, methods: list[str]):
     colours = method_colours(methods)
     figure = new_figure(max(8, 0.75 * len(methods) * 2), 8.5)
     axes = figure.subplots(2, 2).ravel()
-    for ax, column in zip(axes, THRESHOLD_COLUMNS, strict=True):
+    for ax, column in zip(axes, COVERAGE_COLUMNS, strict=True):
         labels, excluded = [], 0
         for position, method in enumerate(methods):
             times = episodes.loc[episodes["method"] == method, column].to_numpy(np.float64)

@@ -54,7 +54,7 @@ def _replayable(data: StoreData, method: str, checkpoint: str | None) -> bool:
         return False
     if policy != "model":
         return True
-    path = checkpoint or snapshot.run_checkpoint(rows.iloc[0])
+    path = checkpoint or snapshot.eval_checkpoint(rows.iloc[0])
     return path is not None and Path(path).is_file()
 
 

@@ -71,7 +71,7 @@ def run_settings(config_yaml: str) -> tuple[dict, list, str]:
     return env, list(method["scorers"]), str(method.get("policy", "constant"))
 
 
-def run_checkpoint(run: pd.Series) -> str | None:
+def eval_checkpoint(run: pd.Series) -> str | None:
     """The checkpoint file a ``model`` eval run used (None for other runs)."""
     value = run.get("checkpoint")
     return str(value) if isinstance(value, str) and value else None
@@ -83,7 +83,7 @@ def resolve_checkpoint(run: pd.Series, checkpoint: str | None) -> str:
     Raises:
         BeexpError: neither is an existing file.
     """
-    path = checkpoint or run_checkpoint(run)
+    path = checkpoint or eval_checkpoint(run)
     if path is None or not Path(path).is_file():
         missing = f" ({path} is gone)" if path else ""
         raise BeexpError(

@@ -25,7 +25,7 @@ from beexp.analysis.output import DOWN, UP, Table
 from beexp.analysis.stats import bca_mean_ci, ecdf_quantile, wilcoxon_p, wilson_interval
 from beexp.errors import BeexpError
 from beexp.formatting import mean_sd, sample_sd, significant
-from beexp.sim.settings import COVERAGE_THRESHOLDS
+from beexp.sim.settings import COVERAGE_COLUMNS
 
 # (column, title, best is max?) of Table 5.1, plus final coverage.
 METRICS = (
@@ -37,7 +37,6 @@ METRICS = (
     ("return_per_decision", "Return/Dec", True),
     ("final_coverage", "Coverage %", True),
 )
-THRESHOLD_COLUMNS = tuple(f"t{round(100 * k)}" for k in COVERAGE_THRESHOLDS)
 
 
 def comparison_summary(episodes: pd.DataFrame, methods: list[str], confidence: float = 0.95):
@@ -278,7 +277,7 @@ def time_to_coverage_table(episodes: pd.DataFrame, methods: list[str]) -> Table:
     for method in methods:
         group = episodes[episodes["method"] == method]
         row = {"method": method, "n": len(group)}
-        for column in THRESHOLD_COLUMNS:
+        for column in COVERAGE_COLUMNS:
             times = group[column].to_numpy(np.float64)
             row[f"{column}_median"] = ecdf_quantile(times, 0.5)
             row[f"{column}_censored"] = int(np.count_nonzero(~np.isfinite(times)))
@@ -288,7 +287,7 @@ def time_to_coverage_table(episodes: pd.DataFrame, methods: list[str]) -> Table:
     data = pd.DataFrame(rows)
     text = pd.DataFrame(index=pd.Index(data["method"], name="method"))
     text["n"] = data["n"].astype(str).to_numpy()
-    for column in THRESHOLD_COLUMNS:
+    for column in COVERAGE_COLUMNS:
         text[f"{column} median (censored)"] = [
             f"{m:.0f} ({c})" if np.isfinite(m) else f"— ({c})"
             for m, c in zip(data[f"{column}_median"], data[f"{column}_censored"], strict=True)

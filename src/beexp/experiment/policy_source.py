@@ -20,11 +20,10 @@ from pathlib import Path
 import pandas as pd
 
 from beexp.errors import BeexpError
-from beexp.experiment.store import Store
+from beexp.experiment.store import BEST_CHECKPOINT, CHECKPOINTS_DIR, Store
 from beexp.files import file_digest
 
 TRAIN_RUN = re.compile(r"^train-(?P<ablation>.+)-[0-9a-f]{10}$")
-BEST = "best.pt"
 
 
 @dataclass(frozen=True)
@@ -61,8 +60,9 @@ def training_runs(store_root) -> pd.DataFrame:
     return runs.sort_values("updated_at", ascending=False, kind="stable")
 
 
-def run_checkpoint(store_root, run_id: str) -> Path:
-    return Path(store_root) / "checkpoints" / run_id / BEST
+def best_checkpoint(store_root, run_id: str) -> Path:
+    """The ``best.pt`` of training run ``run_id`` in the store at ``store_root``."""
+    return Store(store_root).best_checkpoint(run_id)
 
 
 def ablation_of(run_id: str | None) -> str | None:
@@ -103,7 +103,7 @@ def newest_best_checkpoint(
     if observation is not None:
         runs = runs[runs["config"].map(lambda c: observation_of(c) == observation).astype(bool)]
     for run_id in runs["run_id"]:
-        path = run_checkpoint(store_root, run_id)
+        path = best_checkpoint(store_root, run_id)
         if path.is_file():
             return path, str(run_id)
     of = f" of ablation {ablation!r}" if ablation is not None else ""
@@ -118,7 +118,7 @@ def newest_best_checkpoint(
 
 
 def _from_run(store_root, run_id: str, how: str) -> ModelSource:
-    path = run_checkpoint(store_root, run_id)
+    path = best_checkpoint(store_root, run_id)
     return ModelSource(
         str(path),
         file_digest(path),
@@ -143,7 +143,8 @@ def from_file(path: Path, method: str = "model") -> ModelSource:
     elif run_id is None:
         policy = f"{path.stem}-{sha[:8]}"
     else:
-        policy = run_id.removeprefix("train-") + ("" if path.name == BEST else f":{path.stem}")
+        other_file = "" if path.name == BEST_CHECKPOINT else f":{path.stem}"
+        policy = run_id.removeprefix("train-") + other_file
     return ModelSource(str(path), sha, run_id, ablation_of(run_id), policy, "checkpoint=PATH")
 
 
@@ -167,10 +168,10 @@ def locate_checkpoint(
     """
     if checkpoint:
         if TRAIN_RUN.match(str(checkpoint)) and not Path(checkpoint).exists():
-            if not run_checkpoint(store_root, checkpoint).is_file():
+            if not best_checkpoint(store_root, checkpoint).is_file():
                 raise BeexpError(
-                    f"checkpoint={checkpoint}: no training run of that id with a {BEST} in "
-                    f"{Path(store_root) / 'checkpoints'}"
+                    f"checkpoint={checkpoint}: no training run of that id with a "
+                    f"{BEST_CHECKPOINT} in {Path(store_root) / CHECKPOINTS_DIR}"
                 )
             return _from_run(store_root, checkpoint, f"training run {checkpoint}")
         path = Path(checkpoint)

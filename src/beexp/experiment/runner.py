@@ -32,7 +32,7 @@ from beexp.experiment.store import CHUNK_EPISODES, Store, check_store_root, chun
 from beexp.files import file_digest
 from beexp.formatting import mean_sd, sample_sd
 from beexp.sim.env import SIMULATION_VERSION
-from beexp.sim.settings import COVERAGE_THRESHOLDS, identity_settings
+from beexp.sim.settings import COVERAGE_THRESHOLDS, coverage_column, identity_settings
 
 
 @dataclass(frozen=True)
@@ -189,7 +189,7 @@ def episode_tables(job: EvalJob, episode: int, seed: int, result: EpisodeResult)
         "ent_per_step": result.entropy_gain_per_step,
         "return_per_decision": result.return_per_decision,
         "final_coverage": result.final_coverage,
-        **{f"t{round(100 * k)}": t[k] for k in COVERAGE_THRESHOLDS},
+        **{coverage_column(k): t[k] for k in COVERAGE_THRESHOLDS},
         "outcome": result.outcome,
         "wall_s": result.wall_s,
     }

@@ -16,6 +16,8 @@ from __future__ import annotations
 import pandas as pd
 import pyarrow as pa
 
+from beexp.sim.settings import COVERAGE_THRESHOLDS, coverage_column
+
 STORE_FORMAT = 2
 
 _STRING, _INT, _FLOAT, _BOOL = pa.string(), pa.int64(), pa.float64(), pa.bool_()
@@ -33,6 +35,14 @@ def _optional(name: str, type_: pa.DataType, doc: str) -> pa.Field:
 _KEY = [
     _field("run_id", _STRING, "job that produced the row (runs.run_id)"),
     _field("method", _STRING, "method label: the method's name; model@<policy> for a trained one"),
+]
+_COVERAGE_TIMES = [  # t50, t90, t95, t98: one per threshold of COVERAGE_THRESHOLDS
+    _optional(
+        coverage_column(k),
+        _FLOAT,
+        f"same for {k:.2f}" if i else f"first motion step with coverage >= {k:.2f} (null: never)",
+    )
+    for i, k in enumerate(COVERAGE_THRESHOLDS)
 ]
 _EPISODE_KEY = [*_KEY, _field("episode", _INT, "episode index i (0-based)")]
 _DECISION_KEY = [*_EPISODE_KEY, _field("decision", _INT, "decision index within the episode")]
@@ -90,10 +100,7 @@ SCHEMAS: dict[str, pa.Schema] = {
             _field("ent_per_step", _FLOAT, "Shannon map-entropy reduction per motion step, nats"),
             _optional("return_per_decision", _FLOAT, "return / decision_steps (null: none)"),
             _field("final_coverage", _FLOAT, "coverage (0-1) at the end"),
-            _optional("t50", _FLOAT, "first motion step with coverage >= 0.50 (null: never)"),
-            _optional("t90", _FLOAT, "same for 0.90"),
-            _optional("t95", _FLOAT, "same for 0.95"),
-            _optional("t98", _FLOAT, "same for 0.98"),
+            *_COVERAGE_TIMES,
             _field("outcome", _STRING, "success, incomplete (terminated below 95 %), truncated"),
             _field("wall_s", _FLOAT, "wall time of the episode, seconds"),
         ]

@@ -55,6 +55,8 @@ from beexp.files import write_atomic, write_text_atomic
 CHUNK_EPISODES = 25
 CHUNK_TABLES = ("decisions", "alpha_choices", "steps", "episodes")  # write order: episodes last
 FORMAT_FILE = "beexp-store.json"
+CHECKPOINTS_DIR = "checkpoints"  # <root>/checkpoints/<training run id>/
+BEST_CHECKPOINT, LATEST_CHECKPOINT = "best.pt", "latest.pt"
 TEMPORARY = re.compile(r"^\.(?P<name>.+)\.[0-9a-f]{32}\.tmp$")  # beexp.files.temporary_name
 _PART = re.compile(r"^part-(?P<run_id>.+?)(?:-c(?P<chunk>\d{5}))?\.parquet$")
 
@@ -207,8 +209,13 @@ class Store:
         return self.root / table
 
     def checkpoint_dir(self, run_id: str) -> Path:
-        """Where a training run keeps its checkpoints and replay arrays."""
-        return self.root / "checkpoints" / run_id
+        """Where a training run keeps its checkpoints and replay arrays: ``best.pt``
+        (:data:`BEST_CHECKPOINT`), ``latest.pt`` (:data:`LATEST_CHECKPOINT`), ``replay-*.npz``."""
+        return self.root / CHECKPOINTS_DIR / run_id
+
+    def best_checkpoint(self, run_id: str) -> Path:
+        """The training run's best validated network."""
+        return self.checkpoint_dir(run_id) / BEST_CHECKPOINT
 
     @contextlib.contextmanager
     def job_lock(self, run_id: str):

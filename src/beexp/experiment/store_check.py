@@ -41,6 +41,7 @@ import pyarrow.parquet as pq
 from beexp.errors import BeexpError
 from beexp.experiment.schema import TABLES
 from beexp.experiment.store import (
+    CHECKPOINTS_DIR,
     CHUNK_EPISODES,
     CHUNK_TABLES,
     FORMAT_FILE,
@@ -269,7 +270,7 @@ class _Checker:
     @staticmethod
     def _temporary_run(relative: tuple[str, ...]) -> str | None:
         """The run a temporary belongs to, from its place in the store."""
-        if len(relative) == 3 and relative[0] == "checkpoints":
+        if len(relative) == 3 and relative[0] == CHECKPOINTS_DIR:
             return relative[1]
         if len(relative) == 2 and relative[0] in TABLES:
             found = part_run(relative[0], TEMPORARY.match(relative[1])["name"])
@@ -347,7 +348,7 @@ class _Checker:
 
     def _check_checkpoints(self) -> None:
         """Checkpoints and replay arrays (zip archives) are whole."""
-        folder = self.root / "checkpoints"
+        folder = self.root / CHECKPOINTS_DIR
         if folder.exists() and not folder.is_dir():
             self.problem(
                 folder, "not a folder: training runs keep their checkpoints here", MOVE, [folder]

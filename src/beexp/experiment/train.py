@@ -47,7 +47,7 @@ from beexp.errors import BeexpError
 from beexp.experiment.provenance import failed_status, now, run_row
 from beexp.experiment.rollout import make_env, play_out
 from beexp.experiment.seeds import training_seed, validation_seed
-from beexp.experiment.store import Store, chunk_name
+from beexp.experiment.store import BEST_CHECKPOINT, LATEST_CHECKPOINT, Store, chunk_name
 from beexp.experiment.tensorboard import open_board
 from beexp.experiment.train_job import TrainJob
 from beexp.files import write_with
@@ -144,8 +144,8 @@ class Trainer:
 
         write_with(replay_file, save_arrays)
         if not c.eval_every and self.episode == c.episodes:  # no validation: the last network
-            save_checkpoint(folder / "best.pt", self._payload(latest=False))
-        save_checkpoint(folder / "latest.pt", self._payload(latest=True))
+            save_checkpoint(folder / BEST_CHECKPOINT, self._payload(latest=False))
+        save_checkpoint(folder / LATEST_CHECKPOINT, self._payload(latest=True))
         for old in folder.glob("replay-e*.npz"):
             if old.name != replay_file.name:
                 old.unlink()
@@ -157,7 +157,7 @@ class Trainer:
             BeexpError: the replay file ``latest.pt`` names is missing or does not match it.
         """
         folder = self.job.checkpoint_dir()
-        path = folder / "latest.pt"
+        path = folder / LATEST_CHECKPOINT
         if not path.is_file():
             return False
         payload = load_checkpoint(path)
@@ -305,7 +305,7 @@ class Trainer:
             score = (-validation["success"], validation["steps"])
             if score < self.best_score:
                 self.best_score = score
-                save_checkpoint(job.checkpoint_dir() / "best.pt", self._payload(latest=False))
+                save_checkpoint(job.checkpoint_dir() / BEST_CHECKPOINT, self._payload(latest=False))
         row["wall_s"] = time.perf_counter() - start
         return row
 

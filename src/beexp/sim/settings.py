@@ -24,11 +24,19 @@ from beexp.sim.observation import OBSERVATIONS
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import SensorModel
 
-LAYOUTS = ("fixed", "office", "classroom", "random", "file")
+LAYOUTS = ("fixed", *maps.LAYOUTS, "random", "file")
 GENERATED_LAYOUTS = (*maps.LAYOUTS, "random")  # a new map per episode seed
 REWARD_MODES = ("coverage", "shannon")
 ANALYSIS_ALPHAS = (0.2, 0.5, 0.8, 1.0, 2.0, 3.0, 5.0)  # the α set of thesis Fig. 4.2
 COVERAGE_THRESHOLDS = (0.5, 0.9, 0.95, 0.98)  # time-to-coverage marks of Fig. 5.3
+
+
+def coverage_column(threshold: float) -> str:
+    """The stored column of the time to ``threshold`` coverage: ``t95`` for 0.95."""
+    return f"t{round(100 * threshold)}"
+
+
+COVERAGE_COLUMNS = tuple(coverage_column(k) for k in COVERAGE_THRESHOLDS)
 # The physical range of the settings (docs/eval.md, "Validation before anything runs"), so that
 # every count derived from them (cells, ray lengths, radii, budgets, returns) stays finite and
 # the memory estimate refuses what would not fit. Lengths in metres: 1 km is beyond any indoor

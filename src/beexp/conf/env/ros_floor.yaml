@@ -2,8 +2,9 @@
 # (300 x 300 cells at 0.1 m; scripts/make_floor_map.py, src/beexp/data/maps/README.md).
 #   beexp eval env=ros_floor method=alpha_0.2
 #   beexp eval env=ros_floor env.observation=window method=model checkpoint=PATH
-layout: file
+# layout: file and the area budget: from ros.yaml.
+defaults:
+  - ros
+  - _self_
+
 map_path: pkg://beexp/data/maps/generated_floor.yaml
-# A budget that grows with the map (issue #14): 5.4 motion steps per m² of observable area,
-# the thesis map's 500 steps for its 92.4 m²; never below max_steps.
-max_steps_per_m2: 5.4

@@ -2,8 +2,9 @@
 # a 5.3 m x 5.8 m hexagon with nine pillars, scanned at 0.05 m; src/beexp/data/maps/README.md).
 #   beexp eval env=ros_tb3 method=alpha_0.2
 #   beexp eval env=ros_tb3 env.observation=window method=model
-layout: file
+# layout: file and the area budget: from ros.yaml.
+defaults:
+  - ros
+  - _self_
+
 map_path: pkg://beexp/data/maps/turtlebot3_world.yaml
-# A budget that grows with the map (issue #14): 5.4 motion steps per m² of observable area,
-# the thesis map's 500 steps for its 92.4 m²; never below max_steps.
-max_steps_per_m2: 5.4
