@@ -181,7 +181,7 @@ def compose(overrides: list[str]) -> FiguresSchema:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from beexp.experiment.jobs import compose
+    from beexp.experiment.jobs import compose, composition_error
 
     keys = known_keys()
     for item in overrides:
@@ -199,10 +199,7 @@ def compose(overrides: list[str]) -> FiguresSchema:
         cfg, _ = compose("figures", list(overrides))
         settings = OmegaConf.to_object(cfg)
     except (HydraException, OmegaConfBaseException) as exc:
-        message = str(exc)
-        if exc.__cause__ is not None and str(exc.__cause__).split("\n")[0] not in message:
-            message += ": " + str(exc.__cause__).split("\n")[0]
-        raise BeexpError(" ".join(message.split())) from None
+        raise BeexpError(composition_error(exc, "figures")) from None
     validate(settings)
     return settings
 

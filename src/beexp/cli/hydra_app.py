@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import functools
 import itertools
-import re
 import sys
 from pathlib import Path
 
@@ -147,35 +146,6 @@ def _hydra_group_options(group: str, config_dirs: tuple[str, ...]) -> list[str]:
     return sorted(names)
 
 
-# Env settings that another config group supplies (beexp.experiment.config.NOT_FROM_ENV_GROUP).
-SUPPLIED_BY = {
-    "env.scorers": "the method's scorers are its actions (method=NAME, method.scorers=[...])",
-    "env.reward_mode": "the reward is the ablation's (ablation=dueling_per_shannon, "
-    "ablation.reward_mode=shannon)",
-}
-
-
-def _composition_error(exc: Exception, app: str) -> str:
-    """One line for a Hydra/OmegaConf composition error, with its cause and without hints
-    that do not apply (Hydra suggests ``+key=value`` for keys the schema does not have)."""
-
-    message = " ".join(str(exc).split())
-    unknown = re.match(r"Could not override '([^']+)'", message)
-    if unknown and unknown.group(1) in SUPPLIED_BY:
-        return f"{unknown.group(1)!r} is not an env setting here: {SUPPLIED_BY[unknown.group(1)]}"
-    if unknown:
-        return (
-            f"unknown setting {unknown.group(1)!r}: the config has no such key "
-            f"(`beexp {app} --cfg job` lists them)"
-        )
-    cause = exc.__cause__ or exc.__context__
-    if cause is not None:
-        detail = " ".join(str(cause).split()).split(" full_key:")[0]
-        if detail and detail not in message:
-            message = f"{message}: {detail}"
-    return message
-
-
 def _yaml_error(exc) -> str:
     """One line for a config file that is not plain YAML."""
     problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
@@ -194,7 +164,12 @@ def _validate(app: str, overrides: list[str], config_dirs: list[str], build: boo
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    from beexp.experiment.jobs import build_job, compose, warn_unused_checkpoint
+    from beexp.experiment.jobs import (
+        build_job,
+        compose,
+        composition_error,
+        warn_unused_checkpoint,
+    )
 
     built = []
     for job in _jobs(overrides):
@@ -203,7 +178,7 @@ def _validate(app: str, overrides: list[str], config_dirs: list[str], build: boo
         try:
             cfg, choices = compose(app, plain, config_dirs)
         except (HydraException, OmegaConfBaseException) as exc:
-            raise BeexpError(_composition_error(exc, app)) from None
+            raise BeexpError(composition_error(exc, app)) from None
         except yaml.YAMLError as exc:  # e.g. a !!python tag (refused, never executed)
             raise BeexpError(_yaml_error(exc)) from None
         if build:

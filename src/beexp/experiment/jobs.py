@@ -14,6 +14,7 @@ config that would be refused for these.
 from __future__ import annotations
 
 import dataclasses
+import re
 import sys
 from pathlib import Path
 
@@ -54,6 +55,35 @@ def compose(app: str, overrides=(), config_dirs=()):
     if app in SCHEMAS:
         check_config(app, cfg)
     return cfg, choices
+
+
+# Env settings that another config group supplies (beexp.experiment.config.NOT_FROM_ENV_GROUP).
+SUPPLIED_BY = {
+    "env.scorers": "the method's scorers are its actions (method=NAME, method.scorers=[...])",
+    "env.reward_mode": "the reward is the ablation's (ablation=dueling_per_shannon, "
+    "ablation.reward_mode=shannon)",
+}
+
+
+def composition_error(exc: Exception, app: str) -> str:
+    """One line for a Hydra/OmegaConf composition error, with its cause and without hints
+    that do not apply (Hydra suggests ``+key=value`` for keys the schema does not have)."""
+
+    message = " ".join(str(exc).split())
+    unknown = re.match(r"Could not override '([^']+)'", message)
+    if unknown and unknown.group(1) in SUPPLIED_BY:
+        return f"{unknown.group(1)!r} is not an env setting here: {SUPPLIED_BY[unknown.group(1)]}"
+    if unknown:
+        return (
+            f"unknown setting {unknown.group(1)!r}: the config has no such key "
+            f"(`beexp {app} --cfg job` lists them)"
+        )
+    cause = exc.__cause__ or exc.__context__
+    if cause is not None:
+        detail = " ".join(str(cause).split()).split(" full_key:")[0]
+        if detail and detail not in message:
+            message = f"{message}: {detail}"
+    return message
 
 
 def _unknown_keys(node, schema, prefix: str = "") -> list[str]:

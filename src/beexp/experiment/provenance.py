@@ -14,6 +14,17 @@ import platform
 import subprocess
 from pathlib import Path
 
+
+def make_run_id(kind: str, name: str, identity: dict) -> str:
+    """A run's id, ``<kind>-<name>-<10 hex digits>``: the digits are SHA-1 over the sorted JSON
+    of ``identity``, everything that determines the run's numbers (``eval`` jobs: method,
+    env, seed, checkpoint…; ``train`` jobs: actions, ablation, env, learner, seed)."""
+    import hashlib
+
+    digest = hashlib.sha1(json.dumps(identity, sort_keys=True).encode()).hexdigest()
+    return f"{kind}-{name}-{digest[:10]}"
+
+
 PACKAGES = ("beexp", "numpy", "scipy", "numba", "gymnasium", "scikit-learn", "hydra-core", "torch")
 
 

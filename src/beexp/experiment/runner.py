@@ -10,8 +10,6 @@ method sees the same maps and starts.
 from __future__ import annotations
 
 import atexit
-import hashlib
-import json
 import multiprocessing
 import os
 import sys
@@ -25,7 +23,7 @@ from beexp.errors import BeexpError, os_error_text
 from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method, make_policy
 from beexp.experiment.policy_source import ModelSource, locate_checkpoint
-from beexp.experiment.provenance import failed_status, now, run_row
+from beexp.experiment.provenance import failed_status, make_run_id, now, run_row
 from beexp.experiment.rollout import EpisodeResult, make_env, policy_rng, run_episode
 from beexp.experiment.seeds import episode_seed
 from beexp.experiment.store import CHUNK_EPISODES, Store, check_store_root, chunk_of
@@ -157,8 +155,7 @@ class EvalJob:
 
     @cached_property
     def run_id(self) -> str:
-        digest = hashlib.sha1(json.dumps(self.identity, sort_keys=True).encode()).hexdigest()
-        return f"eval-{self.method.name}-{digest[:10]}"
+        return make_run_id("eval", self.method.name, self.identity)
 
 
 def _file_digest(path) -> str:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -15,6 +13,7 @@ from beexp.agents.dqn import resolve_device, use_bf16
 from beexp.errors import BeexpError
 from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method
+from beexp.experiment.provenance import make_run_id
 from beexp.experiment.rollout import make_env
 from beexp.experiment.store import Store, check_store_root
 from beexp.experiment.tensorboard import check_mode
@@ -109,8 +108,7 @@ class TrainJob:
             "dqn": learner,
             "seed": self.seed,
         }
-        digest = hashlib.sha1(json.dumps(identity, sort_keys=True).encode()).hexdigest()
-        return f"train-{self.ablation_name}-{digest[:10]}"
+        return make_run_id("train", self.ablation_name, identity)
 
     def checkpoint_dir(self) -> Path:
         """The run's checkpoint folder (:meth:`beexp.experiment.store.Store.checkpoint_dir`);

@@ -24,7 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 from beexp.errors import BeexpError, report
-from beexp.experiment.jobs import compose_job
+from beexp.experiment.jobs import compose_job, composition_error
 from beexp.experiment.methods import Method
 from beexp.experiment.rollout import make_env, run_episode
 from beexp.experiment.seeds import validation_seed
@@ -120,8 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         env_kwargs, per_seed = training_env(overrides)
         episodes = tune(env_kwargs, seeds, args.episodes or per_seed, grid_specs(), args.workers)
-    except (BeexpError, HydraException, OmegaConfBaseException) as exc:
-        return report(exc)  # a bad override: Hydra's message, on one line
+    except BeexpError as exc:
+        return report(exc)
+    except (HydraException, OmegaConfBaseException) as exc:  # a bad override
+        return report(composition_error(exc, "train"))
     out = Path(args.out)
     write_with(out, lambda temporary: episodes.to_csv(temporary, index=False))
     print(ranking(episodes).head(10).to_string(index=False))
