@@ -97,21 +97,26 @@ def run_episode(
     seed: int,
     checkpoint=None,
     on_step: Callable[[dict], None] | None = None,
+    policy: Callable | None = None,
 ) -> EpisodeResult:
-    """Reset ``env`` with ``seed`` and let ``method`` decide until the episode ends.
+    """Reset ``env`` with ``seed`` and let ``method`` decide until the episode ends: the one
+    episode loop of ``beexp eval``, the trainer's greedy validation and the snapshot replay.
 
     ``checkpoint`` is the trained network of a ``model`` method. ``on_step(info)``, if given,
     is called after the reset and after every decision with the env's info (e.g. to render
     the episode, :mod:`beexp.analysis.snapshot`); it must not draw from the env's generator.
+    ``policy(observation, info) -> action``, if given, decides instead of ``method``'s policy
+    (the trainer's network during training).
     """
     start = time.perf_counter()
-    policy = make_policy(
-        method,
-        policy_rng(seed),
-        checkpoint,
-        env.observation_space.shape,
-        env.unwrapped.config.observation,
-    )
+    if policy is None:
+        policy = make_policy(
+            method,
+            policy_rng(seed),
+            checkpoint,
+            env.observation_space.shape,
+            env.unwrapped.config.observation,
+        )
     observation, info = env.reset(seed=int(seed))
     if on_step is not None:
         on_step(info)

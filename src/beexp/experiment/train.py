@@ -45,7 +45,7 @@ from beexp.agents.policy import architecture, build_network, greedy_action
 from beexp.agents.replay import LabelledTables, ReplayBuffer
 from beexp.errors import BeexpError
 from beexp.experiment.provenance import failed_status, now, run_row
-from beexp.experiment.rollout import make_env, play_out
+from beexp.experiment.rollout import make_env, play_out, run_episode
 from beexp.experiment.seeds import training_seed, validation_seed
 from beexp.experiment.store import BEST_CHECKPOINT, LATEST_CHECKPOINT, Store, chunk_name
 from beexp.experiment.tensorboard import open_board
@@ -192,18 +192,17 @@ class Trainer:
         """The greedy network on the fixed validation episodes: mean steps, success, return."""
         job, c = self.job, self.job.dqn
         steps, success, returns = [], [], []
+
+        def greedy(observation, info) -> int:
+            return greedy_action(self.online, observation, self.device)
+
         self.online.eval()
         for i in range(c.eval_episodes):
-            obs, info = self.validation_env.reset(seed=validation_seed(job.seed, i))
-            done, total = False, 0.0
-            while not done:
-                action = greedy_action(self.online, obs, self.device)
-                obs, reward, terminated, truncated, info = self.validation_env.step(action)
-                total += reward
-                done = terminated or truncated
-            steps.append(info["steps"])
-            success.append(info["outcome"] == "success")
-            returns.append(total)
+            seed = validation_seed(job.seed, i)
+            result = run_episode(self.validation_env, job.method, seed, policy=greedy)
+            steps.append(result.steps)
+            success.append(result.outcome == "success")
+            returns.append(result.return_)
         self.online.train()
         return {
             "steps": float(np.mean(steps)),
