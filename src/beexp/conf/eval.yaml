@@ -8,13 +8,8 @@ defaults:
   - ablation: null  # method=model: ablation=NAME picks its newest training run
   - _self_
 
-episodes: 500
-seed: 0
-workers: 1
-checkpoint: null
-progress: true
-store:
-  root: runs
+# episodes, seed, workers, checkpoint, progress, store.root: the defaults of
+# beexp.experiment.config.EvalSchema (beexp eval --cfg job prints them).
 
 hydra:
   job:

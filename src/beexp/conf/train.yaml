@@ -8,10 +8,8 @@ defaults:
   - ablation: dueling_per_coverage
   - _self_
 
-seed: 0
-progress: true
-store:
-  root: runs
+# seed, progress, tensorboard, store.root and train.*: the defaults of
+# beexp.experiment.config.TrainSchema (beexp train --cfg job prints them).
 
 hydra:
   job:
