@@ -27,8 +27,9 @@ MAX_EPISODES = 10**7  # per job: ~2 weeks of episodes at 0.1 s; the store's inde
 SCHEMAS = {"eval": EvalSchema, "train": TrainSchema}
 
 TORCH_MISSING = (
-    "{what} needs torch, which is not installed: pip install torch==2.13.0 (a CPU build; any "
-    "other spec may pull a multi-GB CUDA one), then pip install 'beexp[train]'"
+    "{what} needs torch, which is not installed: install torch first (a CPU build: pip install "
+    "torch --index-url https://download.pytorch.org/whl/cpu; a bare spec may pull a multi-GB "
+    "CUDA one), then pip install 'beexp[train]'"
 )
 
 
