@@ -265,16 +265,16 @@ def test_a_map_file_whose_budget_is_above_10_7_steps_writes_nothing(tmp_path, ca
 
 # ------------------------------------------------------- 7. no more workers than episodes left
 def test_workers_are_capped_by_the_episodes_left(tmp_path, capsys, monkeypatch):
-    from beexp.experiment import runner
+    from beexp.experiment import workers
 
     asked = []
-    real = runner._worker_pool
+    real = workers.worker_pool
 
     def spy(workers):
         asked.append(workers)
         return real(workers)
 
-    monkeypatch.setattr(runner, "_worker_pool", spy)
+    monkeypatch.setattr(workers, "worker_pool", spy)
     root = tmp_path / "runs"
     try:
         status, _, err = run(capsys, "eval", "episodes=2", "workers=1000", *TINY,
@@ -286,7 +286,7 @@ def test_workers_are_capped_by_the_episodes_left(tmp_path, capsys, monkeypatch):
         assert status == 0, err
         assert asked == [2]  # one episode: run in this process, no pool
     finally:
-        runner._close_pools()
+        workers.close_pools()
     assert sorted(pd.read_parquet(root / "episodes")["episode"]) == [0, 1]
 
 

@@ -285,14 +285,14 @@ def test_a_checkpoint_for_a_heuristic_warns_once_the_job_validated(tmp_path, mon
 
 def test_the_checks_see_a_non_finite_number(tmp_path, monkeypatch):
     """The float check of :func:`check_outcome` fails on an infinite stored value."""
-    from beexp.experiment import runner
+    from beexp.experiment import workers
 
-    real = runner.episode_tables
+    real = workers.episode_tables
 
     def infinite(*args):
         row, *rest = real(*args)
         return ({**row, "path_m": math.inf}, *rest)
 
-    monkeypatch.setattr(runner, "episode_tables", infinite)
+    monkeypatch.setattr(workers, "episode_tables", infinite)
     with pytest.raises(AssertionError, match="path_m"):
         check_outcome({}, tmp_path / "runs")

@@ -4,7 +4,8 @@ analysis and the tests turn ``beexp <app> <overrides>`` into a config or a job.
 ``compose`` runs Hydra's compose API on the shipped configs (``beexp.conf``) plus any
 ``--config-dir`` folders and returns the config without its ``hydra`` node and the group
 choices; Hydra and OmegaConf errors propagate (the CLI turns them into one line).
-``build_job`` validates the composed config into an :class:`~beexp.experiment.runner.EvalJob`
+``build_job`` validates the composed config into an
+:class:`~beexp.experiment.eval_job.EvalJob`
 or a :class:`~beexp.experiment.train_job.TrainJob` (a BeexpError, one line, for a bad value).
 An ``eval`` or ``train`` config is checked as it is composed (:func:`check_config`: no key
 beyond the schema, the seed, episode counts, workers, threads), so ``--cfg job`` shows no
@@ -196,7 +197,7 @@ def build_job(app: str, cfg, choices: dict, overrides=(), warn: bool = True):
     check_config(app, cfg)
     try:
         if app == "eval":
-            from beexp.experiment.runner import EvalJob
+            from beexp.experiment.eval_job import EvalJob
 
             job = EvalJob.from_config(
                 cfg, choices["method"], choices["env"], choices.get("ablation"), label
