@@ -86,7 +86,7 @@ def main(argv: list[str]) -> int:
         return fail(f"cannot read: {os_error_text(exc)}")
     created = not out.exists()
     try:
-        # sections done / total, on a terminal only (#11)
+        # sections done / total, on a terminal only
         bar = progress_bar(len(pipeline.SECTIONS), PROG, unit="section", leave=False)
         bar.set_postfix_str(pipeline.SECTIONS[0])
         with bar, Staging(out) as staging:

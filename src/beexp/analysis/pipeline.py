@@ -103,7 +103,7 @@ def _analysed(setting: str, name: str | None, methods: list[str]) -> str | None:
     return found
 
 
-# The sections of :func:`build`, in order: a progress bar counts them (#11).
+# The sections of :func:`build`, in order: a progress bar counts them.
 SECTIONS = (
     "comparison", "time to coverage", "α composition", "training", "seeds", "agreement",
     "snapshot", "report",

@@ -7,7 +7,7 @@ and validated, so a user mistake — an unknown method, ``episodes=-1``, α ≤ 
 ends with one line and a non-zero exit before any episode runs or anything is written to the
 store.
 
-Hydra habits (#11): ``--cfg job`` prints the composed config of every command, ``--help`` opens
+Hydra habits: ``--cfg job`` prints the composed config of every command, ``--help`` opens
 with the command's own text, ``-sc install=bash`` prints a completion script whose queries
 (``beexp -sc query=bash`` with the shell's ``COMP_LINE``) are routed to the subcommand's config,
 and the end-of-job summaries go through ``logging`` (logger ``beexp``) so that they reach

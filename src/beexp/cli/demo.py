@@ -67,7 +67,7 @@ def run_demo(argv: list[str]) -> int:
 
     for method in methods:
         env = make_env(method, render_mode="rgb_array")
-        # episode i: the store's episode i (beexp eval seed=--seed), not a third set (#11)
+        # episode i: the store's episode i (beexp eval seed=--seed), not a third set
         seeds = [episode_seed(args.seed, i) for i in range(args.episodes)]
         results = [run_episode(env, method, seed) for seed in seeds]
         ok = sum(r.outcome == "success" for r in results)

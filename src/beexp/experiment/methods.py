@@ -1,4 +1,4 @@
-"""Exploration methods as (scorers, policy) pairs (DESIGN.md §3, thesis §5.1.1).
+"""Exploration methods as (scorers, policy) pairs (docs/scorers.md, thesis §5.1.1).
 
 A method's scorers become the env's action list; its policy picks an action at every
 decision. The built-in methods are the YAML files of ``beexp/conf/method`` (``scorers`` and

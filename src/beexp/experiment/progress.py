@@ -1,4 +1,4 @@
-"""Progress bars on a terminal only, and one log line per finished job (#11).
+"""Progress bars on a terminal only, and one log line per finished job (docs/eval.md).
 
 A bar is drawn only when it is enabled (the ``progress`` setting: ``false`` forces it off,
 ``true`` means "on if stderr is a terminal") *and* stderr is a terminal. Under a cluster

@@ -1,4 +1,4 @@
-"""The Parquet result store (DESIGN.md §5).
+"""The Parquet result store (docs/eval.md, "The result store").
 
 Layout under ``root`` (default ``runs/``): one folder per table, each holding Parquet part
 files of one schema (:mod:`beexp.experiment.schema`), so

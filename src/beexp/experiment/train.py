@@ -357,7 +357,7 @@ def _run_train_locked(job: TrainJob, store: Store) -> pd.DataFrame:
         ablation=job.ablation_name,
     )
     store.write_run(job.run_id, row)
-    # on a terminal only: no carriage returns in a launcher's log (#11)
+    # on a terminal only: no carriage returns in a launcher's log
     bar = progress_bar(
         job.dqn.episodes,
         job.ablation_name,

@@ -1,4 +1,4 @@
-"""The frontier of an episode kept up to date from the cells that changed (issue #13).
+"""The frontier of an episode kept up to date from the cells that changed (docs/simulation.md).
 
 :func:`beexp.sim.frontiers.frontier_candidates` finds the loose frontier (free cells with an
 unknown 8-neighbour, §4.3.1) by a pass over the whole grid at every decision. A cell's loose

@@ -406,7 +406,7 @@ class InformationGain:
     whenever its log odds differ from those it was looked up for), and the previous call's
     gains: a candidate of that call whose visibility square (the trie's extent around it) holds
     no cell of ``changed`` keeps its gains — the same sums, bit for bit, since its visible
-    cells and their log odds are those it was summed over (issue #13).
+    cells and their log odds are those it was summed over.
 
     Args:
         scorers: entropy scorers (``shannon``, ``behavioral``, ``renyi``), K of them.

@@ -1,4 +1,4 @@
-"""How a decision ranks its frontier candidates: the scorer of an action (DESIGN.md §3).
+"""How a decision ranks its frontier candidates: the scorer of an action (docs/scorers.md).
 
 Every scorer gives each candidate a utility, and the decision takes the candidate of highest
 utility (Eq. 4.7) — one arg max for every kind:

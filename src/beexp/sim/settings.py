@@ -106,7 +106,7 @@ class EnvConfig:
         map_rows, map_cols: size of synthetic maps in cells.
         map_sides_m: when not empty, generated maps are square with a side (metres) drawn
             uniformly from this list for each episode seed, before the map itself (so a
-            policy sees maps of several sizes, issue #14; needs a generated layout and an
+            policy sees maps of several sizes; needs a generated layout and an
             observation of one size on any map, ``window`` or ``none``); empty (the
             default): every map is map_rows × map_cols.
         resolution_m: cell size in metres (loaded maps are resampled to it).
@@ -130,7 +130,7 @@ class EnvConfig:
         counts n_beams and visibility_beams grow by r / resolution_m (never shrink) so that
         neighbouring beams stay as many cells apart at range: the same map at another
         resolution is then explored alike, :meth:`EnvConfig.map_cells`. At r = resolution_m
-        nothing changes. None: cells of the map at any resolution, as before issue #14).
+        nothing changes. None: cells of the map at any resolution).
     Information (§4.3.2): visibility_beams, visibility_range_m.
     Planning (Eq. 3.14): robot_radius_m, inflation_radius_m, w_inflation, w_unknown, w_unit,
         plan_through_unknown (see :class:`beexp.sim.costmap.PlannerConfig`).

@@ -62,7 +62,7 @@ class World:
             component (farther than the robot radius from obstacles, 4-connected, which is
             the planner's connectivity since diagonal moves may not cut corners).
         observable: (k,) int64 flat indices of free cells visible from some reachable cell;
-            coverage is the known share of these (DESIGN.md §2).
+            coverage is the known share of these (docs/simulation.md).
         starts: (m, 2) int64 candidate start cells.
         name: where the map came from: ``fixed:<fixed_map>``, ``generated:<layout>`` (with
             the episode seed; ``:<rows>x<cols>`` after it with ``map_sides_m``) or
