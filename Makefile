@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test soak bench figures reproduce generalisation frontier-policy clean
+.PHONY: setup run test soak bench figures reproduce generalisation frontier-policy seed-study clean
 
 setup: $(STAMP)
 
@@ -87,6 +87,16 @@ generalisation: setup
 FP_SEEDS ?= 0,1,2
 frontier-policy: setup
 	$(PY) scripts/frontier_policy.py --seeds $(FP_SEEDS) --store runs-frontier
+
+# docs/results.md: the thesis learner (and model_mixed) trained with seeds 0-4 on the fixed
+# office's training starts (3000 episodes, ~50-80 min each on 2 cores, two at a time), every
+# seed's best and final network and every heuristic on 500 held-out starts, into runs-seeds/;
+# then the committed episodes and the doc's tables. A re-run resumes or skips what is done.
+SEEDS ?= 0,1,2,3,4
+seed-study: setup
+	$(PY) scripts/seed_study.py run --seeds $(SEEDS) --store runs-seeds
+	$(PY) scripts/seed_study.py export --store runs-seeds
+	$(PY) scripts/seed_study.py tables
 
 test: setup
 	$(VENV)/bin/lint-imports
