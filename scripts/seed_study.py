@@ -95,6 +95,13 @@ def export(args) -> None:
     out = Path(args.out)
     write_atomic(out, frame.reset_index(drop=True))
     print(f"{len(frame)} episodes of {frame['method'].nunique()} labels -> {out}")
+    decisions = store.load("decisions")
+    learned = decisions[
+        decisions["method"].str.contains("@") & decisions["run_id"].isin(episodes["run_id"])
+    ]
+    slim = learned[["run_id", "method", "episode", "decision", "step", "alpha"]]
+    write_atomic(out.with_name("decisions.parquet"), slim.reset_index(drop=True))
+    print(f"{len(slim)} decisions of the learned labels")
     training = store.load("training")
     trained = runs[runs["kind"] == "train"].drop_duplicates("run_id", keep="last")
     seeds = dict(zip(trained["run_id"], trained["seed"], strict=True))
@@ -131,6 +138,30 @@ def seed_table(validations, tuned_grid=None):
     return pd.DataFrame(rows).sort_values(["method", "seed"])
 
 
+def trend_rows(decisions):
+    """Per learned label the logistic trend of Pr(α = 5 | step) with its episode-clustered
+    95 % interval and p (:func:`beexp.analysis.schedule.trend_row`), and the share of α = 5
+    in the first and the last 10-step bins."""
+    import pandas as pd
+
+    from beexp.analysis import schedule
+
+    rows = []
+    for label, part in decisions.groupby("method"):
+        if part["alpha"].nunique() < 2:
+            continue
+        fit = schedule.trend_row(label, 5.0, schedule.alpha_trend(part, 5.0))
+        bins = schedule.alpha_composition(part, 10)
+        bold = bins[bins["alpha"] == 5.0].sort_values("bin")
+        rows.append({"label": label, "decisions": fit["n_decisions"],
+                     "slope": 100 * fit["slope_per_step"],
+                     "lo": 100 * fit["slope_lo_cluster"], "hi": 100 * fit["slope_hi_cluster"],
+                     "p": f"{fit['slope_p_cluster']:.2g}",
+                     "α = 5, steps 1–10": bold["share_step"].iloc[0],
+                     "α = 5, share of all": (part["alpha"] == 5.0).mean()})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
 def markdown_rows(frame, digits: int = 1) -> str:
     """A plain Markdown table of ``frame`` (floats rounded to ``digits``)."""
     columns = list(frame.columns)
@@ -156,21 +187,47 @@ def tables(args) -> None:
         print("\n### Training runs: validation (steps, 20 validation episodes per seed)\n")
         print(markdown_rows(seed_table(validations, grid)))
     groups = seed_groups(episodes["method"].unique())
+    if (folder / "decisions.parquet").is_file():
+        print("\n### α = 5 trend per seed (logistic, per 100 steps, clustered by episode)\n")
+        print(markdown_rows(trend_rows(pd.read_parquet(folder / "decisions.parquet")), 3))
     for reference in BASELINES:
         others = [reference, *[b for b in BASELINES if b != reference]]
         print(f"\n### Relative to {reference}\n")
         table = group_verdict(episodes, groups, others, reps=args.reps, per_seed=args.per_seed)
         print(markdown(table))
-    heuristics = episodes[~episodes["method"].str.contains("@")]
-    summary = heuristics.groupby("method").agg(
-        episodes=("steps", "size"),
-        steps=("steps", "mean"),
-        path_m=("path_m", "mean"),
-        t95=("t95", "mean"),
-        success=("outcome", lambda o: 100 * (o == "success").mean()),
-    )
-    print("\n### Heuristics on the held-out starts\n")
-    print(markdown_rows(summary.sort_values("steps").reset_index()))
+    print("\n### Table 5.1 on the held-out starts (a seed group: its seeds' episodes pooled)\n")
+    print(table_5_1(episodes, groups))
+
+
+def table_5_1(episodes, groups) -> str:
+    """Table 5.1's columns (mean ± sample sd) and t95 for every heuristic and every seed
+    group (the episodes of its seeds pooled), beside the thesis' steps."""
+    from beexp.analysis.tables import comparison_summary
+    from beexp.analysis.thesis import table_5_1 as thesis
+    from beexp.formatting import mean_sd
+
+    pooled = episodes.copy()
+    for name, labels in groups.items():
+        pooled.loc[pooled["method"].isin(labels), "method"] = name
+    pooled = pooled[~pooled["method"].str.contains("@")]
+    methods = list(pooled.groupby("method")["steps"].mean().sort_values().index)
+    summary = comparison_summary(pooled, methods).set_index("method")
+    t95 = pooled.groupby("method")["t95"].agg(["mean", "std"])
+    published = thesis()
+    columns = [("return", "Return"), ("steps", "Steps"), ("decision_steps", "DecSteps"),
+               ("path_m", "Path m"), ("ent_per_step", "Ent/Step"),
+               ("return_per_decision", "Return/Dec")]  # fmt: skip
+    head = ["method", "n", "success %", *[t for _, t in columns], "t95", "thesis steps"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for method in methods:
+        row = summary.loc[method]
+        base = method.split("[")[0]
+        cells = [method, str(int(row["n"])), f"{100 * row['success_rate']:.1f}"]
+        cells += [mean_sd(row[f"{c}_mean"], row[f"{c}_sd"]) for c, _ in columns]
+        cells.append(mean_sd(t95.at[method, "mean"], t95.at[method, "std"]))
+        cells.append(f"{published.at[base, 'steps']:.1f}" if base in published.index else "—")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def main() -> None:
