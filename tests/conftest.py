@@ -1,5 +1,5 @@
-"""Shared test set-up: hypothesis profiles, composing jobs as the CLI does, and the learner
-tests' shared fixtures (their helpers are in ``agents_support``; torch loads only when used).
+"""Shared test set-up: hypothesis profiles and the shared fixtures (the helpers the tests share
+are the ``support`` package beside this file; torch loads only when used).
 
 ``HYPOTHESIS_PROFILE=ci`` (set by ``.ci/run``) derandomizes every property test, so CI draws the
 same examples on every run and a rare example cannot block a landing by chance. Local runs
@@ -19,33 +19,20 @@ settings.register_profile("dev", print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "dev"))
 
 
-def compose_config(app: str, *overrides: str):
-    """(config, group choices) of ``beexp <app> <overrides>``, composed as the CLI does."""
-    from beexp.experiment.jobs import compose
-
-    return compose(app, overrides)
-
-
-def compose_job(app: str, *overrides: str):
-    """The validated EvalJob/TrainJob ``beexp <app> <overrides>`` would run (as the CLI)."""
-    from beexp.experiment.jobs import compose_job as build
-
-    return build(app, *overrides)
-
-
 @pytest.fixture(scope="module")
 def recorded():
-    """16 recorded env transitions of a tiny map (``agents_support.record_episodes``)."""
-    from agents_support import record_episodes
+    """16 recorded env transitions of a tiny map (``support.agents.record_episodes``)."""
+    from support.agents import record_episodes
 
     return record_episodes(16)
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    """The tiny training run of ``agents_support.TINY_TRAIN``, uninterrupted, in-process."""
-    from agents_support import TINY_TRAIN
+    """The tiny training run of ``support.agents.TINY_TRAIN``, uninterrupted, in-process."""
     from beexp.experiment.train import run_train
+    from support.agents import TINY_TRAIN
+    from support.jobs import compose_job
 
     root = tmp_path_factory.mktemp("trained") / "runs"
     job = compose_job("train", *TINY_TRAIN, f"store.root={root}")

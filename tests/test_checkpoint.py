@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import torch
 
-from agents_support import (
-    SCORERS,
-)
 from beexp.agents.checkpoint import FORMAT, check_compatible, load_checkpoint, save_checkpoint
 from beexp.agents.policy import GreedyQPolicy, architecture, build_network
 from beexp.agents.replay import quantized_observation
 from beexp.errors import BeexpError
+from support.agents import (
+    SCORERS,
+)
 
 
 # ----------------------------------------------------------------- checkpoints

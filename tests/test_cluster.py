@@ -47,7 +47,7 @@ def test_a_submitit_local_sweep_writes_every_job_into_one_store(tmp_path):
 def test_a_seed_sweep_trains_one_run_per_seed_in_parallel_jobs(tmp_path):
     """``beexp train -m seed=0,1 hydra/launcher=submitit_local``: one training run per seed
     (two run ids, each complete with its own training table), as a seed group is trained."""
-    from agents_support import TINY_TRAIN
+    from support.agents import TINY_TRAIN
 
     root, sweep = tmp_path / "runs", tmp_path / "sweep"
     cmd = [

@@ -7,7 +7,7 @@ from beexp.errors import BeexpError
 from beexp.experiment.config import builtin_config_dir, group_options
 from beexp.experiment.methods import Method
 from beexp.sim.settings import EnvConfig
-from conftest import compose_config
+from support.jobs import compose_config
 
 
 def composed(app, overrides):
@@ -74,7 +74,7 @@ def test_every_ablation_composes_for_training(ablation):
 
 
 def test_the_reward_is_chosen_by_the_ablation_alone():
-    from conftest import compose_job
+    from support.jobs import compose_job
 
     train = compose_job("train", "ablation=dueling_per_shannon")
     assert train.env_kwargs["reward_mode"] == "shannon"

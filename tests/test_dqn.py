@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import torch
 
-from agents_support import (
-    tiny_batch,
-    tiny_nets,
-)
 from beexp.agents.config import DQNConfig
 from beexp.agents.dqn import double_dqn_target, linear_schedule, make_optimizer, td_update
 from beexp.agents.network import QNetwork, dueling_aggregate
 from beexp.errors import BeexpError
+from support.agents import (
+    tiny_batch,
+    tiny_nets,
+)
 
 
 # ---------------------------------------------------------- network and target
@@ -180,7 +180,7 @@ def test_bf16_null_follows_the_hardware_and_keeps_old_run_ids(monkeypatch):
     fp32 elsewhere; the train job resolves it, so its run id is that of the explicit value
     (a run made with the old default ``true`` keeps its id on bf16 hardware)."""
     from beexp.agents import dqn as dqn_module
-    from conftest import compose_job
+    from support.jobs import compose_job
 
     cpu = torch.device("cpu")
     assert dqn_module.use_bf16(DQNConfig(bf16=True), cpu) is True

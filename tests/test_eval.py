@@ -27,7 +27,7 @@ import beexp.files
 from beexp.errors import BeexpError
 from beexp.experiment.runner import episode_seed
 from beexp.experiment.store import CHUNK_EPISODES, Store, load
-from conftest import compose_job
+from support.jobs import compose_job
 
 REPO = Path(__file__).resolve().parents[1]
 FAST = ("env.max_steps=15", "progress=false")
@@ -744,7 +744,7 @@ def test_a_window_model_runs_on_a_300_cell_map_server_map_within_its_budget(tmp_
     """Issue #14: ``beexp eval method=model env=ros env.map_path=<300 × 300 map>`` runs (a
     checkpoint of the window design reads any map size) and finishes within the budget the
     map's area gives; the whole-map thesis model is refused there in one line."""
-    from agents_support import window_checkpoint
+    from support.agents import window_checkpoint
 
     window_checkpoint(tmp_path / "w.pt")
     floor = ("env=ros", "env.map_path=pkg://beexp/data/maps/generated_floor.yaml")

@@ -14,7 +14,6 @@ from gymnasium.utils.env_checker import check_env
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents_support import TINY_ENV, TINY_TRAIN
 from beexp.agents.dqn import double_dqn_target
 from beexp.agents.network import INVALID_Q, CandidateQNetwork
 from beexp.agents.policy import architecture, build_network, greedy_action
@@ -29,7 +28,8 @@ from beexp.sim.candidate_features import (
     candidate_table_columns,
 )
 from beexp.sim.env import ExplorationEnv
-from conftest import compose_job
+from support.agents import TINY_ENV, TINY_TRAIN
+from support.jobs import compose_job
 
 SMALL = {"map_rows": 60, "map_cols": 60}
 

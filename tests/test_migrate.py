@@ -18,7 +18,7 @@ from beexp.experiment.runner import run_eval
 from beexp.experiment.store import FORMAT_FILE, load
 from beexp.files import write_atomic
 from beexp.sim.env import SIMULATION_VERSION
-from conftest import compose_job
+from support.jobs import compose_job
 
 REPO = Path(__file__).resolve().parents[1]
 MIGRATE = REPO / "scripts" / "migrate_store.py"

@@ -9,13 +9,13 @@ from gymnasium.utils.env_checker import check_env
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents_support import window_checkpoint
 from beexp.agents.checkpoint import check_compatible, load_checkpoint
 from beexp.agents.policy import GreedyQPolicy
 from beexp.errors import BeexpError
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.observation import WindowObservation, block_mean, draw_robot_mask
 from beexp.sim.settings import NEUTRAL_SETTINGS, EnvConfig, identity_settings
+from support.agents import window_checkpoint
 
 
 def reference_block_mean(grid, rows, cols):
@@ -309,7 +309,7 @@ def test_no_observation_changes_no_episode_and_passes_the_env_checker():
 
 
 def test_heuristic_evals_run_without_observation_and_models_with():
-    from conftest import compose_job
+    from support.jobs import compose_job
 
     heuristic = compose_job("eval", "method=alpha_0.2", "episodes=1")
     assert heuristic.episode_env_kwargs["observation"] == "none"
@@ -319,7 +319,7 @@ def test_heuristic_evals_run_without_observation_and_models_with():
 
 
 def test_training_refuses_no_observation():
-    from conftest import compose_job
+    from support.jobs import compose_job
 
     with pytest.raises(BeexpError, match="env.observation=none: a learned policy needs"):
         compose_job("train", "method=model", "env.observation=none")

@@ -10,14 +10,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from agents_support import (
+from beexp.agents.replay import SumTree, quantize, quantized_observation
+from beexp.errors import BeexpError
+from support.agents import (
     Feeder,
     check_sampleable_slots,
     new_buffer,
     record_episodes,
 )
-from beexp.agents.replay import SumTree, quantize, quantized_observation
-from beexp.errors import BeexpError
 
 
 # -------------------------------------------------------------------- sum tree

@@ -14,7 +14,7 @@ import yaml
 from beexp.analysis.aggregate import performance_profile, performance_profile_interval
 from beexp.analysis.app import main
 from beexp.analysis.verdict import seed_groups
-from test_analysis import episode_row, files_under, write_store
+from support.stores import episode_row, files_under, write_store
 
 EPISODES = 12
 

@@ -22,7 +22,7 @@ from beexp.experiment.schema import SCHEMAS, STORE_FORMAT, columns, to_arrow
 from beexp.experiment.store import FORMAT_FILE, Store, load
 from beexp.files import write_atomic
 from beexp.sim.env import SIMULATION_VERSION
-from conftest import compose_job
+from support.jobs import compose_job
 
 CHUNK_TABLES = ("runs", "episodes", "decisions", "alpha_choices", "steps")
 

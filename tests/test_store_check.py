@@ -20,7 +20,7 @@ from beexp.experiment.runner import run_eval
 from beexp.experiment.store import CorruptStoreError, Store, chunk_name, load
 from beexp.experiment.store_check import check_store
 from beexp.files import temporary_name, write_atomic
-from conftest import compose_job
+from support.jobs import compose_job
 
 FAST = ("env.max_steps=15", "progress=false")
 EPISODES = 3
@@ -406,8 +406,8 @@ def test_a_partial_checkpoint_temporary_is_found_and_a_training_resume_removes_i
 ):
     pytest.importorskip("torch")
     import beexp.experiment.train as train_module
-    from agents_support import TINY_TRAIN
     from beexp.experiment.train import run_train
+    from support.agents import TINY_TRAIN
 
     root = tmp_path / "runs"
     job = compose_job("train", *TINY_TRAIN, f"store.root={root}")

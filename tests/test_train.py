@@ -15,15 +15,6 @@ import pytest
 import torch
 from scipy import stats
 
-from agents_support import (
-    SCORERS,
-    TINY_TRAIN,
-    compose_train,
-    subprocess_env,
-    tiny_batch,
-    tiny_nets,
-    train_cmd,
-)
 from beexp.agents.checkpoint import load_checkpoint
 from beexp.agents.config import DQNConfig
 from beexp.agents.dqn import double_dqn_target, linear_schedule, make_optimizer, td_update
@@ -34,6 +25,15 @@ from beexp.experiment.seeds import episode_seed
 from beexp.experiment.store import Store
 from beexp.experiment.train import Trainer, run_train
 from beexp.sim.env import ExplorationEnv
+from support.agents import (
+    SCORERS,
+    TINY_TRAIN,
+    compose_train,
+    subprocess_env,
+    tiny_batch,
+    tiny_nets,
+    train_cmd,
+)
 
 
 # -------------------------------------------------------------------- training

@@ -1,5 +1,5 @@
-"""Shared helpers and fixtures of the learner and training tests (test_replay, test_dqn,
-test_checkpoint, test_train)."""
+"""Helpers of the learner and training tests (test_replay, test_dqn, test_checkpoint,
+test_train): tiny runs, recorded episodes, replay feeders, tiny networks and checkpoints."""
 
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ from beexp.agents.replay import ReplayBuffer, quantized_observation
 from beexp.experiment.seeds import episode_seed
 from beexp.experiment.train_job import TrainJob
 from beexp.sim.env import ExplorationEnv
-from conftest import compose_job
+from support.jobs import compose_job
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SCORERS = ["behavioral:0.2", "behavioral:5.0"]
 TINY_ENV = ("env.map_rows=40", "env.map_cols=40")
 # A tiny training run: 4 episodes of ~14 decisions, updates from the 10th decision on.

@@ -1,0 +1,83 @@
+"""Synthetic result stores: rows of the store's tables with plausible values, written with
+:func:`beexp.files.write_atomic` into a folder (``tests/test_analysis.py`` and the seed-group
+tests build their stores with them)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from beexp.experiment.store import Store
+from beexp.files import write_atomic
+from beexp.sim.settings import ANALYSIS_ALPHAS
+
+
+def episode_row(method, episode, **values):
+    row = {
+        "run_id": f"eval-{method}-test", "method": method, "episode": episode,
+        "seed": 1000 + episode, "start_row": 10, "start_col": 20 + episode, "return": 500.0,
+        "steps": 150, "decision_steps": 30, "path_m": 75.0, "ent_per_step": 45.0,
+        "return_per_decision": 500.0 / 30, "final_coverage": 1.0,
+        "t50": 40.0, "t90": 110.0, "t95": 130.0, "t98": 140.0, "outcome": "success", "wall_s": 0.1,
+    }  # fmt: skip
+    row.update(values)
+    return row
+
+
+def decision_rows(method, episode, alphas, steps):
+    """Decision rows of one episode: alphas[i] used, steps[i] motion steps after decision i."""
+    rows = []
+    for i, (a, s) in enumerate(zip(alphas, steps, strict=True)):
+        rows.append({"run_id": f"eval-{method}-test", "method": method, "episode": episode,
+                     "decision": i, "step": s, "action": 0, "alpha": a,
+                     "scorer": f"behavioral:{a}", "coverage": 0.5, "map_entropy": 100.0,
+                     "n_candidates": 5, "chosen_row": 1, "chosen_col": 1, "utility": 1.0,
+                     "reward": 1.0})  # fmt: skip
+    return rows
+
+
+def choice_rows(decisions, choices=None):
+    """``alpha_choices`` rows of ``decisions``: choices[i][α] = (row, col), default (1, 1)."""
+    rows = []
+    for i, d in enumerate(decisions):
+        for b in ANALYSIS_ALPHAS:
+            cell = (1, 1) if choices is None or choices[i] is None else choices[i][b]
+            rows.append({**{k: d[k] for k in ("run_id", "method", "episode", "decision")},
+                         "alpha": b, "row": cell[0], "col": cell[1]})  # fmt: skip
+    return rows
+
+
+def write_store(
+    root: Path,
+    episodes: list[dict],
+    decisions: list[dict] | None = None,
+    runs: list[dict] | None = None,
+    training: pd.DataFrame | None = None,
+) -> Path:
+    root.mkdir(parents=True, exist_ok=True)
+    Store(root).check_format(create=True)
+    frame = pd.DataFrame(episodes)
+    for run_id, part in frame.groupby("run_id"):
+        write_atomic(root / "episodes" / f"part-{run_id}-c00000.parquet", part)
+    if decisions:
+        dec = pd.DataFrame(decisions)
+        for run_id, part in dec.groupby("run_id"):
+            write_atomic(root / "decisions" / f"part-{run_id}-c00000.parquet", part)
+        choices = pd.DataFrame(choice_rows(decisions))
+        for run_id, part in choices.groupby("run_id"):
+            write_atomic(root / "alpha_choices" / f"part-{run_id}-c00000.parquet", part)
+    for run in runs or []:
+        write_atomic(root / "runs" / f"part-{run['run_id']}.parquet", pd.DataFrame([run]))
+    if training is not None:
+        write_atomic(root / "training" / "part-train.parquet", training)
+    return root
+
+
+def run_row(method, config=""):
+    return {"run_id": f"eval-{method}-test", "kind": "eval", "method": method, "env": "default",
+            "status": "complete", "episodes": 4, "seed": 0, "config": config}  # fmt: skip
+
+
+def files_under(folder: Path) -> set[str]:
+    return {str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file()}
