@@ -104,9 +104,12 @@ def export(args) -> None:
     print(f"{len(slim)} decisions of the learned labels")
     training = store.load("training")
     trained = runs[runs["kind"] == "train"].drop_duplicates("run_id", keep="last")
+    trained = trained[trained["status"] == "complete"]  # a run still training is left out
     seeds = dict(zip(trained["run_id"], trained["seed"], strict=True))
     columns = ["run_id", "method", "episode", "eval_steps", "eval_success"]
-    validations = training.loc[training["eval_steps"].notna(), columns]
+    validations = training.loc[
+        training["eval_steps"].notna() & training["run_id"].isin(seeds), columns
+    ]
     validations.insert(1, "seed", validations["run_id"].map(seeds))
     text = validations.sort_values(["run_id", "episode"]).to_csv(index=False)
     write_text_atomic(out.with_name("validations.csv"), text)

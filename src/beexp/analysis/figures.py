@@ -264,7 +264,8 @@ def performance_profile_figure(profiles: dict, reference: str, env: str):
     ax.set_xlabel(f"τ: speed-up over {reference} (its steps / the method's, same episode)")
     ax.set_ylabel("share of runs × episodes with speed-up > τ")
     ax.set_ylim(0, 1.02)
-    ax.set_title(f"Performance profiles, {env} (higher is better; band: 95 % bootstrap)")
+    ax.set_title(f"{env}: performance profiles (higher is better; bands: 95 % bootstrap)",
+                 fontsize=10)  # fmt: skip
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return figure
