@@ -7,7 +7,7 @@ Measures, in one run (the machine is shared: compare ratios):
     (frontiers → IG → planning);
   * each stage's mean time per call inside whole episodes (as the env calls it);
   * ms per decision on generated offices of 100², 200² and 400² cells;
-  * the ratio against the plain reference pipeline (beexp.sim.reference) on the same episode.
+  * the ratio against the plain pipeline (beexp.sim.plain) on the same episode.
 Prints Markdown tables for docs/benchmarks.md.
 """
 
@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.reference import ReferenceExplorationEnv
+from beexp.sim.plain import PlainExplorationEnv
 
 
 def episode(env, seed) -> dict:
@@ -187,7 +187,7 @@ def reference_ratio(seed: int = 0) -> tuple[float, float]:
     a = episode(fast, seed)
     fast_s = time.perf_counter() - start
     start = time.perf_counter()
-    b = episode(ReferenceExplorationEnv(scorers=["behavioral:0.2"]), seed)
+    b = episode(PlainExplorationEnv(scorers=["behavioral:0.2"]), seed)
     reference_s = time.perf_counter() - start
     same = (a["steps"], a["decision_steps"]) == (b["steps"], b["decision_steps"])
     print(f"reference episode: same steps/decisions as the kernels: {same}")

@@ -36,7 +36,7 @@ def test_the_import_contracts_hold():
 
 def test_the_simulator_imports_without_pandas_torch_or_hydra():
     code = (
-        "import sys, beexp.sim.env, beexp.sim.reference, beexp.sim.render; "
+        "import sys, beexp.sim.env, beexp.sim.plain, beexp.sim.render; "
         "bad = {'pandas', 'torch', 'hydra', 'omegaconf', 'pyarrow'} & set(sys.modules); "
         "print(sorted(bad))"
     )

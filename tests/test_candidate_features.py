@@ -10,8 +10,8 @@ from scipy import ndimage
 
 from beexp.sim.candidate_features import CONTEXT_FEATURES, candidate_feature_names
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.frontiers import frontier_mask_reference
-from beexp.sim.information import information_gain_reference
+from beexp.sim.frontiers import frontier_mask_plain
+from beexp.sim.information import information_gain_plain
 from beexp.sim.planning import path_length_cells
 
 
@@ -48,14 +48,14 @@ def test_candidate_features_match_independent_computations(settings, seed):
                 assert table[i, col["mean_other_m"]] == pytest.approx(np.mean(others), rel=1e-5)
         scorers = [s for s in env._entropy_scorers if s.kind == "behavioral" and s.param in alphas]
         scorers = sorted(scorers, key=lambda s: alphas.index(s.param))
-        gain = information_gain_reference(env._log_odds, occupied, cells, scorers, env._gain.trie)
+        gain = information_gain_plain(env._log_odds, occupied, cells, scorers, env._gain.trie)
         for k, a in enumerate(alphas):
             np.testing.assert_allclose(table[:, col[f"gain_m2@{a:g}"]], gain[k] * res**2, rtol=1e-5)
             picked = np.flatnonzero(table[:, col[f"is_alpha@{a:g}"]])
             assert [tuple(cells[j]) for j in picked] == [decision.alpha_choices[a]]
         assert np.flatnonzero(table[:, col["is_nearest"]]).tolist() == [np.argmin(decision.path_m)]
         # frontier groups: scipy's 8-connected labels of the frontier, grouped by grid block
-        mask = frontier_mask_reference(free, unknown, occupied, env.config.frontier)
+        mask = frontier_mask_plain(free, unknown, occupied, env.config.frontier)
         labels, _ = ndimage.label(mask, np.ones((3, 3), bool))
         spacing = env.config.frontier.block_cells(mask.shape)
         frontier = np.argwhere(mask)

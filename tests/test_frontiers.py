@@ -24,10 +24,10 @@ from beexp.sim.frontiers import (
     frontier_candidates,
     frontier_labels,
     frontier_mask,
-    frontier_mask_reference,
+    frontier_mask_plain,
     is_frontier_cell,
     representative_candidates,
-    representative_candidates_reference,
+    representative_candidates_plain,
 )
 from beexp.sim.sensing import probability
 
@@ -161,7 +161,7 @@ def test_frontier_mask_matches_reference_on_random_grids():
         got = frontier_mask(free, unknown, occupied, config)
         assert got.dtype == np.bool_ and got.shape == free.shape
         np.testing.assert_array_equal(
-            got, frontier_mask_reference(free, unknown, occupied, config), err_msg=str(config)
+            got, frontier_mask_plain(free, unknown, occupied, config), err_msg=str(config)
         )
 
 
@@ -180,7 +180,7 @@ def test_strict_mask_matches_reference_for_each_setting(clearance, min_cells, bo
         free, unknown, occupied = random_classes(rng, max_side=35)
         np.testing.assert_array_equal(
             frontier_mask(free, unknown, occupied, config),
-            frontier_mask_reference(free, unknown, occupied, config),
+            frontier_mask_plain(free, unknown, occupied, config),
         )
 
 
@@ -192,7 +192,7 @@ def test_loose_mask_equals_convolution_definition():
         expected = loose_definition(free, unknown)
         np.testing.assert_array_equal(frontier_mask(free, unknown, occupied, config), expected)
         np.testing.assert_array_equal(
-            frontier_mask_reference(free, unknown, occupied, config), expected
+            frontier_mask_plain(free, unknown, occupied, config), expected
         )
 
 
@@ -275,7 +275,7 @@ def test_thinning_rule_on_overlapping_masks():
     ring = np.ones((6, 7), bool)
     ring[1:-1, 1:-1] = False
     np.testing.assert_array_equal(frontier_mask(free, unknown, occupied, bare), ring)
-    np.testing.assert_array_equal(frontier_mask_reference(free, unknown, occupied, bare), ring)
+    np.testing.assert_array_equal(frontier_mask_plain(free, unknown, occupied, bare), ring)
     rng = np.random.default_rng(22)
     for _ in range(60):
         shape = tuple(int(x) for x in rng.integers(1, 25, 2))
@@ -290,7 +290,7 @@ def test_thinning_rule_on_overlapping_masks():
         )
         np.testing.assert_array_equal(
             frontier_mask(free, unknown, occupied, config),
-            frontier_mask_reference(free, unknown, occupied, config),
+            frontier_mask_plain(free, unknown, occupied, config),
         )
 
 
@@ -372,9 +372,7 @@ def test_representative_candidates_match_reference_and_definition():
         spacing = int(rng.integers(1, 15))
         got = representative_candidates(cells, labels, spacing)
         assert got.dtype == np.int64 and got.shape[1] == 2
-        np.testing.assert_array_equal(
-            got, representative_candidates_reference(cells, labels, spacing)
-        )
+        np.testing.assert_array_equal(got, representative_candidates_plain(cells, labels, spacing))
         np.testing.assert_array_equal(got, brute_force_candidates(cells, labels, spacing))
         # Every candidate is a frontier cell; one per (cluster, block) group.
         assert len(got) > 0 or len(cells) == 0
@@ -421,9 +419,9 @@ def test_frontier_candidates_equal_the_reference_chain():
     for _ in range(150):
         free, unknown, occupied = random_classes(rng, max_side=40)
         config = random_config(rng, candidate_spacing_cells=int(rng.integers(1, 12)))
-        mask = frontier_mask_reference(free, unknown, occupied, config)
+        mask = frontier_mask_plain(free, unknown, occupied, config)
         labels, _ = ndimage.label(mask, EIGHT)
-        expected = representative_candidates_reference(
+        expected = representative_candidates_plain(
             np.argwhere(mask).astype(np.int64),
             labels[mask].astype(np.int64) - 1,
             config.block_cells(mask.shape),

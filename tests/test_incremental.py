@@ -12,7 +12,7 @@ from scipy import ndimage
 
 from beexp.sim.costmap import costmap
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.frontiers import frontier_mask_reference, representative_candidates_reference
+from beexp.sim.frontiers import frontier_mask_plain, representative_candidates_plain
 from beexp.sim.information import cell_entropies
 from beexp.sim.sensing import probability, trace_visible
 
@@ -63,9 +63,9 @@ def check_decision(env):
     known = env._log_odds.reshape(-1)[env._world.observable]
     _, lo, hi = env._log_odds_thresholds
     assert env._known_observable == np.count_nonzero((known < lo) | (known > hi))
-    mask = frontier_mask_reference(free, unknown, occupied, c.frontier)
+    mask = frontier_mask_plain(free, unknown, occupied, c.frontier)
     labels, _ = ndimage.label(mask, np.ones((3, 3), bool))
-    reference = representative_candidates_reference(
+    reference = representative_candidates_plain(
         np.argwhere(mask).astype(np.int64),
         labels[mask].astype(np.int64) - 1,
         c.frontier.block_cells(mask.shape),

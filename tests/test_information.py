@@ -2,7 +2,7 @@
 
 Closed forms of Eq. 3.10–3.13 (H_B(½) = ln 2, α = 1 is Shannon, Rényi limits), the DESIGN.md
 table of H_B values recomputed from the formula, the numba kernels against their vectorised
-and reference twins, and the information-gain cache across changing beliefs.
+and plain twins, and the information-gain cache across changing beliefs.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from beexp.sim.information import (
     behavioral_entropy,
     cell_entropies,
     entropy_codes,
-    information_gain_reference,
+    information_gain_plain,
     prelec_beta,
     prelec_weight,
     renyi_entropy,
@@ -340,7 +340,7 @@ def test_information_gain_matches_reference_across_changing_beliefs():
             [rng.integers(0, shape[0], n), rng.integers(0, shape[1], n)], axis=1
         ).astype(np.int64)
         got = gain(log_odds, blocked, candidates)
-        expected = information_gain_reference(log_odds, blocked, candidates, scorers, trie)
+        expected = information_gain_plain(log_odds, blocked, candidates, scorers, trie)
         assert got.shape == (len(scorers), n)
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12, err_msg=f"step {step}")
 

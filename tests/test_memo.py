@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beexp.errors import BeexpError
-from beexp.sim.information import InformationGain, information_gain_reference
+from beexp.sim.information import InformationGain, information_gain_plain
 from beexp.sim.memo import MEMO_SLOTS, memo_slot, new_memo
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import build_ray_trie, probability
@@ -68,7 +68,7 @@ def test_information_gain_is_bit_identical_when_its_memo_empties(seed, continuou
         ).astype(np.int64)
         got = roomy(log_odds, blocked, candidates)
         np.testing.assert_array_equal(got, tight(log_odds, blocked, candidates))
-        expected = information_gain_reference(log_odds, blocked, candidates, scorers, trie)
+        expected = information_gain_plain(log_odds, blocked, candidates, scorers, trie)
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
 
 

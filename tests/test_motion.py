@@ -290,7 +290,7 @@ def test_path_blocked_kernel_equals_its_numpy_twin(seed, length, occupied_share,
     kernel and the numpy twin agree: any path cell after the first, or a cut corner, within
     the footprint of a cell believed occupied."""
     from beexp.sim.distance import disk_offsets
-    from beexp.sim.motion import path_blocked, path_blocked_reference
+    from beexp.sim.motion import path_blocked, path_blocked_plain
 
     rng = np.random.default_rng(seed)
     log_odds = np.where(rng.random((12, 15)) < occupied_share, 3.0, -1.0)
@@ -300,5 +300,5 @@ def test_path_blocked_kernel_equals_its_numpy_twin(seed, length, occupied_share,
         path.append(np.clip(path[-1] + moves[rng.integers(8)], 0, (11, 14)))
     path = np.array(path, np.int64)
     footprint = disk_offsets(float(radius))[:, :2].astype(np.int64)
-    want = path_blocked_reference(path, log_odds, footprint, 2.0)
+    want = path_blocked_plain(path, log_odds, footprint, 2.0)
     assert path_blocked(path, log_odds, footprint, 2.0) == want

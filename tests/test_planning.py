@@ -24,7 +24,7 @@ from beexp.sim.planning import (
     SQRT2,
     SearchWorkspace,
     astar,
-    astar_reference,
+    astar_plain,
     dijkstra,
     grid_graph,
     path_length_cells,
@@ -334,7 +334,7 @@ def test_trace_path_from_dijkstra_parents():
     assert checked > 100
 
 
-def test_astar_equals_dijkstra_and_reference():
+def test_astar_equals_dijkstra_and_the_plain_twin():
     rng = np.random.default_rng(6)
     reachable = unreachable = 0
     for _ in range(60):
@@ -345,7 +345,7 @@ def test_astar_equals_dijkstra_and_reference():
         for _ in range(6):
             goal = (int(rng.integers(rows)), int(rng.integers(cols)))
             c, path = astar(cost, start, goal)
-            ref = astar_reference(cost, start, goal)
+            ref = astar_plain(cost, start, goal)
             d = dist[goal[0] * cols + goal[1]]
             if math.isinf(d):
                 assert math.isinf(c) and math.isinf(ref)
@@ -438,7 +438,7 @@ def test_astar_closed_cases():
     walled[:, 2] = np.inf
     c, path = astar(walled, (0, 0), (4, 4))
     assert math.isinf(c) and path.shape == (0, 2)
-    assert math.isinf(astar_reference(walled, (0, 0), (4, 4)))
+    assert math.isinf(astar_plain(walled, (0, 0), (4, 4)))
     # An impassable goal is unreachable.
     c, path = astar(np.where(np.eye(5, dtype=bool), np.inf, 1.0), (0, 1), (3, 3))
     assert math.isinf(c) and path.shape == (0, 2)

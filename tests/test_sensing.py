@@ -1,6 +1,6 @@
 """Tests of beexp.sim.sensing: Bresenham rays, the ray trie, ray casting and the log-odds update.
 
-Every kernel is checked against its plain reference twin on seeded random grids and against
+Every kernel is checked against its plain twin on seeded random grids and against
 closed forms (empty grid, straight and diagonal walls, a small ground truth). All fixtures are
 built here; nothing outside the repository is read.
 """
@@ -23,12 +23,12 @@ from beexp.sim.sensing import (
     bresenham,
     build_ray_trie,
     integrate_scan,
-    integrate_scan_reference,
+    integrate_scan_plain,
     logit,
     probability,
     shannon_map_entropy,
     trace_visible,
-    trace_visible_reference,
+    trace_visible_plain,
     visible_union,
 )
 
@@ -174,7 +174,7 @@ def test_trace_visible_matches_reference_on_random_grids():
         for include_blocker in (True, False):
             got = kernel_visible(blocked, row, col, trie, include_blocker)
             assert len(got) == len(set(got)), "kernel reported a cell twice"
-            assert set(got) == trace_visible_reference(blocked, row, col, trie, include_blocker)
+            assert set(got) == trace_visible_plain(blocked, row, col, trie, include_blocker)
 
 
 def test_trace_visible_stamp_token_semantics():
@@ -284,7 +284,7 @@ def test_visible_union_is_the_union_over_poses():
     n = visible_union(occupied, poses, trie.d_row, trie.d_col, trie.parent, stamp, 1, out)
     expected = set()
     for r, c in poses:
-        expected |= trace_visible_reference(occupied, int(r), int(c), trie, True)
+        expected |= trace_visible_plain(occupied, int(r), int(c), trie, True)
     assert len(set(out[:n].tolist())) == n
     assert set(out[:n].tolist()) == expected
 
@@ -344,7 +344,7 @@ def test_probability_closed_values():
 # ----------------------------------------------------------------------------- log-odds update
 
 
-def shannon_reference(log_odds):
+def shannon_plain(log_odds):
     p = 1.0 / (1.0 + np.exp(-np.asarray(log_odds, np.float64)))
     return float(np.sum(-(p * np.log(p) + (1 - p) * np.log(1 - p))))
 
@@ -353,7 +353,7 @@ def test_shannon_map_entropy_closed_forms():
     assert shannon_map_entropy(np.zeros((7, 9))) == pytest.approx(63 * math.log(2), rel=1e-14)
     rng = np.random.default_rng(5)
     log_odds = rng.uniform(-6, 6, (13, 17))
-    assert shannon_map_entropy(log_odds) == pytest.approx(shannon_reference(log_odds), rel=1e-12)
+    assert shannon_map_entropy(log_odds) == pytest.approx(shannon_plain(log_odds), rel=1e-12)
 
 
 @FAST
@@ -375,7 +375,7 @@ def test_integrate_scan_matches_reference_and_entropy_change(p_occ, p_free, l_mi
     count = int(rng.integers(0, rows * cols + 1))
     cells = rng.permutation(rows * cols)[:count].astype(np.int64)  # unique, as trace_visible
     before = log_odds.copy()
-    expected = integrate_scan_reference(before, cells, occupied, model)
+    expected = integrate_scan_plain(before, cells, occupied, model)
     changed = np.empty(count, np.int64)
     delta, n_changed = integrate_scan(
         log_odds.reshape(-1),
@@ -486,7 +486,7 @@ def test_lidar_scan_on_a_small_ground_truth():
     log_odds = np.zeros(occupied.shape)
     row, col = 10, 7
     seen = np.zeros(occupied.size, bool)
-    seen[list(trace_visible_reference(occupied, row, col, lidar.trie, True))] = True
+    seen[list(trace_visible_plain(occupied, row, col, lidar.trie, True))] = True
     seen = seen.reshape(occupied.shape)
     hit, passed = seen & occupied, seen & ~occupied
     assert hit.sum() > 20 and passed.sum() > 100
@@ -508,7 +508,7 @@ def test_lidar_scan_on_a_small_ground_truth():
     assert seen[row - 1 : row + 2, col - 1 : col + 2].all()
 
 
-def test_lidar_visible_cells_are_unique_and_match_reference():
+def test_lidar_visible_cells_are_unique_and_match_the_plain_twin():
     rng = np.random.default_rng(17)
     occupied = rng.random((40, 35)) < 0.12
     lidar = Lidar(360, 20.0, SensorModel(), occupied.size)
@@ -517,9 +517,7 @@ def test_lidar_visible_cells_are_unique_and_match_reference():
         for include_blocker in (True, False):
             cells = lidar.visible(occupied, r, c, include_blocker).tolist()
             assert len(cells) == len(set(cells))
-            assert set(cells) == trace_visible_reference(
-                occupied, r, c, lidar.trie, include_blocker
-            )
+            assert set(cells) == trace_visible_plain(occupied, r, c, lidar.trie, include_blocker)
 
 
 def test_lidar_scan_clamps_after_many_scans():

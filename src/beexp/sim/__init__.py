@@ -21,7 +21,7 @@ information gain → plan → act, and the gymnasium env that runs it.
 | :mod:`~beexp.sim.candidate_features` | what a frontier-choosing policy sees of a decision | §4.3 |
 | :mod:`~beexp.sim.env` | choose (Eq. 4.6–4.7), reward (Eq. 4.1–4.2) | §4.3–4.4 |
 | :mod:`~beexp.sim.render` | ground truth, belief and frontiers as pictures | Fig. 2.1 |
-| :mod:`~beexp.sim.reference` | the env on the plain (non-numba) kernel twins | — |
+| :mod:`~beexp.sim.plain` | the env on the plain (non-numba) kernel twins | — |
 
 Nothing here imports pandas, torch, Hydra or any layer above (checked by the import
 contracts in ``pyproject.toml``).

@@ -532,7 +532,7 @@ class ExplorationEnv(Driving, gym.Env):
         keep = [(int(candidates[i, 0]), int(candidates[i, 1])) not in failed for i in feasible]
         return feasible[np.asarray(keep, bool)]
 
-    # The kernels of a decision and a motion step; beexp.sim.reference swaps in plain twins.
+    # The kernels of a decision and a motion step; beexp.sim.plain swaps in plain twins.
     def _candidates(self, free, unknown, occupied) -> np.ndarray:
         changed = None
         if self._frontier_place is not None:

@@ -255,7 +255,7 @@ def finish_frontier(cells, count, mask, labels, occupied, strict, clearance, min
     return out, out_labels
 
 
-def frontier_mask_reference(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
+def frontier_mask_plain(free, unknown, occupied, config: FrontierConfig = FrontierConfig()):
     """Plain twin of :func:`frontier_mask`: every rule written as a loop over cells."""
     rows, cols = free.shape
 
@@ -381,7 +381,7 @@ def _representatives(cells, labels, spacing):
     return cells[best[best >= 0]]
 
 
-def representative_candidates_reference(cells, labels, spacing_cells: int) -> np.ndarray:
+def representative_candidates_plain(cells, labels, spacing_cells: int) -> np.ndarray:
     """Vectorised-numpy twin of :func:`representative_candidates`."""
     if len(cells) == 0:
         return np.zeros((0, 2), np.int64)

@@ -25,7 +25,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim.memo import MEMO_SLOTS, memo_slot, new_memo
-from beexp.sim.sensing import probability, trace_visible_reference
+from beexp.sim.sensing import probability, trace_visible_plain
 
 LN2 = math.log(2.0)
 
@@ -534,12 +534,12 @@ class InformationGain:
         return gain
 
 
-def information_gain_reference(log_odds, blocked, candidates, scorers, trie) -> np.ndarray:
+def information_gain_plain(log_odds, blocked, candidates, scorers, trie) -> np.ndarray:
     """Plain twin of :class:`InformationGain`: per-beam visibility, closed-form entropies."""
     p = probability(log_odds)
     gain = np.zeros((len(scorers), len(candidates)))
     for f, (row, col) in enumerate(candidates):
-        cells = sorted(trace_visible_reference(blocked, int(row), int(col), trie, False))
+        cells = sorted(trace_visible_plain(blocked, int(row), int(col), trie, False))
         for k, scorer in enumerate(scorers):
             gain[k, f] = float(np.sum(scorer.entropy(p.flat[cells])))
     return gain

@@ -7,7 +7,7 @@ A path is blocked when a cell on it after the first, or a corner cell that one o
 moves cuts, lies within the robot radius of a cell believed occupied (Eq. 3.14). Beliefs are
 monotone (free cells are never hit, occupied ones never passed), so a cell that was passable
 stays passable unless an obstacle appears near it. :func:`path_blocked` is the kernel the env
-calls; :func:`path_blocked_reference` its plain numpy twin.
+calls; :func:`path_blocked_plain` its plain numpy twin.
 
 Every decision makes progress (docs/simulation.md, "Motion"): a re-planned path that is found
 blocked again before the robot advanced along it ends the decision (``stalled``) instead of
@@ -382,7 +382,7 @@ def path_blocked(path, log_odds, footprint, occupied_log_odds) -> bool:
     return False
 
 
-def path_blocked_reference(path, log_odds, footprint, occupied_log_odds) -> bool:
+def path_blocked_plain(path, log_odds, footprint, occupied_log_odds) -> bool:
     """Plain numpy twin of :func:`path_blocked`."""
     if len(path) < 2:
         return False

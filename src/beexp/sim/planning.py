@@ -589,7 +589,7 @@ def grid_graph(cost: np.ndarray, start=None):
     return csr_matrix((weight, (src, dst)), shape=(n, n))
 
 
-def astar_reference(cost: np.ndarray, start, goal) -> float:
+def astar_plain(cost: np.ndarray, start, goal) -> float:
     """Plain ``heapq`` A* twin of :func:`astar`; returns the path cost."""
     rows, cols = cost.shape
     finite = cost[np.isfinite(cost)]

@@ -155,7 +155,7 @@ def trace_visible(blocked, row, col, d_row, d_col, parent, include_blocker, stam
     return count
 
 
-def trace_visible_reference(blocked, row, col, trie: RayTrie, include_blocker: bool) -> set[int]:
+def trace_visible_plain(blocked, row, col, trie: RayTrie, include_blocker: bool) -> set[int]:
     """Plain per-beam twin of :func:`trace_visible`: march every beam cell by cell."""
     rows, cols = blocked.shape
     visible = set()
@@ -370,7 +370,7 @@ def scan_into(occupied, row, col, state, log_odds, changed):
     )
 
 
-def integrate_scan_reference(log_odds, cells, occupied, model: SensorModel) -> np.ndarray:
+def integrate_scan_plain(log_odds, cells, occupied, model: SensorModel) -> np.ndarray:
     """Plain twin of :func:`integrate_scan`: Eq. 3.3 written out on a copy of the belief."""
     out = log_odds.copy()
     for j in set(int(c) for c in cells):

@@ -1,6 +1,6 @@
-"""The env with every hot kernel replaced by its plain reference twin.
+"""The env with every hot kernel replaced by its plain twin.
 
-``ReferenceExplorationEnv`` runs the same decision and motion loop as
+``PlainExplorationEnv`` runs the same decision and motion loop as
 :class:`beexp.sim.env.ExplorationEnv`, but scans with per-beam marching and Eq. 3.3 written out,
 finds frontiers with cell loops and ``scipy.ndimage.label``, computes the costmap from scratch,
 plans with ``scipy.sparse.csgraph.dijkstra`` and scores with closed-form entropies. It exists
@@ -16,24 +16,24 @@ from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
 from beexp.sim.costmap import costmap
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.frontiers import frontier_mask_reference, representative_candidates_reference
-from beexp.sim.information import information_gain_reference
+from beexp.sim.frontiers import frontier_mask_plain, representative_candidates_plain
+from beexp.sim.information import information_gain_plain
 from beexp.sim.motion import Driving
 from beexp.sim.planning import ShortestPaths, grid_graph, path_length_cells, trace_path
-from beexp.sim.sensing import integrate_scan_reference, shannon_map_entropy, trace_visible_reference
+from beexp.sim.sensing import integrate_scan_plain, shannon_map_entropy, trace_visible_plain
 
 
-class ReferenceExplorationEnv(ExplorationEnv):
-    """:class:`~beexp.sim.env.ExplorationEnv` on the reference twins of its kernels."""
+class PlainExplorationEnv(ExplorationEnv):
+    """:class:`~beexp.sim.env.ExplorationEnv` on the plain twins of its kernels."""
 
     _drive = Driving._drive_stepwise  # the drive loop in Python, scanning with _scan below
 
     def _candidates(self, free, unknown, occupied):
         c = self.config.frontier
-        mask = frontier_mask_reference(free, unknown, occupied, c)
+        mask = frontier_mask_plain(free, unknown, occupied, c)
         labels, _ = ndimage.label(mask, np.ones((3, 3), bool))
         cells = np.argwhere(mask).astype(np.int64)
-        return representative_candidates_reference(
+        return representative_candidates_plain(
             cells, labels[mask].astype(np.int64) - 1, c.block_cells(mask.shape)
         )
 
@@ -54,16 +54,16 @@ class ReferenceExplorationEnv(ExplorationEnv):
         return ShortestPaths(dist[goals], length, lambda i: paths[i])
 
     def _information(self, occupied, candidates):
-        return information_gain_reference(
+        return information_gain_plain(
             self._log_odds, occupied, candidates, self._entropy_scorers, self._gain.trie
         )
 
     def _scan(self) -> float:
         occupied = self._world.occupied
-        cells = trace_visible_reference(occupied, *self._robot, self._lidar.trie, True)
+        cells = trace_visible_plain(occupied, *self._robot, self._lidar.trie, True)
         before = shannon_map_entropy(self._log_odds)
         old = self._log_odds.copy()
-        self._log_odds[...] = integrate_scan_reference(
+        self._log_odds[...] = integrate_scan_plain(
             self._log_odds, sorted(cells), occupied, self._lidar.model
         )
         self._changes.append(np.flatnonzero(self._log_odds != old))
