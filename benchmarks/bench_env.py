@@ -1,4 +1,4 @@
-"""`make bench`: speed of the simulator on this machine (issues #2, #13).
+"""`make bench`: speed of the simulator on this machine (docs/benchmarks.md).
 
 Measures, in one run (the machine is shared: compare ratios):
   * fixed-α (0.2) episodes per second on the default office map, median of repeats, in one
@@ -198,7 +198,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--no-reference", action="store_true")
+    parser.add_argument("--no-plain", action="store_true", help="skip the plain-twin episode")
     args = parser.parse_args()
     print(
         f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}"
@@ -239,7 +239,7 @@ def main() -> None:
             f"({row['mean_ms']:.2f}) | {bare['step_ms']:.2f} ({bare['mean_ms']:.2f}) "
             f"| {row['changed']:.0f} | {row['known']:.0f} |"
         )
-    if not args.no_reference:
+    if not args.no_plain:
         fast_s, reference_s = reference_ratio()
         print(
             f"| one episode: kernels / reference pipeline, s | {fast_s:.3f} / {reference_s:.1f} "
