@@ -1,4 +1,5 @@
-"""`make bench`: DQN update speed, replay memory and the estimated training time (issue #4).
+"""`make bench`: DQN update speed, replay memory and the estimated training time
+(docs/benchmarks.md).
 
 * Double-DQN updates per second at batch 32 on 6 × 100 × 100 inputs: fp32 with the default
   Adam, fp32 with fused Adam, bf16 autocast with fused Adam (median of timed updates);

@@ -1,4 +1,4 @@
-"""`make bench`: wall time of a 500-episode eval of alpha_0.2 with 2 workers (issue #3 target).
+"""`make bench`: wall time of a 500-episode eval of alpha_0.2 with 2 workers (docs/benchmarks.md).
 
 Runs the real command line into a temporary store, a few times, and prints the median.
 """

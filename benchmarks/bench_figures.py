@@ -1,4 +1,4 @@
-"""`beexp figures` wall time on a thesis-sized store: 11 methods x 500 episodes (issue #5 target).
+"""`beexp figures` wall time on a thesis-sized store: 11 methods x 500 episodes (docs/figures.md).
 
 The store is synthesised, not simulated: per episode ~230 motion steps (steps table) and ~100
 decisions (decisions table, with the seven analysis-α choices), the Table 5.1 methods with

@@ -1,5 +1,6 @@
-"""Learner settings at an equal wall-clock budget (issue #9): which train_frequency, bf16 or fp32,
-per-decision or per-step discounting gives the best greedy policy for the same CPU time.
+"""Learner settings at an equal wall-clock budget (docs/train.md): which train_frequency, bf16
+or fp32, per-decision or per-step discounting gives the best greedy policy for the same CPU
+time.
 
     python scripts/compare_training.py --store runs-compare --budget-min 6 \
         --config f1-bf16 f2-bf16 f4-bf16 f4-fp32 f4-bf16-step

@@ -7,7 +7,7 @@ A 30 m x 30 m office floor, 300 x 300 pixels at 0.1 m: beexp's own office genera
 (:func:`beexp.sim.maps.generators.generate`) with a fixed seed, written as a ROS map_server
 map in the sample map's format (``make_sample_map.py``). No outside data: the map is ours,
 under the project's MIT licence. It is *generated*, not a real building: the large map for
-checking that policies and budgets work beyond the thesis' 10 m x 10 m (issue #14).
+checking that policies and budgets work beyond the thesis' 10 m x 10 m.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """A hand-made mutation run: one-line mutations of env, rollout, runner and analysis, each
-checked by the test files that cover the module (issue #10).
+checked by the test files that cover the module (docs/testing.md).
 
     python scripts/mutants.py            # prints one row per mutant and the kill rate
     python scripts/mutants.py coverage   # only the mutants whose description contains "coverage"
