@@ -71,7 +71,7 @@ class Trainer:
         self.n_actions = self.env.action_space.n
         shape = self.env.observation_space.shape
         self.arch = architecture(
-            shape, self.n_actions, c.hidden, job.ablation["dueling"], unwrapped.config.observation
+            shape, self.n_actions, c.hidden, job.ablation.dueling, unwrapped.config.observation
         )
         # A candidate table is the whole state (no frame stack): the replay keeps it as it is.
         self.chooses_candidates = unwrapped.config.observation == "candidates"
@@ -89,7 +89,7 @@ class Trainer:
                 c.buffer_capacity,
                 self.frame_shape,
                 frame_stack,
-                job.ablation["prioritized"],
+                job.ablation.prioritized,
                 c.per_alpha,
                 c.per_eps,
                 quantized=self.online.quantized,

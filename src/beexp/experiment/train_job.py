@@ -11,7 +11,7 @@ from omegaconf import DictConfig, OmegaConf
 from beexp.agents.config import NEUTRAL_LEARNER, DQNConfig
 from beexp.agents.dqn import resolve_device, use_bf16
 from beexp.errors import BeexpError
-from beexp.experiment.config import env_settings
+from beexp.experiment.config import AblationSchema, env_settings
 from beexp.experiment.methods import Method
 from beexp.experiment.provenance import make_run_id
 from beexp.experiment.rollout import make_env
@@ -29,7 +29,7 @@ class TrainJob:
     method: Method
     env_choice: str
     ablation_name: str
-    ablation: dict
+    ablation: AblationSchema  # the DQN variant of thesis §5.3.2 (dueling, prioritized, reward)
     env_kwargs: dict
     dqn: DQNConfig
     seed: int
@@ -53,7 +53,7 @@ class TrainJob:
         method = Method.from_spec(method_name, cfg.method)
         if method.policy != "model":
             raise BeexpError(f"method {method_name!r} is not trainable: use method=model")
-        ablation = OmegaConf.to_container(cfg.ablation, resolve=True)
+        ablation = AblationSchema(**OmegaConf.to_container(cfg.ablation, resolve=True))
         env_kwargs = method.env_kwargs(env_settings(cfg))
         if env_kwargs.get("observation") == "none":
             raise BeexpError(
@@ -65,7 +65,7 @@ class TrainJob:
                 f"train.algorithm=rollout tries every candidate of a decision: it trains a "
                 f"method that chooses candidates (method=model_frontier), not {method_name!r}"
             )
-        if dqn.algorithm == "rollout" and ablation["prioritized"]:
+        if dqn.algorithm == "rollout" and ablation.prioritized:
             raise BeexpError(
                 f"ablation={ablation_name} has prioritized replay, which train.algorithm=rollout "
                 "does not use (it samples its labelled decisions uniformly): use "
@@ -103,7 +103,7 @@ class TrainJob:
             "kind": "train",
             "simulation": SIMULATION_VERSION,
             "scorers": list(self.method.scorers),
-            "ablation": self.ablation,
+            "ablation": asdict(self.ablation),
             "env": identity_settings(self.env_kwargs),
             "dqn": learner,
             "seed": self.seed,
