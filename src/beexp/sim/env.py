@@ -57,7 +57,7 @@ class _Decision:
 
     candidates: np.ndarray  # (n, 2) int64, reachable frontier candidates
     path_m: np.ndarray  # (n,) float64 planned path length
-    utility: np.ndarray  # (K, n) float64, IG / path length per entropy scorer
+    gain_per_metre: np.ndarray  # (K, n) float64, IG / path length per entropy scorer (Eq. 4.6)
     path_to: Callable[[int], np.ndarray]  # candidate index → its planned path, (k, 2) cells
     alpha_choices: dict = field(default_factory=dict)  # α → candidate (row, col)
     gain: np.ndarray | None = None  # (K, n) float64, IG (nats) per entropy scorer
@@ -200,7 +200,7 @@ class ExplorationEnv(Driving, gym.Env):
 
     @cached_property
     def _analysis_rows(self) -> tuple[tuple[float, ...], list[int]]:
-        """The analysis α and their rows in the IG / utility matrices."""
+        """The analysis α and their rows in the gain and gain-per-metre matrices."""
         rows = {s.param: k for k, s in enumerate(self._entropy_scorers) if s.kind == BEHAVIORAL}
         alphas = tuple(self.config.analysis_alphas)
         return alphas, [rows[a] for a in alphas]
@@ -485,16 +485,21 @@ class ExplorationEnv(Driving, gym.Env):
         candidates = candidates[feasible]
         path_m = paths.length[feasible] * c.resolution_m
         gain = self._information(occupied, candidates)
-        utility = gain / np.maximum(path_m, c.resolution_m)
-        check_utility_rows(utility, self._entropy_scorers)  # never act on a non-finite one
+        gain_per_metre = gain / np.maximum(path_m, c.resolution_m)  # Eq. 4.6
+        check_utility_rows(gain_per_metre, self._entropy_scorers)  # never act on a non-finite one
         choices = {}
         if len(candidates):
             alphas, rows = self._analysis_rows
-            best = candidates[np.argmax(utility[rows], axis=1)].tolist()
+            best = candidates[np.argmax(gain_per_metre[rows], axis=1)].tolist()
             choices = {a: (r, c) for a, (r, c) in zip(alphas, best, strict=True)}
         self._table = self._table_order = None
         self._decision = _Decision(
-            candidates, path_m, utility, lambda i: paths.trace(int(feasible[i])), choices, gain
+            candidates,
+            path_m,
+            gain_per_metre,
+            lambda i: paths.trace(int(feasible[i])),
+            choices,
+            gain,
         )
 
     def _start_set(self, world: World) -> np.ndarray:
@@ -579,7 +584,7 @@ class ExplorationEnv(Driving, gym.Env):
         per_metre = gain = None
         if scorer.uses_information:
             row = self._entropy_scorers.index(scorer.information_scorer)
-            per_metre, gain = decision.utility[row], decision.gain[row]
+            per_metre, gain = decision.gain_per_metre[row], decision.gain[row]
         utilities = scorer.utilities(
             per_metre,
             decision.path_m,
