@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from beexp.agents.config import DQNConfig
-from beexp.agents.dqn import double_dqn_target, linear_schedule, make_optimizer, td_update
+from beexp.agents.dqn import double_dqn_target, linear_decay, make_optimizer, td_update
 from beexp.agents.network import QNetwork, dueling_aggregate
 from beexp.errors import BeexpError
 from support.agents import (
@@ -64,10 +64,10 @@ def test_q_network_plain_head():
 
 
 def test_linear_schedule():
-    assert linear_schedule(1.0, 0.05, 0.5, 0.0) == 1.0
-    assert linear_schedule(1.0, 0.05, 0.5, 0.25) == pytest.approx(0.525)
-    assert linear_schedule(1.0, 0.05, 0.5, 0.5) == pytest.approx(0.05)
-    assert linear_schedule(1.0, 0.05, 0.5, 0.9) == pytest.approx(0.05)
+    assert linear_decay(1.0, 0.05, 0.5, 0.0) == 1.0
+    assert linear_decay(1.0, 0.05, 0.5, 0.25) == pytest.approx(0.525)
+    assert linear_decay(1.0, 0.05, 0.5, 0.5) == pytest.approx(0.05)
+    assert linear_decay(1.0, 0.05, 0.5, 0.9) == pytest.approx(0.05)
 
 
 def test_dqn_config_validation():

@@ -17,7 +17,7 @@ from scipy import stats
 
 from beexp.agents.checkpoint import load_checkpoint
 from beexp.agents.config import DQNConfig
-from beexp.agents.dqn import double_dqn_target, linear_schedule, make_optimizer, td_update
+from beexp.agents.dqn import double_dqn_target, linear_decay, make_optimizer, td_update
 from beexp.agents.policy import GreedyQPolicy, build_network
 from beexp.errors import BeexpError
 from beexp.experiment.schema import columns
@@ -44,9 +44,7 @@ def test_training_writes_table_and_files(trained):
     assert list(table.columns) == list(columns("training"))  # the schema, in its order
     assert (table["run_id"] == job.run_id).all() and (table["method"] == "model").all()
     assert (table["ablation"] == "dueling_per_coverage").all()
-    expected_eps = [
-        linear_schedule(c.eps_start, c.eps_end, c.eps_fraction, e / 4) for e in range(4)
-    ]
+    expected_eps = [linear_decay(c.eps_start, c.eps_end, c.eps_fraction, e / 4) for e in range(4)]
     np.testing.assert_allclose(table["epsilon"], expected_eps)
     decisions = table["decision_steps"].cumsum().to_numpy()
     # one update per decision from the learning_starts-th decision on

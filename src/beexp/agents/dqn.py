@@ -9,7 +9,7 @@ from beexp.agents.config import DQNConfig
 from beexp.errors import BeexpError
 
 
-def linear_schedule(start: float, end: float, fraction: float, progress: float) -> float:
+def linear_decay(start: float, end: float, fraction: float, progress: float) -> float:
     """Linear from ``start`` to ``end`` over the first ``fraction`` of training, then ``end``."""
     return end + (start - end) * max(0.0, 1.0 - progress / fraction)
 

@@ -35,7 +35,7 @@ from beexp.agents.checkpoint import (
     save_checkpoint,
 )
 from beexp.agents.dqn import (
-    linear_schedule,
+    linear_decay,
     make_optimizer,
     resolve_device,
     rollout_update,
@@ -239,7 +239,7 @@ class Trainer:
         job, c = self.job, self.job.dqn
         start = time.perf_counter()
         progress = self.episode / c.episodes
-        epsilon = linear_schedule(c.eps_start, c.eps_end, c.eps_fraction, progress)
+        epsilon = linear_decay(c.eps_start, c.eps_end, c.eps_fraction, progress)
         beta = c.per_beta0 + (1.0 - c.per_beta0) * progress
         obs, info = self.env.reset(seed=training_seed(job.seed, self.episode))
         rollout = c.algorithm == "rollout"
