@@ -404,7 +404,7 @@ def test_the_shipped_network_plays_maps_of_any_size_and_resolution(tmp_path):
     method = load_method("model_frontier")
     source = locate_checkpoint(tmp_path / "runs", method.name, method.scorers,
                                observation="candidates")  # fmt: skip
-    assert source.policy == "shipped" and source.path.endswith("model_frontier.pt")
+    assert source.tag == "shipped" and source.path.endswith("model_frontier.pt")
     for sizes in ({"resolution_m": 0.05, "map_sides_m": [6.0]}, {"map_sides_m": [14.0]}):
         env = make_env(method, layout="office", **sizes)
         result = run_episode(env, method, 7, source.path)

@@ -4,7 +4,7 @@
 ``best.pt``). Without it, the newest training run in the store for the method's actions and
 the env's observation design (and of ``ablation=`` when given) is used, else the shipped model
 for them (:mod:`beexp.agents.shipped`).
-Each trained policy gets its own method label, ``<method>@<policy>``: ``model@<training run
+Each trained policy gets its own method label, ``<method>@<tag>``: ``model@<training run
 without its train- prefix>`` for a run's ``best.pt``, with ``:<file stem>`` for another file of
 a run, ``model@shipped`` for the shipped model (found as such or given by path), so
 evaluations of different policies never share a label in the store. Nothing here imports
@@ -35,7 +35,7 @@ class ModelSource:
         sha256: its SHA-256.
         train_run: the training run it comes from (None: unknown).
         ablation: that run's ablation (None: unknown).
-        policy: the label after ``<method>@``.
+        tag: the label after ``<method>@``.
         how: where it was found, for the one line the eval prints.
     """
 
@@ -43,11 +43,11 @@ class ModelSource:
     sha256: str
     train_run: str | None
     ablation: str | None
-    policy: str
+    tag: str
     how: str
 
     def method_label(self, method: str) -> str:
-        return f"{method}@{self.policy}"
+        return f"{method}@{self.tag}"
 
 
 def training_runs(store_root) -> pd.DataFrame:
@@ -139,16 +139,16 @@ def from_file(path: Path, method: str = "model") -> ModelSource:
     run_id = str(load_checkpoint(path).get("run_id") or "") or None
     shipped = [name for name, entry in manifest().items() if entry.get("sha256") == sha]
     if shipped:
-        policy = _shipped_policy(shipped[0], method)
+        tag = _shipped_tag(shipped[0], method)
     elif run_id is None:
-        policy = f"{path.stem}-{sha[:8]}"
+        tag = f"{path.stem}-{sha[:8]}"
     else:
         other_file = "" if path.name == BEST_CHECKPOINT else f":{path.stem}"
-        policy = run_id.removeprefix("train-") + other_file
-    return ModelSource(str(path), sha, run_id, ablation_of(run_id), policy, "checkpoint=PATH")
+        tag = run_id.removeprefix("train-") + other_file
+    return ModelSource(str(path), sha, run_id, ablation_of(run_id), tag, "checkpoint=PATH")
 
 
-def _shipped_policy(name: str, method: str) -> str:
+def _shipped_tag(name: str, method: str) -> str:
     return "shipped" if name == method else f"shipped:{name}"
 
 
@@ -196,5 +196,5 @@ def locate_checkpoint(
         if ablation is not None and ablation_of(run_id) != ablation:
             raise no_run from None
         how = f"shipped model {name!r} (SHA-256 verified)"
-        policy = _shipped_policy(name, method)
-        return ModelSource(str(path), entry["sha256"], run_id, ablation_of(run_id), policy, how)
+        tag = _shipped_tag(name, method)
+        return ModelSource(str(path), entry["sha256"], run_id, ablation_of(run_id), tag, how)
