@@ -186,11 +186,11 @@ def test_model_checkpoint_order_explicit_store_then_shipped(trained, tmp_path, m
         assert source.ablation == "dueling_per_coverage" and source.sha256 == sha256_of(best)
     assert "newest training run" in newest.how and "training run" in by_run.how
     latest = locate_checkpoint(root, "model", SCORERS, str(job.checkpoint_dir() / "latest.pt"))
-    assert latest.policy == f"{short}:latest"  # another file of the run: another label
+    assert latest.tag == f"{short}:latest"  # another file of the run: another label
     assert locate_checkpoint(root, "model", SCORERS, ablation="dueling_per_coverage") == newest
     shipped_model = locate_checkpoint(tmp_path / "empty", "model", SCORERS)
     assert shipped_model.path == str(tmp_path / "models" / "tiny.pt")
-    assert shipped_model.policy == "shipped:tiny" and "shipped model 'tiny'" in shipped_model.how
+    assert shipped_model.tag == "shipped:tiny" and "shipped model 'tiny'" in shipped_model.how
     for bad, words in (
         ("train-none-0123456789", "no training run of that id"),
         (str(tmp_path / "nope.pt"), "does not exist"),
