@@ -11,9 +11,9 @@ from hypothesis import strategies as st
 from scipy import ndimage
 
 from beexp.sim.costmap import costmap
+from beexp.sim.entropy import cell_entropies
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import frontier_mask_plain, representative_candidates_plain
-from beexp.sim.information import cell_entropies
 from beexp.sim.sensing import probability, trace_visible
 
 EPISODES = settings(max_examples=6, deadline=None, database=None)

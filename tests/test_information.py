@@ -1,7 +1,8 @@
-"""Tests of beexp.sim.information: per-cell entropies, Prelec weighting and information gain.
+"""Tests of beexp.sim.entropy and beexp.sim.information: per-cell entropies, Prelec weighting
+and information gain.
 
-Closed forms of Eq. 3.10–3.13 (H_B(½) = ln 2, α = 1 is Shannon, Rényi limits), the DESIGN.md
-table of H_B values recomputed from the formula, the numba kernels against their vectorised
+Closed forms of Eq. 3.10–3.13 (H_B(½) = ln 2, α = 1 is Shannon, Rényi limits), a table of H_B
+values recomputed from the formula, the numba kernels against their vectorised
 and plain twins, and the information-gain cache across changing beliefs.
 """
 
@@ -15,17 +16,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beexp.sim.information import (
-    InformationGain,
+from beexp.sim.entropy import (
     behavioral_entropy,
     cell_entropies,
     entropy_codes,
-    information_gain_plain,
     prelec_beta,
     prelec_weight,
     renyi_entropy,
     shannon_entropy,
 )
+from beexp.sim.information import InformationGain, information_gain_plain
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import build_ray_trie, logit, probability
 

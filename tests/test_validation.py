@@ -18,7 +18,7 @@ from beexp.cli import main
 from beexp.errors import BeexpError, MapError
 from beexp.experiment.seeds import episode_seed, training_seed, validation_seed
 from beexp.sim import budget
-from beexp.sim.information import entropy_is_finite, largest_finite_param
+from beexp.sim.entropy import entropy_is_finite, largest_finite_param
 from beexp.sim.scorers import Scorer, check_utility_rows
 from beexp.sim.settings import EnvConfig
 

@@ -8,7 +8,8 @@ information gain → plan → act, and the gymnasium env that runs it.
 | :mod:`~beexp.sim.belief` | belief classes free / unknown / occupied | §4.3.1, Eq. 3.5 |
 | :mod:`~beexp.sim.frontiers` | frontier cells, clusters, candidates | §4.3.1 |
 | :mod:`~beexp.sim.frontier_tracking` | an episode's frontier kept from the changed cells | §4.3.1 |
-| :mod:`~beexp.sim.information` | Shannon/Rényi/behavioral entropy, gain | Eq. 3.10–3.13, 4.3, 4.6 |
+| :mod:`~beexp.sim.entropy` | Shannon/Rényi/behavioral entropy of a cell | Eq. 3.10–3.13 |
+| :mod:`~beexp.sim.information` | a candidate's information gain | Eq. 4.3, 4.6 |
 | :mod:`~beexp.sim.scorers` | a scorer's utility per candidate; the choice | Eq. 4.6–4.7 |
 | :mod:`~beexp.sim.distance` | distance transform, cells within a radius | Eq. 3.14 |
 | :mod:`~beexp.sim.costmap` | costmap | §3.5, Eq. 3.14 |

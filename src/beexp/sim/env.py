@@ -32,9 +32,10 @@ from beexp.sim.candidate_features import (
 )
 from beexp.sim.costmap import Costmap
 from beexp.sim.distance import disk_offsets
+from beexp.sim.entropy import BEHAVIORAL
 from beexp.sim.frontier_tracking import FrontierTracker
 from beexp.sim.frontiers import frontier_mask
-from beexp.sim.information import BEHAVIORAL, InformationGain
+from beexp.sim.information import InformationGain
 from beexp.sim.motion import Driving
 from beexp.sim.observation import make_observation
 from beexp.sim.planning import SearchWorkspace, ShortestPaths, reached_goals, shortest_paths

@@ -24,14 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.information import (
-    BEHAVIORAL,
-    ENTROPY_KINDS,
-    RENYI,
-    SHANNON,
-    check_entropy,
-    entropy,
-)
+from beexp.sim.entropy import BEHAVIORAL, ENTROPY_KINDS, RENYI, SHANNON, check_entropy, entropy
 from beexp.sim.sensing import SensorModel
 
 NEAREST, NEAREST_EUCLIDEAN, RANDOM = "nearest", "nearest_euclidean", "random"

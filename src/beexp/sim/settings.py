@@ -18,8 +18,8 @@ from beexp.errors import BeexpError
 from beexp.sim import budget, maps
 from beexp.sim.belief import Thresholds
 from beexp.sim.costmap import PlannerConfig
+from beexp.sim.entropy import BEHAVIORAL, ENTROPY_KINDS, SHANNON, check_entropy
 from beexp.sim.frontiers import FrontierConfig
-from beexp.sim.information import BEHAVIORAL, ENTROPY_KINDS, SHANNON, check_entropy
 from beexp.sim.observation import OBSERVATIONS
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import SensorModel
@@ -158,7 +158,7 @@ class EnvConfig:
     Validation (one-line BeexpError): every setting against its annotation (an int setting
     takes integers, not 10.5 or True; a float setting numbers, not "2.0"), finite numbers,
     each setting's range, every entropy finite on the log-odds clamp
-    (:func:`beexp.sim.information.check_entropy`), and the memory the env would need
+    (:func:`beexp.sim.entropy.check_entropy`), and the memory the env would need
     (:meth:`memory_estimate`) against ``BEEXP_MAX_MEMORY_GB`` (:mod:`beexp.sim.budget`).
 
     The physical ranges (:data:`RANGES`, docs/eval.md), so that no derived count overflows:
