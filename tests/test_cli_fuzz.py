@@ -13,7 +13,7 @@ Runs go through :func:`beexp.cli.main` in this process, on a 40 × 40 map with a
 motion steps and one episode unless the example says otherwise. Sizes and budgets (map sides,
 beams, steps, episodes) are drawn small, so that a valid example runs in about a second;
 lengths and weights are drawn small or huge (1e308, 1e-308: outside the settings' ranges,
-:data:`beexp.sim.settings.RANGES`). The inputs the fuzzing once found failing are kept as
+:data:`beexp.sim.setting_checks.RANGES`). The inputs the fuzzing once found failing are kept as
 regression tests below (:data:`FOUND`), each with its one line.
 """
 

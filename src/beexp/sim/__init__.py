@@ -17,6 +17,7 @@ information gain → plan → act, and the gymnasium env that runs it.
 | :mod:`~beexp.sim.motion` | motion steps along a path, re-planning, progress | §3.5, §4.3.4, §5.1 |
 | :mod:`~beexp.sim.memo` | entropies memoised by log-odds value | — |
 | :mod:`~beexp.sim.settings` | every env setting (:class:`EnvConfig`), validated | §5.1 |
+| :mod:`~beexp.sim.setting_checks` | the settings' types and physical ranges | — |
 | :mod:`~beexp.sim.budget` | the memory an env needs, checked before it is built | — |
 | :mod:`~beexp.sim.world` | a ground truth with its reachable and observable cells | §5.1.1 |
 | :mod:`~beexp.sim.candidate_features` | what a frontier-choosing policy sees of a decision | §4.3 |

@@ -75,7 +75,7 @@ def env_estimate(
     map cells an egocentric window crops) and ``disc`` (the costmap's offsets within
     ``radius_cells``, the larger of the robot and inflation radii in cells).
 
-    The settings' ranges (:data:`beexp.sim.settings.RANGES`) keep every count finite."""
+    The settings' ranges (:data:`beexp.sim.setting_checks.RANGES`) keep every count finite."""
     rows, cols = (int(v) for v in shape)
     pad = 2 * (math.ceil(max(r for _, r in rays)) + 1)
     side = 2 * math.ceil(radius_cells) + 1
@@ -148,3 +148,42 @@ def announce_map(shape: tuple[int, int], source: str = "") -> bool:
         rows * cols / 1e6,
     )
     return True
+
+
+def config_estimate(c) -> tuple[dict, str, str]:
+    """(bytes by part, what, what lowers it) of an :class:`~beexp.sim.settings.EnvConfig`:
+    the arguments of :func:`check`. The map part is the largest generated map; a map file's
+    cells are checked when it is loaded (:mod:`beexp.sim.maps.loaders`)."""
+    shape = (0, 0) if c.map_path is not None else c.largest_generated_shape()
+    rays = [(c.beams(c.n_beams), c.sensor_range_m / c.resolution_m)]
+    if (c.visibility_beams, c.visibility_range_m) != (c.n_beams, c.sensor_range_m):
+        rays.append((c.beams(c.visibility_beams), c.visibility_range_m / c.resolution_m))
+    if c.observation == "full":
+        frame_values = 2 * shape[0] * shape[1]
+    elif c.observation == "window":
+        frame_values = 3 * c.observation_cells**2
+    else:
+        frame_values = 0
+    window = max(1, round(c.window_m / c.resolution_m)) if c.observation == "window" else 0
+    radius = max(c.robot_radius_m, c.inflation_radius_m) / c.resolution_m
+    parts = env_estimate(
+        shape, rays, frame_values * c.frame_stack, radius_cells=radius, window_cells=window
+    )
+    largest = max(parts, key=parts.get)
+    map_part = f"map {shape[0]} x {shape[1]} cells, " if c.map_path is None else ""
+    what = (
+        f"the env ({map_part}n_beams={c.n_beams} and sensor_range_m="
+        f"{c.sensor_range_m}, visibility_beams={c.visibility_beams} and "
+        f"visibility_range_m={c.visibility_range_m} at resolution_m={c.resolution_m}, "
+        f"frame_stack={c.frame_stack})"
+    )
+    lower = {
+        "map": "use a smaller map (map_rows, map_cols, map_sides_m) or a coarser resolution_m",
+        "rays": "lower sensor_range_m, visibility_range_m, n_beams or visibility_beams",
+        "padding": "lower sensor_range_m or visibility_range_m",
+        "frames": "lower frame_stack or observation_cells, or use observation=window"
+        if c.observation != "window"
+        else "lower frame_stack, observation_cells or window_m, or use a coarser resolution_m",
+        "disc": "lower inflation_radius_m and robot_radius_m, or use a coarser resolution_m",
+    }[largest]
+    return parts, what, lower

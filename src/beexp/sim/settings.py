@@ -6,13 +6,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-import os
-import types
 import typing
 from dataclasses import dataclass
 from functools import cached_property
-
-import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim import budget, maps
@@ -23,6 +19,14 @@ from beexp.sim.frontiers import FrontierConfig
 from beexp.sim.observation import OBSERVATIONS
 from beexp.sim.scorers import Scorer
 from beexp.sim.sensing import SensorModel
+from beexp.sim.setting_checks import (
+    MAX_LENGTH_M,
+    MAX_STEPS,
+    RANGES,
+    check_range,
+    check_type,
+    shown,
+)
 
 LAYOUTS = ("fixed", *maps.LAYOUTS, "random", "file")
 GENERATED_LAYOUTS = (*maps.LAYOUTS, "random")  # a new map per episode seed
@@ -37,38 +41,6 @@ def coverage_column(threshold: float) -> str:
 
 
 COVERAGE_COLUMNS = tuple(coverage_column(k) for k in COVERAGE_THRESHOLDS)
-# The physical range of the settings (docs/eval.md, "Validation before anything runs"), so that
-# every count derived from them (cells, ray lengths, radii, budgets, returns) stays finite and
-# the memory estimate refuses what would not fit. Lengths in metres: 1 km is beyond any indoor
-# LiDAR range and any robot; cells from 1 mm (below a LiDAR's accuracy) to 10 m.
-MAX_LENGTH_M = 1000.0
-RESOLUTION_RANGE_M = (1e-3, 10.0)
-# A weight or penalty of at most 10^9 keeps a return finite: 10^9 × (coverage 1 + the map's
-# entropy in nats + 10^7 steps + 1 failure) is far below the float maximum 1.8e308.
-MAX_WEIGHT = 1e9
-MAX_STEPS = 10**7  # the most motion steps of a budget, far beyond any map's need (the thesis' 500)
-RETURN_FINITE = " (so that a return stays finite)"
-# setting: (low, high, low included, unit and meaning); high is included.
-RANGES = {
-    "resolution_m": (*RESOLUTION_RANGE_M, True, " m"),
-    "cells_at_resolution_m": (*RESOLUTION_RANGE_M, True, " m, or null"),
-    "sensor_range_m": (0.0, MAX_LENGTH_M, False, " m"),
-    "visibility_range_m": (0.0, MAX_LENGTH_M, False, " m"),
-    "robot_radius_m": (0.0, MAX_LENGTH_M, True, " m"),
-    "inflation_radius_m": (0.0, MAX_LENGTH_M, True, " m"),
-    "motion_step_m": (0.0, MAX_LENGTH_M, False, " m"),
-    "window_m": (0.0, MAX_LENGTH_M, False, " m"),
-    "start_clearance_m": (0.0, MAX_LENGTH_M, True, " m"),
-    "coverage_weight": (-MAX_WEIGHT, MAX_WEIGHT, True, RETURN_FINITE),
-    "entropy_weight": (-MAX_WEIGHT, MAX_WEIGHT, True, RETURN_FINITE),
-    "step_penalty": (-MAX_WEIGHT, MAX_WEIGHT, True, RETURN_FINITE),
-    "failure_penalty": (-MAX_WEIGHT, MAX_WEIGHT, True, RETURN_FINITE),
-    "w_inflation": (0.0, MAX_WEIGHT, True, ""),
-    "w_unknown": (0.0, MAX_WEIGHT, True, ""),
-    "w_unit": (0.0, MAX_WEIGHT, False, ""),
-    "max_steps": (1, MAX_STEPS, True, " motion steps"),
-    "max_steps_per_m2": (0.0, float(MAX_STEPS), True, " motion steps per m² (0: max_steps only)"),
-}
 # Settings added after simulation version 2, each with the value that keeps the behaviour from
 # before it existed. A run's identity leaves such a setting out while it holds that value
 # (:func:`identity_settings`), so the run ids and results made before it stay valid.
@@ -230,7 +202,7 @@ class EnvConfig:
     def __post_init__(self):
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            _check_type(f.name, value)
+            check_type(f.name, value, _annotations()[f.name])
             if isinstance(value, numbers.Real) and not math.isfinite(value):
                 raise BeexpError(f"{f.name}={value}: must be a finite number")
         self.scorers = tuple(Scorer.parse(s) for s in self.scorers)
@@ -263,7 +235,7 @@ class EnvConfig:
                 "(cells are the map's cells)"
             )
         for name, limits in RANGES.items():
-            _check_range(name, getattr(self, name), *limits)
+            check_range(name, getattr(self, name), *limits)
         if not self.scorers:
             raise BeexpError("scorers is empty: give at least one, e.g. ['behavioral:0.2']")
         for a in self.analysis_alphas:
@@ -290,7 +262,7 @@ class EnvConfig:
                 if side > MAX_LENGTH_M:
                     raise BeexpError(
                         f"map_sides_m={list(self.map_sides_m)}: each side must lie in "
-                        f"(0, {_shown(MAX_LENGTH_M)}] m, not {side}"
+                        f"(0, {shown(MAX_LENGTH_M)}] m, not {side}"
                     )
                 if round(side / self.resolution_m) < 40:
                     raise BeexpError(
@@ -326,13 +298,13 @@ class EnvConfig:
         :data:`MAX_STEPS`; a map file's is checked when its env resets (:meth:`budget`)."""
         if self.map_path is not None or not self.max_steps_per_m2 > 0:
             return
-        rows, cols = self._largest_generated_shape()
+        rows, cols = self.largest_generated_shape()
         steps = self._budget_steps(rows * cols)
         if steps > MAX_STEPS:
             where = f"a {rows} x {cols} map ({{:.4g}} m² if all of it is observable)"
             raise BeexpError(self._budget_error(rows * cols, steps, where))
 
-    def _largest_generated_shape(self) -> tuple[int, int]:
+    def largest_generated_shape(self) -> tuple[int, int]:
         """The largest map :meth:`map_shape` can draw (every side of map_sides_m)."""
         if not self.map_sides_m:
             return (self.map_rows, self.map_cols)
@@ -341,45 +313,8 @@ class EnvConfig:
 
     def memory_estimate(self) -> tuple[dict, str, str]:
         """(bytes by part, what, what lowers it): the arguments of :func:`beexp.sim.budget.check`
-        for these settings. The map part is the largest generated map; a map file's cells are
-        checked when it is loaded (:mod:`beexp.sim.maps.loaders`)."""
-        shape = (0, 0) if self.map_path is not None else self._largest_generated_shape()
-        rays = [(self.beams(self.n_beams), self.sensor_range_m / self.resolution_m)]
-        if (self.visibility_beams, self.visibility_range_m) != (self.n_beams, self.sensor_range_m):
-            rays.append(
-                (self.beams(self.visibility_beams), self.visibility_range_m / self.resolution_m)
-            )
-        if self.observation == "full":
-            frame_values = 2 * shape[0] * shape[1]
-        elif self.observation == "window":
-            frame_values = 3 * self.observation_cells**2
-        else:
-            frame_values = 0
-        window = (
-            max(1, round(self.window_m / self.resolution_m)) if self.observation == "window" else 0
-        )
-        radius = max(self.robot_radius_m, self.inflation_radius_m) / self.resolution_m
-        parts = budget.env_estimate(
-            shape, rays, frame_values * self.frame_stack, radius_cells=radius, window_cells=window
-        )
-        largest = max(parts, key=parts.get)
-        map_part = f"map {shape[0]} x {shape[1]} cells, " if self.map_path is None else ""
-        what = (
-            f"the env ({map_part}n_beams={self.n_beams} and sensor_range_m="
-            f"{self.sensor_range_m}, visibility_beams={self.visibility_beams} and "
-            f"visibility_range_m={self.visibility_range_m} at resolution_m={self.resolution_m}, "
-            f"frame_stack={self.frame_stack})"
-        )
-        lower = {
-            "map": "use a smaller map (map_rows, map_cols, map_sides_m) or a coarser resolution_m",
-            "rays": "lower sensor_range_m, visibility_range_m, n_beams or visibility_beams",
-            "padding": "lower sensor_range_m or visibility_range_m",
-            "frames": "lower frame_stack or observation_cells, or use observation=window"
-            if self.observation != "window"
-            else "lower frame_stack, observation_cells or window_m, or use a coarser resolution_m",
-            "disc": "lower inflation_radius_m and robot_radius_m, or use a coarser resolution_m",
-        }[largest]
-        return parts, what, lower
+        for these settings (:func:`beexp.sim.budget.config_estimate`)."""
+        return budget.config_estimate(self)
 
     def _part(self, cls, **renamed):
         """A part's config from the flat settings (its fields, some under other names here)."""
@@ -464,71 +399,6 @@ class EnvConfig:
         out["scorers"] = [str(s) for s in self.scorers]
         out["analysis_alphas"] = list(self.analysis_alphas)
         return out
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-
-
-def _is_integer(value) -> bool:
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
-
-
-_CHECKS = {
-    int: (_is_integer, "an integer"),
-    float: (_is_number, "a number"),
-    bool: (lambda v: isinstance(v, bool | np.bool_), "true or false"),
-    str: (lambda v: isinstance(v, str), "a string"),
-    tuple: (lambda v: isinstance(v, tuple | list), "a list"),
-}
-# What the items of the list settings must be.
-_ITEMS = {
-    "scorers": (lambda v: isinstance(v, str | Scorer), "scorer names such as 'behavioral:0.2'"),
-    "analysis_alphas": (lambda v: _is_number(v) and math.isfinite(v), "finite numbers"),
-    "map_sides_m": (lambda v: _is_number(v) and math.isfinite(v), "finite numbers (metres)"),
-}
-
-
-def _check_type(name: str, value) -> None:
-    """Refuse (one line) a setting whose value is not of its annotated type: an int setting
-    takes integers (not bools, not 10.5), a float setting numbers, a bool setting bools, a
-    str setting strings (``map_path`` also a path), ``X | None`` also None."""
-    annotation = _annotations()[name]
-    optional = typing.get_origin(annotation) in (typing.Union, types.UnionType)
-    if optional:
-        if value is None:
-            return
-        annotation = next(a for a in typing.get_args(annotation) if a is not type(None))
-    check, what = _CHECKS[annotation]
-    if name == "map_path" and isinstance(value, os.PathLike):
-        return
-    if not check(value):
-        if optional:
-            what += " or null"
-        raise BeexpError(f"{name}={value!r}: must be {what}, not {type(value).__name__}")
-    if annotation is int and not -(2**63) <= value < 2**63:  # the kernels' int64
-        shown = f"{str(value)[:12]}…" if len(str(value)) > 20 else value
-        raise BeexpError(f"{name}={shown}: must be an integer in [-2^63, 2^63)")
-    if name in _ITEMS:
-        check, what = _ITEMS[name]
-        for item in value:
-            if not check(item):
-                raise BeexpError(
-                    f"{name}={list(value)!r}: the items must be {what}: {item!r} is not"
-                )
-
-
-def _shown(bound: float) -> str:
-    """A range's bound as a person writes it: 0.001, 1000, 1e9, 1e7."""
-    return f"{bound:g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
-
-
-def _check_range(name: str, value, low, high, low_included: bool, unit: str) -> None:
-    """Refuse (one line) a setting outside its range of :data:`RANGES` (None passes: null)."""
-    if value is None or (low <= value <= high and (low_included or value > low)):
-        return
-    interval = f"{'[' if low_included else '('}{_shown(low)}, {_shown(high)}]"
-    raise BeexpError(f"{name}={value}: must lie in {interval}{unit}")
 
 
 _ANNOTATIONS: dict = {}
