@@ -14,6 +14,7 @@ information gain → plan → act, and the gymnasium env that runs it.
 | :mod:`~beexp.sim.distance` | distance transform, cells within a radius | Eq. 3.14 |
 | :mod:`~beexp.sim.costmap` | costmap | §3.5, Eq. 3.14 |
 | :mod:`~beexp.sim.planning` | Dijkstra, A*, path lengths | §3.5 |
+| :mod:`~beexp.sim.search` | the numba kernels of the shortest-path searches | §3.5 |
 | :mod:`~beexp.sim.motion` | motion steps along a path, re-planning, progress | §3.5, §4.3.4, §5.1 |
 | :mod:`~beexp.sim.memo` | entropies memoised by log-odds value | — |
 | :mod:`~beexp.sim.settings` | every env setting (:class:`EnvConfig`), validated | §5.1 |

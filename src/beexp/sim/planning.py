@@ -10,7 +10,9 @@ cost is not charged).
 :func:`dijkstra` finds the costs from the robot to many goals in one search — the same costs
 A* gives, which the tests check — over the whole grid, and :func:`shortest_paths` the same
 search's results for the goals only, with their paths (what the env uses). The searches share
-a :class:`SearchWorkspace` that each leaves clean, so a search costs what it visits.
+a :class:`SearchWorkspace` that each leaves clean, so a search costs what it visits. The
+kernels are :mod:`beexp.sim.search`; here are the searches' interface, the path geometry and
+the plain twins the kernels are tested against.
 """
 
 from __future__ import annotations
@@ -23,49 +25,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-SQRT2 = math.sqrt(2.0)
-_MAX_BUCKET_SPREAD = 64.0  # largest/least cell cost up to which dijkstra uses buckets
-_MOVES = np.array([(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)], np.int64)
-
-
-@numba.njit(cache=True, nogil=True)
-def _sift_up(heap, pos, key, i):
-    node = heap[i]
-    while i > 0:
-        up = (i - 1) >> 1
-        if key[heap[up]] <= key[node]:
-            break
-        heap[i] = heap[up]
-        pos[heap[i]] = i
-        i = up
-    heap[i] = node
-    pos[node] = i
-
-
-@numba.njit(cache=True, nogil=True)
-def _pop(heap, pos, key, size):
-    """Remove and return the node of least key from an indexed binary heap of ``size``."""
-    top = heap[0]
-    pos[top] = -1
-    size -= 1
-    if size == 0:
-        return top, 0
-    node = heap[size]
-    i = 0
-    while True:
-        child = 2 * i + 1
-        if child >= size:
-            break
-        if child + 1 < size and key[heap[child + 1]] < key[heap[child]]:
-            child += 1
-        if key[node] <= key[heap[child]]:
-            break
-        heap[i] = heap[child]
-        pos[heap[i]] = i
-        i = child
-    heap[i] = node
-    pos[node] = i
-    return top, size
+from beexp.sim.search import MOVES, SQRT2, moves_path, shortest
 
 
 class SearchWorkspace:
@@ -87,352 +47,6 @@ class SearchWorkspace:
             np.empty(8 * n + 1, np.int64),  # bucket entries: cell (and the touched cells)
             np.empty(8 * n + 1, np.int64),  # bucket entries: next entry
         )
-
-
-@numba.njit(cache=True, nogil=True)
-def _grid(cost, start, goals, padded, dist, length, is_goal):
-    """Search state in a clean workspace: ``cost`` padded with an impassable border (no
-    bounds checks), the goal mask, the start.
-
-    Returns the row width, the 8 neighbour offsets, the number of distinct goals, the padded
-    start and the least and largest finite cost ((∞, −∞) when no cell is passable).
-    """
-    rows, cols = cost.shape
-    width = cols + 2
-    least, largest = np.inf, -np.inf
-    for r in range(rows):
-        for c in range(cols):
-            value = cost[r, c]
-            padded[(r + 1) * width + c + 1] = value
-            least = min(least, value)  # branch-free: inf never lowers the least
-            largest = max(largest, value if value < np.inf else -np.inf)
-    offsets = np.empty(8, np.int64)
-    for m in range(8):
-        offsets[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
-    remaining = 0
-    for g in goals:
-        gp = (g // cols + 1) * width + g % cols + 1
-        if not is_goal[gp]:
-            is_goal[gp] = True
-            remaining += 1
-    s = (start // cols + 1) * width + start % cols + 1
-    dist[s] = 0.0
-    length[s] = 0.0
-    return width, offsets, remaining, s, least, largest
-
-
-@numba.njit(cache=True, nogil=True)
-def _clean(touched, count, goals, cols, dist, length, via, done, is_goal):
-    """Reset the cells a search touched (``touched[:count]``, padded) and its goals."""
-    for i in range(count):
-        j = touched[i]
-        dist[j] = np.inf
-        length[j] = np.inf
-        via[j] = -1
-        done[j] = False
-    width = cols + 2
-    for g in goals:
-        is_goal[(g // cols + 1) * width + g % cols + 1] = False
-
-
-@numba.njit(cache=True, nogil=True)
-def _corner_cut(padded, node, nxt, m, start):
-    """Whether diagonal move ``m`` from ``node`` to ``nxt`` cuts an impassable corner.
-
-    Moves out of the start may (see the module docstring).
-    """
-    if m < 4 or node == start:
-        return False
-    return padded[nxt - _MOVES[m, 1]] == np.inf or padded[node + _MOVES[m, 1]] == np.inf
-
-
-@numba.njit(cache=True, nogil=True)
-def _unpad(dist, length, via, rows, cols):
-    """The padded search arrays as flat (rows * cols) dist, length and parent arrays of the
-    original grid (a cell's parent is the cell its move ``via`` came from)."""
-    width = cols + 2
-    out_dist = np.empty(rows * cols)
-    out_length = np.empty(rows * cols)
-    out_parent = np.empty(rows * cols, np.int64)
-    back = np.empty(8, np.int64)
-    for m in range(8):
-        back[m] = _MOVES[m, 0] * cols + _MOVES[m, 1]
-    for r in range(rows):
-        for c in range(cols):
-            i = (r + 1) * width + c + 1
-            j = r * cols + c
-            out_dist[j] = dist[i]
-            out_length[j] = length[i]
-            m = via[i]
-            out_parent[j] = -1 if m < 0 else j - back[m]
-    return out_dist, out_length, out_parent
-
-
-@numba.njit(cache=True, nogil=True)
-def _can_reach(padded, width, start, goal, seen, queue):
-    """Whether the searches can reach ``goal`` from ``start`` (padded flat indices): a
-    breadth-first search from the goal over 4-connected passable cells that meets a passable
-    8-neighbour of the start. Exact for the search's moves: a diagonal move needs both corner
-    cells passable, so it joins 4-connected cells, and only moves out of the start, which may
-    go to any passable neighbour, are exempt. ``seen`` (bool) is left as it was found;
-    ``queue`` is scratch."""
-    if goal == start:
-        return True
-    if padded[goal] == np.inf:
-        return False
-    seen[goal] = True
-    queue[0] = goal
-    head, tail = 0, 1
-    found = False
-    while head < tail and not found:
-        node = queue[head]
-        head += 1
-        d = abs(node - start)
-        if d == 1 or d == width - 1 or d == width or d == width + 1:
-            found = True
-            break
-        for nxt in (node - width, node + width, node - 1, node + 1):
-            if padded[nxt] < np.inf and not seen[nxt]:
-                seen[nxt] = True
-                queue[tail] = nxt
-                tail += 1
-    for i in range(tail):
-        seen[queue[i]] = False
-    return found
-
-
-@numba.njit(cache=True, nogil=True)
-def _heap_search(
-    cols,
-    width,
-    offsets,
-    remaining,
-    s,
-    target,
-    h_weight,
-    padded,
-    dist,
-    length,
-    via,
-    done,
-    is_goal,
-    touched,
-):
-    """Dijkstra / A* with an indexed binary heap; A* when ``target >= 0`` (octile heuristic
-    × ``h_weight``, after a reachability check). Each cell is at most once in the heap
-    (decrease-key). Returns the number of cells touched (listed in ``touched``)."""
-    n = padded.shape[0]
-    touched[0] = s
-    count = 1
-    if target >= 0:
-        goal = (target // cols + 1) * width + target % cols + 1
-        if not _can_reach(padded, width, s, goal, done, touched[1:]):
-            return count  # unreachable: no search floods the map
-    key = np.full(n, np.inf)
-    heap = np.empty(n, np.int64)
-    pos = np.full(n, -1, np.int64)
-    tr, tc = (target // cols, target % cols) if target >= 0 else (0, 0)
-    key[s] = 0.0
-    heap[0] = s
-    pos[s] = 0
-    size = 1
-    while size > 0 and remaining > 0:
-        node, size = _pop(heap, pos, key, size)
-        done[node] = True
-        if is_goal[node]:
-            remaining -= 1
-        for m in range(8):
-            nxt = node + offsets[m]
-            if padded[nxt] == np.inf or done[nxt] or _corner_cut(padded, node, nxt, m, s):
-                continue
-            new = dist[node] + padded[nxt] * (1.0 if m < 4 else SQRT2)
-            if new < dist[nxt]:
-                if dist[nxt] == np.inf:
-                    touched[count] = nxt
-                    count += 1
-                dist[nxt] = new
-                length[nxt] = length[node] + (1.0 if m < 4 else SQRT2)
-                via[nxt] = m
-                h = 0.0
-                if target >= 0:
-                    a, b = abs(nxt // width - 1 - tr), abs(nxt % width - 1 - tc)
-                    h = h_weight * (max(a, b) + (SQRT2 - 1.0) * min(a, b))
-                key[nxt] = new + h
-                if pos[nxt] < 0:
-                    heap[size] = nxt
-                    size += 1
-                    _sift_up(heap, pos, key, size - 1)
-                else:
-                    _sift_up(heap, pos, key, pos[nxt])
-    return count
-
-
-@numba.njit(cache=True, nogil=True)
-def _bucket_search(
-    offsets,
-    remaining,
-    s,
-    bucket_width,
-    longest_edge,
-    padded,
-    dist,
-    length,
-    via,
-    done,
-    is_goal,
-    entry_cell,
-    entry_next,
-):
-    """Multi-goal Dijkstra with a bucket queue (Dial's algorithm for real weights).
-
-    Buckets are ``bucket_width`` wide, no wider than the least edge cost, so no cell can be
-    improved by another cell of its own bucket: every cell of the current bucket is final and
-    buckets need no ordering inside (exact costs, no heap). Stops once every goal is settled.
-    Keys in the queue span less than one longest edge (``longest_edge``: the largest finite
-    cell cost), so a ring of buckets suffices; its size is a power of two, so a bucket's place
-    in it is a mask, not a division. Returns the number of entries (every touched cell is
-    among ``entry_cell[:entries]``).
-    """
-    ring = 1
-    while ring < int(longest_edge * SQRT2 / bucket_width) + 2:
-        ring *= 2
-    mask = ring - 1
-    head = np.full(ring, -1, np.int64)  # bucket b: a linked list of entries (cell, next)
-    entry_cell[0], entry_next[0], head[0] = s, -1, 0
-    entries = pending = 1
-    b = 0
-    while pending > 0 and remaining > 0:
-        e = head[b & mask]
-        head[b & mask] = -1
-        while e >= 0:
-            node = entry_cell[e]
-            e = entry_next[e]
-            pending -= 1
-            if done[node]:  # a stale entry: the cell was settled from an earlier bucket
-                continue
-            done[node] = True
-            if is_goal[node]:
-                remaining -= 1
-            node_dist, node_length = dist[node], length[node]
-            for m in range(8):
-                nxt = node + offsets[m]
-                # No test for an impassable (new = inf) or settled (final dist <= new) cell:
-                # neither passes ``new < dist``, and the unpredictable branches cost ~20 %.
-                new = node_dist + padded[nxt] * (1.0 if m < 4 else SQRT2)
-                if not new < dist[nxt] or _corner_cut(padded, node, nxt, m, s):
-                    continue
-                dist[nxt] = new
-                length[nxt] = node_length + (1.0 if m < 4 else SQRT2)
-                via[nxt] = m
-                k = max(int(new / bucket_width), b + 1)  # > b as width <= least edge
-                entry_cell[entries] = nxt
-                entry_next[entries] = head[k & mask]
-                head[k & mask] = entries
-                entries += 1
-                pending += 1
-        b += 1
-    return entries
-
-
-@numba.njit(cache=True, nogil=True)
-def _shortest(
-    cost,
-    start,
-    goals,
-    target,
-    padded,
-    dist,
-    length,
-    via,
-    done,
-    is_goal,
-    entry_cell,
-    entry_next,
-    full,
-):
-    """One search in a clean workspace, its results, and the workspace cleaned again.
-
-    The bucket Dijkstra unless costs are too spread for buckets (or nothing is passable), or
-    ``target >= 0``: A* to that cell with the octile heuristic × the least cost.
-
-    Returns (dist, length, parent) over the grid when ``full``, else empty ones; the goals'
-    dist and length; the padded moves (a copy, for :func:`_moves_path`, when not ``full``).
-    """
-    rows, cols = cost.shape
-    width, offsets, remaining, s, least, largest = _grid(
-        cost, start, goals, padded, dist, length, is_goal
-    )
-    if target < 0 and least < np.inf and largest <= _MAX_BUCKET_SPREAD * least:
-        touched = _bucket_search(
-            offsets,
-            remaining,
-            s,
-            least,
-            largest,
-            padded,
-            dist,
-            length,
-            via,
-            done,
-            is_goal,
-            entry_cell,
-            entry_next,
-        )
-    else:
-        h_weight = least if least < np.inf else 0.0
-        touched = _heap_search(
-            cols,
-            width,
-            offsets,
-            remaining,
-            s,
-            target,
-            h_weight if target >= 0 else 0.0,
-            padded,
-            dist,
-            length,
-            via,
-            done,
-            is_goal,
-            entry_cell,
-        )
-    goal_dist = np.empty(goals.shape[0])
-    goal_length = np.empty(goals.shape[0])
-    for i in range(goals.shape[0]):
-        g = (goals[i] // cols + 1) * width + goals[i] % cols + 1
-        goal_dist[i], goal_length[i] = dist[g], length[g]
-    if full:
-        out_dist, out_length, out_parent = _unpad(dist, length, via, rows, cols)
-        moves = np.empty(0, np.int8)
-    else:
-        out_dist, out_length = np.empty(0), np.empty(0)
-        out_parent = np.empty(0, np.int64)
-        moves = via.copy()
-    _clean(entry_cell, touched, goals, cols, dist, length, via, done, is_goal)
-    return out_dist, out_length, out_parent, goal_dist, goal_length, moves
-
-
-@numba.njit(cache=True, nogil=True)
-def _moves_path(moves, goal, start, cols) -> np.ndarray:
-    """Cells (k, 2) int64 from ``start`` to ``goal`` (flat cells of the grid) by following the
-    padded ``moves`` back from the goal."""
-    width = cols + 2
-    back = np.empty(8, np.int64)
-    for m in range(8):
-        back[m] = _MOVES[m, 0] * width + _MOVES[m, 1]
-    s = (start // cols + 1) * width + start % cols + 1
-    node = (goal // cols + 1) * width + goal % cols + 1
-    k = 1
-    while node != s:
-        node -= back[moves[node]]
-        k += 1
-    path = np.empty((k, 2), np.int64)
-    node = (goal // cols + 1) * width + goal % cols + 1
-    for i in range(k - 1, -1, -1):
-        path[i, 0], path[i, 1] = node // width - 1, node % width - 1
-        if i:
-            node -= back[moves[node]]
-    return path
 
 
 @dataclass(frozen=True)
@@ -476,7 +90,7 @@ def dijkstra(cost: np.ndarray, start, goals: np.ndarray, workspace: SearchWorksp
     """
     cols = cost.shape[1]
     start_flat = int(start[0]) * cols + int(start[1])
-    out = _shortest(cost, start_flat, _flat(goals, cols), -1, *_workspace(cost, workspace), True)
+    out = shortest(cost, start_flat, _flat(goals, cols), -1, *_workspace(cost, workspace), True)
     return out[0], out[1], out[2]
 
 
@@ -487,10 +101,10 @@ def shortest_paths(
     cols = cost.shape[1]
     start_flat = int(start[0]) * cols + int(start[1])
     flat = _flat(goals, cols)
-    *_, dist, length, moves = _shortest(
+    *_, dist, length, moves = shortest(
         cost, start_flat, flat, -1, *_workspace(cost, workspace), False
     )
-    return ShortestPaths(dist, length, lambda i: _moves_path(moves, flat[i], start_flat, cols))
+    return ShortestPaths(dist, length, lambda i: moves_path(moves, flat[i], start_flat, cols))
 
 
 def astar(cost: np.ndarray, start, goal, workspace: SearchWorkspace = None):
@@ -504,10 +118,10 @@ def astar(cost: np.ndarray, start, goal, workspace: SearchWorkspace = None):
     s = int(start[0]) * cols + int(start[1])
     g = int(goal[0]) * cols + int(goal[1])
     goals = np.array([g], np.int64)
-    *_, dist, _, moves = _shortest(cost, s, goals, g, *_workspace(cost, workspace), False)
+    *_, dist, _, moves = shortest(cost, s, goals, g, *_workspace(cost, workspace), False)
     if not np.isfinite(dist[0]):
         return math.inf, np.zeros((0, 2), np.int64)
-    return float(dist[0]), _moves_path(moves, g, s, cols)
+    return float(dist[0]), moves_path(moves, g, s, cols)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -576,7 +190,7 @@ def grid_graph(cost: np.ndarray, start=None):
             escape = (r, c) == start
             if not (finite[r, c] or escape):
                 continue
-            for m, (dr, dc) in enumerate(_MOVES):
+            for m, (dr, dc) in enumerate(MOVES):
                 rr, cc = r + dr, c + dc
                 if not (0 <= rr < rows and 0 <= cc < cols and finite[rr, cc]):
                     continue
@@ -609,7 +223,7 @@ def astar_plain(cost: np.ndarray, start, goal) -> float:
         if (r, c) == tuple(goal):
             return g
         closed.add((r, c))
-        for m, (dr, dc) in enumerate(_MOVES):
+        for m, (dr, dc) in enumerate(MOVES):
             rr, cc = r + dr, c + dc
             if not (0 <= rr < rows and 0 <= cc < cols and np.isfinite(cost[rr, cc])):
                 continue
