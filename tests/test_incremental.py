@@ -14,7 +14,8 @@ from beexp.sim.costmap import costmap
 from beexp.sim.entropy import cell_entropies
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import frontier_mask_plain, representative_candidates_plain
-from beexp.sim.sensing import probability, trace_visible
+from beexp.sim.rays import trace_visible
+from beexp.sim.sensing import probability
 
 EPISODES = settings(max_examples=6, deadline=None, database=None)
 

@@ -26,8 +26,9 @@ from beexp.sim.entropy import (
     shannon_entropy,
 )
 from beexp.sim.information import InformationGain, information_gain_plain
+from beexp.sim.rays import build_ray_trie
 from beexp.sim.scorers import Scorer
-from beexp.sim.sensing import build_ray_trie, logit, probability
+from beexp.sim.sensing import logit, probability
 
 FAST = settings(max_examples=80, deadline=None, database=None)
 LN2 = math.log(2.0)

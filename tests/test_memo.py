@@ -9,8 +9,9 @@ from hypothesis import strategies as st
 from beexp.errors import BeexpError
 from beexp.sim.information import InformationGain, information_gain_plain
 from beexp.sim.memo import MEMO_SLOTS, memo_slot, new_memo
+from beexp.sim.rays import build_ray_trie
 from beexp.sim.scorers import Scorer
-from beexp.sim.sensing import build_ray_trie, probability
+from beexp.sim.sensing import probability
 
 FAST = settings(max_examples=60, deadline=None, database=None)
 

@@ -16,20 +16,22 @@ from hypothesis import strategies as st
 
 from beexp.errors import BeexpError
 from beexp.sim.memo import new_memo
+from beexp.sim.rays import (
+    bresenham,
+    build_ray_trie,
+    trace_visible,
+    trace_visible_plain,
+    visible_union,
+)
 from beexp.sim.sensing import (
     Lidar,
     SensorModel,
     _shannon_from_log_odds,
-    bresenham,
-    build_ray_trie,
     integrate_scan,
     integrate_scan_plain,
     logit,
     probability,
     shannon_map_entropy,
-    trace_visible,
-    trace_visible_plain,
-    visible_union,
 )
 
 FAST = settings(max_examples=60, deadline=None, database=None)

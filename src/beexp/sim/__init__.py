@@ -4,7 +4,8 @@ information gain → plan → act, and the gymnasium env that runs it.
 | module | stage | thesis |
 | --- | --- | --- |
 | :mod:`~beexp.sim.maps` | ground-truth grids: fixed offices, generators, ROS maps | §5.1 |
-| :mod:`~beexp.sim.sensing` | LiDAR ray casting, log-odds belief, map entropy | Eq. 3.1–3.7 |
+| :mod:`~beexp.sim.rays` | the LiDAR's ray trie and the visible cells from a cell | §3.2, §4.3.2 |
+| :mod:`~beexp.sim.sensing` | LiDAR scans, log-odds belief, map entropy | Eq. 3.1–3.7 |
 | :mod:`~beexp.sim.belief` | belief classes free / unknown / occupied | §4.3.1, Eq. 3.5 |
 | :mod:`~beexp.sim.frontiers` | frontier cells, clusters, candidates | §4.3.1 |
 | :mod:`~beexp.sim.frontier_tracking` | an episode's frontier kept from the changed cells | §4.3.1 |

@@ -39,8 +39,9 @@ from beexp.sim.information import InformationGain
 from beexp.sim.motion import Driving
 from beexp.sim.observation import make_observation
 from beexp.sim.planning import SearchWorkspace, ShortestPaths, reached_goals, shortest_paths
+from beexp.sim.rays import build_ray_trie
 from beexp.sim.scorers import Scorer, check_utility_rows
-from beexp.sim.sensing import Lidar, build_ray_trie
+from beexp.sim.sensing import Lidar
 from beexp.sim.settings import EnvConfig
 from beexp.sim.world import START_MARGIN_M, START_TILE_M, World, start_split, update_known
 

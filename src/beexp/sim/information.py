@@ -17,7 +17,8 @@ import numpy as np
 from beexp.errors import BeexpError
 from beexp.sim.entropy import cell_entropy, entropy_codes
 from beexp.sim.memo import MEMO_SLOTS, memo_slot, new_memo
-from beexp.sim.sensing import probability, trace_visible_plain
+from beexp.sim.rays import trace_visible_plain
+from beexp.sim.sensing import probability
 
 LANES = 8  # entropies summed in registers at once; the memo rows are padded to a multiple
 REUSE_TILE = 8  # side (cells) of the blocks changes are stamped on for keeping gains
@@ -28,7 +29,7 @@ def _trace(code, origin, offset, corner_a, corner_b, parent, passes, stamp, toke
     """The cells visible from ``origin`` on a padded grid (``code``: 0 passes, 1 blocks,
     2 outside), each once, into ``out``; returns their number.
 
-    The visibility trace of :func:`beexp.sim.sensing.trace_visible` with flat offsets into the
+    The visibility trace of :func:`beexp.sim.rays.trace_visible` with flat offsets into the
     padded grid, so it needs no bounds checks; the occluding cell is not visible (§4.3.2).
     """
     count = 0
@@ -206,7 +207,7 @@ class InformationGain:
 
     Args:
         scorers: entropy scorers (``shannon``, ``behavioral``, ``renyi``), K of them.
-        trie: visibility beams (:class:`beexp.sim.sensing.RayTrie`), B beams up to range R.
+        trie: visibility beams (:class:`beexp.sim.rays.RayTrie`), B beams up to range R.
         shape: (rows, cols) of the belief grid.
     """
 

@@ -20,7 +20,8 @@ from beexp.sim.frontiers import frontier_mask_plain, representative_candidates_p
 from beexp.sim.information import information_gain_plain
 from beexp.sim.motion import Driving
 from beexp.sim.planning import ShortestPaths, grid_graph, path_length_cells, trace_path
-from beexp.sim.sensing import integrate_scan_plain, shannon_map_entropy, trace_visible_plain
+from beexp.sim.rays import trace_visible_plain
+from beexp.sim.sensing import integrate_scan_plain, shannon_map_entropy
 
 
 class PlainExplorationEnv(ExplorationEnv):

@@ -1,11 +1,8 @@
 """LiDAR sensing and the log-odds belief grid (thesis §3.2, Eq. 3.1–3.7).
 
-The LiDAR is simulated by ray casting on the ground truth. All beams of one scan start at
-the robot cell, so their Bresenham cell sequences share prefixes; :func:`build_ray_trie`
-merges them into one tree (a *ray trie*) whose nodes are stored parents-first. Tracing a
-scan is then one linear pass over the nodes (:func:`trace_visible`), about a third of the
-work of marching every beam separately. The same trie, traced on the *belief* grid, gives the
-occlusion-aware visible set of a frontier candidate (§4.3.2, used by :mod:`beexp.sim.information`).
+The LiDAR is simulated by ray casting on the ground truth: every beam of a scan is traced on
+the ray trie of :mod:`beexp.sim.rays`, and each cell it passes or hits updates its log odds
+(the inverse sensor model, Eq. 3.1–3.3).
 
 Arrays are indexed ``(row, col)``; flat indices are ``row * cols + col``.
 """
@@ -20,161 +17,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim.memo import memo_slot, new_memo
-
-
-def bresenham(d_row: int, d_col: int) -> list[tuple[int, int]]:
-    """Cells of the Bresenham line from ``(0, 0)`` to ``(d_row, d_col)``, both ends included."""
-    cells = []
-    r, c = 0, 0
-    dr, dc = abs(d_row), abs(d_col)
-    sr, sc = (1 if d_row >= 0 else -1), (1 if d_col >= 0 else -1)
-    err = dc - dr
-    while True:
-        cells.append((r, c))
-        if r == d_row and c == d_col:
-            return cells
-        e2 = 2 * err
-        if e2 > -dr:
-            err -= dr
-            c += sc
-        if e2 < dc:
-            err += dc
-            r += sr
-
-
-def beam_endpoints(n_beams: int, range_cells: float) -> list[tuple[int, int]]:
-    """Endpoint offsets ``(d_row, d_col)`` of ``n_beams`` beams spread uniformly over 360°."""
-    angles = 2.0 * math.pi * np.arange(n_beams) / n_beams
-    return [
-        (int(round(-range_cells * math.sin(a))), int(round(range_cells * math.cos(a))))
-        for a in angles
-    ]
-
-
-@dataclass(frozen=True)
-class RayTrie:
-    """All beams of a scan as one tree of cell offsets, parents stored before children.
-
-    Attributes:
-        d_row: (n,) int64, row offset of each node from the origin; node 0 is the origin.
-        d_col: (n,) int64, column offset of each node.
-        parent: (n,) int64, index of the parent node (``-1`` for the origin).
-        n_beams: number of beams merged into the trie.
-        range_cells: beam length in cells.
-    """
-
-    d_row: np.ndarray
-    d_col: np.ndarray
-    parent: np.ndarray
-    n_beams: int
-    range_cells: float
-
-    @property
-    def beams(self) -> list[list[tuple[int, int]]]:
-        """The Bresenham cell sequence of every beam (the definition the trie merges)."""
-        return [bresenham(r, c) for r, c in beam_endpoints(self.n_beams, self.range_cells)]
-
-
-def build_ray_trie(n_beams: int, range_cells: float) -> RayTrie:
-    """Merge the Bresenham rays of ``n_beams`` beams of length ``range_cells`` into a trie."""
-    if n_beams < 1:
-        raise BeexpError(f"n_beams={n_beams}: a scan needs at least 1 beam")
-    if not range_cells > 0:
-        raise BeexpError(f"sensor range {range_cells} cells: must be > 0")
-    d_row, d_col, parent = [0], [0], [-1]
-    children: dict[tuple[int, int, int], int] = {}
-    for end_row, end_col in beam_endpoints(n_beams, range_cells):
-        node = 0
-        for cell in bresenham(end_row, end_col)[1:]:
-            key = (node, cell[0], cell[1])
-            child = children.get(key)
-            if child is None:
-                child = len(d_row)
-                children[key] = child
-                d_row.append(cell[0])
-                d_col.append(cell[1])
-                parent.append(node)
-            node = child
-    return RayTrie(
-        np.array(d_row, np.int64),
-        np.array(d_col, np.int64),
-        np.array(parent, np.int64),
-        n_beams,
-        float(range_cells),
-    )
-
-
-@numba.njit(cache=True, nogil=True)
-def trace_visible(blocked, row, col, d_row, d_col, parent, include_blocker, stamp, token, out):
-    """Occlusion-aware visible set from ``(row, col)`` (Eq. 3.2 ray casting, §4.3.2 visibility).
-
-    A beam passes a cell that is not ``blocked``; it stops at the first blocked cell, at the
-    grid border, or at a diagonal step between two blocked cells touching at a corner. Each
-    cell is reported once (``stamp`` marks reported cells with ``token``).
-
-    Args:
-        blocked: (rows, cols) bool, cells that stop a beam.
-        row, col: origin cell.
-        d_row, d_col, parent: the :class:`RayTrie` arrays.
-        include_blocker: report the blocking cell itself (a LiDAR hit) or not (§4.3.2).
-        stamp: (rows * cols,) int64 scratch, cells already reported carry ``token``.
-        token: a value not yet present in ``stamp``.
-        out: (>= n_nodes,) int64, receives flat indices of the visible cells.
-
-    Returns:
-        Number of visible cells written to ``out``.
-    """
-    rows, cols = blocked.shape
-    n = d_row.shape[0]
-    passes = np.empty(n, np.bool_)
-    count = 0
-    for i in range(n):
-        p = parent[i]
-        if p >= 0 and not passes[p]:
-            passes[i] = False
-            continue
-        r = row + d_row[i]
-        c = col + d_col[i]
-        if r < 0 or r >= rows or c < 0 or c >= cols:
-            passes[i] = False
-            continue
-        if p >= 0 and d_row[i] != d_row[p] and d_col[i] != d_col[p]:
-            # A diagonal step between two blocked cells that touch at a corner is sealed.
-            if blocked[row + d_row[p], c] and blocked[r, col + d_col[p]]:
-                passes[i] = False
-                continue
-        is_blocked = blocked[r, c]
-        passes[i] = not is_blocked
-        if is_blocked and not include_blocker:
-            continue
-        flat = r * cols + c
-        if stamp[flat] != token:
-            stamp[flat] = token
-            out[count] = flat
-            count += 1
-    return count
-
-
-def trace_visible_plain(blocked, row, col, trie: RayTrie, include_blocker: bool) -> set[int]:
-    """Plain per-beam twin of :func:`trace_visible`: march every beam cell by cell."""
-    rows, cols = blocked.shape
-    visible = set()
-    for beam in trie.beams:
-        previous = None
-        for d_r, d_c in beam:
-            r, c = row + d_r, col + d_c
-            if not (0 <= r < rows and 0 <= c < cols):
-                break
-            if previous is not None and previous[0] != r and previous[1] != c:
-                if blocked[previous[0], c] and blocked[r, previous[1]]:
-                    break  # sealed diagonal corner
-            previous = (r, c)
-            if blocked[r, c]:
-                if include_blocker:
-                    visible.add(r * cols + c)
-                break
-            visible.add(r * cols + c)
-    return visible
+from beexp.sim.rays import build_ray_trie, trace_visible
 
 
 @dataclass(frozen=True)
@@ -463,30 +306,3 @@ def check_belief(log_odds: np.ndarray) -> None:
             f"log_odds of dtype {log_odds.dtype}, C-contiguous={log_odds.flags.c_contiguous}: "
             "the belief must be a C-contiguous float64 array to be updated in place"
         )
-
-
-@numba.njit(cache=True, nogil=True)
-def visible_union(occupied, poses, d_row, d_col, parent, stamp, token, out):
-    """Union of the LiDAR-visible cells (hits included) over many poses; returns its size.
-
-    Args:
-        occupied: (rows, cols) bool ground truth.
-        poses: (m, 2) int64 robot cells.
-        stamp: (rows * cols,) int64 scratch without ``token``; out: (rows * cols,) int64.
-    """
-    count = 0
-    for k in range(poses.shape[0]):
-        # Cells already stamped with ``token`` are skipped, so each call adds only new cells.
-        count += trace_visible(
-            occupied,
-            poses[k, 0],
-            poses[k, 1],
-            d_row,
-            d_col,
-            parent,
-            True,
-            stamp,
-            token,
-            out[count:],
-        )
-    return count

@@ -12,7 +12,8 @@ from scipy import ndimage
 
 from beexp.errors import BeexpError
 from beexp.sim.distance import obstacle_distance
-from beexp.sim.sensing import Lidar, visible_union
+from beexp.sim.rays import visible_union
+from beexp.sim.sensing import Lidar
 from beexp.sim.settings import EnvConfig
 
 
