@@ -133,6 +133,18 @@ def test_env_label_lists_the_env_overrides_only():
     )
 
 
+def test_env_label_overrides_invert_the_label():
+    from beexp.experiment.jobs import env_label_overrides
+
+    overrides = ["env.max_steps=15", "env.analysis_alphas=[5.0,1.0]", "env.p_free=0.25"]
+    label = env_label("default", overrides)
+    name, parsed = env_label_overrides(label)
+    assert name == "default"
+    assert sorted(parsed) == sorted(o.removeprefix("env.") for o in overrides)
+    assert env_label("default", [f"env.{o}" for o in parsed]) == label
+    assert env_label_overrides("office_random") == ("office_random", [])
+
+
 def test_a_writer_bug_is_caught_by_the_schema():
     frame = pd.DataFrame({"run_id": ["r"], "method": ["m"], "episode": [0]})
     with pytest.raises(ValueError, match="missing"):

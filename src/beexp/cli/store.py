@@ -64,7 +64,8 @@ def _parser() -> argparse.ArgumentParser:
 
 def run_store(argv: list[str]) -> int:
     """``beexp store …``; returns the exit status."""
-    from beexp.experiment.store_check import check_store, repair_store
+    from beexp.experiment.store_check import check_store
+    from beexp.experiment.store_repair import repair_store
 
     try:
         args = _parser().parse_args(argv)

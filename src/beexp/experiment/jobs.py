@@ -187,6 +187,24 @@ def env_label(env_choice: str, overrides) -> str:
     return f"{env_choice}[{','.join(changed)}]" if changed else env_choice
 
 
+def env_label_overrides(label: str) -> tuple[str, list[str]]:
+    """``default[max_steps=15,analysis_alphas=[5.0,1.0]]`` → (``default``,
+    [``max_steps=15``, ``analysis_alphas=[5.0,1.0]``]): the inverse of
+    :func:`env_label`."""
+    name, bracket, inner = label.partition("[")
+    if not bracket:
+        return label, []
+    inner, overrides, depth, current = inner[:-1], [], 0, ""
+    for char in inner:
+        depth += {"[": 1, "]": -1}.get(char, 0)
+        if char == "," and depth == 0:
+            overrides.append(current)
+            current = ""
+        else:
+            current += char
+    return name, [*overrides, current] if current else overrides
+
+
 def build_job(app: str, cfg, choices: dict, overrides=(), warn: bool = True):
     """The validated job of a composed ``eval`` or ``train`` config (raises BeexpError).
 

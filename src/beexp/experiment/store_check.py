@@ -1,10 +1,9 @@
-"""``beexp store check``: verify every file of a result store, and repair what can be repaired.
+"""``beexp store check``: verify every file of a result store.
 
 Modelled on ``git fsck`` and SQLite's ``PRAGMA integrity_check``: :func:`check_store` reads every
-file and returns one :class:`Problem` per thing wrong (a path and what is wrong with it);
-:func:`repair_store` then moves corrupt files aside into ``<root>/quarantine/`` (same relative
-path; nothing is deleted but orphan temporaries) and names the runs to re-run — re-running a
-run's command resumes it, so it recomputes exactly what was moved aside.
+file and returns one :class:`Problem` per thing wrong (a path and what is wrong with it, what
+a repair does about it and which run to re-run); :mod:`beexp.experiment.store_repair` carries
+the repairs out.
 
 What is checked:
 
@@ -23,8 +22,8 @@ What is checked:
 - the lock folder is a folder. A run whose lock a live process holds is being written: its
   files are skipped (neither reported nor repaired).
 
-A chunk of an eval run is moved aside whole (its four files), so that the re-run, which redoes
-every chunk without an ``episodes`` file, writes it again.
+A chunk of an eval run is marked to be moved aside whole (its four files), so that the re-run,
+which redoes every chunk without an ``episodes`` file, writes it again.
 """
 
 from __future__ import annotations
@@ -39,6 +38,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from beexp.errors import BeexpError
+from beexp.experiment.jobs import env_label_overrides
 from beexp.experiment.schema import TABLES
 from beexp.experiment.store import (
     CHECKPOINTS_DIR,
@@ -51,7 +51,6 @@ from beexp.experiment.store import (
     chunk_name,
     part_problem,
     part_run,
-    unwritable_store,
 )
 
 QUARANTINE = "quarantine"
@@ -128,27 +127,6 @@ class CheckReport:
         )
 
 
-@dataclass
-class RepairReport:
-    """What :func:`repair_store` did: files moved (source, destination), temporaries removed,
-    problems it could not repair, and the runs to re-run (run id → how)."""
-
-    root: Path
-    moved: list[tuple[Path, Path]] = field(default_factory=list)
-    removed: list[Path] = field(default_factory=list)
-    left: list[Problem] = field(default_factory=list)
-    reruns: dict[str, str] = field(default_factory=dict)
-
-    def summary(self) -> str:
-        """The final line of ``beexp store check --repair``."""
-        left = f"; {len(self.left)} problem(s) left that --repair cannot fix" if self.left else ""
-        again = f"; re-run {len(self.reruns)} run(s) (listed above)" if self.reruns else ""
-        return (
-            f"{self.root}: moved {len(self.moved)} file(s) to {self.root / QUARANTINE}/, "
-            f"removed {len(self.removed)} temporary file(s){again}{left}"
-        )
-
-
 def check_store(root) -> CheckReport:
     """Check every file of the store at ``root`` (see the module docstring).
 
@@ -159,49 +137,6 @@ def check_store(root) -> CheckReport:
     if not path.is_dir():
         raise BeexpError(f"store.root={root}: no such folder")
     return _Checker(Store(path)).run()
-
-
-def repair_store(report: CheckReport) -> RepairReport:
-    """Repair what ``report`` found: move corrupt files into ``<root>/quarantine/``, remove
-    orphan temporaries, name the runs to re-run. Never deletes anything else.
-
-    Raises:
-        BeexpError: the OS refused a move (a read-only store), one line.
-    """
-    root = report.root
-    done = RepairReport(root)
-    moved: set[Path] = set()
-    for problem in report.problems:
-        if problem.action is None and problem.rerun is None:
-            done.left.append(problem)
-            continue
-        try:
-            if problem.action == REMOVE:
-                problem.path.unlink(missing_ok=True)
-                done.removed.append(problem.path)
-            for source in problem.moves:
-                if source not in moved and source.exists():
-                    target = _quarantine_path(root, source)
-                    target.parent.mkdir(parents=True, exist_ok=True)
-                    os.replace(source, target)
-                    moved.add(source)
-                    done.moved.append((source, target))
-        except PermissionError as exc:
-            raise unwritable_store(root, exc) from None
-        if problem.rerun:
-            done.reruns[problem.rerun] = report.reruns[problem.rerun]
-    return done
-
-
-def _quarantine_path(root: Path, source: Path) -> Path:
-    """Where ``source`` goes: ``<root>/quarantine/<its path in the store>``, with ``.1``,
-    ``.2``, … appended when an earlier repair put a file of that name there."""
-    target = root / QUARANTINE / source.relative_to(root)
-    n = 0
-    while target.exists():
-        n += 1
-        target = target.with_name(f"{source.name}.{n}")
-    return target
 
 
 class _Checker:
@@ -472,7 +407,7 @@ class _Checker:
             )
         if row["kind"] != "eval":
             return "the `beexp train` command that wrote it (its config is in runs.config)"
-        env, overrides = _env_overrides(row["env"])
+        env, overrides = env_label_overrides(row["env"])
         words = [
             "beexp eval",
             f"method={row['method_config']}",
@@ -512,21 +447,3 @@ def _ranges(values) -> str:
             spans.append(str(v) if start == v else f"{start}-{v}")
             start = None
     return ", ".join(spans)
-
-
-def _env_overrides(label: str) -> tuple[str, list[str]]:
-    """``default[max_steps=15,analysis_alphas=[5.0,1.0]]`` → (``default``,
-    [``max_steps=15``, ``analysis_alphas=[5.0,1.0]``]): the inverse of
-    :func:`beexp.experiment.jobs.env_label`."""
-    name, bracket, inner = label.partition("[")
-    if not bracket:
-        return label, []
-    inner, overrides, depth, current = inner[:-1], [], 0, ""
-    for char in inner:
-        depth += {"[": 1, "]": -1}.get(char, 0)
-        if char == "," and depth == 0:
-            overrides.append(current)
-            current = ""
-        else:
-            current += char
-    return name, [*overrides, current] if current else overrides
