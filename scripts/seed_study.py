@@ -25,9 +25,6 @@ from pathlib import Path
 BEEXP = [sys.executable, "-m", "beexp.cli"]
 TRAIN = ("env=default", "env.starts=train", "train.threads=1", "progress=false")
 EVAL = ("env=default", "env.starts=eval", "episodes=500", "workers=1", "progress=false")
-HEURISTICS = ("alpha_0.2", "alpha_0.5", "alpha_0.8", "alpha_1.0", "alpha_2.0", "alpha_3.0",
-              "alpha_5.0", "shannon", "renyi", "random_alpha", "nearest_frontier",
-              "random_frontier", "tuned_heuristic")  # fmt: skip
 BASELINES = ("alpha_0.2", "nearest_frontier", "tuned_heuristic")
 TUNED = "behavioral:0.5/m^2.0"  # conf/method/tuned_heuristic.yaml
 EPISODES = Path("results/seeds/episodes.parquet")
@@ -46,6 +43,13 @@ def train_run_id(method: str, seed: int, store: str) -> str:
 
     return compose_job("train", f"method={method}", *TRAIN, f"seed={seed}",
                        f"store.root={store}").run_id  # fmt: skip
+
+
+def heuristics() -> list[str]:
+    """Every built-in method that needs no training (the method files, not a list here)."""
+    from beexp.experiment.methods import available_methods, load_method
+
+    return [m for m in available_methods() if load_method(m).policy != "model"]
 
 
 def run_study(args) -> None:
@@ -69,7 +73,7 @@ def run_study(args) -> None:
         ]
         list(pool.map(run, trainings))
         evals = [[*BEEXP, "eval", f"method={h}", *EVAL, *common,
-                  f"hydra.run.dir={out}/eval-{h}"] for h in HEURISTICS]  # fmt: skip
+                  f"hydra.run.dir={out}/eval-{h}"] for h in heuristics()]  # fmt: skip
         for m in methods:
             for s in seeds:
                 run_id = train_run_id(m, s, args.store)
