@@ -36,7 +36,8 @@ def bootstrap_interval(
     confidence: float = 0.95,
     scheme: str = "runs_and_tasks",
 ) -> tuple[float, float]:
-    """Percentile bootstrap interval of ``statistic`` over a (runs, tasks) score matrix.
+    """Percentile bootstrap interval of ``statistic`` over a (runs, tasks) score matrix (a
+    statistic that returns an array gets a pointwise interval: two arrays).
 
     Schemes:
 
@@ -57,16 +58,18 @@ def bootstrap_interval(
         raise ValueError(f"scheme {scheme!r}: allowed runs_and_tasks, stratified")
     rng = np.random.default_rng(0) if rng is None else rng
     runs, tasks = scores.shape
-    values = np.empty(reps)
-    for k in range(reps):
+    values = []
+    for _ in range(reps):
         if scheme == "stratified":
             rows = rng.integers(runs, size=(runs, tasks))
-            values[k] = statistic(scores[rows, np.arange(tasks)[None, :]])
+            values.append(statistic(scores[rows, np.arange(tasks)[None, :]]))
         else:
             rows, columns = rng.integers(runs, size=runs), rng.integers(tasks, size=tasks)
-            values[k] = statistic(scores[np.ix_(rows, columns)])
+            values.append(statistic(scores[np.ix_(rows, columns)]))
     alpha = (1 - confidence) / 2
-    lo, hi = np.quantile(values, [alpha, 1 - alpha])
+    lo, hi = np.quantile(np.asarray(values, np.float64), [alpha, 1 - alpha], axis=0)
+    if np.ndim(lo):  # a statistic with one value per point (a profile): pointwise intervals
+        return lo, hi
     return float(lo), float(hi)
 
 
@@ -100,17 +103,9 @@ def performance_profile_interval(
     reps: int = 2000,
     confidence: float = 0.95,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Pointwise percentile bootstrap band of :func:`performance_profile` at each τ, drawing
-    whole runs and whole tasks as :func:`bootstrap_interval`'s ``runs_and_tasks`` scheme."""
-    scores = np.asarray(scores, np.float64)
-    if scores.ndim != 2 or 0 in scores.shape:
-        raise ValueError(f"scores: need a non-empty (runs, tasks) matrix, got shape {scores.shape}")
-    rng = np.random.default_rng(0) if rng is None else rng
-    runs, tasks = scores.shape
-    values = np.empty((reps, len(np.atleast_1d(taus))))
-    for k in range(reps):
-        rows, columns = rng.integers(runs, size=runs), rng.integers(tasks, size=tasks)
-        values[k] = performance_profile(scores[np.ix_(rows, columns)], taus)
-    alpha = (1 - confidence) / 2
-    lo, hi = np.quantile(values, [alpha, 1 - alpha], axis=0)
-    return lo, hi
+    """Pointwise percentile bootstrap band of :func:`performance_profile` at each τ:
+    :func:`bootstrap_interval` (whole runs and whole tasks drawn) of the profile."""
+    taus = np.atleast_1d(np.asarray(taus, np.float64))
+    return bootstrap_interval(
+        scores, lambda drawn: performance_profile(drawn, taus), rng, reps, confidence
+    )

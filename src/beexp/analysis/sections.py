@@ -153,10 +153,8 @@ def seeds_section(settings, data: StoreData, request, report: Report, staging, f
     if frame.empty:
         report.notes.append("Seed groups skipped: no env where every group and baseline played.")
         return
-    section.table(
-        seeds_table(frame, request.reference),
-        write_table(seeds_table(frame, request.reference), staging),
-    )
+    table = seeds_table(frame, request.reference)
+    section.table(table, write_table(table, staging))
     report.notes.append(
         "Seed groups: "
         + "; ".join(f"{name} = {', '.join(labels)}" for name, labels in groups.items())

@@ -55,11 +55,15 @@ def training_env(overrides: list[str]) -> tuple[dict, int]:
     return env_kwargs, int(job.dqn.eval_episodes)
 
 
+_ENVS: dict = {}  # in a process: scorer spec → (its env settings, its env), built once
+
+
 def _play(task) -> dict:
     spec, env_kwargs, seed, index = task
     method = Method("tuned", (spec,))
-    env = make_env(method, **env_kwargs, observation="none")
-    result = run_episode(env, method, validation_seed(seed, index))
+    if spec not in _ENVS or _ENVS[spec][0] != env_kwargs:  # a map is set up once per scorer
+        _ENVS[spec] = (env_kwargs, make_env(method, **env_kwargs, observation="none"))
+    result = run_episode(_ENVS[spec][1], method, validation_seed(seed, index))
     return dict(
         scorer=spec,
         seed=seed,
