@@ -117,13 +117,13 @@ def test_info_records_every_decision(alpha_episode):
     env, infos, *_ = alpha_episode
     steps = 0
     for info in infos[1:]:
-        assert set(info["alpha_choices"]) == set(ANALYSIS_ALPHAS)
-        assert info["alpha"] == 0.2 and info["scorer"] == "behavioral:0.2"
+        assert set(info["decision"].alpha_choices) == set(ANALYSIS_ALPHAS)
+        assert info["decision"].alpha == 0.2 and info["decision"].scorer == "behavioral:0.2"
         # The chosen candidate is what BE(0.2) picks among the analysis choices.
-        assert info["candidate"] == info["alpha_choices"][0.2]
-        assert len(info["step_coverage"]) == info["steps"] - steps
+        assert info["decision"].chosen == info["decision"].alpha_choices[0.2]
+        assert len(info["decision"].step_coverage) == info["steps"] - steps
         steps = info["steps"]
-        assert np.all(np.diff(info["step_coverage"]) >= 0)
+        assert np.all(np.diff(info["decision"].step_coverage) >= 0)
         assert 0 <= info["coverage"] <= 1
 
 
@@ -187,9 +187,13 @@ def test_step_to_candidate_drives_where_the_scorer_would_and_checks_the_index():
         candidates, path_m = by_index.candidates, by_index._decision.path_m
         a = by_scorer.step(0)
         b = by_index.step_to_candidate(int(np.argmin(path_m)))
-        assert b[4]["candidate"] == a[4]["candidate"] == tuple(candidates[np.argmin(path_m)])
+        assert (
+            b[4]["decision"].chosen
+            == a[4]["decision"].chosen
+            == tuple(candidates[np.argmin(path_m)])
+        )
         assert (a[1], a[4]["steps"], a[4]["path_m"]) == (b[1], b[4]["steps"], b[4]["path_m"])
-        assert b[4]["scorer"] == "candidate" and np.isnan(b[4]["alpha"])
+        assert b[4]["decision"].scorer == "candidate" and np.isnan(b[4]["decision"].alpha)
         np.testing.assert_array_equal(by_scorer.candidates, by_index.candidates)
     with pytest.raises(BeexpError, match=r"candidate 99: allowed integers 0\.\."):
         by_index.step_to_candidate(99)
@@ -200,7 +204,7 @@ def test_a_length_power_ranks_the_gain_by_length_to_that_power():
     decision's gains: λ = 0 the largest gain, λ = 3 a near one; λ = 1 is the thesis' scorer."""
     thesis = run(ExplorationEnv(scorers=["behavioral:0.2"]), seed=5)[0]
     same = run(ExplorationEnv(scorers=["behavioral:0.2/m^1"]), seed=5)[0]
-    assert [i["candidate"] for i in thesis[1:]] == [i["candidate"] for i in same[1:]]
+    assert [i["decision"].chosen for i in thesis[1:]] == [i["decision"].chosen for i in same[1:]]
     for power in (0.0, 3.0):
         env = ExplorationEnv(scorers=[f"behavioral:0.2/m^{power}"], analysis_alphas=[0.2])
         env.reset(seed=5)
@@ -210,8 +214,8 @@ def test_a_length_power_ranks_the_gain_by_length_to_that_power():
             utility = decision.gain[0] / np.maximum(decision.path_m, 0.1) ** power
             expected = tuple(decision.candidates[int(np.argmax(utility))])
             _, _, terminated, truncated, info = env.step(0)
-            assert info["candidate"] == expected
-            assert info["utility"] == pytest.approx(float(utility.max()), rel=1e-12)
+            assert info["decision"].chosen == expected
+            assert info["decision"].utility == pytest.approx(float(utility.max()), rel=1e-12)
             chosen += 1
             done = terminated or truncated
         assert chosen > 3
@@ -275,13 +279,13 @@ def test_every_builtin_method_runs_through_the_same_loop():
         env = make_env(method, max_steps=15)
         result = run_episode(env, method, seed=2)
         assert result.steps >= 1 and result.decision_steps == len(result.decisions)
-        assert all(d["action"] < len(method.scorers) for d in result.decisions)
+        assert all(d.action < len(method.scorers) for d in result.decisions)
 
 
 def test_shannon_method_equals_alpha_one():
     a = run_episode(make_env(load_method("shannon")), load_method("shannon"), seed=4)
     b = run_episode(make_env(load_method("alpha_1.0")), load_method("alpha_1.0"), seed=4)
-    assert [d["candidate"] for d in a.decisions] == [d["candidate"] for d in b.decisions]
+    assert [d.chosen for d in a.decisions] == [d.chosen for d in b.decisions]
 
 
 def test_start_option_and_its_validation():

@@ -93,10 +93,10 @@ def test_a_row_drives_to_its_candidate_and_a_row_without_one_to_the_nearest():
         _, reward, *_, info = chosen.step(row)
         target = order[row] if row < n else order[0]
         _, expected_reward, *_, expected = reference.step_to_candidate(int(target))
-        assert info["candidate"] == expected["candidate"]
+        assert info["decision"].chosen == expected["decision"].chosen
         assert reward == expected_reward and info["steps"] == expected["steps"]
-        assert info["action_valid"] == (row < n) and info["action"] == row
-        assert info["scorer"] == "candidate"
+        assert info["decision"].action_valid == (row < n) and info["decision"].action == row
+        assert info["decision"].scorer == "candidate"
 
 
 def test_always_row_zero_is_the_nearest_frontier_episode():
@@ -109,7 +109,7 @@ def test_always_row_zero_is_the_nearest_frontier_episode():
         while not done:
             _, r1, t1, u1, a = rows.step(0)
             _, r2, t2, u2, b = nearest.step(0)
-            assert a["candidate"] == b["candidate"] and r1 == r2
+            assert a["decision"].chosen == b["decision"].chosen and r1 == r2
             done = t1 or u1
             assert (t1, u1) == (t2, u2)
         assert a["steps"] == b["steps"]
@@ -274,7 +274,7 @@ def test_train_then_eval_the_frontier_policy(tmp_path):
     assert len(episodes) == 3 and (episodes["method"] == ev.label).all()
     env = make_env(ev.method, **ev.env_kwargs)
     result = run_episode(env, ev.method, 123, ev.checkpoint)
-    assert {d["scorer"] for d in result.decisions} == {"candidate"}
+    assert {d.scorer for d in result.decisions} == {"candidate"}
     from beexp.analysis.snapshot import replay_episode
     from beexp.experiment.store import Store
 
@@ -311,7 +311,7 @@ def test_a_clone_that_does_not_observe_steps_the_same():
     while not done:
         a = seeing.step(0)
         b = blind.step(0)
-        assert a[4]["candidate"] == b[4]["candidate"] and a[1] == b[1]
+        assert a[4]["decision"].chosen == b[4]["decision"].chosen and a[1] == b[1]
         assert b[0].size == 0 and "action_mask" not in b[4]
         done = a[2] or a[3]
     assert b[2] == a[2] and b[4]["steps"] == a[4]["steps"]
@@ -410,7 +410,7 @@ def test_the_shipped_network_plays_maps_of_any_size_and_resolution(tmp_path):
         result = run_episode(env, method, 7, source.path)
         assert env.unwrapped.shape in ((120, 120), (140, 140))
         assert result.outcome == "success"
-        assert {d["scorer"] for d in result.decisions} == {"candidate"}
+        assert {d.scorer for d in result.decisions} == {"candidate"}
 
 
 def test_a_replay_above_the_memory_limit_is_refused_before_training():

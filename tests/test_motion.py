@@ -17,6 +17,7 @@ from beexp.sim.env import ExplorationEnv
 from beexp.sim.frontiers import is_frontier_cell
 from beexp.sim.motion import advance
 from beexp.sim.planning import arc_lengths, astar, path_length_cells
+from beexp.sim.records import DriveLog
 
 
 def record_scans(env):
@@ -45,8 +46,8 @@ def drive_episode(env, seed, action=0):
         _, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
         planned = None
-        if info["candidate"] is not None:
-            pick = np.flatnonzero((decision.candidates == info["candidate"]).all(axis=1))[0]
+        if info["decision"].chosen is not None:
+            pick = np.flatnonzero((decision.candidates == info["decision"].chosen).all(axis=1))[0]
             planned = decision.path_to(int(pick))
         out.append(dict(info=info, planned=planned, steps0=steps0, path0=path0))
     return out
@@ -87,7 +88,7 @@ def test_the_drive_kernel_equals_the_stepwise_loop(settings, steps_per_call):
             assert a[1:] == b[1:]  # reward, terminated, truncated, info
             np.testing.assert_array_equal(fused._log_odds, stepwise._log_odds)
             assert fused._known_observable == stepwise._known_observable
-            replans += a[4]["replans"]
+            replans += a[4]["decision"].replans
             done = a[2] or a[3]
     assert replans > 0 or not settings  # the maps with rooms make the robot re-plan
 
@@ -97,11 +98,11 @@ def test_a_motion_step_advances_exactly_motion_step_m_of_path(step_m):
     env = ExplorationEnv(scorers=["behavioral:0.2"], motion_step_m=step_m)
     for d in drive_episode(env, seed=4):
         info = d["info"]
-        if d["planned"] is None or info["replans"]:
+        if d["planned"] is None or info["decision"].replans:
             continue
         driven = info["path_m"] - d["path0"]
         steps = info["steps"] - d["steps0"]
-        if info["goal_reached"]:
+        if info["decision"].goal_reached:
             # the whole planned path, in full steps of step_m and a last one of the rest
             assert driven == pytest.approx(path_length_cells(d["planned"]) * 0.1, abs=1e-9)
             assert steps == math.ceil(driven / step_m - 1e-9)
@@ -117,15 +118,15 @@ def test_decisions_end_on_arrival_and_scans_stand_on_reachable_cells():
     arrived = 0
     for r in rows[:-1]:  # the last decision finds no candidate
         info = r["info"]
-        if info["goal_reached"]:
+        if info["decision"].goal_reached:
             arrived += 1
-            assert info["robot"] == info["candidate"]
+            assert info["robot"] == info["decision"].chosen
         else:  # the only other ending: an obstacle seen near the goal made it unreachable
-            assert info["replans"] >= 1 and info["robot"] != info["candidate"]
+            assert info["decision"].replans >= 1 and info["robot"] != info["decision"].chosen
             # passable cells only ever become impassable, so it is still unreachable now
             free, unknown, occupied = env._classes()
             cost = costmap(occupied, free, unknown, 0.1, env.config.planner)
-            assert not math.isfinite(astar(cost, info["robot"], info["candidate"])[0])
+            assert not math.isfinite(astar(cost, info["robot"], info["decision"].chosen)[0])
     assert arrived >= 0.9 * (len(rows) - 1)
     reachable = env._world.reachable
     assert all(reachable[p] for p in poses)
@@ -140,8 +141,13 @@ def test_old_rule_ends_a_decision_when_its_goal_stops_being_a_frontier():
     while not done:
         _, _, terminated, truncated, info = env.step(0)
         done = terminated or truncated
-        goal = info["candidate"]
-        if goal is not None and not info["goal_reached"] and not truncated and not info["replans"]:
+        goal = info["decision"].chosen
+        if (
+            goal is not None
+            and not info["decision"].goal_reached
+            and not truncated
+            and not info["decision"].replans
+        ):
             early += 1
             assert not is_frontier_cell(env._log_odds, *goal, free_l, lo_l, hi_l)
     assert early > 0
@@ -171,9 +177,10 @@ def test_a_path_blocked_mid_decision_is_replanned_to_the_same_goal(hidden_wall_m
     cost = costmap(occupied, free, unknown, 0.1, env.config.planner)
     length, path = astar(cost, env._robot, goal)
     assert math.isfinite(length) and any(tuple(c) == (12, 5) for c in path)  # through the wall
-    arrived = env._drive(path, [], [])
-    assert arrived and env._robot == goal
-    assert env._replans >= 1
+    log = DriveLog()
+    arrived = env._drive(path, log)
+    assert arrived and env._robot == goal and log.end == "arrived"
+    assert len(log.replans_at_m) >= 1
     reachable = env._world.reachable
     assert all(reachable[p] for p in poses)
     # the detour passes the gap (cols 30-38): at least the octile distance via (12, 30)
@@ -191,8 +198,9 @@ def test_an_unreachable_goal_ends_the_decision(hidden_wall_map, tmp_path):
     free, unknown, occ = env._classes()
     cost = costmap(occ, free, unknown, 0.1, env.config.planner)
     _, path = astar(cost, env._robot, (4, 5))
-    assert not env._drive(path, [], [])
-    assert env._robot[0] > 12 and env._replans >= 1
+    log = DriveLog()
+    assert not env._drive(path, log)
+    assert env._robot[0] > 12 and len(log.replans_at_m) >= 1 and log.end == "unreachable"
 
 
 def test_a_replanned_path_blocked_before_the_robot_moved_ends_the_decision(diagonal_pocket_map):
@@ -201,10 +209,10 @@ def test_a_replanned_path_blocked_before_the_robot_moved_ends_the_decision(diago
     env.reset(seed=0, options={"start": start})
     _, _, terminated, truncated, info = env.step(0)
     # the first path is blocked at the start, re-planned once, the robot held back one step
-    assert info["decision_end"] == "stalled" and info["replans"] == 1
-    assert info["replans_at_m"] == [0.0] and info["path_m"] == 0.0
-    assert info["robot"] == start and info["steps"] == 1 and not info["goal_reached"]
-    goal = info["candidate"]
+    assert info["decision"].decision_end == "stalled" and info["decision"].replans == 1
+    assert info["decision"].replans_at_m == [0.0] and info["path_m"] == 0.0
+    assert info["robot"] == start and info["steps"] == 1 and not info["decision"].goal_reached
+    goal = info["decision"].chosen
     assert not terminated and not truncated
     # the stalled goal is no candidate while the robot stands where it stalled
     assert goal not in map(tuple, env._decision.candidates.tolist())
@@ -212,7 +220,7 @@ def test_a_replanned_path_blocked_before_the_robot_moved_ends_the_decision(diago
     while not done:
         _, _, terminated, truncated, info = env.step(0)
         done, decisions = terminated or truncated, decisions + 1
-        at_m = info["replans_at_m"]
+        at_m = info["decision"].replans_at_m
         assert all(b > a for a, b in zip(at_m, at_m[1:], strict=False))  # progress between re-plans
     assert info["outcome"] != "truncated" and info["steps"] < 100
     assert info["path_m"] > 0 and info["coverage"] > 0.9
@@ -231,7 +239,7 @@ def test_the_drive_kernel_equals_the_stepwise_loop_where_a_replan_stalls(diagona
         a, b = fused.step(0), stepwise.step(0)
         np.testing.assert_array_equal(a[0], b[0])
         assert a[1:] == b[1:]  # reward, terminated, truncated, info (decision_end included)
-        ends.add(a[4]["decision_end"])
+        ends.add(a[4]["decision"].decision_end)
         done = a[2] or a[3]
     assert "stalled" in ends
 
@@ -276,7 +284,7 @@ def test_nearest_scorers_pick_the_closest_candidate(kind):
             dist = [math.dist(env._robot, tuple(c)) for c in decision.candidates]
         _, _, terminated, truncated, info = env.step(0)
         assert min(dist) == pytest.approx(
-            dist[decision.candidates.tolist().index(list(info["candidate"]))]
+            dist[decision.candidates.tolist().index(list(info["decision"].chosen))]
         )
         if terminated or truncated:
             break

@@ -249,7 +249,7 @@ def test_a_mixed_action_policy_chooses_among_three_scorers(tmp_path):
         window_checkpoint(tmp_path / f"m{favour}.pt", scorers, favour)
         env = make_env(method, map_rows=60, map_cols=60, observation="window")
         result = run_episode(env, method, seed=4, checkpoint=tmp_path / f"m{favour}.pt")
-        seen[favour] = {d["scorer"] for d in result.decisions}
+        seen[favour] = {d.scorer for d in result.decisions}
         env.close()
     assert seen == {0: {"behavioral:0.2"}, 1: {"behavioral:5.0"}, 2: {"nearest"}}
 

@@ -22,4 +22,4 @@ def test_time_to_coverage_is_the_first_motion_step_at_the_threshold():
         if not math.isnan(first):  # motion step `first` reached it, the one before did not
             assert result.step_coverage[first - 1] >= threshold
             assert first == 1 or result.step_coverage[first - 2] < threshold
-    assert result.return_ == sum(d["reward"] for d in result.decisions)
+    assert result.return_ == sum(d.reward for d in result.decisions)

@@ -51,7 +51,7 @@ def test_the_soak_flags_a_decision_that_replans_without_moving(stalling_case, mo
     episode re-plans at every motion step without moving: the soak reports it."""
     replan = motion.Driving._replan
     monkeypatch.setattr(
-        motion.Driving, "_replan", lambda self, goal, _, s: replan(self, goal, False, s)
+        motion.Driving, "_replan", lambda self, goal, _, s, log: replan(self, goal, False, s, log)
     )
     check = soak.check_episode(stalling_case, "nearest_frontier", 0)
     assert check.over_bound == 1 and check.max_replans == 200

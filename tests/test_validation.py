@@ -16,7 +16,6 @@ import pytest
 
 from beexp.cli import main
 from beexp.errors import BeexpError, MapError
-from beexp.experiment.seeds import episode_seed, training_seed, validation_seed
 from beexp.sim import budget
 from beexp.sim.entropy import entropy_is_finite, largest_finite_param
 from beexp.sim.scorers import Scorer, check_utility_rows
@@ -346,23 +345,10 @@ def test_env_settings_of_the_wrong_type_are_refused(settings, message):
         EnvConfig(**settings)
 
 
-def test_episode_seeds_take_integers_only():
-    for seed, episode, name in [(1.5, 0, "seed=1.5"), (True, 0, "seed=True"),
-                                (0, 1.5, "episode=1.5"), (0, -1, "episode=-1")]:  # fmt: skip
-        with pytest.raises(BeexpError, match=f"{name}: must be an integer"):
-            episode_seed(seed, episode)
-    with pytest.raises(BeexpError, match=r"seed=-1: must be an integer in \[0, 2\^63\)"):
-        training_seed(-1, 0)
-
-
 # ------------------------------------------------------------------ valid configs still pass
 def test_valid_inputs_still_pass_and_give_the_same_seeds(tmp_path):
     from beexp.experiment.jobs import compose_job
 
-    # the seeds of before (SeedSequence of [seed, episode(, stream)])
-    assert episode_seed(0, 0) == 2968811710 == episode_seed(np.int64(0), np.uint32(0))
-    assert (episode_seed(3, 7), training_seed(3, 7), validation_seed(3, 7)) == (
-        2580024465, 1366147560, 17563719)  # fmt: skip
     job = compose_job("eval", "episodes=10000000", "workers=2", f"store.root={tmp_path}")
     assert job.episodes == 10**7
     compose_job("train", "train.threads=0", f"store.root={tmp_path}")

@@ -10,56 +10,30 @@ import pandas as pd
 from beexp.experiment.eval_job import EvalJob
 from beexp.experiment.rollout import EpisodeResult
 from beexp.sim.env import SIMULATION_VERSION
-from beexp.sim.settings import COVERAGE_THRESHOLDS, coverage_column
+from beexp.sim.records import stored_columns
 
 
 def episode_tables(job: EvalJob, episode: int, seed: int, result: EpisodeResult):
     """One episode's part of the episodes, decisions, alpha_choices and steps tables: the
     episode's row (a dict), then the other three as columns (name → values, all of one
-    length), which :func:`chunk_frames` joins a chunk at a time."""
+    length), which :func:`chunk_frames` joins a chunk at a time. The result's and its
+    decision records' fields carry the column names (:meth:`EpisodeResult.row`,
+    :func:`beexp.sim.records.stored_columns`)."""
     key = {"run_id": job.run_id, "method": job.label, "episode": episode}
-    t = result.time_to_coverage
     episode_row = {
         **key,
-        "seed": seed,
         "env": job.env_label,
         "simulation": SIMULATION_VERSION,
-        "map": result.map,
-        "map_digest": result.map_digest,
         **job.policy_columns,
-        "start_row": result.start[0],
-        "start_col": result.start[1],
-        "return": result.return_,
-        "steps": result.steps,
-        "decision_steps": result.decision_steps,
-        "path_m": result.path_m,
-        "ent_per_step": result.entropy_gain_per_step,
-        "return_per_decision": result.return_per_decision,
-        "final_coverage": result.final_coverage,
-        **{coverage_column(k): t[k] for k in COVERAGE_THRESHOLDS},
-        "outcome": result.outcome,
-        "wall_s": result.wall_s,
+        **result.row(),
     }
     ds = result.decisions
-    chosen = [d["candidate"] or (None, None) for d in ds]
     decisions = {
         **_repeated(key, len(ds)),
         "decision": list(range(len(ds))),
-        "step": [d["steps"] for d in ds],
-        "action": [d["action"] for d in ds],
-        "alpha": [d["alpha"] for d in ds],
-        "scorer": [d["scorer"] for d in ds],
-        "coverage": [d["coverage"] for d in ds],
-        "map_entropy": [d["map_entropy"] for d in ds],
-        "n_candidates": [d["n_candidates"] for d in ds],
-        "chosen_row": [c[0] for c in chosen],
-        "chosen_col": [c[1] for c in chosen],
-        "utility": [d["utility"] for d in ds],
-        "reward": [d["reward"] for d in ds],
-        "goal_reached": [d["goal_reached"] for d in ds],
-        "replans": [d["replans"] for d in ds],
+        **{name: [getattr(d, name) for d in ds] for name in stored_columns()},
     }
-    picks = [(i, a, cell) for i, d in enumerate(ds) for a, cell in d["alpha_choices"].items()]
+    picks = [(i, a, cell) for i, d in enumerate(ds) for a, cell in d.alpha_choices.items()]
     choices = {
         **_repeated(key, len(picks)),
         "decision": [i for i, _, _ in picks],

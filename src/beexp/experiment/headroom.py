@@ -103,8 +103,8 @@ def bound_episode(
             for k in range(len(option_scorers)):
                 trial = env.clone()
                 out = trial.step(k)
-                if out[4]["candidate"] not in seen:
-                    seen.add(out[4]["candidate"])
+                if out[4]["decision"].chosen not in seen:
+                    seen.add(out[4]["decision"].chosen)
                     options.append((k, trial, out))
         else:
             options = []
@@ -119,7 +119,7 @@ def bound_episode(
             best = options[0][0]
         step = env.step(best) if option_scorers else env.step_to_candidate(best)
         _, _, terminated, truncated, info = step
-        coverage += info["step_coverage"]
+        coverage += info["decision"].step_coverage
         done, decisions = terminated or truncated, decisions + 1
     label = bound_label(candidates, completion)
     return BoundEpisode(

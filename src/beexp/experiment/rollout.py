@@ -12,50 +12,74 @@ import numpy as np
 
 from beexp import ENV_ID
 from beexp.experiment.methods import Method, make_policy
-from beexp.sim.settings import COVERAGE_THRESHOLDS
+from beexp.sim.records import DecisionRecord
+from beexp.sim.settings import COVERAGE_THRESHOLDS, coverage_column
 
 
 @dataclass
 class EpisodeResult:
-    """One episode's outcome.
+    """One episode's outcome, under the names of the result store's ``episodes`` columns
+    (:meth:`row`; ``return_`` because ``return`` is a Python keyword).
 
     Attributes:
         seed: the episode seed given to ``env.reset``.
-        start: the start cell (row, col).
+        start_row, start_col: the start cell.
+        map, map_digest: the map's source and identity (``beexp.sim.world.World``).
         return_: sum of decision rewards.
         steps, decision_steps: motion steps and decisions.
         path_m: path driven, metres.
+        ent_per_step: Shannon map-entropy reduction per motion step, nats.
         final_coverage: coverage (0–1) at the end.
         time_to_coverage: threshold → first motion step with coverage ≥ threshold, NaN if
-            never reached (censored).
-        entropy_gain_per_step: Shannon map-entropy reduction per motion step, nats.
+            never reached (censored): the columns t50 … t98.
         outcome: ``success``, ``incomplete`` or ``truncated``.
-        decisions: one dict per decision (action, scorer, α, candidate, utility, coverage…).
-        step_coverage, step_entropy: coverage and map entropy after every motion step.
         wall_s: wall time of the episode.
-        map, map_digest: the map's source and identity (``beexp.sim.world.World``).
+        decisions: the env's record of every decision (:class:`DecisionRecord`).
+        step_coverage, step_entropy: coverage and map entropy after every motion step.
     """
 
     seed: int
-    start: tuple = (-1, -1)
+    start_row: int = -1
+    start_col: int = -1
     map: str = ""
     map_digest: str = ""
     return_: float = 0.0
     steps: int = 0
     decision_steps: int = 0
     path_m: float = 0.0
+    ent_per_step: float = 0.0
     final_coverage: float = 0.0
     time_to_coverage: dict = field(default_factory=dict)
-    entropy_gain_per_step: float = 0.0
     outcome: str = "running"
-    decisions: list = field(default_factory=list)
+    wall_s: float = 0.0
+    decisions: list[DecisionRecord] = field(default_factory=list)
     step_coverage: list = field(default_factory=list)
     step_entropy: list = field(default_factory=list)
-    wall_s: float = 0.0
 
     @property
     def return_per_decision(self) -> float:
         return self.return_ / self.decision_steps if self.decision_steps else math.nan
+
+    def row(self) -> dict:
+        """The episode's columns of the ``episodes`` table (those the job adds aside)."""
+        t = self.time_to_coverage
+        return {
+            "seed": self.seed,
+            "map": self.map,
+            "map_digest": self.map_digest,
+            "start_row": self.start_row,
+            "start_col": self.start_col,
+            "return": self.return_,
+            "steps": self.steps,
+            "decision_steps": self.decision_steps,
+            "path_m": self.path_m,
+            "ent_per_step": self.ent_per_step,
+            "return_per_decision": self.return_per_decision,
+            "final_coverage": self.final_coverage,
+            **{coverage_column(k): t[k] for k in COVERAGE_THRESHOLDS},
+            "outcome": self.outcome,
+            "wall_s": self.wall_s,
+        }
 
 
 def time_to_coverage(step_coverage) -> dict[float, float]:
@@ -121,9 +145,11 @@ def run_episode(
     if on_step is not None:
         on_step(info)
     entropy_start = info["map_entropy"]
+    robot = info["robot"]
     result = EpisodeResult(
         seed=int(seed),
-        start=tuple(int(v) for v in info["robot"]),
+        start_row=int(robot[0]),
+        start_col=int(robot[1]),
         map=info["map"],
         map_digest=info["map_digest"],
     )
@@ -134,33 +160,18 @@ def run_episode(
         done = terminated or truncated
         if on_step is not None:
             on_step(info)
+        decision = info["decision"]
         result.return_ += reward
-        result.step_coverage += info["step_coverage"]
-        result.step_entropy += info["step_entropy"]
-        result.decisions.append(
-            {
-                "action": info["action"],
-                "scorer": info["scorer"],
-                "alpha": info["alpha"],
-                "candidate": info["candidate"],
-                "utility": info["utility"],
-                "n_candidates": info["n_candidates"],
-                "reward": reward,
-                "coverage": info["coverage"],
-                "steps": info["steps"],
-                "map_entropy": info["map_entropy"],
-                "alpha_choices": info["alpha_choices"],
-                "goal_reached": info["goal_reached"],
-                "replans": info["replans"],
-            }
-        )
+        result.step_coverage += decision.step_coverage
+        result.step_entropy += decision.step_entropy
+        result.decisions.append(decision)
     result.time_to_coverage = time_to_coverage(result.step_coverage)
     result.steps = info["steps"]
     result.decision_steps = info["decision_steps"]
     result.path_m = float(info["path_m"])
     result.final_coverage = float(info["coverage"])
     result.outcome = info["outcome"]
-    result.entropy_gain_per_step = (
+    result.ent_per_step = (
         (entropy_start - info["map_entropy"]) / result.steps if result.steps else 0.0
     )
     result.wall_s = time.perf_counter() - start

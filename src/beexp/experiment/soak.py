@@ -157,13 +157,14 @@ def check_episode(case: Case, method_name: str, episode: int) -> EpisodeCheck:
         observation, _, terminated, truncated, info = env.step(policy(observation, info))
         done = terminated or truncated
         check.decisions += 1
-        at_m = info["replans_at_m"]
-        check.max_replans = max(check.max_replans, info["replans"])
+        decision = info["decision"]
+        at_m = decision.replans_at_m
+        check.max_replans = max(check.max_replans, decision.replans)
         check.over_bound += any(b <= a for a, b in zip(at_m, at_m[1:], strict=False))
         if info["path_m"] == path_m:
             check.stalled_steps += info["steps"] - steps
         path_m, steps = info["path_m"], info["steps"]
-        check.ends[info["decision_end"]] += 1
+        check.ends[decision.decision_end] += 1
     check.outcome, check.steps, check.coverage = info["outcome"], steps, float(info["coverage"])
     return check
 

@@ -11,18 +11,13 @@ import copy
 import dataclasses
 import math
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from functools import cached_property
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim import maps
 from beexp.sim.belief import BeliefView, ChangeLog, percent_to_log_odds
-from beexp.sim.budget import announce_map
 from beexp.sim.candidate_features import (
     candidate_features,
     candidate_table,
@@ -31,19 +26,22 @@ from beexp.sim.candidate_features import (
     frontier_groups,
 )
 from beexp.sim.costmap import Costmap
+from beexp.sim.decision import FailedGoals, PreparedDecision, choose
 from beexp.sim.distance import disk_offsets
 from beexp.sim.entropy import BEHAVIORAL
 from beexp.sim.frontier_tracking import FrontierTracker
 from beexp.sim.frontiers import frontier_mask
 from beexp.sim.information import InformationGain
+from beexp.sim.map_source import MapSource
 from beexp.sim.motion import Driving
 from beexp.sim.observation import make_observation
 from beexp.sim.planning import SearchWorkspace, ShortestPaths, reached_goals, shortest_paths
 from beexp.sim.rays import build_ray_trie
+from beexp.sim.records import DecisionRecord, DriveLog
 from beexp.sim.scorers import Scorer, check_utility_rows
 from beexp.sim.sensing import Lidar
 from beexp.sim.settings import EnvConfig
-from beexp.sim.world import START_MARGIN_M, START_TILE_M, World, start_split, update_known
+from beexp.sim.world import World, update_known
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
@@ -51,18 +49,6 @@ from beexp.sim.world import START_MARGIN_M, START_TILE_M, World, start_split, up
 # motion steps, blocked paths re-planned, calibrated defaults (docs/calibration.md). 3: every
 # decision makes progress (docs/simulation.md, "Decisions, motion and episode end").
 SIMULATION_VERSION = 3
-
-
-@dataclass
-class _Decision:
-    """What the env prepared for the next decision: feasible candidates and their scores."""
-
-    candidates: np.ndarray  # (n, 2) int64, reachable frontier candidates
-    path_m: np.ndarray  # (n,) float64 planned path length
-    gain_per_metre: np.ndarray  # (K, n) float64, IG / path length per entropy scorer (Eq. 4.6)
-    path_to: Callable[[int], np.ndarray]  # candidate index → its planned path, (k, 2) cells
-    alpha_choices: dict = field(default_factory=dict)  # α → candidate (row, col)
-    gain: np.ndarray | None = None  # (K, n) float64, IG (nats) per entropy scorer
 
 
 class ExplorationEnv(Driving, gym.Env):
@@ -114,19 +100,11 @@ class ExplorationEnv(Driving, gym.Env):
     | ``steps`` / ``decision_steps`` | motion / decision steps so far |
     | ``path_m`` | path driven so far, metres |
     | ``map_entropy`` | Shannon map entropy, nats (Eq. 3.7) |
-    | ``scorer``, ``alpha`` | the scorer used (α, NaN for non-BE; Shannon is α = 1) |
-    | ``candidate``, ``utility`` | the goal chosen and its utility (None / NaN if none) |
-    | ``n_candidates`` | reachable candidates at this decision |
-    | ``alpha_choices`` | α → the candidate BE(α) would have chosen, α in analysis_alphas |
-    | ``step_coverage``, ``step_entropy`` | coverage, map entropy after each motion step |
-    | ``goal_reached`` | the robot arrived at the goal (False: unreachable, or cut short) |
-    | ``replans`` | times the path of this decision was re-planned because it became blocked |
-    | ``replans_at_m`` | ``path_m`` at each of those re-plans (strictly increasing) |
-    | ``action_mask`` | (``candidates`` design) int8 per table row, 1 where it holds a candidate |
-    | ``action_valid`` | (``candidates`` design, step) the row held a candidate (else: row 0) |
-    | ``decision_end`` | why it ended (:data:`beexp.sim.motion.DECISION_ENDS`; None: no goal) |
     | ``robot`` | robot cell (row, col) |
     | ``outcome`` | ``running``, ``success``, ``incomplete`` (ended below success), ``truncated`` |
+    | ``decision`` | (step only) the decision taken: :class:`beexp.sim.records.DecisionRecord` |
+    | ``action_mask`` | (``candidates`` design) int8 per table row, 1 where it holds a candidate |
+    | ``n_candidates`` | (reset only) reachable candidates at the first decision |
     | ``map``, ``map_digest`` | (reset only) the map's source and identity (:class:`World`) |
     | ``budget`` | (reset only) motion steps before truncation on this map |
 
@@ -148,8 +126,8 @@ class ExplorationEnv(Driving, gym.Env):
         self.config = EnvConfig(**kwargs)
         self.render_mode = render_mode
         c = self.config
-        self._file_map = maps.load_map(c.map_path, c.resolution_m) if c.map_path else None
-        self.shape = self._file_map.shape if c.map_path else (c.map_rows, c.map_cols)
+        self._maps = MapSource(c)
+        self.shape = self._maps.first_shape()
         self._observer = make_observation(c, self.shape, self.robot_footprint)
         if c.observation == "candidates":
             width = len(candidate_table_columns(c.analysis_alphas))
@@ -168,8 +146,7 @@ class ExplorationEnv(Driving, gym.Env):
         self._table = self._table_order = None  # the candidate table of the next decision
         self._observes = True  # False: a lookahead's clone (clone(observe=False))
         self._world: World | None = None
-        self._starts_of: tuple = (None, None)  # (world, its start set of config.starts)
-        self._decision: _Decision | None = None
+        self._decision: PreparedDecision | None = None
         self._done = True
 
     # ----------------------------------------------------------------- construction helpers
@@ -225,22 +202,10 @@ class ExplorationEnv(Driving, gym.Env):
         return tuple(percent_to_log_odds(v) for v in (c.free_tol, c.unknown_lo, c.unknown_hi))
 
     def _make_world(self) -> World:
-        c = self.config
-        if self._file_map is not None or c.layout == "fixed":
-            if self._world is None:
-                grid = self._file_map if c.map_path else maps.fixed_office(c.fixed_map, self.shape)
-                announce_map(self.shape, self.map_source)
-                self._world = World.build(np.asarray(grid, bool), c, self._lidar, self.map_source)
-            return self._world
-        shape = c.map_shape(self.np_random)  # drawn first (map_sides_m), else fixed
+        shape = self._maps.shape(self.np_random, self.shape)  # drawn first (map_sides_m)
         if shape != self.shape:
             self._resize(shape)
-        layout = c.layout
-        if layout == "random":
-            layout = maps.LAYOUTS[int(self.np_random.integers(len(maps.LAYOUTS)))]
-        grid = maps.generate(layout, self.np_random, self.shape)
-        size = f":{self.shape[0]}x{self.shape[1]}" if c.map_sides_m else ""  # several sizes
-        return World.build(grid, c, self._lidar, f"generated:{layout}{size}")
+        return self._maps.world(self.np_random, self.shape, self._lidar)
 
     def _resize(self, shape: tuple[int, int]) -> None:
         """Make the per-shape parts for maps of ``shape`` (``map_sides_m``): the LiDAR's and
@@ -253,12 +218,8 @@ class ExplorationEnv(Driving, gym.Env):
 
     @property
     def map_source(self) -> str:
-        """Where the episodes' maps come from: ``fixed:<fixed_map>``, ``file:<file name>`` or
-        ``generated:<layout>`` (a new map per episode seed; ``random`` picks the layout)."""
-        c = self.config
-        if c.map_path:
-            return f"file:{Path(c.map_path).name}"
-        return f"fixed:{c.fixed_map}" if c.layout == "fixed" else f"generated:{c.layout}"
+        """Where the episodes' maps come from (:attr:`beexp.sim.map_source.MapSource.name`)."""
+        return self._maps.name
 
     # ------------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -266,7 +227,7 @@ class ExplorationEnv(Driving, gym.Env):
         self._world = world = self._make_world()
         start = (options or {}).get("start")
         if start is None:
-            starts = self._start_set(world)
+            starts = self._maps.starts(world)
             start = starts[int(self.np_random.integers(len(starts)))]
         else:
             start = np.asarray(start, np.int64)
@@ -295,11 +256,7 @@ class ExplorationEnv(Driving, gym.Env):
         self._path_m = 0.0
         self._path = np.array([self._robot], np.int64)
         self._goal = None
-        self._replans = 0
-        self._replan_path_m = []  # path_m at each re-plan of the current decision
-        self._decision_end = None
-        self._failed_goals = set()  # goals a decision could not move toward from _failed_from
-        self._failed_from = None
+        self._failed_goals = FailedGoals()
         self._map_entropy += self._scan()
         self._coverage = self._compute_coverage()
         self._done = False
@@ -316,7 +273,15 @@ class ExplorationEnv(Driving, gym.Env):
         if self.config.observation == "candidates":
             return self._step_to_row(int(action))
         scorer = self.config.scorers[int(action)]
-        pick, utility = self._choose(scorer, self._decision)
+        decision = self._decision
+        pick, utility = choose(
+            scorer,
+            decision,
+            self._entropy_scorers,
+            lambda: self._euclidean_m(decision.candidates),
+            self.np_random,
+            self.config.resolution_m,
+        )
         return self._decide(
             pick, utility, scorer=str(scorer), alpha=scorer.alpha, action=int(action)
         )
@@ -387,53 +352,54 @@ class ExplorationEnv(Driving, gym.Env):
     def _decide(self, pick: int | None, utility: float, **chosen_by):
         """Drive to candidate ``pick`` of the prepared decision (None: there is none) and
         prepare the next; the step's (observation, reward, terminated, truncated, info), the
-        info with ``chosen_by`` (scorer, alpha, action)."""
+        info's ``decision`` a :class:`DecisionRecord` with ``chosen_by`` (scorer, alpha,
+        action[, action_valid])."""
         c = self.config
         decision = self._decision
-        coverage_before, entropy_before, steps_before = (
-            self._coverage,
-            self._map_entropy,
-            self._steps,
-        )
+        coverage_before, entropy_before = self._coverage, self._map_entropy
+        steps_before, path_m_before = self._steps, self._path_m
         self._decisions += 1
-        replans_before, path_m_before = self._replans, self._path_m
-        self._replan_path_m, self._decision_end = [], None
-        step_coverage, step_entropy = [], []
+        log = DriveLog()
         goal_reached = False
         if pick is not None:
             goal = decision.candidates[pick]
             self._goal = (int(goal[0]), int(goal[1]))
             self._path = decision.path_to(pick)
-            goal_reached = self._drive(self._path, step_coverage, step_entropy)
+            goal_reached = self._drive(self._path, log)
             if not goal_reached and self._path_m == path_m_before:
-                self._fail_goal_here(self._goal)
+                self._failed_goals.add(self._goal, self._robot)
         self._prepare_decision()
         terminated = len(self._decision.candidates) == 0 or pick is None
         truncated = not terminated and self._steps >= self._budget
         self._done = terminated or truncated
-        if c.reward_mode == "coverage":
-            reward = c.coverage_weight * (self._coverage - coverage_before)
-        else:
-            reward = c.entropy_weight * (entropy_before - self._map_entropy)
-        reward -= c.step_penalty * (self._steps - steps_before)
-        if terminated and self._coverage < c.success_coverage:
-            reward -= c.failure_penalty
+        reward = c.reward(
+            self._coverage - coverage_before,
+            entropy_before - self._map_entropy,
+            self._steps - steps_before,
+            terminated and self._coverage < c.success_coverage,
+        )
         self._frames.append(self._frame())
         info = self._info()
-        info.update(
-            **chosen_by,
-            candidate=None if pick is None else self._goal,
-            utility=utility,
+        chosen = (None, None) if pick is None else self._goal
+        info["decision"] = DecisionRecord(
+            step=self._steps,
+            coverage=self._coverage,
+            map_entropy=self._map_entropy,
             n_candidates=len(decision.candidates),
-            alpha_choices=decision.alpha_choices,
-            step_coverage=step_coverage,
-            step_entropy=step_entropy,
+            chosen_row=chosen[0],
+            chosen_col=chosen[1],
+            utility=utility,
+            reward=float(reward),
             goal_reached=goal_reached,
-            replans=self._replans - replans_before,
-            replans_at_m=self._replan_path_m,
-            decision_end=self._decision_end,
-            outcome=self._outcome(terminated, truncated),
+            replans=len(log.replans_at_m),
+            alpha_choices=decision.alpha_choices,
+            step_coverage=log.step_coverage,
+            step_entropy=log.step_entropy,
+            replans_at_m=log.replans_at_m,
+            decision_end=log.end,
+            **chosen_by,
         )
+        info["outcome"] = self._outcome(terminated, truncated)
         return self._observation(), float(reward), terminated, truncated, info
 
     def clone(self, observe: bool = True) -> ExplorationEnv:
@@ -448,7 +414,7 @@ class ExplorationEnv(Driving, gym.Env):
         observation and build no candidate table, for a lookahead that finishes episodes with
         row 0 (the nearest, ``argmin path``) and reads nothing; the steps are the same.
         """
-        shared = (self.config, self._file_map, self._world, self._lidar)
+        shared = (self.config, self._maps, self._world, self._lidar)
         twin = copy.deepcopy(self, {id(part): part for part in shared})
         twin._observes = observe
         return twin
@@ -482,8 +448,7 @@ class ExplorationEnv(Driving, gym.Env):
         cost = self._cost(occupied, free, unknown)
         paths = self._distances(cost, candidates)
         feasible = reached_goals(candidates, paths.dist, *self._robot)
-        if self._failed_goals:
-            feasible = self._without_failed_goals(candidates, feasible)
+        feasible = self._failed_goals.keep(candidates, feasible, self._robot)
         candidates = candidates[feasible]
         path_m = paths.length[feasible] * c.resolution_m
         gain = self._information(occupied, candidates)
@@ -495,7 +460,7 @@ class ExplorationEnv(Driving, gym.Env):
             best = candidates[np.argmax(gain_per_metre[rows], axis=1)].tolist()
             choices = {a: (r, c) for a, (r, c) in zip(alphas, best, strict=True)}
         self._table = self._table_order = None
-        self._decision = _Decision(
+        self._decision = PreparedDecision(
             candidates,
             path_m,
             gain_per_metre,
@@ -503,41 +468,6 @@ class ExplorationEnv(Driving, gym.Env):
             choices,
             gain,
         )
-
-    def _start_set(self, world: World) -> np.ndarray:
-        """The start cells episodes draw from on ``world`` (``EnvConfig.starts``), kept for
-        the env's fixed or file map."""
-        kind = self.config.starts
-        if kind == "all":
-            return world.starts
-        if self._starts_of[0] is not world:
-            self._starts_of = (world, start_split(world.starts, self.config.resolution_m)[kind])
-        starts = self._starts_of[1]
-        if len(starts) == 0:
-            raise BeexpError(
-                f"starts={kind!r}: no start cell of map {world.name} lies {START_MARGIN_M} m "
-                f"inside a {START_TILE_M} m tile of that set (beexp.sim.world.start_split); "
-                "use starts=all"
-            )
-        return starts
-
-    def _fail_goal_here(self, goal: tuple[int, int]) -> None:
-        """Treat ``goal`` as unreachable while the robot stays on its cell: a decision toward
-        it ended without moving the robot (held back, stalled or unreachable), and the same
-        belief would choose it again. Once the robot moves, every goal counts again."""
-        if self._failed_from != self._robot:
-            self._failed_goals, self._failed_from = set(), self._robot
-        self._failed_goals.add(goal)
-
-    def _without_failed_goals(self, candidates: np.ndarray, feasible: np.ndarray) -> np.ndarray:
-        """``feasible`` (indices into ``candidates``) less the goals :meth:`_fail_goal_here`
-        marked, while the robot is on the cell where they failed."""
-        if self._failed_from != self._robot:
-            self._failed_goals, self._failed_from = set(), None
-            return feasible
-        failed = self._failed_goals
-        keep = [(int(candidates[i, 0]), int(candidates[i, 1])) not in failed for i in feasible]
-        return feasible[np.asarray(keep, bool)]
 
     # The kernels of a decision and a motion step; beexp.sim.plain swaps in plain twins.
     def _candidates(self, free, unknown, occupied) -> np.ndarray:
@@ -576,27 +506,6 @@ class ExplorationEnv(Driving, gym.Env):
             hi,
         )
         return delta
-
-    def _choose(self, scorer: Scorer, decision: _Decision) -> tuple[int | None, float]:
-        """The candidate ``scorer`` picks — the arg max of its utilities (Eq. 4.7,
-        :meth:`beexp.sim.scorers.Scorer.utilities`) — and that utility (NaN when the scorer
-        reports none); (None, NaN) when there is no candidate."""
-        if len(decision.candidates) == 0:
-            return None, math.nan
-        per_metre = gain = None
-        if scorer.uses_information:
-            row = self._entropy_scorers.index(scorer.information_scorer)
-            per_metre, gain = decision.gain_per_metre[row], decision.gain[row]
-        utilities = scorer.utilities(
-            per_metre,
-            decision.path_m,
-            lambda: self._euclidean_m(decision.candidates),
-            self.np_random,
-            gain,
-            self.config.resolution_m,
-        )
-        pick = int(np.argmax(utilities))
-        return pick, float(utilities[pick]) if scorer.reports_utility else math.nan
 
     def _euclidean_m(self, cells: np.ndarray) -> np.ndarray:
         """Straight-line distance (m) from the robot to each of ``cells`` (n, 2)."""

@@ -27,13 +27,14 @@ import numpy as np
 
 from beexp.sim.frontiers import is_frontier_cell
 from beexp.sim.planning import arc_lengths, astar
+from beexp.sim.records import DriveLog
 from beexp.sim.sensing import scan_into
 from beexp.sim.world import update_known
 
 # Why :func:`drive_steps` returned.
 ARRIVED, ENDED, BLOCKED, PAUSED = 0, 1, 2, 3
 
-# Why a decision ended (the env's ``decision_end`` info): the robot arrived; a re-plan found
+# Why a decision ended (``DecisionRecord.decision_end``): the robot arrived; a re-plan found
 # the goal unreachable; a re-planned path was blocked again before the robot advanced along it;
 # the ground truth held the robot back where the belief shows nothing; the goal stopped being a
 # frontier (``stop_at_seen_goal``); the episode's step budget ran out.
@@ -42,14 +43,16 @@ DECISION_ENDS = ("arrived", "unreachable", "stalled", "held_back", "goal_seen", 
 
 class Driving:
     """The drive loop of :class:`beexp.sim.env.ExplorationEnv`, a mixin: it moves the env's
-    robot (``_robot``, ``_path``, ``_steps``, ``_path_m``, ``_replans``), fuses its scans
-    (``_scan``, ``_map_entropy``, ``_coverage``) and plans on its costmap (``_cost``).
+    robot (``_robot``, ``_path``, ``_steps``, ``_path_m``), fuses its scans (``_scan``,
+    ``_map_entropy``, ``_coverage``) and plans on its costmap (``_cost``); what one decision's
+    drive records (motion steps, re-plans, why it ended) goes to the
+    :class:`~beexp.sim.records.DriveLog` it is given.
 
     :meth:`_drive_stepwise` is the loop written out, a kernel call per part of a motion step;
     :meth:`_drive` runs the same loop in one kernel (:func:`drive_steps`) and returns to
     Python only to re-plan: the same episodes, bit for bit (tests/test_motion.py)."""
 
-    def _drive_stepwise(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
+    def _drive_stepwise(self, path: np.ndarray, log: DriveLog) -> bool:
         """Follow ``path`` to its goal in motion steps, scanning after each (§4.3.4, §5.1).
 
         A motion step advances exactly ``motion_step_m`` of path (the last one the rest),
@@ -61,8 +64,8 @@ class Driving:
         again before the robot advanced along it, the decision ends (:meth:`_replan`).
 
         Returns:
-            True when the robot arrived at the goal; why the decision ended is left in
-            ``_decision_end`` (one of :data:`DECISION_ENDS`).
+            True when the robot arrived at the goal. ``log`` receives the coverage and map
+            entropy after each motion step, the re-plans and why the decision ended.
         """
         c = self.config
         goal = (int(path[-1, 0]), int(path[-1, 1]))
@@ -73,7 +76,7 @@ class Driving:
         from_replan = False  # path came from a re-plan of this decision
         while True:
             if self._path_blocked(path[at:]):
-                path = self._replan(goal, from_replan, s)
+                path = self._replan(goal, from_replan, s, log)
                 if path is None:
                     return False
                 arc, at, s, from_replan = arc_lengths(path), 0, 0.0, True
@@ -84,10 +87,10 @@ class Driving:
             self._steps += 1
             self._map_entropy += self._scan()
             self._coverage = self._compute_coverage()
-            step_coverage.append(self._coverage)
-            step_entropy.append(self._map_entropy)
+            log.step_coverage.append(self._coverage)
+            log.step_entropy.append(self._map_entropy)
             if s >= arc[-1]:
-                self._decision_end = "arrived"
+                log.end = "arrived"
                 return True
             held_back = stop < end and not self._path_blocked(path[at:])  # by ground truth
             if (
@@ -98,10 +101,10 @@ class Driving:
                     self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
                 )
             ):
-                self._decision_end = self._ended_why(goal)  # labelled as drive_steps' ends
+                log.end = self._ended_why(goal)  # labelled as drive_steps' ends
                 return False
 
-    def _drive(self, path: np.ndarray, step_coverage: list, step_entropy: list) -> bool:
+    def _drive(self, path: np.ndarray, log: DriveLog) -> bool:
         """:meth:`_drive_stepwise` with its motion steps in :func:`drive_steps`; the
         changed cells of each call's scans go to the change log as one entry."""
         c = self.config
@@ -151,18 +154,18 @@ class Driving:
             if taken:
                 self._robot = (int(path[at, 0]), int(path[at, 1]))
                 self._coverage = float(coverage[taken - 1])
-                step_coverage.extend(coverage[:taken].tolist())
-                step_entropy.extend(entropy[:taken].tolist())
+                log.step_coverage.extend(coverage[:taken].tolist())
+                log.step_entropy.extend(entropy[:taken].tolist())
             if status == BLOCKED:
-                path = self._replan(goal, from_replan, s)
+                path = self._replan(goal, from_replan, s, log)
                 if path is None:
                     return False
                 arc, at, s, from_replan = arc_lengths(path), 0, 0.0, True
             replanned = status == BLOCKED
             if status == ARRIVED:
-                self._decision_end = "arrived"
+                log.end = "arrived"
             elif status == ENDED:
-                self._decision_end = self._ended_why(goal)
+                log.end = self._ended_why(goal)
             if status not in (BLOCKED, PAUSED):
                 return status == ARRIVED
 
@@ -196,21 +199,22 @@ class Driving:
             self._occupied_log_odds,
         )
 
-    def _replan(self, goal: tuple[int, int], replanned: bool, s: float) -> np.ndarray | None:
+    def _replan(
+        self, goal: tuple[int, int], replanned: bool, s: float, log: DriveLog
+    ) -> np.ndarray | None:
         """Plan to ``goal`` again because the path is blocked with the robot at arc position
         ``s`` of it; ``replanned``: that path came from a re-plan of this decision. The new
         path (also the env's ``_path``), or None when the decision ends: the goal is
         unreachable, or the blocked path was re-planned and the robot has not advanced along
         it (``s == 0``), which would only repeat the same re-plan (:data:`DECISION_ENDS`).
-        Each re-plan is counted and records the distance driven so far (``_replan_path_m``)."""
+        Each re-plan records the distance driven so far in ``log.replans_at_m``."""
         if replanned and s == 0.0:
-            self._decision_end = "stalled"
+            log.end = "stalled"
             return None
-        self._replans += 1
-        self._replan_path_m.append(self._path_m)
+        log.replans_at_m.append(self._path_m)
         path = self._plan_to(goal)
         if path is None:
-            self._decision_end = "unreachable"
+            log.end = "unreachable"
         else:
             self._path = path
         return path

@@ -379,6 +379,17 @@ class EnvConfig:
             raise BeexpError(self._budget_error(observable_cells, steps, where))
         return steps
 
+    def reward(self, coverage_gain: float, entropy_drop: float, steps: int, failed: bool) -> float:
+        """A decision's reward (Eq. 4.1 with ``reward_mode`` ``coverage``, Eq. 4.2 with
+        ``shannon``) from its coverage gain, map-entropy drop (nats) and motion steps, less
+        ``failure_penalty`` when the episode terminated below ``success_coverage``."""
+        if self.reward_mode == "coverage":
+            reward = self.coverage_weight * coverage_gain
+        else:
+            reward = self.entropy_weight * entropy_drop
+        reward -= self.step_penalty * steps
+        return reward - self.failure_penalty if failed else reward
+
     def _budget_steps(self, observable_cells: int) -> int:
         area_m2 = observable_cells * self.resolution_m**2
         # rounded first, so that float noise (0.1² = 0.010000000000000002) adds no step

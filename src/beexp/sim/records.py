@@ -1,0 +1,92 @@
+"""The typed records of one decision: :class:`DriveLog`, what the drive loop
+(:class:`beexp.sim.motion.Driving`) writes while the robot follows a decision's path, and
+:class:`DecisionRecord`, what the env reports of the decision (``info["decision"]`` after
+every ``step``).
+
+A :class:`DecisionRecord`'s stored fields carry the names and the order of the result store's
+``decisions`` columns (:data:`beexp.experiment.schema.SCHEMAS`, less the key columns), so the
+runner writes them without renaming (docs/architecture.md, "How to add a stored column").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+_STORED = {"stored": True}  # field metadata: a column of the decisions table
+
+
+@dataclass
+class DriveLog:
+    """What one decision's drive records (:meth:`beexp.sim.motion.Driving._drive`).
+
+    Attributes:
+        step_coverage, step_entropy: coverage (0–1) and Shannon map entropy (nats) after each
+            motion step.
+        replans_at_m: ``path_m`` at each re-plan of the path because it became blocked
+            (strictly increasing; its length is the number of re-plans).
+        end: why the decision ended (:data:`beexp.sim.motion.DECISION_ENDS`; None: no drive).
+    """
+
+    step_coverage: list = field(default_factory=list)
+    step_entropy: list = field(default_factory=list)
+    replans_at_m: list = field(default_factory=list)
+    end: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class DecisionRecord:
+    """One decision as the env reports it: ``info["decision"]`` after each ``step``.
+
+    Stored in the ``decisions`` table (:func:`stored_columns`):
+        step: motion steps so far, after this decision's motion.
+        action: the action index (into the scorers, or the candidate row / index).
+        alpha: the Prelec α of the scorer (1 for Shannon; NaN when not behavioral entropy).
+        scorer: the scorer used, e.g. ``behavioral:0.2``; ``candidate`` when the caller chose
+            the candidate (``observation=candidates``, :meth:`~beexp.sim.env.ExplorationEnv.
+            step_to_candidate`).
+        coverage, map_entropy: coverage (0–1) and Shannon map entropy (nats, Eq. 3.7) after it.
+        n_candidates: reachable frontier candidates at the decision.
+        chosen_row, chosen_col: the chosen candidate (None: there was none).
+        utility: the utility of the choice (Eq. 4.6; NaN when the scorer reports none).
+        reward: the decision's reward (Eq. 4.1 or 4.2).
+        goal_reached: the robot arrived at the candidate (False: unreachable, or cut short).
+        replans: re-plans of the decision's path because it became blocked.
+
+    Not stored as decision columns:
+        alpha_choices: α → the candidate BE(α) would have chosen, for α in
+            ``analysis_alphas`` (the ``alpha_choices`` table).
+        step_coverage, step_entropy: after each motion step (the ``steps`` table).
+        replans_at_m: ``path_m`` at each re-plan (strictly increasing).
+        decision_end: why it ended (:data:`beexp.sim.motion.DECISION_ENDS`; None: no goal).
+        action_valid: (``candidates`` design) the row held a candidate (else: row 0).
+    """
+
+    step: int = field(metadata=_STORED)
+    action: int = field(metadata=_STORED)
+    alpha: float = field(metadata=_STORED)
+    scorer: str = field(metadata=_STORED)
+    coverage: float = field(metadata=_STORED)
+    map_entropy: float = field(metadata=_STORED)
+    n_candidates: int = field(metadata=_STORED)
+    chosen_row: int | None = field(metadata=_STORED)
+    chosen_col: int | None = field(metadata=_STORED)
+    utility: float = field(metadata=_STORED)
+    reward: float = field(metadata=_STORED)
+    goal_reached: bool = field(metadata=_STORED)
+    replans: int = field(metadata=_STORED)
+    alpha_choices: dict = field(default_factory=dict)
+    step_coverage: list = field(default_factory=list)
+    step_entropy: list = field(default_factory=list)
+    replans_at_m: list = field(default_factory=list)
+    decision_end: str | None = None
+    action_valid: bool = True
+
+    @property
+    def chosen(self) -> tuple[int, int] | None:
+        """The chosen candidate (row, col), None when there was none."""
+        return None if self.chosen_row is None else (self.chosen_row, self.chosen_col)
+
+
+def stored_columns() -> tuple[str, ...]:
+    """The :class:`DecisionRecord` fields the ``decisions`` table stores, in its order."""
+    return tuple(f.name for f in fields(DecisionRecord) if f.metadata.get("stored"))
