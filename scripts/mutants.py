@@ -23,14 +23,14 @@ ROLLOUT_TESTS = ["tests/test_rollout.py", "tests/test_env.py"]
 # (file, original line's text, mutated text, tests, what the mutation means)
 MUTANTS = [
     (
-        "src/beexp/sim/motion.py",
+        "src/beexp/sim/navigation/motion.py",
         "out_coverage[taken] = known_counted / n_counted if n_counted else 1.0",
         "out_coverage[taken] = known_counted / np.count_nonzero(~occupied)",
         ENV_TESTS,
         "coverage over all free cells",
     ),
     (
-        "src/beexp/sim/scorers.py",
+        "src/beexp/sim/scoring/scorers.py",
         "return -path_m",
         "return path_m",
         [*ENV_TESTS, "tests/test_scorers.py"],
@@ -51,35 +51,35 @@ MUTANTS = [
         "step penalty per decision",
     ),
     (
-        "src/beexp/sim/motion.py",
+        "src/beexp/sim/navigation/motion.py",
         "elif steps >= budget:",
         "elif steps > budget:",
         ENV_TESTS,
         "max_steps off by one",
     ),
     (
-        "src/beexp/sim/motion.py",
+        "src/beexp/sim/navigation/motion.py",
         "target = min(s + step_cells, arc[-1])",
         "target = min(s + step_cells + 1.0, arc[-1])",
         ENV_TESTS,
         "motion step one cell long",
     ),
     (
-        "src/beexp/sim/motion.py",
+        "src/beexp/sim/navigation/motion.py",
         "if not replanned and path_blocked(path[at:], log_odds, footprint, occupied_log_odds):",
         "if False:",
         ENV_TESTS,
         "never re-plan",
     ),
     (
-        "src/beexp/sim/motion.py",
+        "src/beexp/sim/navigation/motion.py",
         "if replanned and s == 0.0:",
         "if False:",
         ENV_TESTS,
         "re-plan a stalled path again (no progress rule)",
     ),
     (
-        "src/beexp/sim/scorers.py",
+        "src/beexp/sim/scoring/scorers.py",
         "return -euclidean_m()",
         "return -path_m",
         [*ENV_TESTS, "tests/test_scorers.py"],

@@ -53,8 +53,8 @@ def diagonal_pocket_map(tmp_path):
     import numpy as np
     from PIL import Image
 
-    from beexp.sim.distance import obstacle_distance
     from beexp.sim.env import ExplorationEnv
+    from beexp.sim.navigation.distance import obstacle_distance
 
     n, centre = 80, 45
     occupied = np.zeros((n, n), bool)

@@ -1,12 +1,12 @@
-"""beexp.sim.belief: the change log and the belief view kept from it equal classifying the
-whole grid, bit for bit, whether few or many cells changed."""
+"""beexp.sim.perception.belief: the change log and the belief view kept from it equal classifying
+the whole grid, bit for bit, whether few or many cells changed."""
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beexp.sim.belief import BeliefView, ChangeLog, Thresholds
-from beexp.sim.sensing import probability
+from beexp.sim.perception.belief import BeliefView, ChangeLog, Thresholds
+from beexp.sim.perception.sensing import probability
 
 FAST = settings(max_examples=60, deadline=None, database=None)
 

@@ -1,4 +1,4 @@
-"""The candidate features of a decision (beexp.sim.candidate_features) against independent
+"""The candidate features of a decision (beexp.sim.candidates.features) against independent
 computations: traced path lengths, straight lines, the plain information gain, frontier
 groups from scipy's labelling, brute-force distances and the env's own choices."""
 
@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from beexp.sim.candidate_features import CONTEXT_FEATURES, candidate_feature_names
+from beexp.sim.candidates.features import CONTEXT_FEATURES, candidate_feature_names
+from beexp.sim.candidates.frontiers import frontier_mask_plain
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.frontiers import frontier_mask_plain
-from beexp.sim.information import information_gain_plain
-from beexp.sim.planning import path_length_cells
+from beexp.sim.navigation.planning import path_length_cells
+from beexp.sim.scoring.information import information_gain_plain
 
 
 @pytest.mark.parametrize(

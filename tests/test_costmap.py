@@ -1,4 +1,4 @@
-"""The incremental costmap (beexp.sim.costmap.Costmap) equals the full recomputation
+"""The incremental costmap (beexp.sim.navigation.costmap.Costmap) equals the full recomputation
 (costmap()) exactly after any sequence of beliefs, growing or not."""
 
 import numpy as np
@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beexp.sim.belief import Thresholds
-from beexp.sim.costmap import Costmap, PlannerConfig, costmap
 from beexp.sim.env import ExplorationEnv
+from beexp.sim.navigation.costmap import Costmap, PlannerConfig, costmap
+from beexp.sim.perception.belief import Thresholds
 
 FAST = settings(max_examples=60, deadline=None, database=None)
 

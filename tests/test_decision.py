@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from beexp.sim.decision import FailedGoals, PreparedDecision, choose
-from beexp.sim.scorers import Scorer
+from beexp.sim.scoring.scorers import Scorer
 from beexp.sim.settings import EnvConfig
 
 BE_02, BE_5 = Scorer.parse("behavioral:0.2"), Scorer.parse("behavioral:5.0")

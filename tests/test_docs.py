@@ -30,7 +30,7 @@ from beexp.errors import BeexpError, MapError
 from beexp.experiment.methods import POLICIES, Method, available_methods, load_method
 from beexp.experiment.seeds import episode_seed
 from beexp.sim import maps
-from beexp.sim.scorers import SCORER_KINDS, Scorer
+from beexp.sim.scoring.scorers import SCORER_KINDS, Scorer
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE_MAP = "pkg://beexp/data/maps/sample_office.yaml"

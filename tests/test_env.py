@@ -14,7 +14,7 @@ from beexp.errors import BeexpError
 from beexp.experiment.methods import available_methods, load_method
 from beexp.experiment.rollout import make_env, run_episode
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.sensing import shannon_map_entropy
+from beexp.sim.perception.sensing import shannon_map_entropy
 from beexp.sim.settings import ANALYSIS_ALPHAS
 
 

@@ -21,7 +21,7 @@ from beexp.agents.replay import ReplayBuffer
 from beexp.errors import BeexpError
 from beexp.experiment.methods import Method, load_method
 from beexp.experiment.rollout import make_env, run_episode
-from beexp.sim.candidate_features import (
+from beexp.sim.candidates.features import (
     CONTEXT_FEATURES,
     candidate_feature_names,
     candidate_table,

@@ -1,14 +1,14 @@
-"""beexp.sim.frontier_tracking: the frontier kept from the changed cells equals the full
+"""beexp.sim.candidates.frontier_tracking: the frontier kept from the changed cells equals the full
 pipeline (frontier_candidates) exactly, after any sequence of changes (issue #13)."""
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beexp.sim.belief import Thresholds
-from beexp.sim.frontier_tracking import FrontierTracker
-from beexp.sim.frontiers import FrontierConfig, frontier_candidates
-from beexp.sim.sensing import probability
+from beexp.sim.candidates.frontier_tracking import FrontierTracker
+from beexp.sim.candidates.frontiers import FrontierConfig, frontier_candidates
+from beexp.sim.perception.belief import Thresholds
+from beexp.sim.perception.sensing import probability
 
 FAST = settings(max_examples=80, deadline=None, database=None)
 

@@ -1,4 +1,5 @@
-"""Tests of beexp.sim.frontiers: belief classes, frontier masks, labels, clustering, candidates.
+"""Tests of beexp.sim.candidates.frontiers: belief classes, frontier masks, labels, clustering,
+candidates.
 
 The numba kernels are checked against their loop / numpy twins and against scipy
 (convolution, connected-component labelling) on seeded random class grids, plus direct checks
@@ -16,8 +17,7 @@ from hypothesis import strategies as st
 from scipy import ndimage
 
 from beexp.errors import BeexpError
-from beexp.sim.belief import Thresholds, percent_to_log_odds
-from beexp.sim.frontiers import (
+from beexp.sim.candidates.frontiers import (
     NEIGHBOURS_3X3,
     FrontierConfig,
     cluster_frontiers,
@@ -29,7 +29,8 @@ from beexp.sim.frontiers import (
     representative_candidates,
     representative_candidates_plain,
 )
-from beexp.sim.sensing import probability
+from beexp.sim.perception.belief import Thresholds, percent_to_log_odds
+from beexp.sim.perception.sensing import probability
 
 FAST = settings(max_examples=40, deadline=None, database=None)
 EIGHT = np.ones((3, 3), bool)

@@ -10,12 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
-from beexp.sim.costmap import costmap
-from beexp.sim.entropy import cell_entropies
+from beexp.sim.candidates.frontiers import frontier_mask_plain, representative_candidates_plain
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.frontiers import frontier_mask_plain, representative_candidates_plain
-from beexp.sim.rays import trace_visible
-from beexp.sim.sensing import probability
+from beexp.sim.navigation.costmap import costmap
+from beexp.sim.perception.rays import trace_visible
+from beexp.sim.perception.sensing import probability
+from beexp.sim.scoring.entropy import cell_entropies
 
 EPISODES = settings(max_examples=6, deadline=None, database=None)
 

@@ -1,5 +1,5 @@
-"""Tests of beexp.sim.entropy and beexp.sim.information: per-cell entropies, Prelec weighting
-and information gain.
+"""Tests of beexp.sim.scoring.entropy and beexp.sim.scoring.information: per-cell entropies, Prelec
+weighting and information gain.
 
 Closed forms of Eq. 3.10–3.13 (H_B(½) = ln 2, α = 1 is Shannon, Rényi limits), a table of H_B
 values recomputed from the formula, the numba kernels against their vectorised
@@ -16,7 +16,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beexp.sim.entropy import (
+from beexp.sim.perception.rays import build_ray_trie
+from beexp.sim.perception.sensing import logit, probability
+from beexp.sim.scoring.entropy import (
     behavioral_entropy,
     cell_entropies,
     entropy_codes,
@@ -25,10 +27,8 @@ from beexp.sim.entropy import (
     renyi_entropy,
     shannon_entropy,
 )
-from beexp.sim.information import InformationGain, information_gain_plain
-from beexp.sim.rays import build_ray_trie
-from beexp.sim.scorers import Scorer
-from beexp.sim.sensing import logit, probability
+from beexp.sim.scoring.information import InformationGain, information_gain_plain
+from beexp.sim.scoring.scorers import Scorer
 
 FAST = settings(max_examples=80, deadline=None, database=None)
 LN2 = math.log(2.0)
@@ -230,7 +230,7 @@ FORMULA_AT_WIDE_CLAMP = (0.363, 0.090, 0.000, 0.000, 0.000)
     "alpha, value", list(zip(ALPHA_COLUMNS, FORMULA_AT_WIDE_CLAMP, strict=True))
 )
 def test_behavioral_entropy_at_the_default_clamp(alpha, value):
-    from beexp.sim.sensing import SensorModel
+    from beexp.sim.perception.sensing import SensorModel
 
     p = float(probability(np.float64(SensorModel.log_odds_min)))
     h = float(behavioral_entropy(p, alpha))

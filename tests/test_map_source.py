@@ -6,7 +6,7 @@ from PIL import Image
 
 from beexp.errors import BeexpError
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.map_source import MapSource
+from beexp.sim.maps.source import MapSource
 from beexp.sim.settings import EnvConfig
 
 

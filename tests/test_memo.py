@@ -1,5 +1,5 @@
-"""Tests of beexp.sim.memo (the entropy memo by log-odds value) and of the kernels using it:
-a memo of any size, full or roomy, changes no bit of their results."""
+"""Tests of beexp.sim.perception.memo (the entropy memo by log-odds value) and of the kernels using
+it: a memo of any size, full or roomy, changes no bit of their results."""
 
 import numpy as np
 import pytest
@@ -7,11 +7,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beexp.errors import BeexpError
-from beexp.sim.information import InformationGain, information_gain_plain
-from beexp.sim.memo import MEMO_SLOTS, memo_slot, new_memo
-from beexp.sim.rays import build_ray_trie
-from beexp.sim.scorers import Scorer
-from beexp.sim.sensing import probability
+from beexp.sim.perception.memo import MEMO_SLOTS, memo_slot, new_memo
+from beexp.sim.perception.rays import build_ray_trie
+from beexp.sim.perception.sensing import probability
+from beexp.sim.scoring.information import InformationGain, information_gain_plain
+from beexp.sim.scoring.scorers import Scorer
 
 FAST = settings(max_examples=60, deadline=None, database=None)
 

@@ -1,5 +1,5 @@
-"""Tests of beexp.sim.costmap and .planning: obstacle distances, the Eq. 3.14 costmap, Dijkstra
-and A*.
+"""Tests of beexp.sim.navigation.costmap and .planning: obstacle distances, the Eq. 3.14 costmap,
+Dijkstra and A*.
 
 Kernels are compared with scipy (exact Euclidean distance transform, csgraph Dijkstra on
 ``grid_graph``) and with the plain ``heapq`` A* twin on seeded random costmaps with impassable
@@ -18,9 +18,9 @@ from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
 from beexp.errors import BeexpError
-from beexp.sim.costmap import PlannerConfig, costmap
-from beexp.sim.distance import disk_offsets, obstacle_distance
-from beexp.sim.planning import (
+from beexp.sim.navigation.costmap import PlannerConfig, costmap
+from beexp.sim.navigation.distance import disk_offsets, obstacle_distance
+from beexp.sim.navigation.planning import (
     SQRT2,
     SearchWorkspace,
     astar,

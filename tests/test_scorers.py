@@ -1,4 +1,4 @@
-"""Scorers (beexp.sim.scorers): parsing, and every kind's utilities against a direct
+"""Scorers (beexp.sim.scoring.scorers): parsing, and every kind's utilities against a direct
 computation of what it ranks by; the choice is their arg max (Eq. 4.7)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from beexp.errors import BeexpError
-from beexp.sim.scorers import Scorer
+from beexp.sim.scoring.scorers import Scorer
 
 
 @pytest.mark.parametrize(

@@ -1,4 +1,5 @@
-"""Tests of beexp.sim.sensing: Bresenham rays, the ray trie, ray casting and the log-odds update.
+"""Tests of beexp.sim.perception.sensing: Bresenham rays, the ray trie, ray casting and the log-odds
+update.
 
 Every kernel is checked against its plain twin on seeded random grids and against
 closed forms (empty grid, straight and diagonal walls, a small ground truth). All fixtures are
@@ -15,15 +16,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beexp.errors import BeexpError
-from beexp.sim.memo import new_memo
-from beexp.sim.rays import (
+from beexp.sim.perception.memo import new_memo
+from beexp.sim.perception.rays import (
     bresenham,
     build_ray_trie,
     trace_visible,
     trace_visible_plain,
     visible_union,
 )
-from beexp.sim.sensing import (
+from beexp.sim.perception.sensing import (
     Lidar,
     SensorModel,
     _shannon_from_log_odds,

@@ -4,7 +4,7 @@ every decision, and the soak's checks do catch a decision that re-plans without 
 import pytest
 
 from beexp.experiment import soak
-from beexp.sim import motion
+from beexp.sim.navigation import motion
 
 
 def test_the_small_soak_passes_for_every_heuristic():

@@ -17,8 +17,8 @@ import pytest
 from beexp.cli import main
 from beexp.errors import BeexpError, MapError
 from beexp.sim import budget
-from beexp.sim.entropy import entropy_is_finite, largest_finite_param
-from beexp.sim.scorers import Scorer, check_utility_rows
+from beexp.sim.scoring.entropy import entropy_is_finite, largest_finite_param
+from beexp.sim.scoring.scorers import Scorer, check_utility_rows
 from beexp.sim.settings import EnvConfig
 
 

@@ -8,11 +8,11 @@ from hypothesis import strategies as st
 from scipy import ndimage
 
 from beexp.errors import BeexpError
-from beexp.sim.distance import obstacle_distance
 from beexp.sim.maps import fixed_office
-from beexp.sim.sensing import Lidar
+from beexp.sim.maps.world import World, start_split, update_known
+from beexp.sim.navigation.distance import obstacle_distance
+from beexp.sim.perception.sensing import Lidar
 from beexp.sim.settings import EnvConfig
-from beexp.sim.world import World, start_split, update_known
 
 
 @settings(deadline=None)

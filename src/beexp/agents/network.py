@@ -66,7 +66,7 @@ INVALID_Q = -1e9  # the Q value of a table row without a candidate: never the ar
 
 class CandidateQNetwork(nn.Module):
     """Q per frontier candidate from the candidate table (``observation=candidates``,
-    :func:`beexp.sim.candidate_features.candidate_table`): a permutation-equivariant DeepSets
+    :func:`beexp.sim.candidates.features.candidate_table`): a permutation-equivariant DeepSets
     network, so the order of the rows and their number do not matter.
 
     Each row's features (every column but ``valid``) are squashed by sign(x)·log(1 + |x|), so

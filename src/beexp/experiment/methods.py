@@ -24,7 +24,7 @@ import yaml
 
 from beexp.errors import BeexpError
 from beexp.sim.observation import OBSERVATIONS
-from beexp.sim.scorers import Scorer
+from beexp.sim.scoring.scorers import Scorer
 from beexp.sim.settings import NEUTRAL_SETTINGS
 
 POLICIES = ("constant", "uniform", "model")

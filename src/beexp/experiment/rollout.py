@@ -24,7 +24,7 @@ class EpisodeResult:
     Attributes:
         seed: the episode seed given to ``env.reset``.
         start_row, start_col: the start cell.
-        map, map_digest: the map's source and identity (``beexp.sim.world.World``).
+        map, map_digest: the map's source and identity (``beexp.sim.maps.world.World``).
         return_: sum of decision rewards.
         steps, decision_steps: motion steps and decisions.
         path_m: path driven, metres.

@@ -93,7 +93,7 @@ def ranking(episodes: pd.DataFrame) -> pd.DataFrame:
     """Grid points by mean steps, best first (ties: lower λ, then lower α)."""
     from math import inf
 
-    from beexp.sim.scorers import Scorer
+    from beexp.sim.scoring.scorers import Scorer
 
     table = episodes.groupby("scorer", sort=False).agg(
         episodes=("steps", "size"), steps=("steps", "mean"), success=("success", "mean")

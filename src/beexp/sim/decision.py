@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from beexp.sim.scorers import Scorer
+from beexp.sim.scoring.scorers import Scorer
 
 
 @dataclass
@@ -35,7 +35,7 @@ def choose(
     resolution_m: float,
 ) -> tuple[int | None, float]:
     """The candidate ``scorer`` picks — the arg max of its utilities (Eq. 4.7,
-    :meth:`beexp.sim.scorers.Scorer.utilities`) — and that utility (NaN when the scorer
+    :meth:`beexp.sim.scoring.scorers.Scorer.utilities`) — and that utility (NaN when the scorer
     reports none); (None, NaN) when there is no candidate.
 
     ``entropy_scorers`` name the rows of ``decision.gain_per_metre`` and ``decision.gain``;

@@ -1,7 +1,7 @@
 """The exploration environment: one ``step`` is one frontier decision (thesis §4.1, §4.3).
 
 See :class:`ExplorationEnv` for the spaces, rewards and episode end,
-:class:`beexp.sim.settings.EnvConfig` for every setting and :mod:`beexp.sim.world` for the
+:class:`beexp.sim.settings.EnvConfig` for every setting and :mod:`beexp.sim.maps.world` for the
 ground truth the metrics use.
 """
 
@@ -17,31 +17,36 @@ import gymnasium as gym
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.belief import BeliefView, ChangeLog, percent_to_log_odds
-from beexp.sim.candidate_features import (
+from beexp.sim.candidates.features import (
     candidate_features,
     candidate_table,
     candidate_table_columns,
     context_features,
     frontier_groups,
 )
-from beexp.sim.costmap import Costmap
+from beexp.sim.candidates.frontier_tracking import FrontierTracker
+from beexp.sim.candidates.frontiers import frontier_mask
 from beexp.sim.decision import FailedGoals, PreparedDecision, choose
-from beexp.sim.distance import disk_offsets
-from beexp.sim.entropy import BEHAVIORAL
-from beexp.sim.frontier_tracking import FrontierTracker
-from beexp.sim.frontiers import frontier_mask
-from beexp.sim.information import InformationGain
-from beexp.sim.map_source import MapSource
-from beexp.sim.motion import Driving
+from beexp.sim.maps.source import MapSource
+from beexp.sim.maps.world import World, update_known
+from beexp.sim.navigation.costmap import Costmap
+from beexp.sim.navigation.distance import disk_offsets
+from beexp.sim.navigation.motion import Driving
+from beexp.sim.navigation.planning import (
+    SearchWorkspace,
+    ShortestPaths,
+    reached_goals,
+    shortest_paths,
+)
 from beexp.sim.observation import make_observation
-from beexp.sim.planning import SearchWorkspace, ShortestPaths, reached_goals, shortest_paths
-from beexp.sim.rays import build_ray_trie
+from beexp.sim.perception.belief import BeliefView, ChangeLog, percent_to_log_odds
+from beexp.sim.perception.rays import build_ray_trie
+from beexp.sim.perception.sensing import Lidar
 from beexp.sim.records import DecisionRecord, DriveLog
-from beexp.sim.scorers import Scorer, check_utility_rows
-from beexp.sim.sensing import Lidar
+from beexp.sim.scoring.entropy import BEHAVIORAL
+from beexp.sim.scoring.information import InformationGain
+from beexp.sim.scoring.scorers import Scorer, check_utility_rows
 from beexp.sim.settings import EnvConfig
-from beexp.sim.world import World, update_known
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
@@ -79,7 +84,7 @@ class ExplorationEnv(Driving, gym.Env):
     overview) (:mod:`beexp.sim.observation`). With ``observation=candidates``:
     ``Box(0, inf, (candidate_rows, F + 5))``, the table of the decision's candidates, nearest
     first, one row of metric features each and a ``valid`` column
-    (:func:`beexp.sim.candidate_features.candidate_table`).
+    (:func:`beexp.sim.candidates.features.candidate_table`).
 
     ## Rewards (per decision)
     | ``reward_mode`` | reward |
@@ -218,7 +223,7 @@ class ExplorationEnv(Driving, gym.Env):
 
     @property
     def map_source(self) -> str:
-        """Where the episodes' maps come from (:attr:`beexp.sim.map_source.MapSource.name`)."""
+        """Where the episodes' maps come from (:attr:`beexp.sim.maps.source.MapSource.name`)."""
         return self._maps.name
 
     # ------------------------------------------------------------------------- gym API
@@ -321,7 +326,7 @@ class ExplorationEnv(Driving, gym.Env):
 
     def decision_features(self) -> tuple[np.ndarray, np.ndarray]:
         """(candidate table, context) of the next decision, for a policy that chooses among
-        :attr:`candidates` (:mod:`beexp.sim.candidate_features`): (n, F) float32 rows in the
+        :attr:`candidates` (:mod:`beexp.sim.candidates.features`): (n, F) float32 rows in the
         order of :attr:`candidates`, columns ``candidate_feature_names(analysis_alphas)``,
         and the (4,) context."""
         decision, c = self._decision, self.config

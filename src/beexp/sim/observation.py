@@ -16,7 +16,7 @@ Three designs, chosen by ``EnvConfig.observation``:
     map's cells one to one.
 ``candidates``
     Not a grid: the table of the decision's frontier candidates, one row of metric features
-    each (:mod:`beexp.sim.candidate_features`), for a policy that chooses the frontier
+    each (:mod:`beexp.sim.candidates.features`), for a policy that chooses the frontier
     itself; the action is then a row of the table (:class:`beexp.sim.env.ExplorationEnv`).
     No frames are built.
 ``none``

@@ -14,14 +14,14 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
-from beexp.sim.costmap import costmap
+from beexp.sim.candidates.frontiers import frontier_mask_plain, representative_candidates_plain
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.frontiers import frontier_mask_plain, representative_candidates_plain
-from beexp.sim.information import information_gain_plain
-from beexp.sim.motion import Driving
-from beexp.sim.planning import ShortestPaths, grid_graph, path_length_cells, trace_path
-from beexp.sim.rays import trace_visible_plain
-from beexp.sim.sensing import integrate_scan_plain, shannon_map_entropy
+from beexp.sim.navigation.costmap import costmap
+from beexp.sim.navigation.motion import Driving
+from beexp.sim.navigation.planning import ShortestPaths, grid_graph, path_length_cells, trace_path
+from beexp.sim.perception.rays import trace_visible_plain
+from beexp.sim.perception.sensing import integrate_scan_plain, shannon_map_entropy
+from beexp.sim.scoring.information import information_gain_plain
 
 
 class PlainExplorationEnv(ExplorationEnv):

@@ -1,5 +1,5 @@
 """The typed records of one decision: :class:`DriveLog`, what the drive loop
-(:class:`beexp.sim.motion.Driving`) writes while the robot follows a decision's path, and
+(:class:`beexp.sim.navigation.motion.Driving`) writes while the robot follows a decision's path, and
 :class:`DecisionRecord`, what the env reports of the decision (``info["decision"]`` after
 every ``step``).
 
@@ -17,14 +17,15 @@ _STORED = {"stored": True}  # field metadata: a column of the decisions table
 
 @dataclass
 class DriveLog:
-    """What one decision's drive records (:meth:`beexp.sim.motion.Driving._drive`).
+    """What one decision's drive records (:meth:`beexp.sim.navigation.motion.Driving._drive`).
 
     Attributes:
         step_coverage, step_entropy: coverage (0–1) and Shannon map entropy (nats) after each
             motion step.
         replans_at_m: ``path_m`` at each re-plan of the path because it became blocked
             (strictly increasing; its length is the number of re-plans).
-        end: why the decision ended (:data:`beexp.sim.motion.DECISION_ENDS`; None: no drive).
+        end: why the decision ended (:data:`beexp.sim.navigation.motion.DECISION_ENDS`; None: no
+    drive).
     """
 
     step_coverage: list = field(default_factory=list)
@@ -57,7 +58,8 @@ class DecisionRecord:
             ``analysis_alphas`` (the ``alpha_choices`` table).
         step_coverage, step_entropy: after each motion step (the ``steps`` table).
         replans_at_m: ``path_m`` at each re-plan (strictly increasing).
-        decision_end: why it ended (:data:`beexp.sim.motion.DECISION_ENDS`; None: no goal).
+        decision_end: why it ended (:data:`beexp.sim.navigation.motion.DECISION_ENDS`; None:
+            no goal).
         action_valid: (``candidates`` design) the row held a candidate (else: row 0).
     """
 

@@ -14,7 +14,7 @@ import typing
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.scorers import Scorer
+from beexp.sim.scoring.scorers import Scorer
 
 # Lengths in metres: 1 km is beyond any indoor
 # LiDAR range and any robot; cells from 1 mm (below a LiDAR's accuracy) to 10 m.

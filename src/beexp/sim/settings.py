@@ -12,13 +12,13 @@ from functools import cached_property
 
 from beexp.errors import BeexpError
 from beexp.sim import budget, maps
-from beexp.sim.belief import Thresholds
-from beexp.sim.costmap import PlannerConfig
-from beexp.sim.entropy import BEHAVIORAL, ENTROPY_KINDS, SHANNON, check_entropy
-from beexp.sim.frontiers import FrontierConfig
+from beexp.sim.candidates.frontiers import FrontierConfig
+from beexp.sim.navigation.costmap import PlannerConfig
 from beexp.sim.observation import OBSERVATIONS
-from beexp.sim.scorers import Scorer
-from beexp.sim.sensing import SensorModel
+from beexp.sim.perception.belief import Thresholds
+from beexp.sim.perception.sensing import SensorModel
+from beexp.sim.scoring.entropy import BEHAVIORAL, ENTROPY_KINDS, SHANNON, check_entropy
+from beexp.sim.scoring.scorers import Scorer
 from beexp.sim.setting_checks import (
     MAX_LENGTH_M,
     MAX_STEPS,
@@ -58,7 +58,7 @@ NEUTRAL_SETTINGS = {
 }
 # Table rows of the candidates design (the 30 m floor has ~40 candidates a decision).
 MAX_CANDIDATE_ROWS = 10_000
-START_SETS = ("all", "train", "eval")  # beexp.sim.world.start_split
+START_SETS = ("all", "train", "eval")  # beexp.sim.maps.world.start_split
 
 
 @dataclass
@@ -86,7 +86,7 @@ class EnvConfig:
             any obstacle (falls back to any reachable cell).
         starts: which of those starts an episode draws from: ``all`` (the default), or one
             of two disjoint sets at least 1 m apart, ``train`` and ``eval``
-            (:func:`beexp.sim.world.start_split`: a checkerboard of 2 m tiles, the cells
+            (:func:`beexp.sim.maps.world.start_split`: a checkerboard of 2 m tiles, the cells
             at least 0.5 m inside a tile), so that an evaluation on a fixed map starts where
             training never did.
     Sensing (Eq. 3.2–3.4):
@@ -95,7 +95,7 @@ class EnvConfig:
         free_tol, unknown_lo, unknown_hi, obs_tol: belief classes in percent (§4.3.1).
     Frontiers (§4.3.1): strict_frontiers, min_clearance_cells, min_component_cells,
         border_cells, clustering, dbscan_eps_cells, dbscan_min_samples, candidates,
-        candidate_spacing_cells (see :class:`beexp.sim.frontiers.FrontierConfig`).
+        candidate_spacing_cells (see :class:`beexp.sim.candidates.frontiers.FrontierConfig`).
     Resolution: cells_at_resolution_m (r = 0.1 m, the default: the settings counted in
         cells — the five ``*_cells`` frontier settings — mean lengths of cells × r metres,
         the thesis' values on its 0.1 m map, and are converted to the map's cells; the beam
@@ -105,7 +105,7 @@ class EnvConfig:
         nothing changes. None: cells of the map at any resolution).
     Information (§4.3.2): visibility_beams, visibility_range_m.
     Planning (Eq. 3.14): robot_radius_m, inflation_radius_m, w_inflation, w_unknown, w_unit,
-        plan_through_unknown (see :class:`beexp.sim.costmap.PlannerConfig`).
+        plan_through_unknown (see :class:`beexp.sim.navigation.costmap.PlannerConfig`).
     Motion: motion_step_m (path per motion step, exactly, interpolated along the planned path;
         the last step of a decision the rest; a scan after each), stop_at_seen_goal (also end
         a decision as soon as its goal stops being a frontier; default False: a decision ends
@@ -125,12 +125,12 @@ class EnvConfig:
         window_m (the window's side in metres), observation_cells (the window design's grid
         side in cells); ``candidates``: the table of the decision's frontier candidates, the
         action a row of it, candidate_rows its rows (1–10,000; the nearest by path when there
-        are more candidates, :mod:`beexp.sim.candidate_features`).
+        are more candidates, :mod:`beexp.sim.candidates.features`).
 
     Validation (one-line BeexpError): every setting against its annotation (an int setting
     takes integers, not 10.5 or True; a float setting numbers, not "2.0"), finite numbers,
     each setting's range, every entropy finite on the log-odds clamp
-    (:func:`beexp.sim.entropy.check_entropy`), and the memory the env would need
+    (:func:`beexp.sim.scoring.entropy.check_entropy`), and the memory the env would need
     (:meth:`memory_estimate`) against ``BEEXP_MAX_MEMORY_GB`` (:mod:`beexp.sim.budget`).
 
     The physical ranges (:data:`RANGES`, docs/eval.md), so that no derived count overflows:

@@ -1,7 +1,7 @@
 """The costmap of Eq. 3.14 (thesis §3.5): what a cell costs the planner to enter.
 
 ``C(c) = ∞·[occupied or within the robot radius] + w_inflation·(falling with obstacle
-distance) + w_unknown·[unknown] + w_unit``; :mod:`beexp.sim.planning` searches it.
+distance) + w_unknown·[unknown] + w_unit``; :mod:`beexp.sim.navigation.planning` searches it.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.distance import squared_obstacle_distance
+from beexp.sim.navigation.distance import squared_obstacle_distance
 
 
 @dataclass(frozen=True)

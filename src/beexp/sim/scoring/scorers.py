@@ -24,8 +24,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.entropy import BEHAVIORAL, ENTROPY_KINDS, RENYI, SHANNON, check_entropy, entropy
-from beexp.sim.sensing import SensorModel
+from beexp.sim.perception.sensing import SensorModel
+from beexp.sim.scoring.entropy import (
+    BEHAVIORAL,
+    ENTROPY_KINDS,
+    RENYI,
+    SHANNON,
+    check_entropy,
+    entropy,
+)
 
 NEAREST, NEAREST_EUCLIDEAN, RANDOM = "nearest", "nearest_euclidean", "random"
 SCORER_KINDS = (*ENTROPY_KINDS, NEAREST, NEAREST_EUCLIDEAN, RANDOM)

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from beexp.sim.frontiers import FrontierConfig, _cluster, _frontier_kernel, strict_rules
+from beexp.sim.candidates.frontiers import FrontierConfig, _cluster, _frontier_kernel, strict_rules
 
 CONTEXT_FEATURES = ("coverage", "budget_used", "candidates", "frontier_m")
 VALID = "valid"  # the last column of a candidate table: 1 on a candidate's row
@@ -59,8 +59,8 @@ def candidate_feature_names(alphas) -> tuple[str, ...]:
 
 def frontier_groups(free, unknown, occupied, config: FrontierConfig, candidates) -> tuple:
     """(frontier cells of each candidate's group — its cluster within its grid block, the
-    group it represents, :func:`beexp.sim.frontiers.representative_candidates` —, the number
-    of frontier cells) of a belief with these classes."""
+    group it represents, :func:`beexp.sim.candidates.frontiers.representative_candidates` —, the
+    number of frontier cells) of a belief with these classes."""
     _, _, cells, labels = _frontier_kernel(free, unknown, occupied, *strict_rules(config))
     cells, labels = _cluster(cells, labels, config)
     if len(candidates) == 0:

@@ -3,10 +3,10 @@
 A cell's entropies (Eq. 3.10–3.13) depend on its log odds alone, and the log odds of a belief
 take few distinct values: every update adds one of two constants and clamps (Eq. 3.3), so a
 whole episode on the default map visits about 40 of them. The kernels of
-:mod:`beexp.sim.sensing` (map-entropy change of a scan) and :mod:`beexp.sim.information`
-(information gain) look entropies up here instead of evaluating logarithms and powers for
-every changed cell: the values are those of the same function of the same float, so results
-are bit-identical to evaluating it each time.
+:mod:`beexp.sim.perception.sensing` (map-entropy change of a scan) and
+:mod:`beexp.sim.scoring.information` (information gain) look entropies up here instead of evaluating
+logarithms and powers for every changed cell: the values are those of the same function of the same
+float, so results are bit-identical to evaluating it each time.
 
 The table is open addressing over ``keys`` (NaN marks a free slot) with the values in the
 rows of a companion array owned by the caller; when the table is full, callers evaluate

@@ -11,9 +11,9 @@ import numpy as np
 from beexp.errors import BeexpError
 from beexp.sim import maps
 from beexp.sim.budget import announce_map
-from beexp.sim.sensing import Lidar
+from beexp.sim.maps.world import START_MARGIN_M, START_TILE_M, World, start_split
+from beexp.sim.perception.sensing import Lidar
 from beexp.sim.settings import EnvConfig
-from beexp.sim.world import START_MARGIN_M, START_TILE_M, World, start_split
 
 
 class MapSource:
@@ -82,7 +82,7 @@ class MapSource:
         if len(starts) == 0:
             raise BeexpError(
                 f"starts={kind!r}: no start cell of map {world.name} lies {START_MARGIN_M} m "
-                f"inside a {START_TILE_M} m tile of that set (beexp.sim.world.start_split); "
+                f"inside a {START_TILE_M} m tile of that set (beexp.sim.maps.world.start_split); "
                 "use starts=all"
             )
         return starts

@@ -1,13 +1,13 @@
 """The frontier of an episode kept up to date from the cells that changed (docs/simulation.md).
 
-:func:`beexp.sim.frontiers.frontier_candidates` finds the loose frontier (free cells with an
-unknown 8-neighbour, §4.3.1) by a pass over the whole grid at every decision. A cell's loose
+:func:`beexp.sim.candidates.frontiers.frontier_candidates` finds the loose frontier (free cells with
+an unknown 8-neighbour, §4.3.1) by a pass over the whole grid at every decision. A cell's loose
 status depends on its own class and its 8 neighbours' only, and classes change only where
 the log odds changed, so :class:`FrontierTracker` keeps the loose frontier as a mask and a
 row-major cell list and re-tests only the 3 × 3 neighbourhood of the changed cells whose free
 or unknown class changed (most cells a scan changes were free and stay free); the strict
 rules, the labels and the candidates then visit frontier cells only, as the full pipeline
-does (:func:`beexp.sim.frontiers.finish_frontier`). The results equal the full pipeline's
+does (:func:`beexp.sim.candidates.frontiers.finish_frontier`). The results equal the full pipeline's
 exactly (tests/test_frontier_tracking.py, tests/test_incremental.py), in time that grows with the
 changes and the frontier, not the map.
 """
@@ -17,7 +17,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from beexp.sim.frontiers import (
+from beexp.sim.candidates.frontiers import (
     FrontierConfig,
     candidates_of,
     finish_frontier,
@@ -51,7 +51,7 @@ class FrontierTracker:
 
     def __call__(self, free, unknown, occupied, changed: np.ndarray | None) -> np.ndarray:
         """Candidates ((m, 2) int64) of the current belief, as
-        :func:`beexp.sim.frontiers.frontier_candidates` gives them."""
+        :func:`beexp.sim.candidates.frontiers.frontier_candidates` gives them."""
         # Many changes for the map (a 100 x 100 map: about half its cells a decision): one
         # pass over the grid costs less than re-testing their neighbourhoods.
         if changed is None or not self._started or 2 * len(changed) > self._stamp.size:

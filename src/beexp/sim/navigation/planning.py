@@ -1,4 +1,4 @@
-"""8-connected shortest paths on the costmap of :mod:`beexp.sim.costmap` (thesis §3.5).
+"""8-connected shortest paths on the costmap of :mod:`beexp.sim.navigation.costmap` (thesis §3.5).
 
 Moving onto a neighbour ``n'`` costs ``C(n')`` (Eq. 3.14), times √2 for a diagonal move, and
 diagonal moves may not cut the corner of an impassable cell — except moves out of the start:
@@ -11,8 +11,8 @@ cost is not charged).
 A* gives, which the tests check — over the whole grid, and :func:`shortest_paths` the same
 search's results for the goals only, with their paths (what the env uses). The searches share
 a :class:`SearchWorkspace` that each leaves clean, so a search costs what it visits. The
-kernels are :mod:`beexp.sim.search`; here are the searches' interface, the path geometry and
-the plain twins the kernels are tested against.
+kernels are :mod:`beexp.sim.navigation.search`; here are the searches' interface, the path geometry
+and the plain twins the kernels are tested against.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from beexp.sim.search import MOVES, SQRT2, moves_path, shortest
+from beexp.sim.navigation.search import MOVES, SQRT2, moves_path, shortest
 
 
 class SearchWorkspace:
@@ -78,7 +78,7 @@ def dijkstra(cost: np.ndarray, start, goals: np.ndarray, workspace: SearchWorksp
     """Path costs from ``start`` to every goal in one search (stops when all are settled).
 
     Args:
-        cost: (rows, cols) float64 costmap (:mod:`beexp.sim.costmap`).
+        cost: (rows, cols) float64 costmap (:mod:`beexp.sim.navigation.costmap`).
         start: (row, col) start cell (its own cost is not charged).
         goals: (m, 2) int64 goal cells.
         workspace: scratch arrays for grids of this shape, to reuse (default: new ones).

@@ -1,5 +1,5 @@
 """Per-cell entropies of a Bernoulli cell with occupancy probability ``p`` (thesis §3.4), the
-measures a scorer ranks candidates by (:mod:`beexp.sim.scorers`):
+measures a scorer ranks candidates by (:mod:`beexp.sim.scoring.scorers`):
 
 * Shannon ``H_S(p) = -p ln p - (1-p) ln(1-p)`` (Eq. 3.10),
 * Rényi of order γ ``H_R(p) = ln(p^γ + (1-p)^γ) / (1 - γ)``,
@@ -23,7 +23,7 @@ from beexp.errors import BeexpError
 LN2 = math.log(2.0)
 
 
-# The entropies a scorer (beexp.sim.scorers) can rank candidates by, and their kernel codes.
+# The entropies a scorer (beexp.sim.scoring.scorers) can rank candidates by, and their kernel codes.
 SHANNON, BEHAVIORAL, RENYI = "shannon", "behavioral", "renyi"
 ENTROPY_KINDS = (SHANNON, BEHAVIORAL, RENYI)
 _KIND_CODE = {SHANNON: 0, BEHAVIORAL: 1, RENYI: 2}

@@ -25,11 +25,11 @@ from functools import cached_property
 import numba
 import numpy as np
 
-from beexp.sim.frontiers import is_frontier_cell
-from beexp.sim.planning import arc_lengths, astar
+from beexp.sim.candidates.frontiers import is_frontier_cell
+from beexp.sim.maps.world import update_known
+from beexp.sim.navigation.planning import arc_lengths, astar
+from beexp.sim.perception.sensing import scan_into
 from beexp.sim.records import DriveLog
-from beexp.sim.sensing import scan_into
-from beexp.sim.world import update_known
 
 # Why :func:`drive_steps` returned.
 ARRIVED, ENDED, BLOCKED, PAUSED = 0, 1, 2, 3
@@ -191,7 +191,7 @@ class Driving:
 
     def _path_blocked(self, path: np.ndarray) -> bool:
         """Whether the rest of ``path`` crosses a cell the costmap now forbids
-        (:func:`beexp.sim.motion.path_blocked`)."""
+        (:func:`beexp.sim.navigation.motion.path_blocked`)."""
         return path_blocked(
             np.ascontiguousarray(path, np.int64),
             self._log_odds,
@@ -273,9 +273,9 @@ def drive_steps(
         steps, budget, path_m, map_entropy: the episode's counts so far and its step budget.
         log_odds: (rows, cols) belief, updated; footprint, occupied_log_odds: the blocked
             test (:func:`path_blocked`); occupied: ground truth; lidar: the LiDAR's
-            :attr:`~beexp.sim.sensing.Lidar.kernel_state`.
+            :attr:`~beexp.sim.perception.sensing.Lidar.kernel_state`.
         known, counted, unknown_lo, unknown_hi, known_counted, n_counted: the coverage count
-            (:func:`beexp.sim.world.update_known`) and the number of observable cells.
+            (:func:`beexp.sim.maps.world.update_known`) and the number of observable cells.
         stop_at_seen_goal, free_log_odds: the old rule that ends a decision once its goal is
             no frontier cell (:func:`is_frontier_cell`).
         out_coverage, out_entropy: receive the coverage and map entropy after each step;

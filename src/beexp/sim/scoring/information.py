@@ -1,12 +1,12 @@
 """Frontier information gain (thesis §4.3.2–4.3.3).
 
 The information gain of a candidate ``f`` is ``I(f) = Σ_{c ∈ V(f)} H(p_c)`` over its
-occlusion-aware visible set (Eq. 4.3), with H a per-cell entropy of :mod:`beexp.sim.entropy`,
-and its utility is ``I(f) / |η(x, f)|`` (Eq. 4.6). :class:`InformationGain` evaluates many
-entropies (e.g. seven α) in one pass over the visible cells, with a memo by log-odds value
-(:mod:`beexp.sim.memo`) so they are evaluated once per value, each cell's row in it kept while
-the cell's belief stays, and each candidate's gains kept from one call to the next while no
-cell within its view changed.
+occlusion-aware visible set (Eq. 4.3), with H a per-cell entropy of
+:mod:`beexp.sim.scoring.entropy`, and its utility is ``I(f) / |η(x, f)|`` (Eq. 4.6).
+:class:`InformationGain` evaluates many entropies (e.g. seven α) in one pass over the visible cells,
+with a memo by log-odds value (:mod:`beexp.sim.perception.memo`) so they are evaluated once per
+value, each cell's row in it kept while the cell's belief stays, and each candidate's gains kept
+from one call to the next while no cell within its view changed.
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.entropy import cell_entropy, entropy_codes
-from beexp.sim.memo import MEMO_SLOTS, memo_slot, new_memo
-from beexp.sim.rays import trace_visible_plain
-from beexp.sim.sensing import probability
+from beexp.sim.perception.memo import MEMO_SLOTS, memo_slot, new_memo
+from beexp.sim.perception.rays import trace_visible_plain
+from beexp.sim.perception.sensing import probability
+from beexp.sim.scoring.entropy import cell_entropy, entropy_codes
 
 LANES = 8  # entropies summed in registers at once; the memo rows are padded to a multiple
 REUSE_TILE = 8  # side (cells) of the blocks changes are stamped on for keeping gains
@@ -29,8 +29,8 @@ def _trace(code, origin, offset, corner_a, corner_b, parent, passes, stamp, toke
     """The cells visible from ``origin`` on a padded grid (``code``: 0 passes, 1 blocks,
     2 outside), each once, into ``out``; returns their number.
 
-    The visibility trace of :func:`beexp.sim.rays.trace_visible` with flat offsets into the
-    padded grid, so it needs no bounds checks; the occluding cell is not visible (§4.3.2).
+    The visibility trace of :func:`beexp.sim.perception.rays.trace_visible` with flat offsets into
+    the padded grid, so it needs no bounds checks; the occluding cell is not visible (§4.3.2).
     """
     count = 0
     for i in range(offset.shape[0]):
@@ -103,9 +103,9 @@ def _information_gain(
     candidate with ``reuse[f] >= 0`` copies column ``reuse[f]`` of ``previous_gain`` instead
     (:func:`_reusable`: the same sums, as nothing it can see changed).
 
-    A cell's entropies are the memo row (``memo_*``, :mod:`beexp.sim.memo`, ``LANES``-wide
-    rows) of its log-odds value, remembered per cell (``cell_*``) while its log odds stay.
-    The memo has room for at least one candidate's cells: it is emptied between candidates
+    A cell's entropies are the memo row (``memo_*``, :mod:`beexp.sim.perception.memo`,
+    ``LANES``-wide rows) of its log-odds value, remembered per cell (``cell_*``) while its log odds
+    stay. The memo has room for at least one candidate's cells: it is emptied between candidates
     when it might not hold the next one's. Eight sums at a time run in registers.
 
     Returns:
@@ -207,7 +207,7 @@ class InformationGain:
 
     Args:
         scorers: entropy scorers (``shannon``, ``behavioral``, ``renyi``), K of them.
-        trie: visibility beams (:class:`beexp.sim.rays.RayTrie`), B beams up to range R.
+        trie: visibility beams (:class:`beexp.sim.perception.rays.RayTrie`), B beams up to range R.
         shape: (rows, cols) of the belief grid.
     """
 

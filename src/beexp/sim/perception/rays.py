@@ -2,8 +2,8 @@
 merged into one tree (:func:`build_ray_trie`, a *ray trie*, nodes stored parents-first), and
 the visible cells it gives from a cell (:func:`trace_visible`): one linear pass over the
 nodes, about a third of the work of marching every beam separately. Traced on the ground
-truth it is the scan (:mod:`beexp.sim.sensing`); traced on the belief, the occlusion-aware
-visible set of a frontier candidate (:mod:`beexp.sim.information`).
+truth it is the scan (:mod:`beexp.sim.perception.sensing`); traced on the belief, the
+occlusion-aware visible set of a frontier candidate (:mod:`beexp.sim.scoring.information`).
 
 Arrays are indexed ``(row, col)``; flat indices are ``row * cols + col``.
 """

@@ -1,8 +1,8 @@
 """LiDAR sensing and the log-odds belief grid (thesis §3.2, Eq. 3.1–3.7).
 
 The LiDAR is simulated by ray casting on the ground truth: every beam of a scan is traced on
-the ray trie of :mod:`beexp.sim.rays`, and each cell it passes or hits updates its log odds
-(the inverse sensor model, Eq. 3.1–3.3).
+the ray trie of :mod:`beexp.sim.perception.rays`, and each cell it passes or hits updates its log
+odds (the inverse sensor model, Eq. 3.1–3.3).
 
 Arrays are indexed ``(row, col)``; flat indices are ``row * cols + col``.
 """
@@ -16,8 +16,8 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.memo import memo_slot, new_memo
-from beexp.sim.rays import build_ray_trie, trace_visible
+from beexp.sim.perception.memo import memo_slot, new_memo
+from beexp.sim.perception.rays import build_ray_trie, trace_visible
 
 
 @dataclass(frozen=True)
@@ -126,8 +126,8 @@ def integrate_scan(
         l_occ, l_free: log odds of the inverse sensor model (Eq. 3.2), l0 = 0.
         l_min, l_max: clamp.
         memo_keys, memo_values: a memo of cell entropies keyed by the old log odds
-            (:func:`beexp.sim.memo.new_memo` with 3 values per key: the entropy of the key,
-            of the key after a pass and after a hit), filled as the keys appear; it must
+            (:func:`beexp.sim.perception.memo.new_memo` with 3 values per key: the entropy of the
+            key, of the key after a pass and after a hit), filled as the keys appear; it must
             belong to one (l_occ, l_free, l_min, l_max).
         scratch: (3, >= 2 * count) float64 work space.
         changed_cells: (>= count,) int64, receives the flat indices of the changed cells.

@@ -1,8 +1,9 @@
-"""The numba kernels of the 8-connected shortest-path searches of :mod:`beexp.sim.planning`
-(thesis §3.5): an indexed binary heap, the searches over a padded grid (a heap search with
-an optional octile A* heuristic, and a bucket search for costs of a small spread), the exact
-reachability check and the path read back from the moves. :mod:`beexp.sim.planning` is their
-interface; its docstring states the move costs and the corner rule they implement.
+"""The numba kernels of the 8-connected shortest-path searches of
+:mod:`beexp.sim.navigation.planning` (thesis §3.5): an indexed binary heap, the searches over a
+padded grid (a heap search with an optional octile A* heuristic, and a bucket search for costs of a
+small spread), the exact reachability check and the path read back from the moves.
+:mod:`beexp.sim.navigation.planning` is their interface; its docstring states the move costs and the
+corner rule they implement.
 """
 
 from __future__ import annotations

@@ -11,9 +11,9 @@ import numpy as np
 from scipy import ndimage
 
 from beexp.errors import BeexpError
-from beexp.sim.distance import obstacle_distance
-from beexp.sim.rays import visible_union
-from beexp.sim.sensing import Lidar
+from beexp.sim.navigation.distance import obstacle_distance
+from beexp.sim.perception.rays import visible_union
+from beexp.sim.perception.sensing import Lidar
 from beexp.sim.settings import EnvConfig
 
 

@@ -1,7 +1,7 @@
 """Frontier detection, clustering and candidate generation (thesis §3.3, §4.3.1).
 
-Pipeline: the belief's classes free / unknown / occupied (:mod:`beexp.sim.belief`) → frontier
-mask ``free ∧ (conv(unknown, k3) ≥ 1)`` → optional strict filtering → clustering → one
+Pipeline: the belief's classes free / unknown / occupied (:mod:`beexp.sim.perception.belief`) →
+frontier mask ``free ∧ (conv(unknown, k3) ≥ 1)`` → optional strict filtering → clustering → one
 representative candidate per cluster and grid block, snapped onto a frontier cell.
 """
 

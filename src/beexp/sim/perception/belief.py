@@ -13,8 +13,8 @@ import numba
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.memo import memo_slot, new_memo
-from beexp.sim.sensing import occupancy
+from beexp.sim.perception.memo import memo_slot, new_memo
+from beexp.sim.perception.sensing import occupancy
 
 
 @dataclass(frozen=True)
@@ -155,8 +155,8 @@ def _classify_cells(
 ):
     """Probability (Eq. 3.4) and classes (Eq. 3.5) of the flat ``cells`` from their log odds,
     written into the flat grids: :meth:`Thresholds.classify` of :func:`occupancy`, per cell,
-    each distinct log odds evaluated once (a memo, :mod:`beexp.sim.memo`: (p, free, unknown,
-    occupied) per value)."""
+    each distinct log odds evaluated once (a memo, :mod:`beexp.sim.perception.memo`: (p, free,
+    unknown, occupied) per value)."""
     for j in cells:
         value = log_odds[j]
         slot, fresh = memo_slot(memo_keys, value)
