@@ -99,12 +99,12 @@ def _rate_worker(barrier, queue, episodes: int, worker: int) -> None:
     queue.put(episodes / (time.perf_counter() - start))
 
 
-STAGES = {  # env method → what it is; all run through the env, as in an episode
-    "_candidates": "frontier mask + labels + candidates",
-    "_cost": "costmap (Eq. 3.14, incremental)",
-    "_distances": "Dijkstra to the candidates",
-    "_information": "IG, candidates × 7 entropies",
-    "_drive": "motion steps to the goal: scans, log-odds updates, coverage counts",
+STAGES = {  # (env part, method) → what it is; all run through the env, as in an episode
+    ("_pipeline", "candidates"): "frontier mask + labels + candidates",
+    ("_pipeline", "cost"): "costmap (Eq. 3.14, incremental)",
+    ("_pipeline", "distances"): "Dijkstra to the candidates",
+    ("_pipeline", "information"): "IG, candidates × 7 entropies",
+    ("", "_drive"): "motion steps to the goal: scans, log-odds updates, coverage counts",
 }
 
 
@@ -126,7 +126,9 @@ def stage_times(episodes: int, **kwargs) -> tuple[dict, dict]:
         return run
 
     for name in STAGES:
-        setattr(env, name, timed(name, getattr(env, name)))
+        part, method = name
+        owner = getattr(env, part) if part else env
+        setattr(owner, method, timed(name, getattr(owner, method)))
     decisions = 0
     for seed in range(episodes):
         decisions += episode(env, seed)["decision_steps"]

@@ -118,21 +118,21 @@ MUTANTS = [
         'joined = left.merge(right, on="episode", suffixes=("", "_ref")).sort_values("episode")',
         "joined = pd.concat([left.reset_index(drop=True), "
         'right.reset_index(drop=True).add_suffix("_ref")], axis=1)',
-        ["tests/test_analysis.py"],
+        ["tests/test_tables.py"],
         "pairs joined by row position",
     ),
     (
         "src/beexp/analysis/stats.py",
         "confidence_level=confidence,",
         "confidence_level=2 * confidence - 1,",
-        ["tests/test_analysis.py", "tests/test_stats.py"],
+        ["tests/test_tables.py", "tests/test_stats.py"],
         "bootstrap interval at the wrong level",
     ),
     (
         "src/beexp/analysis/stats.py",
         "p = k / n",
         "p = k / (n + 1)",
-        ["tests/test_analysis.py", "tests/test_stats.py"],
+        ["tests/test_stats.py", "tests/test_tables.py", "tests/test_schedule.py"],
         "Wilson point estimate biased",
     ),
 ]

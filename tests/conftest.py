@@ -40,6 +40,41 @@ def trained(tmp_path_factory):
 
 
 @pytest.fixture
+def tiny_store(tmp_path):
+    """The synthetic store of ``support.stores.tiny_episodes`` with 6 decisions per episode
+    (tests/test_tables.py, tests/test_analysis_app.py)."""
+    import numpy as np
+
+    from support.stores import STEPS, decision_rows, tiny_episodes, write_store
+
+    decisions = []
+    rng = np.random.default_rng(3)
+    for method in STEPS:
+        for i in range(4):
+            n = 6
+            alphas = [0.2] * n if method == "alpha_0.2" else [5.0] * n
+            if method == "random_alpha":
+                alphas = list(rng.choice([0.2, 5.0], n))
+            decisions += decision_rows(method, i, alphas, list(range(5, 5 * n + 1, 5)))
+    return write_store(tmp_path / "runs", tiny_episodes(), decisions)
+
+
+@pytest.fixture(scope="module")
+def real_store(tmp_path_factory):
+    """Two methods x 2 tiny real episodes by the runner, plus a synthetic training table
+    (tests/test_tables.py, tests/test_analysis_app.py)."""
+    from beexp.experiment.runner import run_eval
+    from beexp.files import write_atomic
+    from support.stores import eval_job, synthetic_training
+
+    root = tmp_path_factory.mktemp("real") / "runs"
+    for method in ("alpha_0.2", "random_alpha"):
+        run_eval(eval_job(root, method))
+    write_atomic(root / "training" / "part-train.parquet", synthetic_training())
+    return root
+
+
+@pytest.fixture
 def diagonal_pocket_map(tmp_path):
     """(map path, start) where a re-plan stalls (tests/test_motion.py, test_soak.py).
 

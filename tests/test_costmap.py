@@ -67,7 +67,7 @@ def test_incremental_costmap_follows_an_episode():
         done = terminated or truncated
         free, unknown, occupied = thresholds.classify(env._belief.probability)
         expected = costmap(occupied, free, unknown, c.resolution_m, c.planner)
-        np.testing.assert_array_equal(env._cost(occupied, free, unknown), expected)
+        np.testing.assert_array_equal(env._pipeline.cost(occupied, free, unknown), expected)
         decisions += 1
     assert decisions > 10
 

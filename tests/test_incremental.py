@@ -58,7 +58,7 @@ def check_decision(env):
     for kept, full in zip(env._classes(), (free, unknown, occupied), strict=True):
         np.testing.assert_array_equal(kept, full)
     np.testing.assert_array_equal(
-        env._cost(occupied, free, unknown),
+        env._pipeline.cost(occupied, free, unknown),
         costmap(occupied, free, unknown, c.resolution_m, c.planner),
     )
     known = env._log_odds.reshape(-1)[env._world.observable]
@@ -71,10 +71,11 @@ def check_decision(env):
         labels[mask].astype(np.int64) - 1,
         c.frontier.block_cells(mask.shape),
     )
-    candidates = env._candidates(free, unknown, occupied)
+    candidates = env._pipeline.candidates(free, unknown, occupied)
     np.testing.assert_array_equal(candidates.reshape(-1, 2), reference.reshape(-1, 2))
     np.testing.assert_array_equal(
-        env._information(occupied, candidates), exact_gain(env, occupied, candidates)
+        env._pipeline.information(env._log_odds, occupied, candidates),
+        exact_gain(env, occupied, candidates),
     )
 
 

@@ -3,7 +3,8 @@
 The BCa bootstrap against scipy and a hand BCa on the same resamples, and against the
 t-interval on a large normal sample; the statsmodels logistic fit against a direct likelihood
 maximisation, the Fisher information and a hand sandwich; the Wilson interval against
-statsmodels; the Fig. 5.5 error bars; the number formatting of :mod:`beexp.formatting`.
+statsmodels; the Fig. 5.5 error bars; the number formatting of :mod:`beexp.formatting`;
+known values of the Wilson interval, the Wilcoxon test, a logistic slope and the ECDF.
 """
 
 from __future__ import annotations
@@ -23,7 +24,16 @@ from statsmodels.stats.proportion import proportion_confint
 
 from beexp.analysis import schedule, tables
 from beexp.analysis.figures import alpha_composition_figure, error_bars
-from beexp.analysis.stats import bca_mean_ci, fit_logistic, logistic_band, wilson_interval
+from beexp.analysis.stats import (
+    bca_mean_ci,
+    ecdf,
+    ecdf_quantile,
+    fit_logistic,
+    logistic_band,
+    moving_average,
+    wilcoxon_p,
+    wilson_interval,
+)
 from beexp.formatting import mean_sd, sample_sd, significant
 
 D = np.array([3.0, -1.0, 4.0, 1.0, 5.0, -2.0, 6.0, 2.0, 0.0, 7.0])
@@ -358,3 +368,56 @@ def test_the_trend_table_reports_the_episode_clustered_interval_and_p():
     assert table.text.loc["m", "p"] == f"{p:.3g}"
     assert table.text.loc["m", "p (decisions independent)"] == f"{row['slope_p']:.3g}"
     assert row["slope_se_cluster"] != pytest.approx(row["slope_se"], rel=0.01)
+
+
+# ----------------------------------------------------------------------------- known values
+def test_wilson_interval_known_values():
+    p, lo, hi = wilson_interval(5, 10)
+    assert (
+        p == 0.5 and lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+    )
+    p, lo, hi = wilson_interval(0, 10)
+    assert p == 0 and lo == 0 and hi == pytest.approx(0.2775, abs=1e-4)
+    p, lo, hi = wilson_interval(10, 10)
+    assert lo == pytest.approx(1 - 0.2775, abs=1e-4) and hi == 1
+    p, lo, hi = wilson_interval(0, 0)  # documented: no information → NaN and [0, 1]
+    assert math.isnan(p) and (lo, hi) == (0.0, 1.0)
+    p, lo, hi = wilson_interval([0, 5, 3], [0, 10, 10])  # vectorised, n = 0 inside
+    assert np.isnan(p[0]) and lo[1] == pytest.approx(0.2366, abs=1e-4) and hi.shape == (3,)
+
+
+def test_wilcoxon_against_scipy():
+    """The signed-rank p equals scipy's (zero differences: p = 1; none: NaN)."""
+    d = np.array([3.0, -1.0, 4.0, 1.0, 5.0, -2.0, 6.0, 2.0, 0.0, 7.0])
+    assert wilcoxon_p(d) == stats.wilcoxon(d).pvalue
+    assert wilcoxon_p(np.zeros(5)) == 1.0 and math.isnan(wilcoxon_p([]))
+
+
+def test_logistic_regression_recovers_a_known_slope():
+    rng = np.random.default_rng(0)
+    x = rng.uniform(1, 200, 20_000)
+    y = rng.random(len(x)) < 1 / (1 + np.exp(-(-1.0 + 0.015 * x)))
+    fit = fit_logistic(x, y, groups=np.arange(len(x)) // 20)
+    assert fit.converged
+    se0, se1 = fit.se
+    assert abs(fit.slope - 0.015) < 4 * se1 and abs(fit.intercept + 1.0) < 4 * se0
+    from sklearn.linear_model import LogisticRegression
+
+    sk = LogisticRegression(C=np.inf, tol=1e-10, max_iter=1000).fit(x[:, None], y)
+    assert fit.slope == pytest.approx(sk.coef_[0, 0], rel=1e-3)
+    assert fit.intercept == pytest.approx(sk.intercept_[0], rel=1e-3)
+    # Fisher SE equals the closed form from the Hessian; the cluster SE is of the same size.
+    assert fit.se_cluster[1] == pytest.approx(se1, rel=0.3)
+    p, lo, hi = logistic_band(fit, np.array([10.0, 100.0, 190.0]))
+    truth = 1 / (1 + np.exp(-(-1.0 + 0.015 * np.array([10.0, 100.0, 190.0]))))
+    assert np.all(lo < p) and np.all(p < hi) and np.all((lo < truth) & (truth < hi))
+    with pytest.raises(ValueError):
+        fit_logistic(x, np.zeros(len(x)))
+
+
+def test_ecdf_keeps_censored_episodes_and_moving_average():
+    x, y, censored = ecdf([3.0, np.nan, 1.0, 2.0])
+    assert list(x) == [1, 2, 3] and list(y) == [0.25, 0.5, 0.75] and censored == 1
+    assert ecdf_quantile([3.0, np.nan, 1.0, 2.0], 0.5) == 2.0
+    assert math.isnan(ecdf_quantile([np.nan, np.nan, 1.0], 0.5))
+    assert np.allclose(moving_average([1, 2, 3, 4, np.nan, 6], 2), [1, 1.5, 2.5, 3.5, 4, 6])

@@ -1,16 +1,36 @@
 """Synthetic result stores: rows of the store's tables with plausible values, written with
-:func:`beexp.files.write_atomic` into a folder (``tests/test_analysis.py`` and the seed-group
-tests build their stores with them)."""
+:func:`beexp.files.write_atomic` into a folder (the ``beexp figures`` tests and the seed-group
+tests build their stores with them); the tiny store of hand-picked numbers (``STEPS``,
+:func:`tiny_episodes`), a synthetic training table and the eval job of a tiny real run."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from beexp.experiment.store import Store
 from beexp.files import write_atomic
 from beexp.sim.settings import ANALYSIS_ALPHAS
+from support.jobs import compose_job
+
+# A tiny store: 3 methods x 4 episodes with hand-picked numbers.
+STEPS = {
+    "alpha_0.2": [100, 110, 120, 130],
+    "alpha_5.0": [120, 125, 150, 140],
+    "random_alpha": [100, 130, 115, 160],
+}
+RETURNS = {
+    "alpha_0.2": [600, 580, 560, 500],
+    "alpha_5.0": [400, 450, 420, 380],
+    "random_alpha": [500, 610, 520, 470],
+}
+OUTCOMES = {
+    "alpha_0.2": ["success"] * 4,
+    "alpha_5.0": ["success", "truncated", "success", "success"],
+    "random_alpha": ["success", "success", "incomplete", "truncated"],
+}
 
 
 def episode_row(method, episode, **values):
@@ -81,3 +101,44 @@ def run_row(method, config=""):
 
 def files_under(folder: Path) -> set[str]:
     return {str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file()}
+
+
+def tiny_episodes():
+    """The episode rows of the tiny store (``STEPS``, ``RETURNS``, ``OUTCOMES``)."""
+    rows = []
+    for method, steps in STEPS.items():
+        for i, s in enumerate(steps):
+            rows.append(
+                episode_row(
+                    method,
+                    i,
+                    steps=s,
+                    **{"return": float(RETURNS[method][i])},
+                    outcome=OUTCOMES[method][i],
+                    path_m=0.5 * s,
+                    final_coverage=0.9 + 0.02 * i,
+                    t98=np.nan if OUTCOMES[method][i] == "truncated" else 140.0,
+                )
+            )
+    return rows
+
+
+def synthetic_training():
+    """A training table of two ablations x 120 episodes with a trend in return and steps."""
+    rng = np.random.default_rng(0)
+    frames = []
+    for k, ablation in enumerate(("dueling_per_coverage", "per_coverage")):
+        e = np.arange(120)
+        frames.append(pd.DataFrame({
+            "run_id": f"train-{ablation}", "method": "model", "ablation": ablation, "episode": e,
+            "return": 300 + e + rng.normal(0, 5, len(e)), "steps": 165 - 0.2 * e - k * 5.0,
+            "decision_steps": 30.0, "epsilon": 1 - e / 120, "loss": 0.1, "q_mean": 1.0,
+            "wall_s": 1.0,
+        }))  # fmt: skip
+    return pd.concat(frames, ignore_index=True)
+
+
+def eval_job(root: Path, method: str):
+    """The job of ``beexp eval`` with 2 episodes of at most 15 steps into ``root``."""
+    return compose_job("eval", f"method={method}", "env.max_steps=15", "episodes=2",
+                       "progress=false", f"store.root={root}")  # fmt: skip

@@ -20,32 +20,23 @@ from beexp.errors import BeexpError
 from beexp.sim.candidates.features import (
     candidate_features,
     candidate_table,
-    candidate_table_columns,
     context_features,
     frontier_groups,
 )
-from beexp.sim.candidates.frontier_tracking import FrontierTracker
 from beexp.sim.candidates.frontiers import frontier_mask
-from beexp.sim.decision import FailedGoals, PreparedDecision, choose
+from beexp.sim.decision import DecisionPipeline, PreparedDecision, choose
 from beexp.sim.maps.source import MapSource
 from beexp.sim.maps.world import World, update_known
-from beexp.sim.navigation.costmap import Costmap
 from beexp.sim.navigation.distance import disk_offsets
 from beexp.sim.navigation.motion import Driving
-from beexp.sim.navigation.planning import (
-    SearchWorkspace,
-    ShortestPaths,
-    reached_goals,
-    shortest_paths,
-)
-from beexp.sim.observation import make_observation
+from beexp.sim.observation import env_spaces, make_observation
 from beexp.sim.perception.belief import BeliefView, ChangeLog, percent_to_log_odds
 from beexp.sim.perception.rays import build_ray_trie
 from beexp.sim.perception.sensing import Lidar
 from beexp.sim.records import DecisionRecord, DriveLog
 from beexp.sim.scoring.entropy import BEHAVIORAL
 from beexp.sim.scoring.information import InformationGain
-from beexp.sim.scoring.scorers import Scorer, check_utility_rows
+from beexp.sim.scoring.scorers import Scorer
 from beexp.sim.settings import EnvConfig
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
@@ -134,20 +125,7 @@ class ExplorationEnv(Driving, gym.Env):
         self._maps = MapSource(c)
         self.shape = self._maps.first_shape()
         self._observer = make_observation(c, self.shape, self.robot_footprint)
-        if c.observation == "candidates":
-            width = len(candidate_table_columns(c.analysis_alphas))
-            self.action_space = gym.spaces.Discrete(c.candidate_rows)
-            self.observation_space = gym.spaces.Box(
-                0.0, np.inf, (c.candidate_rows, width), np.float32
-            )
-        else:
-            self.action_space = gym.spaces.Discrete(len(c.scorers))
-            self.observation_space = gym.spaces.Box(
-                0.0,
-                1.0,
-                (self._observer.channels * c.frame_stack, *self._observer.shape),
-                np.float32,
-            )
+        self.action_space, self.observation_space = env_spaces(c, self._observer)
         self._table = self._table_order = None  # the candidate table of the next decision
         self._observes = True  # False: a lookahead's clone (clone(observe=False))
         self._world: World | None = None
@@ -172,8 +150,8 @@ class ExplorationEnv(Driving, gym.Env):
         return InformationGain(self._entropy_scorers, trie, self.shape)
 
     @cached_property
-    def _search_space(self) -> SearchWorkspace:
-        return SearchWorkspace(self.shape)
+    def _pipeline(self) -> DecisionPipeline:
+        return DecisionPipeline(self.config, self.shape, self._gain)
 
     @cached_property
     def _entropy_scorers(self) -> tuple[Scorer, ...]:
@@ -217,7 +195,7 @@ class ExplorationEnv(Driving, gym.Env):
         the information gain's scratch grids, the search workspace and the observer. The
         observation space stays: the designs map_sides_m allows have one size on any map."""
         self.shape = shape
-        for part in ("_lidar", "_gain", "_search_space"):
+        for part in ("_lidar", "_gain", "_pipeline"):
             self.__dict__.pop(part, None)
         self._observer = make_observation(self.config, shape, self.robot_footprint)
 
@@ -246,13 +224,9 @@ class ExplorationEnv(Driving, gym.Env):
         self._robot = (int(start[0]), int(start[1]))
         self._budget = self.config.budget(len(world.observable))
         self._log_odds = np.zeros(self.shape, np.float64)
-        self._costmap = Costmap(self.shape, self.config.resolution_m, self.config.planner)
         self._changes = ChangeLog()  # the cells each scan changed, this episode
         self._belief = BeliefView(self._log_odds, self.config.thresholds, self._changes)
-        self._gain_place = None  # where the IG's copy of the belief stands in self._changes
-        self._frontiers = FrontierTracker(self.shape, self.config.frontier)
-        self._frontier_place = None  # and the frontier's (its first call reads every cell)
-        self._cost_place = 0  # and the costmap (its first call computes every cost)
+        self._pipeline.start(self._changes)
         self._known = np.zeros(self._log_odds.size, np.bool_)  # outside the unknown band
         self._known_observable = 0  # known cells among world.observable (coverage, §5.1.1)
         self._map_entropy = self._log_odds.size * math.log(2.0)
@@ -261,7 +235,6 @@ class ExplorationEnv(Driving, gym.Env):
         self._path_m = 0.0
         self._path = np.array([self._robot], np.int64)
         self._goal = None
-        self._failed_goals = FailedGoals()
         self._map_entropy += self._scan()
         self._coverage = self._compute_coverage()
         self._done = False
@@ -372,7 +345,7 @@ class ExplorationEnv(Driving, gym.Env):
             self._path = decision.path_to(pick)
             goal_reached = self._drive(self._path, log)
             if not goal_reached and self._path_m == path_m_before:
-                self._failed_goals.add(self._goal, self._robot)
+                self._pipeline.failed_goals.add(self._goal, self._robot)
         self._prepare_decision()
         terminated = len(self._decision.candidates) == 0 or pick is None
         truncated = not terminated and self._steps >= self._budget
@@ -447,55 +420,12 @@ class ExplorationEnv(Driving, gym.Env):
 
     def _prepare_decision(self) -> None:
         """Candidates, reachability, path lengths and utilities for the next decision."""
-        c = self.config
-        free, unknown, occupied = self._classes()
-        candidates = self._candidates(free, unknown, occupied)
-        cost = self._cost(occupied, free, unknown)
-        paths = self._distances(cost, candidates)
-        feasible = reached_goals(candidates, paths.dist, *self._robot)
-        feasible = self._failed_goals.keep(candidates, feasible, self._robot)
-        candidates = candidates[feasible]
-        path_m = paths.length[feasible] * c.resolution_m
-        gain = self._information(occupied, candidates)
-        gain_per_metre = gain / np.maximum(path_m, c.resolution_m)  # Eq. 4.6
-        check_utility_rows(gain_per_metre, self._entropy_scorers)  # never act on a non-finite one
-        choices = {}
-        if len(candidates):
-            alphas, rows = self._analysis_rows
-            best = candidates[np.argmax(gain_per_metre[rows], axis=1)].tolist()
-            choices = {a: (r, c) for a, (r, c) in zip(alphas, best, strict=True)}
         self._table = self._table_order = None
-        self._decision = PreparedDecision(
-            candidates,
-            path_m,
-            gain_per_metre,
-            lambda i: paths.trace(int(feasible[i])),
-            choices,
-            gain,
+        self._decision = self._pipeline.prepare(
+            self._classes(), self._log_odds, self._robot, self._analysis_rows
         )
 
-    # The kernels of a decision and a motion step; beexp.sim.plain swaps in plain twins.
-    def _candidates(self, free, unknown, occupied) -> np.ndarray:
-        changed = None
-        if self._frontier_place is not None:
-            changed, _ = self._changes.since(self._frontier_place)
-        self._frontier_place = len(self._changes)
-        return self._frontiers(free, unknown, occupied, changed)
-
-    def _cost(self, occupied, free, unknown) -> np.ndarray:
-        changed, self._cost_place = self._changes.since(self._cost_place)
-        return self._costmap(occupied, free, unknown, changed)
-
-    def _distances(self, cost, candidates) -> ShortestPaths:
-        return shortest_paths(cost, self._robot, candidates, self._search_space)
-
-    def _information(self, occupied, candidates) -> np.ndarray:
-        changed = None  # the first call of an episode copies the whole belief
-        if self._gain_place is not None:
-            changed, _ = self._changes.since(self._gain_place)
-        self._gain_place = len(self._changes)
-        return self._gain(self._log_odds, occupied, candidates, changed)
-
+    # The scan of a motion step; beexp.sim.plain swaps in its plain twin.
     def _scan(self) -> float:
         """Scan at the robot and fuse it; returns the map-entropy change (nats). Keeps the
         count of known observable cells, for the coverage, from the cells the scan changed."""

@@ -30,10 +30,12 @@ stores frames (quantised) and never needs the map.
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numba
 import numpy as np
 
 from beexp.errors import BeexpError
+from beexp.sim.candidates.features import candidate_table_columns
 
 OBSERVATIONS = ("full", "window", "candidates", "none")
 # The env settings that choose the design: what a policy sees, not how the world behaves.
@@ -149,3 +151,15 @@ def make_observation(config, map_shape, footprint: np.ndarray):
     raise BeexpError(
         f"observation {config.observation!r}: allowed {', '.join(OBSERVATIONS)}"
     )  # pragma: no cover (EnvConfig validates it first)
+
+
+def env_spaces(config, observer) -> tuple[gym.spaces.Discrete, gym.spaces.Box]:
+    """(action space, observation space) of an env of ``config`` whose frames ``observer``
+    (:func:`make_observation`) builds: a scorer per action and ``frame_stack`` frames, or with
+    ``observation=candidates`` a row of the candidate table per action and the table."""
+    if config.observation == "candidates":
+        width = len(candidate_table_columns(config.analysis_alphas))
+        table = gym.spaces.Box(0.0, np.inf, (config.candidate_rows, width), np.float32)
+        return gym.spaces.Discrete(config.candidate_rows), table
+    shape = (observer.channels * config.frame_stack, *observer.shape)
+    return gym.spaces.Discrete(len(config.scorers)), gym.spaces.Box(0.0, 1.0, shape, np.float32)

@@ -1,20 +1,24 @@
 """The env with every hot kernel replaced by its plain twin.
 
-``PlainExplorationEnv`` runs the same decision and motion loop as
-:class:`beexp.sim.env.ExplorationEnv`, but scans with per-beam marching and Eq. 3.3 written out,
-finds frontiers with cell loops and ``scipy.ndimage.label``, computes the costmap from scratch,
-plans with ``scipy.sparse.csgraph.dijkstra`` and scores with closed-form entropies. It exists
-to measure what the kernels buy (``make bench``) and as a readable statement of the pipeline;
-equal-cost path ties may be broken differently, so trajectories need not match step for step.
+``PlainExplorationEnv`` (its decisions prepared by ``PlainDecisionPipeline``) runs the same
+decision and motion loop as :class:`beexp.sim.env.ExplorationEnv`, but scans with per-beam
+marching and Eq. 3.3 written out, finds frontiers with cell loops and
+``scipy.ndimage.label``, computes the costmap from scratch, plans with
+``scipy.sparse.csgraph.dijkstra`` and scores with closed-form entropies. It exists to measure
+what the kernels buy (``make bench``) and as a readable statement of the pipeline; equal-cost
+path ties may be broken differently, so trajectories need not match step for step.
 """
 
 from __future__ import annotations
+
+from functools import cached_property
 
 import numpy as np
 from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
 from beexp.sim.candidates.frontiers import frontier_mask_plain, representative_candidates_plain
+from beexp.sim.decision import DecisionPipeline
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.navigation.costmap import costmap
 from beexp.sim.navigation.motion import Driving
@@ -24,12 +28,10 @@ from beexp.sim.perception.sensing import integrate_scan_plain, shannon_map_entro
 from beexp.sim.scoring.information import information_gain_plain
 
 
-class PlainExplorationEnv(ExplorationEnv):
-    """:class:`~beexp.sim.env.ExplorationEnv` on the plain twins of its kernels."""
+class PlainDecisionPipeline(DecisionPipeline):
+    """:class:`~beexp.sim.decision.DecisionPipeline` on the plain twins of its stages."""
 
-    _drive = Driving._drive_stepwise  # the drive loop in Python, scanning with _scan below
-
-    def _candidates(self, free, unknown, occupied):
+    def candidates(self, free, unknown, occupied):
         c = self.config.frontier
         mask = frontier_mask_plain(free, unknown, occupied, c)
         labels, _ = ndimage.label(mask, np.ones((3, 3), bool))
@@ -38,15 +40,15 @@ class PlainExplorationEnv(ExplorationEnv):
             cells, labels[mask].astype(np.int64) - 1, c.block_cells(mask.shape)
         )
 
-    def _cost(self, occupied, free, unknown):
+    def cost(self, occupied, free, unknown):
         c = self.config
         return costmap(occupied, free, unknown, c.resolution_m, c.planner)
 
-    def _distances(self, cost, candidates):
+    def distances(self, cost, robot, candidates):
         cols = cost.shape[1]
-        start = self._robot[0] * cols + self._robot[1]
+        start = robot[0] * cols + robot[1]
         dist, predecessors = csgraph_dijkstra(
-            grid_graph(cost, self._robot), indices=start, return_predecessors=True
+            grid_graph(cost, robot), indices=start, return_predecessors=True
         )
         parent = np.where(predecessors < 0, -1, predecessors).astype(np.int64)
         goals = [int(row) * cols + int(col) for row, col in candidates]
@@ -54,10 +56,20 @@ class PlainExplorationEnv(ExplorationEnv):
         length = np.array([np.inf if p is None else path_length_cells(p) for p in paths])
         return ShortestPaths(dist[goals], length, lambda i: paths[i])
 
-    def _information(self, occupied, candidates):
+    def information(self, log_odds, occupied, candidates):
         return information_gain_plain(
-            self._log_odds, occupied, candidates, self._entropy_scorers, self._gain.trie
+            log_odds, occupied, candidates, self.gain.scorers, self.gain.trie
         )
+
+
+class PlainExplorationEnv(ExplorationEnv):
+    """:class:`~beexp.sim.env.ExplorationEnv` on the plain twins of its kernels."""
+
+    _drive = Driving._drive_stepwise  # the drive loop in Python, scanning with _scan below
+
+    @cached_property
+    def _pipeline(self) -> PlainDecisionPipeline:
+        return PlainDecisionPipeline(self.config, self.shape, self._gain)
 
     def _scan(self) -> float:
         occupied = self._world.occupied

@@ -44,8 +44,9 @@ DECISION_ENDS = ("arrived", "unreachable", "stalled", "held_back", "goal_seen", 
 class Driving:
     """The drive loop of :class:`beexp.sim.env.ExplorationEnv`, a mixin: it moves the env's
     robot (``_robot``, ``_path``, ``_steps``, ``_path_m``), fuses its scans (``_scan``,
-    ``_map_entropy``, ``_coverage``) and plans on its costmap (``_cost``); what one decision's
-    drive records (motion steps, re-plans, why it ended) goes to the
+    ``_map_entropy``, ``_coverage``) and re-plans on the costmap of its decision pipeline
+    (``_pipeline``, :class:`~beexp.sim.decision.DecisionPipeline`); what one decision's drive
+    records (motion steps, re-plans, why it ended) goes to the
     :class:`~beexp.sim.records.DriveLog` it is given.
 
     :meth:`_drive_stepwise` is the loop written out, a kernel call per part of a motion step;
@@ -222,8 +223,8 @@ class Driving:
     def _plan_to(self, goal: tuple[int, int]) -> np.ndarray | None:
         """A* from the robot to ``goal`` on the current costmap; None if unreachable."""
         free, unknown, occupied = self._classes()
-        cost = self._cost(occupied, free, unknown)
-        length, path = astar(cost, self._robot, goal, self._search_space)
+        cost = self._pipeline.cost(occupied, free, unknown)
+        length, path = astar(cost, self._robot, goal, self._pipeline.search)
         return path if math.isfinite(length) else None
 
 
