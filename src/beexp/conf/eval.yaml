@@ -4,6 +4,7 @@
 defaults:
   - eval_schema
   - env: default
+  - noise: none  # the LiDAR's noise (docs/noise.md): none, moderate, high
   - method: alpha_0.2
   - ablation: null  # method=model: ablation=NAME picks its newest training run
   - _self_

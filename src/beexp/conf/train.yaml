@@ -4,6 +4,7 @@
 defaults:
   - train_schema
   - env: default
+  - noise: none  # the LiDAR's noise (docs/noise.md): none, moderate, high
   - method: model
   - ablation: dueling_per_coverage
   - _self_

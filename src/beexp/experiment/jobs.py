@@ -23,6 +23,7 @@ from beexp.errors import BeexpError
 from beexp.experiment.config import EvalSchema, TrainSchema, register_configs
 from beexp.experiment.seeds import check_seed
 from beexp.sim.observation import OBSERVATION_SETTINGS
+from beexp.sim.perception.noise import NOISE_SETTINGS
 
 MAX_EPISODES = 10**7  # per job: ~2 weeks of episodes at 0.1 s; the store's index lists fit
 SCHEMAS = {"eval": EvalSchema, "train": TrainSchema}
@@ -187,6 +188,15 @@ def env_label(env_choice: str, overrides) -> str:
     return f"{env_choice}[{','.join(changed)}]" if changed else env_choice
 
 
+def noise_overrides(cfg, overrides) -> list[str]:
+    """The noise settings a preset (``noise=moderate``) set, as the ``env.*`` overrides that
+    give the same env (none the command line sets itself): the store's env label names them,
+    so noisy and exact episodes never share a label."""
+    given = {o.split("=")[0].removeprefix("env.") for o in overrides if o.startswith("env.")}
+    return [f"env.{k}={cfg.env[k]}" for k in NOISE_SETTINGS
+            if k not in given and cfg.env.get(k, 0.0) != 0.0]  # fmt: skip
+
+
 def env_label_overrides(label: str) -> tuple[str, list[str]]:
     """``default[max_steps=15,analysis_alphas=[5.0,1.0]]`` → (``default``,
     [``max_steps=15``, ``analysis_alphas=[5.0,1.0]``]): the inverse of
@@ -211,7 +221,7 @@ def build_job(app: str, cfg, choices: dict, overrides=(), warn: bool = True):
     ``warn``: print the job's warnings (:func:`warn_unused_checkpoint`), only once the job
     validated, so that a refused job ends in its one error line; False leaves them to the
     caller (the CLI warns after every job of a sweep validated)."""
-    label = env_label(choices["env"], overrides)
+    label = env_label(choices["env"], [*overrides, *noise_overrides(cfg, overrides)])
     check_config(app, cfg)
     try:
         if app == "eval":

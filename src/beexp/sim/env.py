@@ -31,6 +31,7 @@ from beexp.sim.navigation.distance import disk_offsets
 from beexp.sim.navigation.motion import Driving
 from beexp.sim.observation import env_spaces, make_observation
 from beexp.sim.perception.belief import BeliefView, ChangeLog, percent_to_log_odds
+from beexp.sim.perception.noise import SensorNoise, draws
 from beexp.sim.perception.rays import build_ray_trie
 from beexp.sim.perception.sensing import Lidar
 from beexp.sim.records import DecisionRecord, DriveLog
@@ -45,6 +46,7 @@ from beexp.sim.settings import EnvConfig
 # motion steps, blocked paths re-planned, calibrated defaults (docs/calibration.md). 3: every
 # decision makes progress (docs/simulation.md, "Decisions, motion and episode end").
 SIMULATION_VERSION = 3
+NOISE_STREAM = 0x5E45  # the noisy LiDAR's generator: (episode seed, NOISE_STREAM)
 
 
 class ExplorationEnv(Driving, gym.Env):
@@ -123,6 +125,7 @@ class ExplorationEnv(Driving, gym.Env):
         self.render_mode = render_mode
         c = self.config
         self._maps = MapSource(c)
+        self._noise = SensorNoise.of(c) if SensorNoise.of(c).enabled else None
         self.shape = self._maps.first_shape()
         self._observer = make_observation(c, self.shape, self.robot_footprint)
         self.action_space, self.observation_space = env_spaces(c, self._observer)
@@ -207,6 +210,9 @@ class ExplorationEnv(Driving, gym.Env):
     # ------------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if self._noise is not None:  # the sensor's own stream of the episode seed
+            noise_seed = self.np_random.integers(2**63) if seed is None else int(seed)
+            self._noise_rng = np.random.default_rng([int(noise_seed), NOISE_STREAM])
         self._world = world = self._make_world()
         start = (options or {}).get("start")
         if start is None:
@@ -429,7 +435,13 @@ class ExplorationEnv(Driving, gym.Env):
     def _scan(self) -> float:
         """Scan at the robot and fuse it; returns the map-entropy change (nats). Keeps the
         count of known observable cells, for the coverage, from the cells the scan changed."""
-        delta = self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
+        if self._noise is None:
+            delta = self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
+        else:
+            beams = draws(self._noise_rng, self._lidar.trie.n_beams)
+            delta = self._lidar.scan_noisy(
+                self._world.occupied, self._log_odds, *self._robot, self._noise, *beams
+            )
         self._changes.append(self._lidar.changed)
         _, lo, hi = self._log_odds_thresholds
         self._known_observable += update_known(

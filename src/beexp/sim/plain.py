@@ -17,6 +17,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
 
+from beexp.errors import BeexpError
 from beexp.sim.candidates.frontiers import frontier_mask_plain, representative_candidates_plain
 from beexp.sim.decision import DecisionPipeline
 from beexp.sim.env import ExplorationEnv
@@ -66,6 +67,11 @@ class PlainExplorationEnv(ExplorationEnv):
     """:class:`~beexp.sim.env.ExplorationEnv` on the plain twins of its kernels."""
 
     _drive = Driving._drive_stepwise  # the drive loop in Python, scanning with _scan below
+
+    def __init__(self, render_mode=None, **kwargs):
+        super().__init__(render_mode, **kwargs)
+        if self._noise is not None:
+            raise BeexpError("the plain env has the thesis' exact sensor: set the noise to 0")
 
     @cached_property
     def _pipeline(self) -> PlainDecisionPipeline:

@@ -45,6 +45,11 @@ RANGES = {
     "w_unit": (0.0, MAX_WEIGHT, False, ""),
     "max_steps": (1, MAX_STEPS, True, " motion steps"),
     "max_steps_per_m2": (0.0, float(MAX_STEPS), True, " motion steps per m² (0: max_steps only)"),
+    "range_noise_m": (0.0, MAX_LENGTH_M, True, " m"),
+    "range_noise_per_m": (0.0, 1.0, True, " (σ per metre of range)"),
+    "beam_dropout": (0.0, 1.0, True, " (a probability)"),
+    "spurious_returns": (0.0, 1.0, True, " (a probability)"),
+    "lost_returns": (0.0, 1.0, True, " (a probability)"),
 }
 
 

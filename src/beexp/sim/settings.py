@@ -16,6 +16,7 @@ from beexp.sim.candidates.frontiers import FrontierConfig
 from beexp.sim.navigation.costmap import PlannerConfig
 from beexp.sim.observation import OBSERVATIONS
 from beexp.sim.perception.belief import Thresholds
+from beexp.sim.perception.noise import NOISE_SETTINGS
 from beexp.sim.perception.sensing import SensorModel
 from beexp.sim.scoring.entropy import BEHAVIORAL, ENTROPY_KINDS, SHANNON, check_entropy
 from beexp.sim.scoring.scorers import Scorer
@@ -55,6 +56,7 @@ NEUTRAL_SETTINGS = {
     "cells_at_resolution_m": None,
     "map_sides_m": (),
     "starts": "all",
+    **dict.fromkeys(NOISE_SETTINGS, 0.0),
 }
 # Table rows of the candidates design (the 30 m floor has ~40 candidates a decision).
 MAX_CANDIDATE_ROWS = 10_000
@@ -93,6 +95,7 @@ class EnvConfig:
         n_beams, sensor_range_m: the LiDAR.
         p_occ, p_free, log_odds_min, log_odds_max: inverse sensor model and clamp.
         free_tol, unknown_lo, unknown_hi, obs_tol: belief classes in percent (§4.3.1).
+        range_noise_m, range_noise_per_m, beam_dropout, spurious_returns, lost_returns: noise.
     Frontiers (§4.3.1): strict_frontiers, min_clearance_cells, min_component_cells,
         border_cells, clustering, dbscan_eps_cells, dbscan_min_samples, candidates,
         candidate_spacing_cells (see :class:`beexp.sim.candidates.frontiers.FrontierConfig`).
@@ -153,6 +156,11 @@ class EnvConfig:
     start_clearance_m: float = 0.3
     n_beams: int = 360
     sensor_range_m: float = 2.0
+    range_noise_m: float = 0.0
+    range_noise_per_m: float = 0.0
+    beam_dropout: float = 0.0
+    spurious_returns: float = 0.0
+    lost_returns: float = 0.0
     p_occ: float = SensorModel.p_occ
     p_free: float = SensorModel.p_free
     log_odds_min: float = SensorModel.log_odds_min

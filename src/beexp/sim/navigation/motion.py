@@ -108,6 +108,8 @@ class Driving:
     def _drive(self, path: np.ndarray, log: DriveLog) -> bool:
         """:meth:`_drive_stepwise` with its motion steps in :func:`drive_steps`; the
         changed cells of each call's scans go to the change log as one entry."""
+        if self._noise is not None:  # a noisy scan draws per beam: the stepwise loop
+            return self._drive_stepwise(path, log)
         c = self.config
         world = self._world
         goal = (int(path[-1, 0]), int(path[-1, 1]))

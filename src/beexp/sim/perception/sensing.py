@@ -246,6 +246,7 @@ class Lidar:
         self._cells = np.empty(len(self.trie.d_row), np.int64)
         self._changed = np.empty(len(self.trie.d_row), np.int64)
         self._n_changed = 0
+        self._noisy = None  # the noisy scan's beam table and scratch, made on its first call
         t = self.trie
         self.kernel_state = (
             t.d_row,
@@ -286,6 +287,34 @@ class Lidar:
             self._cells,
         )
         return self._cells[:n]
+
+    def scan_noisy(self, occupied, log_odds, row: int, col: int, noise, uniform, normal) -> float:
+        """:meth:`scan` with the beams of a noisy LiDAR (:mod:`beexp.sim.perception.noise`):
+        ``noise`` a :class:`~beexp.sim.perception.noise.SensorNoise`, ``uniform`` and
+        ``normal`` this scan's draws (:func:`~beexp.sim.perception.noise.draws`)."""
+        from beexp.sim.perception.noise import BeamTable, noisy_scan_cells
+
+        check_belief(log_odds)
+        if self._noisy is None:
+            cells = len(self._stamp)
+            where, hit_grid = np.zeros(cells, np.int64), np.zeros(cells, np.bool_)
+            hits = np.zeros(len(self._cells), np.bool_)
+            self._noisy = (BeamTable.of(self.trie), where, hits, hit_grid)
+        beams, where, hits, hit_grid = self._noisy
+        self._token[0] += 1
+        n = noisy_scan_cells(
+            occupied, row, col, beams.d_row, beams.d_col, beams.length, beams.dist,
+            self.trie.range_cells, noise.parameters, uniform, normal,
+            self._stamp, self._token[0], where, self._cells, hits,
+        )  # fmt: skip
+        cells = self._cells[:n]
+        hit_grid[cells] = hits[:n]
+        l_occ_free_clamp, memo = self.kernel_state[6:10], self.kernel_state[10:]
+        delta, self._n_changed = integrate_scan(
+            log_odds.reshape(-1), cells, n, hit_grid, *l_occ_free_clamp, *memo, self._changed
+        )
+        hit_grid[cells] = False
+        return delta
 
     def scan(self, occupied: np.ndarray, log_odds: np.ndarray, row: int, col: int) -> float:
         """Cast one scan at ``(row, col)`` and fuse it; returns the map-entropy change (nats).

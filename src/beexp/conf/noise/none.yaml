@@ -1,0 +1,3 @@
+# @package env
+# The thesis' exact LiDAR: no noise (the settings' defaults; docs/noise.md).
+{}
