@@ -1,13 +1,16 @@
 """The seed study of docs/results.md: the thesis learner (``model``, and ``model_mixed``)
 trained with several seeds on the fixed office's training starts, every seed's best and final
-network and every heuristic evaluated on the held-out starts, and the tables of the doc.
+network and every heuristic evaluated on the held-out starts (and, where the store holds
+them, on unseen generated maps), and the tables of the doc.
 
     python scripts/seed_study.py run --seeds 0,1,2,3,4 --store runs-seeds
     python scripts/seed_study.py export --store runs-seeds      # -> results/seeds/episodes.parquet
     python scripts/seed_study.py tables                         # the doc's tables, from that file
 
-``run`` is a sequence of ``beexp`` commands (printed before each runs), so a re-run resumes a
-stopped training from its checkpoint and skips finished evaluations; two run at a time
+``run`` also evaluates every seed's best network and the baselines on unseen generated maps
+(``--unseen``, default offices and classrooms). It is a sequence of ``beexp`` commands
+(printed before each runs), so a re-run resumes a stopped training from its checkpoint and
+skips finished evaluations; two run at a time
 (``--parallel``). Training draws its starts from ``env.starts=train`` (validation episodes
 too: ``best.pt`` is selected on them), evaluation from ``env.starts=eval``: cells at least
 1 m from every training start (docs/simulation.md, "Starts"). ``tables`` needs only the
@@ -28,6 +31,7 @@ EVAL = ("env=default", "env.starts=eval", "episodes=500", "workers=1", "progress
 BASELINES = ("alpha_0.2", "nearest_frontier", "tuned_heuristic")
 TUNED = "behavioral:0.5/m^2.0"  # conf/method/tuned_heuristic.yaml
 EPISODES = Path("results/seeds/episodes.parquet")
+HELD_OUT = "default[starts=eval]"  # the env label of the held-out starts (EVAL)
 EPISODE_COLUMNS = ("method", "env", "episode", "seed", "start_row", "start_col", "steps",
                    "decision_steps", "path_m", "return", "final_coverage", "t50", "t90", "t95",
                    "t98", "outcome", "ent_per_step", "return_per_decision")  # fmt: skip
@@ -82,6 +86,16 @@ def run_study(args) -> None:
                     folder = f"hydra.run.dir={out}/eval-{m}-{s}-{tag}"
                     evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={checkpoint}",
                                   *EVAL, *common, folder])  # fmt: skip
+        for env in args.unseen.split(",") if args.unseen else ():  # maps no seed trained on
+            unseen = (f"env={env}", "episodes=500", "workers=1", "progress=false", *common)
+            for h in BASELINES:
+                evals.append([*BEEXP, "eval", f"method={h}", *unseen,
+                              f"hydra.run.dir={out}/{env}-{h}"])  # fmt: skip
+            for m in methods:
+                for s in seeds:
+                    run_id = train_run_id(m, s, args.store)
+                    evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={run_id}",
+                                  *unseen, f"hydra.run.dir={out}/{env}-{m}-{s}"])  # fmt: skip
         list(pool.map(run, evals))
 
 
@@ -100,9 +114,8 @@ def export(args) -> None:
     write_atomic(out, frame.reset_index(drop=True))
     print(f"{len(frame)} episodes of {frame['method'].nunique()} labels -> {out}")
     decisions = store.load("decisions")
-    learned = decisions[
-        decisions["method"].str.contains("@") & decisions["run_id"].isin(episodes["run_id"])
-    ]
+    held_out = episodes.loc[episodes["env"] == HELD_OUT, "run_id"]
+    learned = decisions[decisions["method"].str.contains("@") & decisions["run_id"].isin(held_out)]
     slim = learned[["run_id", "method", "episode", "decision", "step", "alpha"]]
     write_atomic(out.with_name("decisions.parquet"), slim.reset_index(drop=True))
     print(f"{len(slim)} decisions of the learned labels")
@@ -193,17 +206,19 @@ def tables(args) -> None:
         validations = pd.read_csv(folder / "validations.csv")
         print("\n### Training runs: validation (steps, 20 validation episodes per seed)\n")
         print(markdown_rows(seed_table(validations, grid)))
-    groups = seed_groups(episodes["method"].unique())
     if (folder / "decisions.parquet").is_file():
         print("\n### α = 5 trend per seed (logistic, per 100 steps, clustered by episode)\n")
         print(markdown_rows(trend_rows(pd.read_parquet(folder / "decisions.parquet")), 3))
-    for reference in BASELINES:
-        others = [reference, *[b for b in BASELINES if b != reference]]
-        print(f"\n### Relative to {reference}\n")
-        table = group_verdict(episodes, groups, others, reps=args.reps, per_seed=args.per_seed)
-        print(markdown(table))
+    for env, part in episodes.groupby("env"):  # the held-out starts, then unseen maps
+        groups = seed_groups(part["method"].unique())
+        for reference in BASELINES:
+            others = [reference, *[b for b in BASELINES if b != reference]]
+            print(f"\n### {env}: relative to {reference}\n")
+            table = group_verdict(part, groups, others, reps=args.reps, per_seed=args.per_seed)
+            print(markdown(table))
+    held_out = episodes[episodes["env"] == HELD_OUT]
     print("\n### Table 5.1 on the held-out starts (a seed group: its seeds' episodes pooled)\n")
-    print(table_5_1(episodes, groups))
+    print(table_5_1(held_out, seed_groups(held_out["method"].unique())))
 
 
 def table_5_1(episodes, groups) -> str:
@@ -245,6 +260,8 @@ def main() -> None:
     study.add_argument("--methods", default="model,model_mixed")
     study.add_argument("--store", default="runs-seeds")
     study.add_argument("--parallel", type=int, default=2)
+    study.add_argument("--unseen", default="office_random,classroom",
+                       help="generated-map envs for every seed's best network")  # fmt: skip
     dump = sub.add_parser("export", help="the store's eval episodes to a Parquet file")
     dump.add_argument("--store", default="runs-seeds")
     dump.add_argument("--out", default=str(EPISODES))
