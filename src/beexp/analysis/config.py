@@ -11,14 +11,11 @@ import dataclasses
 import typing
 from dataclasses import dataclass, field
 
+from beexp.analysis import thesis
 from beexp.errors import BeexpError
 from beexp.experiment.config import StoreSchema
 
 FORMATS = ("png", "pdf", "svg")
-TABLE_5_1_METHODS = [
-    "model", "alpha_0.2", "alpha_0.5", "alpha_0.8", "alpha_1.0", "alpha_2.0", "alpha_3.0",
-    "alpha_5.0", "nearest_frontier", "random_alpha", "random_frontier",
-]  # fmt: skip
 
 
 @dataclass
@@ -142,7 +139,7 @@ class FiguresSchema:
     seed: int = 0
     formats: list[str] = field(default_factory=lambda: ["png", "pdf"])
     dpi: int = 150
-    expected_methods: list[str] = field(default_factory=lambda: list(TABLE_5_1_METHODS))
+    expected_methods: list[str] = field(default_factory=lambda: list(thesis.METHODS))
     bounds: typing.Optional[str] = None  # noqa: UP045
     bootstrap: BootstrapSchema = field(default_factory=BootstrapSchema)
     paired: PairedSchema = field(default_factory=PairedSchema)

@@ -27,6 +27,7 @@ _TABLE_5_1 = {
     "random_alpha": (459.4, 193.4, 150.1, 20.81, 28.00, 3.180, 79.10, 11.86, 44.23, 16.41),
     "random_frontier": (206.2, 302.8, 177.0, 30.86, 26.14, 2.617, 95.43, 17.95, 37.56, 7.89),
 }
+METHODS = tuple(_TABLE_5_1)  # Table 5.1's rows, in its order
 COLUMNS = (
     "return",
     "return_sd",
