@@ -210,3 +210,13 @@ def test_a_preset_names_its_settings_in_the_env_label_and_none_changes_nothing()
         )
     )
     assert exact.env_label == "default"
+
+
+def test_a_noisy_episode_misclassifies_known_cells():
+    from beexp.sim.env import ExplorationEnv
+
+    env = ExplorationEnv(scorers=["nearest"], **MODERATE)
+    play(env, 3)
+    accuracy = env.map_accuracy()
+    assert accuracy["misclassified"] > 0.0 and accuracy["false_occupied"] > 0.0
+    assert accuracy["correct_coverage"] <= env._coverage

@@ -80,3 +80,40 @@ def test_a_map_without_room_for_the_robot_is_refused(office):
     config, lidar, _, _ = office
     with pytest.raises(BeexpError, match="map has no cell farther than robot_radius_m"):
         World.build(np.ones((100, 100), bool), config, lidar)
+
+
+def test_map_accuracy_against_a_direct_count(office):
+    config, _, grid, world = office
+    rng = np.random.default_rng(1)
+    log_odds = rng.choice([-3.0, -0.1, 0.0, 0.1, 3.0], grid.shape)
+    lo, hi = -0.2, 0.2
+    known = (log_odds < lo) | (log_odds > hi)
+    unsafe = np.sum(known & (log_odds < 0) & grid) / known.sum()
+    false = np.sum(known & (log_odds > 0) & ~grid) / known.sum()
+    correct = np.sum((log_odds.reshape(-1) < lo)[world.observable]) / len(world.observable)
+    got = world.map_accuracy(log_odds, lo, hi)
+    assert got == pytest.approx(
+        {
+            "unsafe_free": unsafe,
+            "false_occupied": false,
+            "misclassified": unsafe + false,
+            "correct_coverage": correct,
+        }
+    )
+
+
+def test_an_exact_sensor_never_misclassifies_and_covers_correctly():
+    """The thesis' LiDAR hits only occupied cells and passes only free ones, so no known cell
+    is on the wrong side and the correct coverage is the coverage, exactly."""
+    from beexp.sim.env import ExplorationEnv
+
+    env = ExplorationEnv(scorers=["behavioral:0.2"], layout="office", map_rows=60, map_cols=60)
+    for seed in range(3):
+        _, info = env.reset(seed=seed)
+        done = False
+        while not done:
+            _, _, terminated, truncated, info = env.step(0)
+            done = terminated or truncated
+        accuracy = env.map_accuracy()
+        assert accuracy["misclassified"] == 0.0
+        assert accuracy["correct_coverage"] == info["coverage"]

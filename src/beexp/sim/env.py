@@ -458,6 +458,11 @@ class ExplorationEnv(Driving, gym.Env):
         """Straight-line distance (m) from the robot to each of ``cells`` (n, 2)."""
         return np.hypot(*(cells - np.array(self._robot)).T) * self.config.resolution_m
 
+    def map_accuracy(self) -> dict:
+        """The belief against the ground truth (:meth:`beexp.sim.maps.world.World.map_accuracy`):
+        unsafe_free, false_occupied, misclassified, correct_coverage."""
+        return self._world.map_accuracy(self._log_odds, *self._log_odds_thresholds[1:])
+
     def _compute_coverage(self) -> float:
         observable = len(self._world.observable)
         return self._known_observable / observable if observable else 1.0

@@ -91,6 +91,25 @@ class World:
         h.update(np.packbits(self.occupied).tobytes())
         return h.hexdigest()[:16]
 
+    def map_accuracy(self, log_odds: np.ndarray, unknown_lo: float, unknown_hi: float) -> dict:
+        """A belief against this ground truth over its known cells — log odds outside
+        [``unknown_lo``, ``unknown_hi``], as the coverage counts them (docs/noise.md):
+        ``unsafe_free``, the share of them on the free side (log odds < 0) that are truly
+        occupied (the safety figure); ``false_occupied``, the share on the occupied side that
+        are truly free; ``misclassified``, their sum; ``correct_coverage``, the share of the
+        observable cells known on the free side (the coverage, counting only correct cells)."""
+        flat = log_odds.reshape(-1)
+        known = (flat < unknown_lo) | (flat > unknown_hi)
+        truth = self.occupied.reshape(-1)
+        free_side = known & (flat < 0.0)
+        n_known = int(np.count_nonzero(known))
+        unsafe = np.count_nonzero(free_side & truth) / n_known if n_known else 0.0
+        false = np.count_nonzero(known & (flat > 0.0) & ~truth) / n_known if n_known else 0.0
+        n = len(self.observable)
+        correct = np.count_nonzero(free_side[self.observable]) / n if n else 1.0
+        return {"unsafe_free": unsafe, "false_occupied": false, "misclassified": unsafe + false,
+                "correct_coverage": correct}  # fmt: skip
+
     @classmethod
     def build(cls, occupied: np.ndarray, config: EnvConfig, lidar: Lidar, name: str = "") -> World:
         res = config.resolution_m
