@@ -19,10 +19,14 @@ from support.stores import episode_row, files_under, write_store
 EPISODES = 12
 
 
-def training_config(seed: int, prioritized: bool = True) -> str:
+def training_config(seed: int, prioritized: bool = True, newer: bool = False) -> str:
     config = {"env": {"layout": "fixed"}, "ablation": {"prioritized": prioritized},
               "train": {"episodes": 3000}, "seed": seed,
               "store": {"root": f"/tmp/r{seed}"}}  # fmt: skip
+    if newer:  # a later beexp: runtime settings, and new settings at their neutral values
+        config["tensorboard"] = "auto"
+        config["train"].update(threads=1, algorithm="dqn")
+        config["env"].update(beam_dropout=0.0, starts="all")
     return yaml.safe_dump(config)
 
 
@@ -58,7 +62,7 @@ def seed_store(tmp_path):
     runs = runs_rows(
         {
             "model@run-a": ("train-a", training_config(0)),
-            "model@run-b": ("train-b", training_config(1)),
+            "model@run-b": ("train-b", training_config(1, newer=True)),
             "model@run-c": ("train-c", training_config(2, prioritized=False)),
             **{label: (None, "") for label in ("model@shipped", "nearest_frontier", "alpha_0.2")},
         }
@@ -71,7 +75,8 @@ def test_seeds_of_one_training_config_group_and_other_configs_do_not(seed_store)
     from beexp.analysis.data import load_runs
 
     labels = [*FACTORS, "nearest_frontier", "alpha_0.2"]
-    # run-c differs in the ablation, not only the seed; a shipped network is no store seed
+    # run-c differs in the ablation, not only the seed; run-b's config is a later beexp's,
+    # the same run but for runtime and neutral settings; a shipped network is no store seed
     pair = ["model@run-a", "model@run-b"]
     assert seed_groups(labels, load_runs(root)) == {"model[2 seeds]": pair}
     # without the training runs' configs every run of a base is one group

@@ -13,6 +13,19 @@ ALGORITHMS = ("dqn", "rollout")
 # learner as it was: a run's identity leaves such a setting out while it holds that value
 # (:func:`beexp.experiment.train_job.TrainJob.run_id`), so earlier run ids stay valid.
 NEUTRAL_LEARNER = {"algorithm": "dqn", "label_share": 0.25}
+RUNTIME_SETTINGS = ("device", "threads")  # where a run computes, not what: never in its id
+
+
+def learner_identity(settings: dict) -> dict:
+    """The learner settings that make a training run's numbers (its run id's ``dqn`` part):
+    ``settings`` (``train.*``) without the runtime ones and the neutral values."""
+    return {
+        k: v
+        for k, v in settings.items()
+        if k not in RUNTIME_SETTINGS and NEUTRAL_LEARNER.get(k, object()) != v
+    }
+
+
 DEVICES = ("auto", "cpu", "cuda")
 DISCOUNTS = ("decision", "step")
 

@@ -29,9 +29,11 @@ import argparse
 import numpy as np
 import pandas as pd
 
+from beexp.agents.config import learner_identity
 from beexp.analysis.aggregate import bootstrap_interval, iqm, probability_of_improvement
 from beexp.analysis.tables import load_bounds, paired_bound_rows
 from beexp.experiment.store import Store
+from beexp.sim.settings import identity_settings
 
 
 def seed_runs(episodes: pd.DataFrame, learned: str) -> list[str]:
@@ -154,8 +156,11 @@ def seed_groups(labels, runs: pd.DataFrame | None = None) -> dict[str, list[str]
 
 
 def _training_configs(runs: pd.DataFrame | None) -> dict[str, str]:
-    """Method label → its training run's config without ``seed`` and ``store`` (YAML text),
-    for the labels whose training run is in ``runs``."""
+    """Method label → what makes its training run's numbers but the seed, from the run's
+    config (YAML text): the actions, the ablation, the env's identity settings and the
+    learner's (as the run id counts them), for the labels whose training run is in ``runs``.
+    A setting added to beexp since a run (absent from its config) at its neutral value, or a
+    runtime setting (progress, threads, TensorBoard), splits no group."""
     import yaml
 
     if runs is None or not {"method", "train_run", "run_id", "config"} <= set(runs.columns):
@@ -171,9 +176,13 @@ def _training_configs(runs: pd.DataFrame | None) -> dict[str, str]:
         except yaml.YAMLError:
             continue
         if isinstance(config, dict):
-            for key in ("seed", "store", "progress"):
-                config.pop(key, None)
-            out[label] = yaml.safe_dump(config, sort_keys=True)
+            identity = {
+                "scorers": (config.get("method") or {}).get("scorers"),
+                "ablation": config.get("ablation"),
+                "env": identity_settings(dict(config.get("env") or {})),
+                "train": learner_identity(dict(config.get("train") or {})),
+            }
+            out[label] = yaml.safe_dump(identity, sort_keys=True)
     return out
 
 

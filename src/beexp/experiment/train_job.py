@@ -8,7 +8,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from beexp.agents.config import NEUTRAL_LEARNER, DQNConfig
+from beexp.agents.config import DQNConfig, learner_identity
 from beexp.agents.dqn import resolve_device, use_bf16
 from beexp.errors import BeexpError
 from beexp.experiment.config import AblationSchema, env_settings
@@ -94,11 +94,7 @@ class TrainJob:
 
     @property
     def run_id(self) -> str:
-        learner = {
-            k: v
-            for k, v in asdict(self.dqn).items()
-            if k not in ("device", "threads") and NEUTRAL_LEARNER.get(k, object()) != v
-        }
+        learner = learner_identity(asdict(self.dqn))
         identity = {
             "kind": "train",
             "simulation": SIMULATION_VERSION,
