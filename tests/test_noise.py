@@ -175,6 +175,10 @@ def test_the_noise_stream_is_the_episodes_not_the_methods():
         env.reset(seed=9)
         scans.append(env._log_odds.copy())
     assert all(np.array_equal(scans[0], s) for s in scans[1:])
+    # the sensor never draws from the env's own generator (maps, starts, random picks)
+    exact = ExplorationEnv(scorers=["random"])
+    exact.reset(seed=9)
+    assert env.np_random.bit_generator.state == exact.np_random.bit_generator.state
 
 
 def test_the_noisy_env_passes_the_checker_and_the_plain_env_refuses_noise():

@@ -125,7 +125,8 @@ class ExplorationEnv(Driving, gym.Env):
         self.render_mode = render_mode
         c = self.config
         self._maps = MapSource(c)
-        self._noise = SensorNoise.of(c) if SensorNoise.of(c).enabled else None
+        noise = SensorNoise.of(c)
+        self._noise = noise if noise.enabled else None
         self.shape = self._maps.first_shape()
         self._observer = make_observation(c, self.shape, self.robot_footprint)
         self.action_space, self.observation_space = env_spaces(c, self._observer)

@@ -27,6 +27,7 @@ scan (four uniforms and one normal per beam) come from the episode's noise gener
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numba
 import numpy as np
@@ -65,7 +66,7 @@ class SensorNoise:
         return any(v > 0 for v in (self.sigma_cells, self.sigma_per_cell, self.dropout,
                                    self.spurious, self.max_range))  # fmt: skip
 
-    @property
+    @cached_property
     def parameters(self) -> np.ndarray:
         """(5,) float64 for the kernel: σ, σ per cell, dropout, spurious, max-range."""
         return np.array([self.sigma_cells, self.sigma_per_cell, self.dropout, self.spurious,

@@ -17,6 +17,7 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim.perception.memo import memo_slot, new_memo
+from beexp.sim.perception.noise import BeamTable, noisy_scan_cells
 from beexp.sim.perception.rays import build_ray_trie, trace_visible
 
 
@@ -292,8 +293,6 @@ class Lidar:
         """:meth:`scan` with the beams of a noisy LiDAR (:mod:`beexp.sim.perception.noise`):
         ``noise`` a :class:`~beexp.sim.perception.noise.SensorNoise`, ``uniform`` and
         ``normal`` this scan's draws (:func:`~beexp.sim.perception.noise.draws`)."""
-        from beexp.sim.perception.noise import BeamTable, noisy_scan_cells
-
         check_belief(log_odds)
         if self._noisy is None:
             cells = len(self._stamp)
