@@ -257,12 +257,15 @@ def test_advance_stops_at_the_step_length_or_before_ground_truth_it_cannot_stand
     arc = arc_lengths(path)
     standable = np.ones((1, 8), bool)
     # 2.4 cells from cell 0: passes cells 1 and 2, scans from 2 (nearer than 3).
-    assert advance(path, arc, 0, 0.0, 2.4, standable) == (2, 2, 2.4)
+    assert advance(path, arc, 0, 0.0, 2.4, standable, 0, 0) == (2, 2, 2.4)
     # 2.6 cells: scans from cell 3, the nearer one; the last step ends at the path's end.
-    assert advance(path, arc, 0, 0.0, 2.6, standable) == (3, 2, 2.6)
-    assert advance(path, arc, 5, 5.5, 4.0, standable) == (7, 7, 7.0)
+    assert advance(path, arc, 0, 0.0, 2.6, standable, 0, 0) == (3, 2, 2.6)
+    assert advance(path, arc, 5, 5.5, 4.0, standable, 0, 0) == (7, 7, 7.0)
     standable[0, 2] = False  # held back before cell 2: stops at cell 1, arc position 1
-    assert advance(path, arc, 0, 0.0, 2.4, standable) == (1, 2, 1.0)
+    assert advance(path, arc, 0, 0.0, 2.4, standable, 0, 0) == (1, 2, 1.0)
+    # a pose error of one cell (believed = true - 1 column): path cell 1 is the true cell 2
+    assert advance(path, arc, 0, 0.0, 2.4, standable, 0, -1) == (0, 2, 0.0)
+    assert advance(path, arc, 0, 0.0, 2.4, standable, 1, 0) == (0, 2, 0.0)  # true row -1
 
 
 @pytest.mark.parametrize("kind", ["nearest", "nearest_euclidean"])

@@ -3,48 +3,17 @@ the noise-free case against the thesis' scan, and each noise source doing what i
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from beexp.sim.perception.noise import (
-    BeamTable,
     SensorNoise,
     draws,
-    noisy_scan_cells,
     noisy_scan_cells_plain,
 )
 from beexp.sim.perception.rays import build_ray_trie, trace_visible_plain
 from beexp.sim.perception.sensing import Lidar, SensorModel
-
-RANGE = 12.0
-
-
-def world(seed: int, size: int = 30) -> tuple[np.ndarray, tuple[int, int]]:
-    rng = np.random.default_rng(seed)
-    occupied = rng.random((size, size)) < 0.12
-    occupied[[0, -1], :] = occupied[:, [0, -1]] = True
-    free = np.argwhere(~occupied)
-    return occupied, tuple(int(v) for v in free[rng.integers(len(free))])
-
-
-def kernel_cells(occupied, robot, trie, noise, uniform, normal) -> dict[int, bool]:
-    beams = BeamTable.of(trie)
-    cells = occupied.size
-    out, hits = np.zeros(len(trie.d_row), np.int64), np.zeros(len(trie.d_row), bool)
-    n = noisy_scan_cells(occupied, *robot, beams.d_row, beams.d_col, beams.length, beams.dist,
-                         RANGE, noise.parameters, uniform, normal, np.zeros(cells, np.int64), 1,
-                         np.zeros(cells, np.int64), out, hits)  # fmt: skip
-    return dict(zip(out[:n].tolist(), hits[:n].tolist(), strict=True))
-
-
-noises = st.builds(
-    SensorNoise,
-    sigma_cells=st.sampled_from([0.0, 0.3, 2.0]),
-    sigma_per_cell=st.sampled_from([0.0, 0.02, 0.2]),
-    dropout=st.sampled_from([0.0, 0.1, 1.0]),
-    spurious=st.sampled_from([0.0, 0.2, 1.0]),
-    max_range=st.sampled_from([0.0, 0.3, 1.0]),
-)
+from support.scans import RANGE, kernel_cells, noises, world
 
 
 @settings(deadline=None, max_examples=60)
@@ -136,6 +105,8 @@ def test_spurious_returns_hit_before_the_true_range(seed):
     spurious = kernel_cells(occupied, robot, trie, SensorNoise(spurious=1.0), uniform, normal)
     clean = kernel_cells(occupied, robot, trie, SensorNoise(), uniform, normal)
     assert set(spurious) <= set(clean)  # never past what the beam reaches
+    # a robot walled in on its four sides (seed 1) sees no free cell a false hit could land on
+    assume(sum(not occupied.flat[j] for j in clean) > 1)
     assert any(hit and not occupied.flat[j] for j, hit in spurious.items())  # false hits
 
 

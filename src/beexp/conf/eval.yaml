@@ -5,6 +5,7 @@ defaults:
   - eval_schema
   - env: default
   - noise: none  # the LiDAR's noise (docs/noise.md): none, moderate, high
+  - pose: known  # the pose uncertainty (docs/noise.md): known, odometry, slam
   - method: alpha_0.2
   - ablation: null  # method=model: ablation=NAME picks its newest training run
   - _self_

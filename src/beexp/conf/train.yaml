@@ -5,6 +5,7 @@ defaults:
   - train_schema
   - env: default
   - noise: none  # the LiDAR's noise (docs/noise.md): none, moderate, high
+  - pose: known  # the pose uncertainty (docs/noise.md): known, odometry, slam
   - method: model
   - ablation: dueling_per_coverage
   - _self_

@@ -23,7 +23,7 @@ from beexp.errors import BeexpError
 from beexp.experiment.config import EvalSchema, TrainSchema, register_configs
 from beexp.experiment.seeds import check_seed
 from beexp.sim.observation import OBSERVATION_SETTINGS
-from beexp.sim.perception.noise import NOISE_SETTINGS
+from beexp.sim.uncertainty import UNCERTAINTY_SETTINGS
 
 MAX_EPISODES = 10**7  # per job: ~2 weeks of episodes at 0.1 s; the store's index lists fit
 SCHEMAS = {"eval": EvalSchema, "train": TrainSchema}
@@ -193,7 +193,7 @@ def noise_overrides(cfg, overrides) -> list[str]:
     give the same env (none the command line sets itself): the store's env label names them,
     so noisy and exact episodes never share a label."""
     given = {o.split("=")[0].removeprefix("env.") for o in overrides if o.startswith("env.")}
-    return [f"env.{k}={cfg.env[k]}" for k in NOISE_SETTINGS
+    return [f"env.{k}={cfg.env[k]}" for k in UNCERTAINTY_SETTINGS
             if k not in given and cfg.env.get(k, 0.0) != 0.0]  # fmt: skip
 
 

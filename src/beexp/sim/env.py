@@ -17,12 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from beexp.errors import BeexpError
-from beexp.sim.candidates.features import (
-    candidate_features,
-    candidate_table,
-    context_features,
-    frontier_groups,
-)
+from beexp.sim.candidates.features import candidate_table, decision_features
 from beexp.sim.candidates.frontiers import frontier_mask
 from beexp.sim.decision import DecisionPipeline, PreparedDecision, choose
 from beexp.sim.maps.source import MapSource
@@ -31,14 +26,12 @@ from beexp.sim.navigation.distance import disk_offsets
 from beexp.sim.navigation.motion import Driving
 from beexp.sim.observation import env_spaces, make_observation
 from beexp.sim.perception.belief import BeliefView, ChangeLog, percent_to_log_odds
-from beexp.sim.perception.noise import SensorNoise, draws
-from beexp.sim.perception.rays import build_ray_trie
 from beexp.sim.perception.sensing import Lidar
 from beexp.sim.records import DecisionRecord, DriveLog
-from beexp.sim.scoring.entropy import BEHAVIORAL
-from beexp.sim.scoring.information import InformationGain
+from beexp.sim.scoring.information import InformationGain, analysis_rows, entropy_scorers
 from beexp.sim.scoring.scorers import Scorer
 from beexp.sim.settings import EnvConfig
+from beexp.sim.uncertainty import Uncertainty
 
 # Simulation semantics: bumped whenever the same settings would give other episodes (motion,
 # sensing, planning or map rules). It is part of every run id, so results made under older
@@ -46,7 +39,6 @@ from beexp.sim.settings import EnvConfig
 # motion steps, blocked paths re-planned, calibrated defaults (docs/calibration.md). 3: every
 # decision makes progress (docs/simulation.md, "Decisions, motion and episode end").
 SIMULATION_VERSION = 3
-NOISE_STREAM = 0x5E45  # the noisy LiDAR's generator: (episode seed, NOISE_STREAM)
 
 
 class ExplorationEnv(Driving, gym.Env):
@@ -98,7 +90,9 @@ class ExplorationEnv(Driving, gym.Env):
     | ``steps`` / ``decision_steps`` | motion / decision steps so far |
     | ``path_m`` | path driven so far, metres |
     | ``map_entropy`` | Shannon map entropy, nats (Eq. 3.7) |
-    | ``robot`` | robot cell (row, col) |
+    | ``robot`` | the robot's believed cell (row, col): its true cell unless the pose drifts |
+    | ``collisions`` | motion steps the ground truth cut short (the robot was held back) |
+    | ``pose_error_m`` | distance between the believed and the true position, metres |
     | ``outcome`` | ``running``, ``success``, ``incomplete`` (ended below success), ``truncated`` |
     | ``decision`` | (step only) the decision taken: :class:`beexp.sim.records.DecisionRecord` |
     | ``action_mask`` | (``candidates`` design) int8 per table row, 1 where it holds a candidate |
@@ -125,8 +119,7 @@ class ExplorationEnv(Driving, gym.Env):
         self.render_mode = render_mode
         c = self.config
         self._maps = MapSource(c)
-        noise = SensorNoise.of(c)
-        self._noise = noise if noise.enabled else None
+        self._uncertainty = Uncertainty(c)  # sensor noise, pose error (docs/noise.md)
         self.shape = self._maps.first_shape()
         self._observer = make_observation(c, self.shape, self.robot_footprint)
         self.action_space, self.observation_space = env_spaces(c, self._observer)
@@ -145,13 +138,7 @@ class ExplorationEnv(Driving, gym.Env):
 
     @cached_property
     def _gain(self) -> InformationGain:
-        c = self.config
-        trie = (
-            self._lidar.trie
-            if (c.visibility_beams, c.visibility_range_m) == (c.n_beams, c.sensor_range_m)
-            else build_ray_trie(c.beams(c.visibility_beams), c.visibility_range_m / c.resolution_m)
-        )
-        return InformationGain(self._entropy_scorers, trie, self.shape)
+        return InformationGain.of(self.config, self._lidar.trie, self.shape)
 
     @cached_property
     def _pipeline(self) -> DecisionPipeline:
@@ -159,17 +146,11 @@ class ExplorationEnv(Driving, gym.Env):
 
     @cached_property
     def _entropy_scorers(self) -> tuple[Scorer, ...]:
-        """Entropy scorers of the actions, then the analysis α not already among them."""
-        out = [s.information_scorer for s in self.config.scorers if s.uses_information]
-        out += [Scorer(BEHAVIORAL, a) for a in self.config.analysis_alphas]
-        return tuple(dict.fromkeys(out))
+        return entropy_scorers(self.config)
 
     @cached_property
     def _analysis_rows(self) -> tuple[tuple[float, ...], list[int]]:
-        """The analysis α and their rows in the gain and gain-per-metre matrices."""
-        rows = {s.param: k for k, s in enumerate(self._entropy_scorers) if s.kind == BEHAVIORAL}
-        alphas = tuple(self.config.analysis_alphas)
-        return alphas, [rows[a] for a in alphas]
+        return analysis_rows(self._entropy_scorers, self.config.analysis_alphas)
 
     @cached_property
     def robot_footprint(self) -> np.ndarray:
@@ -211,24 +192,9 @@ class ExplorationEnv(Driving, gym.Env):
     # ------------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        if self._noise is not None:  # the sensor's own stream of the episode seed
-            noise_seed = self.np_random.integers(2**63) if seed is None else int(seed)
-            self._noise_rng = np.random.default_rng([int(noise_seed), NOISE_STREAM])
+        self._uncertainty.reset(seed, self.np_random)
         self._world = world = self._make_world()
-        start = (options or {}).get("start")
-        if start is None:
-            starts = self._maps.starts(world)
-            start = starts[int(self.np_random.integers(len(starts)))]
-        else:
-            start = np.asarray(start, np.int64)
-            inside = start.shape == (2,) and all(
-                0 <= v < n for v, n in zip(start, self.shape, strict=True)
-            )
-            if not (inside and world.reachable[start[0], start[1]]):
-                raise BeexpError(
-                    f"start {tuple(start)}: must be a reachable free cell (row, col) of the map"
-                )
-        self._robot = (int(start[0]), int(start[1]))
+        self._robot = self._maps.start(world, self.np_random, (options or {}).get("start"))
         self._budget = self.config.budget(len(world.observable))
         self._log_odds = np.zeros(self.shape, np.float64)
         self._changes = ChangeLog()  # the cells each scan changed, this episode
@@ -239,6 +205,7 @@ class ExplorationEnv(Driving, gym.Env):
         self._map_entropy = self._log_odds.size * math.log(2.0)
         self._steps = 0
         self._decisions = 0
+        self._collisions = 0
         self._path_m = 0.0
         self._path = np.array([self._robot], np.int64)
         self._goal = None
@@ -309,30 +276,9 @@ class ExplorationEnv(Driving, gym.Env):
         :attr:`candidates` (:mod:`beexp.sim.candidates.features`): (n, F) float32 rows in the
         order of :attr:`candidates`, columns ``candidate_feature_names(analysis_alphas)``,
         and the (4,) context."""
-        decision, c = self._decision, self.config
-        alphas, rows = self._analysis_rows
-        free, unknown, occupied = self._classes()
-        groups, frontier_cells = frontier_groups(
-            free, unknown, occupied, c.frontier, decision.candidates
-        )
-        table = candidate_features(
-            self._robot,
-            decision.candidates,
-            decision.path_m,
-            decision.gain[rows],
-            alphas,
-            c.resolution_m,
-            groups,
-        )
-        context = context_features(
-            self._coverage,
-            self._steps,
-            self._budget,
-            len(decision.candidates),
-            frontier_cells,
-            c.resolution_m,
-        )
-        return table, context
+        return decision_features(self._decision, self._classes(), self._robot, self._coverage,
+                                 self._steps, self._budget, self.config,
+                                 self._analysis_rows)  # fmt: skip
 
     def _decide(self, pick: int | None, utility: float, **chosen_by):
         """Drive to candidate ``pick`` of the prepared decision (None: there is none) and
@@ -351,6 +297,7 @@ class ExplorationEnv(Driving, gym.Env):
             self._goal = (int(goal[0]), int(goal[1]))
             self._path = decision.path_to(pick)
             goal_reached = self._drive(self._path, log)
+            self._collisions += log.collisions
             if not goal_reached and self._path_m == path_m_before:
                 self._pipeline.failed_goals.add(self._goal, self._robot)
         self._prepare_decision()
@@ -366,38 +313,24 @@ class ExplorationEnv(Driving, gym.Env):
         self._frames.append(self._frame())
         info = self._info()
         chosen = (None, None) if pick is None else self._goal
-        info["decision"] = DecisionRecord(
-            step=self._steps,
-            coverage=self._coverage,
-            map_entropy=self._map_entropy,
-            n_candidates=len(decision.candidates),
-            chosen_row=chosen[0],
-            chosen_col=chosen[1],
-            utility=utility,
-            reward=float(reward),
-            goal_reached=goal_reached,
-            replans=len(log.replans_at_m),
-            alpha_choices=decision.alpha_choices,
-            step_coverage=log.step_coverage,
-            step_entropy=log.step_entropy,
-            replans_at_m=log.replans_at_m,
-            decision_end=log.end,
-            **chosen_by,
-        )
+        info["decision"] = DecisionRecord.of(
+            log, step=self._steps, coverage=self._coverage, map_entropy=self._map_entropy,
+            n_candidates=len(decision.candidates), chosen_row=chosen[0], chosen_col=chosen[1],
+            utility=utility, reward=float(reward), goal_reached=goal_reached,
+            alpha_choices=decision.alpha_choices, **chosen_by,
+        )  # fmt: skip
         info["outcome"] = self._outcome(terminated, truncated)
         return self._observation(), float(reward), terminated, truncated, info
 
     def clone(self, observe: bool = True) -> ExplorationEnv:
         """A copy of the env in its current state that steps on independently of it, for a
-        lookahead (e.g. trying each candidate of a decision and finishing the episode). The
-        ground truth, the config and the LiDAR (its scratch and memo tables are rewritten
-        before they are read, in one process at a time) are shared; everything an episode
-        changes — belief, costmap, frontiers, kept gains, change log, generator — is copied.
-        A clone and the original give the same steps for the same actions (tests/test_env.py).
-
-        ``observe=False``: a clone of the ``candidates`` design whose steps return an empty
-        observation and build no candidate table, for a lookahead that finishes episodes with
-        row 0 (the nearest, ``argmin path``) and reads nothing; the steps are the same.
+        lookahead (trying each candidate of a decision and finishing the episode): a clone and
+        the original give the same steps for the same actions (tests/test_env.py). Shared: the
+        ground truth, the config, the LiDAR (its scratch is rewritten before it is read, in
+        one process at a time). Copied: all an episode changes (belief, costmap, frontiers,
+        kept gains, change log, generators, pose error). ``observe=False``: a ``candidates``
+        design clone whose steps return an empty observation and build no candidate table,
+        for a lookahead that finishes episodes with row 0 (the nearest) and reads nothing.
         """
         shared = (self.config, self._maps, self._world, self._lidar)
         twin = copy.deepcopy(self, {id(part): part for part in shared})
@@ -410,14 +343,8 @@ class ExplorationEnv(Driving, gym.Env):
         from beexp.sim.render import render_panels
 
         mask = frontier_mask(*self._classes(), self.config.frontier)
-        return render_panels(
-            self._world.occupied,
-            self._belief.probability,
-            mask,
-            self._robot,
-            self._path,
-            self._goal,
-        )
+        return render_panels(self._world.occupied, self._belief.probability, mask, self._robot,
+                             self._path, self._goal)  # fmt: skip
 
     # ------------------------------------------------------------------------- internals
     def _classes(self):
@@ -436,13 +363,12 @@ class ExplorationEnv(Driving, gym.Env):
     def _scan(self) -> float:
         """Scan at the robot and fuse it; returns the map-entropy change (nats). Keeps the
         count of known observable cells, for the coverage, from the cells the scan changed."""
-        if self._noise is None:
-            delta = self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
-        else:
-            beams = draws(self._noise_rng, self._lidar.trie.n_beams)
-            delta = self._lidar.scan_noisy(
-                self._world.occupied, self._log_odds, *self._robot, self._noise, *beams
+        if self._uncertainty.enabled:  # measured at the true pose, fused at the believed one
+            delta = self._uncertainty.scan(
+                self._lidar, self._world.occupied, self._log_odds, self._robot
             )
+        else:
+            delta = self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
         self._changes.append(self._lidar.changed)
         _, lo, hi = self._log_odds_thresholds
         self._known_observable += update_known(
@@ -505,6 +431,8 @@ class ExplorationEnv(Driving, gym.Env):
             "path_m": self._path_m,
             "map_entropy": self._map_entropy,
             "robot": self._robot,
+            "collisions": self._collisions,
+            "pose_error_m": self._uncertainty.pose.position_m,
         }
         if self.config.observation == "candidates" and self._observes:
             info["action_mask"] = self.action_mask()

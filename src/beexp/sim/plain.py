@@ -70,8 +70,10 @@ class PlainExplorationEnv(ExplorationEnv):
 
     def __init__(self, render_mode=None, **kwargs):
         super().__init__(render_mode, **kwargs)
-        if self._noise is not None:
-            raise BeexpError("the plain env has the thesis' exact sensor: set the noise to 0")
+        if self._uncertainty.enabled:
+            raise BeexpError(
+                "the plain env has the thesis' exact sensor and known pose: set the noise to 0"
+            )
 
     @cached_property
     def _pipeline(self) -> PlainDecisionPipeline:

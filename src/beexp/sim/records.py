@@ -25,13 +25,16 @@ class DriveLog:
         replans_at_m: ``path_m`` at each re-plan of the path because it became blocked
             (strictly increasing; its length is the number of re-plans).
         end: why the decision ended (:data:`beexp.sim.navigation.motion.DECISION_ENDS`; None: no
-    drive).
+            drive).
+        collisions: motion steps the ground truth cut short (:func:`~beexp.sim.navigation.
+            motion.advance` stopped the robot before a cell it cannot stand on).
     """
 
     step_coverage: list = field(default_factory=list)
     step_entropy: list = field(default_factory=list)
     replans_at_m: list = field(default_factory=list)
     end: str | None = None
+    collisions: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,6 +85,15 @@ class DecisionRecord:
     replans_at_m: list = field(default_factory=list)
     decision_end: str | None = None
     action_valid: bool = True
+
+    @classmethod
+    def of(cls, log: DriveLog, **fields) -> DecisionRecord:
+        """The record of a decision whose drive wrote ``log``; ``fields`` the rest."""
+        return cls(
+            replans=len(log.replans_at_m), step_coverage=log.step_coverage,
+            step_entropy=log.step_entropy, replans_at_m=log.replans_at_m,
+            decision_end=log.end, **fields,
+        )  # fmt: skip
 
     @property
     def chosen(self) -> tuple[int, int] | None:

@@ -50,6 +50,10 @@ RANGES = {
     "beam_dropout": (0.0, 1.0, True, " (a probability)"),
     "spurious_returns": (0.0, 1.0, True, " (a probability)"),
     "lost_returns": (0.0, 1.0, True, " (a probability)"),
+    "odometry_noise_m": (0.0, MAX_LENGTH_M, True, " m (σ after 1 m driven)"),
+    "odometry_noise_rad": (0.0, math.pi, True, " rad (σ after 1 m driven)"),
+    "pose_error_max_m": (0.0, MAX_LENGTH_M, True, " m (0: unbounded)"),
+    "pose_error_max_rad": (0.0, math.pi, True, " rad (0: unbounded)"),
 }
 
 
@@ -116,3 +120,31 @@ def check_range(name: str, value, low, high, low_included: bool, unit: str) -> N
         return
     interval = f"{'[' if low_included else '('}{shown(low)}, {shown(high)}]"
     raise BeexpError(f"{name}={value}: must lie in {interval}{unit}")
+
+
+def check_map_sides(sides: tuple, generated: bool, layouts: tuple, observation: str,
+                    resolution_m: float) -> None:  # fmt: skip
+    """Refuse a ``map_sides_m`` list (not empty) that cannot size the maps: maps that are not
+    ``generated`` (one of ``layouts`` without a map file), the thesis' map-shaped
+    observation, a side past the length limit or under 40 cells at ``resolution_m``."""
+    if not generated:
+        raise BeexpError(
+            f"map_sides_m={list(sides)} sizes generated maps: needs layout "
+            f"{', '.join(layouts)} and no map_path"
+        )
+    if observation == "full":
+        raise BeexpError(
+            f"map_sides_m={list(sides)} with observation=full: the thesis "
+            "frame has the map's shape; use observation=window, candidates or none"
+        )
+    for side in sides:
+        if side > MAX_LENGTH_M:
+            raise BeexpError(
+                f"map_sides_m={list(sides)}: each side must lie in "
+                f"(0, {shown(MAX_LENGTH_M)}] m, not {side}"
+            )
+        if round(side / resolution_m) < 40:
+            raise BeexpError(
+                f"map_sides_m: {side} m is {round(side / resolution_m)} cells at "
+                f"{resolution_m} m; each side must be >= 40 cells"
+            )

@@ -16,18 +16,17 @@ from beexp.sim.candidates.frontiers import FrontierConfig
 from beexp.sim.navigation.costmap import PlannerConfig
 from beexp.sim.observation import OBSERVATIONS
 from beexp.sim.perception.belief import Thresholds
-from beexp.sim.perception.noise import NOISE_SETTINGS
 from beexp.sim.perception.sensing import SensorModel
 from beexp.sim.scoring.entropy import BEHAVIORAL, ENTROPY_KINDS, SHANNON, check_entropy
 from beexp.sim.scoring.scorers import Scorer
 from beexp.sim.setting_checks import (
-    MAX_LENGTH_M,
     MAX_STEPS,
     RANGES,
+    check_map_sides,
     check_range,
     check_type,
-    shown,
 )
+from beexp.sim.uncertainty import UNCERTAINTY_SETTINGS
 
 LAYOUTS = ("fixed", *maps.LAYOUTS, "random", "file")
 GENERATED_LAYOUTS = (*maps.LAYOUTS, "random")  # a new map per episode seed
@@ -56,7 +55,7 @@ NEUTRAL_SETTINGS = {
     "cells_at_resolution_m": None,
     "map_sides_m": (),
     "starts": "all",
-    **dict.fromkeys(NOISE_SETTINGS, 0.0),
+    **dict.fromkeys(UNCERTAINTY_SETTINGS, 0.0),
 }
 # Table rows of the candidates design (the 30 m floor has ~40 candidates a decision).
 MAX_CANDIDATE_ROWS = 10_000
@@ -95,7 +94,9 @@ class EnvConfig:
         n_beams, sensor_range_m: the LiDAR.
         p_occ, p_free, log_odds_min, log_odds_max: inverse sensor model and clamp.
         free_tol, unknown_lo, unknown_hi, obs_tol: belief classes in percent (§4.3.1).
-        range_noise_m, range_noise_per_m, beam_dropout, spurious_returns, lost_returns: noise.
+        range_noise_m, range_noise_per_m, beam_dropout, spurious_returns, lost_returns: the
+            LiDAR's noise; odometry_noise_m, odometry_noise_rad, pose_error_max_m,
+            pose_error_max_rad: the pose's drift (docs/noise.md, all 0: the thesis' robot).
     Frontiers (§4.3.1): strict_frontiers, min_clearance_cells, min_component_cells,
         border_cells, clustering, dbscan_eps_cells, dbscan_min_samples, candidates,
         candidate_spacing_cells (see :class:`beexp.sim.candidates.frontiers.FrontierConfig`).
@@ -161,6 +162,10 @@ class EnvConfig:
     beam_dropout: float = 0.0
     spurious_returns: float = 0.0
     lost_returns: float = 0.0
+    odometry_noise_m: float = 0.0
+    odometry_noise_rad: float = 0.0
+    pose_error_max_m: float = 0.0
+    pose_error_max_rad: float = 0.0
     p_occ: float = SensorModel.p_occ
     p_free: float = SensorModel.p_free
     log_odds_min: float = SensorModel.log_odds_min
@@ -256,27 +261,9 @@ class EnvConfig:
             raise BeexpError(f"map size {self.map_rows}x{self.map_cols}: each side must be >= 40")
         self.map_sides_m = tuple(float(side) for side in self.map_sides_m)
         if self.map_sides_m:
-            if self.map_path is not None or self.layout not in GENERATED_LAYOUTS:
-                raise BeexpError(
-                    f"map_sides_m={list(self.map_sides_m)} sizes generated maps: needs layout "
-                    f"{', '.join(GENERATED_LAYOUTS)} and no map_path"
-                )
-            if self.observation == "full":
-                raise BeexpError(
-                    f"map_sides_m={list(self.map_sides_m)} with observation=full: the thesis "
-                    "frame has the map's shape; use observation=window, candidates or none"
-                )
-            for side in self.map_sides_m:
-                if side > MAX_LENGTH_M:
-                    raise BeexpError(
-                        f"map_sides_m={list(self.map_sides_m)}: each side must lie in "
-                        f"(0, {shown(MAX_LENGTH_M)}] m, not {side}"
-                    )
-                if round(side / self.resolution_m) < 40:
-                    raise BeexpError(
-                        f"map_sides_m: {side} m is {round(side / self.resolution_m)} cells at "
-                        f"{self.resolution_m} m; each side must be >= 40 cells"
-                    )
+            generated = self.map_path is None and self.layout in GENERATED_LAYOUTS
+            check_map_sides(self.map_sides_m, generated, GENERATED_LAYOUTS, self.observation,
+                            self.resolution_m)  # fmt: skip
         if not 0 < self.success_coverage <= 1:
             raise BeexpError(f"success_coverage={self.success_coverage}: must lie in (0, 1]")
         if self.motion_step_m < self.resolution_m * math.sqrt(2):

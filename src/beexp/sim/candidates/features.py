@@ -125,6 +125,21 @@ def context_features(coverage, steps, budget, n_candidates, frontier_cells, reso
     return np.asarray(values, np.float32)
 
 
+def decision_features(decision, classes, robot, coverage, steps, budget, config,
+                      analysis) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(candidate table, context) of a prepared decision (``beexp.sim.decision.
+    PreparedDecision``) on a belief of ``classes`` (free, unknown, occupied), the robot on
+    ``robot`` after ``steps`` of ``budget`` motion steps at ``coverage``; ``config`` the
+    ``EnvConfig``, ``analysis`` (analysis α, their rows in ``decision.gain``)."""
+    alphas, rows = analysis
+    groups, frontier_cells = frontier_groups(*classes, config.frontier, decision.candidates)
+    table = candidate_features(robot, decision.candidates, decision.path_m, decision.gain[rows],
+                               alphas, config.resolution_m, groups)  # fmt: skip
+    context = context_features(coverage, steps, budget, len(decision.candidates),
+                               frontier_cells, config.resolution_m)  # fmt: skip
+    return table, context
+
+
 def candidate_table_columns(alphas) -> tuple[str, ...]:
     """The columns of :func:`candidate_table`: candidate features, context, ``valid``."""
     return (*candidate_feature_names(alphas), *CONTEXT_FEATURES, VALID)

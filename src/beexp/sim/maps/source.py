@@ -70,6 +70,23 @@ class MapSource:
         size = f":{shape[0]}x{shape[1]}" if c.map_sides_m else ""  # several sizes
         return World.build(grid, c, lidar, f"generated:{layout}{size}")
 
+    def start(self, world: World, rng: np.random.Generator, given=None) -> tuple[int, int]:
+        """The start cell of an episode on ``world``: ``given`` (a reachable cell, else a
+        one-line error), or one drawn with ``rng`` from :meth:`starts`."""
+        if given is None:
+            starts = self.starts(world)
+            start = starts[int(rng.integers(len(starts)))]
+        else:
+            start = np.asarray(given, np.int64)
+            inside = start.shape == (2,) and all(
+                0 <= v < n for v, n in zip(start, world.occupied.shape, strict=True)
+            )
+            if not (inside and world.reachable[start[0], start[1]]):
+                raise BeexpError(
+                    f"start {tuple(start)}: must be a reachable free cell (row, col) of the map"
+                )
+        return int(start[0]), int(start[1])
+
     def starts(self, world: World) -> np.ndarray:
         """The start cells episodes draw from on ``world`` (``EnvConfig.starts``), kept for
         the fixed map."""

@@ -43,7 +43,8 @@ DECISION_ENDS = ("arrived", "unreachable", "stalled", "held_back", "goal_seen", 
 
 class Driving:
     """The drive loop of :class:`beexp.sim.env.ExplorationEnv`, a mixin: it moves the env's
-    robot (``_robot``, ``_path``, ``_steps``, ``_path_m``), fuses its scans (``_scan``,
+    robot (``_robot``, ``_path``, ``_steps``, ``_path_m``; the pose error of ``_uncertainty``,
+    :class:`~beexp.sim.uncertainty.Uncertainty`), fuses its scans (``_scan``,
     ``_map_entropy``, ``_coverage``) and re-plans on the costmap of its decision pipeline
     (``_pipeline``, :class:`~beexp.sim.decision.DecisionPipeline`); what one decision's drive
     records (motion steps, re-plans, why it ended) goes to the
@@ -62,13 +63,15 @@ class Driving:
         the belief (§3.5: re-plan "when the current plan becomes invalid"): if a cell on it,
         or a corner a diagonal move cuts, has become impassable, A* re-plans to the same goal
         on the current costmap; if the goal is unreachable, or a re-planned path is blocked
-        again before the robot advanced along it, the decision ends (:meth:`_replan`).
+        again before the robot advanced along it, the decision ends (:meth:`_replan`). With a
+        drifting pose (docs/noise.md) the path's cells are believed cells: the ground truth is
+        read at the true ones, and the pose error drifts after each motion step.
 
         Returns:
             True when the robot arrived at the goal. ``log`` receives the coverage and map
             entropy after each motion step, the re-plans and why the decision ended.
         """
-        c = self.config
+        c, world = self.config, self._world
         goal = (int(path[-1, 0]), int(path[-1, 1]))
         free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
         step_cells = c.motion_step_m / c.resolution_m
@@ -81,10 +84,15 @@ class Driving:
                 if path is None:
                     return False
                 arc, at, s, from_replan = arc_lengths(path), 0, 0.0, True
-            stop, end, target = advance(path, arc, at, s, step_cells, self._world.reachable)
-            self._path_m += (target - s) * c.resolution_m
+            uncertainty = self._uncertainty
+            offset = uncertainty.pose.offset(c.resolution_m)  # path cells are believed cells
+            stop, end, target = advance(path, arc, at, s, step_cells, world.reachable, *offset)
+            log.collisions += stop < end
+            distance_m = (target - s) * c.resolution_m
+            self._path_m += distance_m
             s, at = target, stop
             self._robot = (int(path[at, 0]), int(path[at, 1]))
+            uncertainty.moved(self._robot, distance_m, world.reachable)
             self._steps += 1
             self._map_entropy += self._scan()
             self._coverage = self._compute_coverage()
@@ -108,7 +116,7 @@ class Driving:
     def _drive(self, path: np.ndarray, log: DriveLog) -> bool:
         """:meth:`_drive_stepwise` with its motion steps in :func:`drive_steps`; the
         changed cells of each call's scans go to the change log as one entry."""
-        if self._noise is not None:  # a noisy scan draws per beam: the stepwise loop
+        if self._uncertainty.enabled:  # noisy scans and drift draw per step: the stepwise loop
             return self._drive_stepwise(path, log)
         c = self.config
         world = self._world
@@ -119,7 +127,7 @@ class Driving:
         replanned = False  # the kernel's flag: path was planned just now, do not test it first
         from_replan = False  # path came from a re-plan of this decision
         while True:
-            status, at, s, self._steps, self._path_m, self._map_entropy, known, taken, n = (
+            status, at, s, self._steps, self._path_m, self._map_entropy, known, taken, n, held = (
                 drive_steps(
                     path,
                     arc,
@@ -152,6 +160,7 @@ class Driving:
                 )
             )
             self._known_observable = known
+            log.collisions += held
             if n:
                 self._changes.append(changed[:n])
             if taken:
@@ -286,20 +295,21 @@ def drive_steps(
 
     Returns:
         (status, at, s, steps, path_m, map_entropy, known_counted, steps taken, changed
-        cells written); status ``ARRIVED``, ``ENDED`` (the goal not reached), ``BLOCKED`` or
-        ``PAUSED``.
+        cells written, steps the ground truth held back); status ``ARRIVED``, ``ENDED`` (the
+        goal not reached), ``BLOCKED`` or ``PAUSED``.
     """
     flat = log_odds.reshape(-1)
     nodes = lidar[0].shape[0]
     goal_row, goal_col = path[-1, 0], path[-1, 1]
-    taken = written = 0
+    taken = written = held = 0
     while True:
         if taken == out_coverage.shape[0] or written + nodes > out_changed.shape[0]:
-            return PAUSED, at, s, steps, path_m, map_entropy, known_counted, taken, written
+            return PAUSED, at, s, steps, path_m, map_entropy, known_counted, taken, written, held
         if not replanned and path_blocked(path[at:], log_odds, footprint, occupied_log_odds):
-            return BLOCKED, at, s, steps, path_m, map_entropy, known_counted, taken, written
+            return BLOCKED, at, s, steps, path_m, map_entropy, known_counted, taken, written, held
         replanned = False
-        stop, end, target = advance(path, arc, at, s, step_cells, standable)
+        stop, end, target = advance(path, arc, at, s, step_cells, standable, 0, 0)
+        held += stop < end
         path_m += (target - s) * resolution_m
         s, at = target, stop
         steps += 1
@@ -323,11 +333,11 @@ def drive_steps(
         ):
             status = ENDED
         if status >= 0:
-            return status, at, s, steps, path_m, map_entropy, known_counted, taken, written
+            return status, at, s, steps, path_m, map_entropy, known_counted, taken, written, held
 
 
 @numba.njit(cache=True, nogil=True)
-def advance(path, arc, at, s, step_cells, standable):
+def advance(path, arc, at, s, step_cells, standable, d_row, d_col):
     """One motion step of ``step_cells`` along ``path`` from arc position ``s`` (cells) at
     path cell ``at`` (:meth:`beexp.sim.env.ExplorationEnv._drive`).
 
@@ -338,6 +348,8 @@ def advance(path, arc, at, s, step_cells, standable):
     Args:
         path: (k, 2) int64 cells; arc: (k,) float64 path length from ``path[0]`` to each.
         standable: (rows, cols) bool ground-truth cells the robot can stand on.
+        d_row, d_col: the pose error in cells (:meth:`beexp.sim.navigation.pose.PoseError.
+            offset`): path cell ``p`` is the true cell ``p - (d_row, d_col)``.
 
     Returns:
         (stop, end, target): the path cell it scans from, the last cell the step would pass
@@ -345,8 +357,12 @@ def advance(path, arc, at, s, step_cells, standable):
     """
     target = min(s + step_cells, arc[-1])
     end = np.searchsorted(arc, target, side="right") - 1  # the last cell passed
+    rows, cols = standable.shape
     stop = at
-    while stop < end and standable[path[stop + 1, 0], path[stop + 1, 1]]:
+    while stop < end:
+        row, col = path[stop + 1, 0] - d_row, path[stop + 1, 1] - d_col
+        if not (0 <= row < rows and 0 <= col < cols and standable[row, col]):
+            break
         stop += 1
     if stop < end:  # never step onto ground truth the robot cannot stand on
         target = max(arc[stop], s)

@@ -140,12 +140,22 @@ def _report(flat, hit, stamp, token, where, out, hits, count):
 
 
 @numba.njit(cache=True, nogil=True)
-def noisy_scan_cells(occupied, row, col, d_row, d_col, length, dist, range_cells, noise,
-                     uniform, normal, stamp, token, where, out, hits):  # fmt: skip
+def noisy_scan_cells(occupied, row, col, at_row, at_col, shift, d_row, d_col, length,
+                     dist, range_cells, noise, uniform, normal, stamp, token, where, out,
+                     hits):  # fmt: skip
     """The cells one noisy scan from ``(row, col)`` updates and whether each reads a hit.
+
+    Each beam's reading (the range it reports and whether it reads a hit) is measured from the
+    true cell ``(row, col)`` and integrated from the believed cell ``(at_row, at_col)`` along
+    the beam ``shift`` beams further round (a heading error, docs/noise.md "Pose
+    uncertainty"): the believed beam's cells nearer than the reading are seen free, the first
+    at or past it is the reading's end (occupied for a hit). Beam cells are strictly farther
+    from the origin one after another, so at the true pose (``at_* == row, col``, ``shift``
+    0) the cells are exactly the true beam's.
 
     Args:
         occupied: (rows, cols) bool ground truth.
+        at_row, at_col, shift: the believed cell and the beam shift of the heading error.
         d_row, d_col, length, dist: the :class:`BeamTable`.
         range_cells: the sensor range, cells.
         noise: :attr:`SensorNoise.parameters`.
@@ -158,9 +168,10 @@ def noisy_scan_cells(occupied, row, col, d_row, d_col, length, dist, range_cells
         The number of cells written.
     """
     rows, cols = occupied.shape
+    n_beams = d_row.shape[0]
     sigma, sigma_per_cell, p_drop, p_spurious, p_lost = noise
-    count = _report(row * cols + col, False, stamp, token, where, out, hits, 0)
-    for b in range(d_row.shape[0]):
+    count = _report(at_row * cols + at_col, False, stamp, token, where, out, hits, 0)
+    for b in range(n_beams):
         n = length[b]
         hit, passed, inside = _beam_extent(occupied, row, col, d_row[b], d_col[b], n)
         u = uniform[b]
@@ -187,17 +198,25 @@ def noisy_scan_cells(occupied, row, col, d_row, d_col, length, dist, range_cells
                 while measured < inside and dist[b, measured] < reading:
                     measured += 1
                 last = measured
-        for k in range(1, last + 1):
-            flat = (row + d_row[b, k]) * cols + col + d_col[b, k]
-            count = _report(flat, k == measured, stamp, token, where, out, hits, count)
+        reading, is_hit = dist[b, last], measured >= 0
+        a = (b + shift) % n_beams  # the believed beam
+        for k in range(1, length[a]):
+            r, c = at_row + d_row[a, k], at_col + d_col[a, k]
+            if r < 0 or r >= rows or c < 0 or c >= cols or dist[a, k - 1] >= reading:
+                break
+            end = dist[a, k] >= reading
+            count = _report(r * cols + c, is_hit and end, stamp, token, where, out, hits, count)
     return count
 
 
 def noisy_scan_cells_plain(occupied, row, col, trie: RayTrie, range_cells: float,
-                           noise: SensorNoise, uniform, normal) -> dict[int, bool]:  # fmt: skip
-    """Plain twin of :func:`noisy_scan_cells`: ``{flat cell: reads a hit}``, beam by beam."""
+                           noise: SensorNoise, uniform, normal, at=None,
+                           shift: int = 0) -> dict[int, bool]:  # fmt: skip
+    """Plain twin of :func:`noisy_scan_cells`: ``{flat cell: reads a hit}``, beam by beam;
+    ``at`` the believed cell (None: the true one) and ``shift`` the heading error in beams."""
     rows, cols = occupied.shape
-    seen = {row * cols + col: False}
+    at_row, at_col = (row, col) if at is None else at
+    seen = {at_row * cols + at_col: False}
     for b, beam in enumerate(trie.beams):
         cells = [(row + r, col + c) for r, c in beam]
         ranges = [float(np.hypot(r, c)) for r, c in beam]
@@ -231,8 +250,16 @@ def noisy_scan_cells_plain(occupied, row, col, trie: RayTrie, range_cells: float
                 report = {k: k == at for k in range(1, at + 1)}
         else:
             report = {k: k == hit for k in range(1, passed + 1)}
-        for k, is_hit in report.items():
-            r, c = cells[k]
-            flat = r * cols + c
-            seen[flat] = seen.get(flat, False) or is_hit
+        if not report:
+            continue
+        reading, is_hit = ranges[max(report)], any(report.values())
+        believed = trie.beams[(b + shift) % len(trie.beams)]
+        for r, c in believed[1:]:
+            r, c = at_row + r, at_col + c
+            if not (0 <= r < rows and 0 <= c < cols):
+                break
+            end = np.hypot(r - at_row, c - at_col) >= reading
+            seen[r * cols + c] = seen.get(r * cols + c, False) or (is_hit and end)
+            if end:
+                break
     return seen

@@ -289,10 +289,14 @@ class Lidar:
         )
         return self._cells[:n]
 
-    def scan_noisy(self, occupied, log_odds, row: int, col: int, noise, uniform, normal) -> float:
+    def scan_noisy(self, occupied, log_odds, row: int, col: int, noise, uniform, normal,
+                   at: tuple[int, int] | None = None, shift: int = 0) -> float:  # fmt: skip
         """:meth:`scan` with the beams of a noisy LiDAR (:mod:`beexp.sim.perception.noise`):
         ``noise`` a :class:`~beexp.sim.perception.noise.SensorNoise`, ``uniform`` and
-        ``normal`` this scan's draws (:func:`~beexp.sim.perception.noise.draws`)."""
+        ``normal`` this scan's draws (:func:`~beexp.sim.perception.noise.draws`); measured at
+        the true cell ``(row, col)`` and fused at the believed cell ``at`` (None: the true one)
+        with the beams turned by ``shift`` (:func:`beexp.sim.perception.noise.noisy_scan_cells`).
+        """
         check_belief(log_odds)
         if self._noisy is None:
             cells = len(self._stamp)
@@ -301,8 +305,10 @@ class Lidar:
             self._noisy = (BeamTable.of(self.trie), where, hits, hit_grid)
         beams, where, hits, hit_grid = self._noisy
         self._token[0] += 1
+        at_row, at_col = (row, col) if at is None else at
         n = noisy_scan_cells(
-            occupied, row, col, beams.d_row, beams.d_col, beams.length, beams.dist,
+            occupied, row, col, at_row, at_col, shift, beams.d_row, beams.d_col, beams.length,
+            beams.dist,
             self.trie.range_cells, noise.parameters, uniform, normal,
             self._stamp, self._token[0], where, self._cells, hits,
         )  # fmt: skip

@@ -16,9 +16,10 @@ import numpy as np
 
 from beexp.errors import BeexpError
 from beexp.sim.perception.memo import MEMO_SLOTS, memo_slot, new_memo
-from beexp.sim.perception.rays import trace_visible_plain
+from beexp.sim.perception.rays import build_ray_trie, trace_visible_plain
 from beexp.sim.perception.sensing import probability
-from beexp.sim.scoring.entropy import cell_entropy, entropy_codes
+from beexp.sim.scoring.entropy import BEHAVIORAL, cell_entropy, entropy_codes
+from beexp.sim.scoring.scorers import Scorer
 
 LANES = 8  # entropies summed in registers at once; the memo rows are padded to a multiple
 REUSE_TILE = 8  # side (cells) of the blocks changes are stamped on for keeping gains
@@ -195,6 +196,21 @@ def _copy_cells(code, padded_log_odds, blocked, log_odds, cells, cols, pad):
         padded_log_odds[k] = log_odds[j]
 
 
+def entropy_scorers(config) -> tuple[Scorer, ...]:
+    """The entropies an env's gains are computed under (``config`` an ``EnvConfig``): its
+    actions' entropy scorers, then the analysis α not already among them."""
+    out = [s.information_scorer for s in config.scorers if s.uses_information]
+    out += [Scorer(BEHAVIORAL, a) for a in config.analysis_alphas]
+    return tuple(dict.fromkeys(out))
+
+
+def analysis_rows(scorers, alphas) -> tuple[tuple[float, ...], list[int]]:
+    """The analysis α and their rows among ``scorers`` (the rows of the gain and
+    gain-per-metre matrices)."""
+    rows = {s.param: k for k, s in enumerate(scorers) if s.kind == BEHAVIORAL}
+    return tuple(alphas), [rows[a] for a in alphas]
+
+
 class InformationGain:
     """Information gain I(f) (Eq. 4.3) of candidates under several entropies at once.
 
@@ -210,6 +226,19 @@ class InformationGain:
         trie: visibility beams (:class:`beexp.sim.perception.rays.RayTrie`), B beams up to range R.
         shape: (rows, cols) of the belief grid.
     """
+
+    @classmethod
+    def of(cls, config, lidar_trie, shape) -> InformationGain:
+        """The gains of an env with ``config`` (:func:`entropy_scorers`) on maps of
+        ``shape``: on the LiDAR's trie, or on beams of their own when ``visibility_beams``
+        or ``visibility_range_m`` differ from the LiDAR's (§4.3.2)."""
+        c = config
+        trie = (
+            lidar_trie
+            if (c.visibility_beams, c.visibility_range_m) == (c.n_beams, c.sensor_range_m)
+            else build_ray_trie(c.beams(c.visibility_beams), c.visibility_range_m / c.resolution_m)
+        )
+        return cls(entropy_scorers(c), trie, shape)
 
     def __init__(self, scorers, trie, shape):
         self.scorers = tuple(scorers)

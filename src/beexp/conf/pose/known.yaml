@@ -1,0 +1,3 @@
+# @package env
+# The thesis' robot: it knows its pose (the settings' defaults; docs/noise.md).
+{}
