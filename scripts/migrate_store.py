@@ -1,6 +1,15 @@
-"""Upgrade a result store of format 1 (beexp 0.1) to format 2 in place; numbers are unchanged.
+"""Upgrade a result store of format 1 (beexp 0.1) or 2 to format 3 in place; numbers are
+unchanged.
 
-    python scripts/migrate_store.py ROOT --simulation 2
+    python scripts/migrate_store.py ROOT --simulation 2   # format 1
+    python scripts/migrate_store.py ROOT                  # format 2
+
+Format 2 → 3: episode rows get the map-accuracy columns (docs/noise.md). Every format-2 run
+of an env without noise or pose settings had the thesis' exact sensor and known pose, whose
+final belief is exactly right: ``correct_coverage`` = ``final_coverage``, ``unsafe_free`` =
+``false_occupied`` = ``misclassified`` = 0, ``pose_error_m`` = 0; for a noisy env's rows they
+are null (not recorded), and ``collisions`` is null on every migrated row (format 2 did not
+count them).
 
 Format 1 had config-dependent decision columns (``best_row_alpha_<a>``), ``-1`` for "none",
 string timestamps and no env, map or policy columns on episode rows. This rewrites every part
@@ -12,8 +21,8 @@ evaluations get their ``model@<policy>`` label. The map digests come from re-bui
 episode's map (fixed maps once). Format-1 stores do not record the simulation version, so it
 must be given (``--simulation``: the ``beexp.sim.env.SIMULATION_VERSION`` the runs were made with).
 
-The old files are moved to ``ROOT/format1-backup/`` (delete it once the new store reads well);
-checkpoints stay where they are. Run it while no job writes the store.
+The old files are moved to ``ROOT/format<N>-backup/`` (delete it once the new store reads
+well); checkpoints stay where they are. Run it while no job writes the store.
 """
 
 from __future__ import annotations
@@ -34,6 +43,7 @@ from beexp.experiment.rollout import make_env
 from beexp.experiment.schema import STORE_FORMAT, TABLES
 from beexp.experiment.store import FORMAT_FILE, Store
 from beexp.files import write_text_atomic
+from beexp.sim.uncertainty import UNCERTAINTY_SETTINGS
 
 BEST_PREFIX = "best_row_alpha_"
 
@@ -142,12 +152,67 @@ def migrate_decisions(frame: pd.DataFrame, info: RunInfo) -> tuple[pd.DataFrame,
     return decisions, choices
 
 
-def migrate(root: Path, simulation: int) -> None:
-    store = Store(root)
+ACCURACY = ("correct_coverage", "unsafe_free", "false_occupied", "misclassified",
+            "collisions", "pose_error_m")  # fmt: skip
+
+
+def with_accuracy(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Format-2 episode rows with the accuracy columns of format 3 (module docstring)."""
+    frame = episodes.copy()
+    noisy = frame["env"].map(lambda label: any(f"{k}=" in label for k in UNCERTAINTY_SETTINGS))
+    exact = {"correct_coverage": frame["final_coverage"], "unsafe_free": 0.0,
+             "false_occupied": 0.0, "misclassified": 0.0, "pose_error_m": 0.0}  # fmt: skip
+    for column, value in exact.items():
+        frame[column] = pd.Series(value, index=frame.index, dtype="float64").mask(noisy)
+    frame["collisions"] = pd.array([pd.NA] * len(frame), dtype="Int64")
+    return frame
+
+
+def swap_in(root: Path, new: Path, backup: Path, tables) -> None:
+    """Move ``tables`` of ``root`` into ``backup`` and those of ``new`` into place, then mark
+    the store with the current format."""
+    backup.mkdir()
+    for table in tables:
+        if (root / table).is_dir():
+            (root / table).rename(backup / table)
+        if (new / table).is_dir():
+            (new / table).rename(root / table)
+    shutil.rmtree(new)
+    write_text_atomic(root / FORMAT_FILE, json.dumps({"format": STORE_FORMAT}) + "\n")
+
+
+def migrate_2(root: Path) -> None:
+    """Format 2 → 3: only the episodes table changes."""
+    backup = root / "format2-backup"
+    if backup.exists():
+        raise BeexpError(f"{backup} exists: a migration was interrupted; restore it first")
+    new = root / ".format3"
+    shutil.rmtree(new, ignore_errors=True)
+    target = Store(new)
+    for path in sorted((root / "episodes").glob("*.parquet")):
+        target.write_table("episodes", path.name, with_accuracy(pd.read_parquet(path)))
+    swap_in(root, new, backup, ["episodes"])
+
+
+def migrate(root: Path, simulation: int | None) -> None:
     marker = root / FORMAT_FILE
     if marker.is_file():
         found = json.loads(marker.read_text()).get("format")
+        if found == 2:
+            migrate_2(root)
+            Store(root).check_format()
+            print(f"{root}: format 2 → {STORE_FORMAT}; old episodes in {root}/format2-backup/")
+            return
         raise BeexpError(f"the store at {root} has format {found} already: nothing to do")
+    if simulation is None:
+        raise BeexpError(f"the store at {root} has format 1: give --simulation N, the "
+                         "simulation version its runs were made with")  # fmt: skip
+    migrate_1(root, simulation)
+
+
+def migrate_1(root: Path, simulation: int) -> None:
+    """Format 1 → 3 (the columns of format 2 and those of format 3)."""
+    store = Store(root)
     runs = pd.concat([pd.read_parquet(p) for p in sorted((root / "runs").glob("*.parquet"))])
     infos = {r["run_id"]: RunInfo(r, root, simulation) for _, r in runs.iterrows()}
     env_names = dict(zip(runs["run_id"], runs["env"], strict=True))
@@ -168,7 +233,7 @@ def migrate(root: Path, simulation: int) -> None:
                 print(f"skipped {path}: its run is not in the runs table", file=sys.stderr)
                 continue
             if table == "episodes":
-                frame = migrate_episodes(frame, info, env_names[run_id])
+                frame = with_accuracy(migrate_episodes(frame, info, env_names[run_id]))
                 target.write_table(table, path.name, frame)
             elif table == "decisions":
                 decisions, choices = migrate_decisions(frame, info)
@@ -178,15 +243,7 @@ def migrate(root: Path, simulation: int) -> None:
                 frame = frame.copy()
                 frame["method"] = info.label
                 target.write_table(table, path.name, frame)
-    # Swap: old table folders into the backup, new ones into place, then the format marker.
-    backup.mkdir()
-    for table in TABLES:
-        if (root / table).is_dir():
-            (root / table).rename(backup / table)
-        if (new / table).is_dir():
-            (new / table).rename(root / table)
-    shutil.rmtree(new)
-    write_text_atomic(marker, json.dumps({"format": STORE_FORMAT}) + "\n")
+    swap_in(root, new, backup, TABLES)  # old table folders into the backup, new ones in place
     store.check_format()
     sizes = {t: len(store.load(t)) for t in TABLES if (root / t).is_dir()}
     print(f"{root}: format 1 → {STORE_FORMAT}; rows {sizes}; old files in {backup}/")
@@ -195,8 +252,9 @@ def migrate(root: Path, simulation: int) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("root", type=Path)
-    parser.add_argument("--simulation", type=int, required=True,
-                        help="simulation version the store's runs were made with")  # fmt: skip
+    parser.add_argument(
+        "--simulation", type=int, help="format 1: the simulation version its runs were made with"
+    )
     args = parser.parse_args()
     try:
         migrate(args.root, args.simulation)

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from beexp.errors import BeexpError
 from beexp.experiment.runner import run_eval
 from beexp.experiment.store import FORMAT_FILE, load
 from beexp.files import write_atomic
@@ -22,6 +23,8 @@ from support.jobs import compose_job
 
 REPO = Path(__file__).resolve().parents[1]
 MIGRATE = REPO / "scripts" / "migrate_store.py"
+ACCURACY = ("correct_coverage", "unsafe_free", "false_occupied", "misclassified", "collisions",
+            "pose_error_m")  # fmt: skip
 NEW_EPISODE_COLUMNS = ["env", "simulation", "map", "map_digest", "ablation", "checkpoint",
                        "checkpoint_sha256", "train_run"]  # fmt: skip
 KEYS = {
@@ -44,8 +47,8 @@ def _as_format_1(new: Path, old: Path) -> None:
         run = run.fillna({"ablation": "", "checkpoint": "", "git_commit": ""})
         write_atomic(old / "runs" / path.name, run)
     for path in (new / "episodes").glob("*.parquet"):
-        write_atomic(old / "episodes" / path.name,
-                     pd.read_parquet(path).drop(columns=NEW_EPISODE_COLUMNS))  # fmt: skip
+        dropped = pd.read_parquet(path).drop(columns=[*NEW_EPISODE_COLUMNS, *ACCURACY])
+        write_atomic(old / "episodes" / path.name, dropped)
     (old / "steps").mkdir()
     for path in (new / "steps").glob("*.parquet"):
         shutil.copy2(path, old / "steps" / path.name)
@@ -80,6 +83,9 @@ def test_a_format_1_store_migrates_to_what_beexp_0_2_writes(tmp_path):
     for table, keys in KEYS.items():
         got = load(old, table).sort_values(keys).reset_index(drop=True)
         want = load(new, table).sort_values(keys).reset_index(drop=True)
+        if table == "episodes":  # format 1 did not count collisions: null after migrating
+            assert got.pop("collisions").isna().all()
+            want.pop("collisions")
         pd.testing.assert_frame_equal(got, want, check_exact=True, obj=table)
     runs_old = load(old, "runs").sort_values("run_id").reset_index(drop=True)
     runs_new = load(new, "runs").sort_values("run_id").reset_index(drop=True)
@@ -90,4 +96,28 @@ def test_a_format_1_store_migrates_to_what_beexp_0_2_writes(tmp_path):
         [sys.executable, str(MIGRATE), str(old), "--simulation", str(SIMULATION_VERSION)],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
-    assert again.returncode == 2 and "format 2 already" in again.stderr
+    assert again.returncode == 2 and "format 3 already" in again.stderr
+
+
+@pytest.mark.slow
+def test_a_format_2_store_migrates_to_format_3_with_the_exact_sensors_accuracy(tmp_path):
+    """Format 2 lacked the accuracy columns: a store written now, with them dropped and its
+    marker at 2, migrates back to what beexp writes (collisions null: not recorded)."""
+    new = tmp_path / "new"
+    run_eval(compose_job("eval", "method=nearest_frontier", "episodes=2", "env.max_steps=60",
+                         "progress=false", f"store.root={new}"))  # fmt: skip
+    old = tmp_path / "old"
+    shutil.copytree(new, old)
+    for path in (old / "episodes").glob("*.parquet"):
+        write_atomic(path, pd.read_parquet(path).drop(columns=list(ACCURACY)))
+    (old / FORMAT_FILE).write_text('{"format": 2}\n')
+    with pytest.raises(BeexpError, match="has format 2.*migrate_store.py ROOT upgrades it"):
+        load(old, "episodes")
+    proc = subprocess.run([sys.executable, str(MIGRATE), str(old)], capture_output=True,
+                          text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    got, want = load(old, "episodes"), load(new, "episodes")
+    assert got.pop("collisions").isna().all() and (want.pop("collisions") == 0).all()
+    pd.testing.assert_frame_equal(got, want, check_exact=True)
+    assert (want["correct_coverage"] == want["final_coverage"]).all()
+    assert (old / "format2-backup" / "episodes").is_dir()

@@ -40,8 +40,11 @@ def episode_row(method, episode, **values):
         "steps": 150, "decision_steps": 30, "path_m": 75.0, "ent_per_step": 45.0,
         "return_per_decision": 500.0 / 30, "final_coverage": 1.0,
         "t50": 40.0, "t90": 110.0, "t95": 130.0, "t98": 140.0, "outcome": "success", "wall_s": 0.1,
+        "unsafe_free": 0.0, "false_occupied": 0.0, "misclassified": 0.0, "collisions": 0,
+        "pose_error_m": 0.0,
     }  # fmt: skip
     row.update(values)
+    row.setdefault("correct_coverage", row["final_coverage"])
     return row
 
 

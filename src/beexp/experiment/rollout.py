@@ -30,6 +30,10 @@ class EpisodeResult:
         path_m: path driven, metres.
         ent_per_step: Shannon map-entropy reduction per motion step, nats.
         final_coverage: coverage (0–1) at the end.
+        correct_coverage, unsafe_free, false_occupied, misclassified: the final belief against
+            the ground truth (:meth:`beexp.sim.env.ExplorationEnv.map_accuracy`, docs/noise.md).
+        collisions: motion steps the ground truth cut short.
+        pose_error_m: the final distance between the believed and the true position, metres.
         time_to_coverage: threshold → first motion step with coverage ≥ threshold, NaN if
             never reached (censored): the columns t50 … t98.
         outcome: ``success``, ``incomplete`` or ``truncated``.
@@ -49,6 +53,12 @@ class EpisodeResult:
     path_m: float = 0.0
     ent_per_step: float = 0.0
     final_coverage: float = 0.0
+    correct_coverage: float = 0.0
+    unsafe_free: float = 0.0
+    false_occupied: float = 0.0
+    misclassified: float = 0.0
+    collisions: int = 0
+    pose_error_m: float = 0.0
     time_to_coverage: dict = field(default_factory=dict)
     outcome: str = "running"
     wall_s: float = 0.0
@@ -77,6 +87,12 @@ class EpisodeResult:
             "return_per_decision": self.return_per_decision,
             "final_coverage": self.final_coverage,
             **{coverage_column(k): t[k] for k in COVERAGE_THRESHOLDS},
+            "correct_coverage": self.correct_coverage,
+            "unsafe_free": self.unsafe_free,
+            "false_occupied": self.false_occupied,
+            "misclassified": self.misclassified,
+            "collisions": self.collisions,
+            "pose_error_m": self.pose_error_m,
             "outcome": self.outcome,
             "wall_s": self.wall_s,
         }
@@ -170,6 +186,10 @@ def run_episode(
     result.decision_steps = info["decision_steps"]
     result.path_m = float(info["path_m"])
     result.final_coverage = float(info["coverage"])
+    for name, value in env.unwrapped.map_accuracy().items():
+        setattr(result, name, float(value))
+    result.collisions = int(info["collisions"])
+    result.pose_error_m = float(info["pose_error_m"])
     result.outcome = info["outcome"]
     result.ent_per_step = (
         (entropy_start - info["map_entropy"]) / result.steps if result.steps else 0.0

@@ -8,7 +8,7 @@ Arrow null (pandas reads it as NaN in float columns and as NaN/<NA> in integer c
 ``-1`` or sentinel strings. Timestamps are ``timestamp[us, UTC]``.
 
 :data:`STORE_FORMAT` is written into ``<root>/beexp-store.json``; a store of another format is
-refused with one line (``scripts/migrate_store.py`` upgrades format 1).
+refused with one line (``scripts/migrate_store.py`` upgrades formats 1 and 2).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import pyarrow as pa
 
 from beexp.sim.settings import COVERAGE_THRESHOLDS, coverage_column
 
-STORE_FORMAT = 2
+STORE_FORMAT = 3
 
 _STRING, _INT, _FLOAT, _BOOL = pa.string(), pa.int64(), pa.float64(), pa.bool_()
 _TIME = pa.timestamp("us", tz="UTC")
@@ -43,6 +43,14 @@ _COVERAGE_TIMES = [  # t50, t90, t95, t98: one per threshold of COVERAGE_THRESHO
         f"same for {k:.2f}" if i else f"first motion step with coverage >= {k:.2f} (null: never)",
     )
     for i, k in enumerate(COVERAGE_THRESHOLDS)
+]
+_ACCURACY = [  # the final belief against the ground truth (docs/noise.md); null: not recorded
+    _optional("correct_coverage", _FLOAT, "coverage counting only cells known correctly free"),
+    _optional("unsafe_free", _FLOAT, "share of the known cells believed free, truly occupied"),
+    _optional("false_occupied", _FLOAT, "share of the known cells believed occupied, truly free"),
+    _optional("misclassified", _FLOAT, "unsafe_free + false_occupied"),
+    _optional("collisions", _INT, "motion steps the ground truth cut short"),
+    _optional("pose_error_m", _FLOAT, "final distance of the believed from the true position, m"),
 ]
 _EPISODE_KEY = [*_KEY, _field("episode", _INT, "episode index i (0-based)")]
 _DECISION_KEY = [*_EPISODE_KEY, _field("decision", _INT, "decision index within the episode")]
@@ -101,6 +109,7 @@ SCHEMAS: dict[str, pa.Schema] = {
             _optional("return_per_decision", _FLOAT, "return / decision_steps (null: none)"),
             _field("final_coverage", _FLOAT, "coverage (0-1) at the end"),
             *_COVERAGE_TIMES,
+            *_ACCURACY,
             _field("outcome", _STRING, "success, incomplete (terminated below 95 %), truncated"),
             _field("wall_s", _FLOAT, "wall time of the episode, seconds"),
         ]

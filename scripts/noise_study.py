@@ -1,0 +1,179 @@
+"""The noise study of docs/noise.md: methods on paired episodes at three levels of sensor
+noise and pose uncertainty, and the doc's tables.
+
+    python scripts/noise_study.py run --store runs-noise --episodes 100
+    python scripts/noise_study.py export --store runs-noise   # -> results/noise/episodes.parquet
+    python scripts/noise_study.py tables                      # the doc's tables, from that file
+
+A level is a pair of presets (:data:`LEVELS`): ``none`` the thesis' robot, ``moderate`` the
+hobby-class LiDAR with a SLAM-bounded pose (``noise=moderate pose=slam``), ``high`` the poor
+LiDAR on odometry alone (``noise=high pose=odometry``). Every method plays the same episode
+seeds at every level (the noise and the drift come from streams of the episode seed, so the
+episodes stay paired across methods). ``run`` is a sequence of ``beexp eval`` commands
+(printed before each runs), so a re-run skips finished evaluations and resumes the others.
+``tables`` needs only the committed episodes file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+BEEXP = [sys.executable, "-m", "beexp.cli"]
+LEVELS = {
+    "none": (),
+    "moderate": ("noise=moderate", "pose=slam"),
+    "high": ("noise=high", "pose=odometry"),
+}
+MAPS = {  # the fixed office's held-out starts, and generated offices no policy trained on
+    "office": ("env=default", "env.starts=eval"),
+    "unseen offices": ("env=office_random",),
+}
+METHODS = ("alpha_0.2", "shannon", "alpha_5.0", "nearest_frontier", "random_frontier",
+           "tuned_heuristic", "model", "model_frontier")  # fmt: skip
+BASELINES = ("nearest_frontier", "alpha_0.2")
+EPISODES = Path("results/noise/episodes.parquet")
+COLUMNS = ("method", "env", "episode", "seed", "steps", "decision_steps", "path_m",
+           "final_coverage", "t95", "outcome", "correct_coverage", "unsafe_free",
+           "false_occupied", "misclassified", "collisions", "pose_error_m")  # fmt: skip
+FIGURES = {  # column: (heading, scale)
+    "steps": ("steps", 1.0),
+    "t95": ("t95", 1.0),
+    "correct_coverage": ("correct cov. %", 100.0),
+    "misclassified": ("misclassified %", 100.0),
+    "unsafe_free": ("unsafe free %", 100.0),
+    "collisions": ("collisions", 1.0),
+    "pose_error_m": ("pose error m", 1.0),
+}
+
+
+def run(args) -> None:
+    maps = {m: MAPS[m] for m in args.maps.split(",")}
+    for map_name, env in maps.items():
+        for level, presets in LEVELS.items():
+            for method in args.methods.split(","):
+                folder = f"outputs/noise-study/{map_name.replace(' ', '_')}-{level}-{method}"
+                command = [*BEEXP, "eval", f"method={method}", *env, *presets,
+                           f"episodes={args.episodes}", "workers=1", "progress=false",
+                           f"store.root={args.store}", f"hydra.run.dir={folder}"]  # fmt: skip
+                print("+", " ".join(command[2:]), flush=True)
+                subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+
+
+def export(args) -> None:
+    """The store's episode rows (the columns of :data:`COLUMNS`) as one small file."""
+    from beexp.experiment.store import Store
+    from beexp.files import write_atomic
+
+    episodes = Store(args.store).load("episodes")
+    frame = episodes[list(COLUMNS)].sort_values(["env", "method", "episode"])
+    write_atomic(Path(args.out), frame.reset_index(drop=True))
+    print(f"{len(frame)} episodes of {frame['method'].nunique()} labels -> {args.out}")
+
+
+def preset_settings(presets) -> dict[str, float]:
+    """The env settings a level's presets set (``conf/noise/*.yaml``, ``conf/pose/*.yaml``)."""
+    import yaml
+
+    from beexp.experiment.config import builtin_config_dir
+
+    out = {}
+    for preset in presets:
+        group, name = preset.split("=")
+        text = (builtin_config_dir() / group / f"{name}.yaml").read_text()
+        out.update(yaml.safe_load(text) or {})
+    return {k: float(v) for k, v in out.items()}
+
+
+def level_of(env_label: str) -> tuple[str, str]:
+    """(map, level) of an env label: the map by its env name, the level whose presets set
+    exactly the noise and pose settings the label names."""
+    from beexp.experiment.jobs import env_label_overrides
+    from beexp.sim.uncertainty import UNCERTAINTY_SETTINGS
+
+    name, overrides = env_label_overrides(env_label)
+    pairs = (o.split("=") for o in overrides)
+    settings = {k: float(v) for k, v in pairs if k in UNCERTAINTY_SETTINGS}
+    level = next(lv for lv, presets in LEVELS.items() if preset_settings(presets) == settings)
+    return ("unseen offices" if name == "office_random" else "office"), level
+
+
+def method_of(label: str) -> str:
+    """The method of a stored label (``model@shipped`` → ``model``)."""
+    return label.split("@")[0]
+
+
+def paired(part, method: str, baseline: str, column: str, rng) -> str:
+    """Mean paired difference method − baseline of ``column`` over the episodes both played,
+    with its BCa 95 % interval."""
+    from beexp.analysis.stats import bca_mean_ci
+
+    a = part[part["method"] == method].set_index("episode")[column]
+    b = part[part["method"] == baseline].set_index("episode")[column]
+    d = (a - b).dropna()
+    lo, hi = bca_mean_ci(d.to_numpy(), rng, n_resamples=4000)
+    return f"{d.mean():+.1f} [{lo:+.1f}, {hi:+.1f}]"
+
+
+def tables(args) -> None:
+    import numpy as np
+    import pandas as pd
+
+    episodes = pd.read_parquet(args.episodes)
+    where = episodes["env"].map(level_of)
+    episodes = episodes.assign(map=[m for m, _ in where], level=[lv for _, lv in where],
+                               method=episodes["method"].map(method_of))  # fmt: skip
+    rng = np.random.default_rng(0)
+    for map_name, by_map in episodes.groupby("map", sort=False):
+        for level in LEVELS:
+            part = by_map[by_map["level"] == level]
+            if part.empty:
+                continue
+            n = part.groupby("method")["episode"].nunique()
+            print(f"\n### {map_name}, noise {level} ({n.min()}–{n.max()} episodes per method; "
+                  "mean; Δ: paired mean difference of steps, BCa 95 %)\n")  # fmt: skip
+            heads = [h for h, _ in FIGURES.values()]
+            print("| method | " + " | ".join(heads) + " | success % | Δ vs "
+                  + " | Δ vs ".join(BASELINES) + " |")  # fmt: skip
+            print("|" + " --- |" * (len(heads) + 2 + len(BASELINES)))
+            means = part.groupby("method").mean(numeric_only=True).sort_values("steps")
+            for method, row in means.iterrows():
+                cells = [f"{row[c] * scale:.{3 if c == 'pose_error_m' else 1}f}"
+                         for c, (_, scale) in FIGURES.items()]  # fmt: skip
+                ok = (part.loc[part["method"] == method, "outcome"] == "success").mean()
+                deltas = [paired(part, method, b, "steps", rng) if method != b else "—"
+                          for b in BASELINES]  # fmt: skip
+                print(f"| {method} | " + " | ".join(cells) + f" | {100 * ok:.1f} | "
+                      + " | ".join(deltas) + " |")  # fmt: skip
+        ranks = by_map.groupby(["level", "method"])["steps"].mean().unstack("level")
+        print(f"\n### {map_name}: mean steps by level, and each method's rank (1 = fewest)\n")
+        ranks = ranks[[lv for lv in LEVELS if lv in ranks.columns]].sort_values("none")
+        print("| method | " + " | ".join(f"{lv} (rank)" for lv in ranks.columns) + " |")
+        print("|" + " --- |" * (len(ranks.columns) + 1))
+        order = ranks.rank()
+        for method, row in ranks.iterrows():
+            cells = [f"{row[lv]:.1f} ({order.loc[method, lv]:.0f})" for lv in ranks.columns]
+            print(f"| {method} | " + " | ".join(cells) + " |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    study = sub.add_parser("run")
+    study.add_argument("--store", default="runs-noise")
+    study.add_argument("--episodes", type=int, default=100)
+    study.add_argument("--methods", default=",".join(METHODS))
+    study.add_argument("--maps", default=",".join(MAPS))
+    dump = sub.add_parser("export")
+    dump.add_argument("--store", default="runs-noise")
+    dump.add_argument("--out", default=str(EPISODES))
+    show = sub.add_parser("tables")
+    show.add_argument("--episodes", default=str(EPISODES))
+    args = parser.parse_args()
+    {"run": run, "export": export, "tables": tables}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()
