@@ -40,7 +40,7 @@ COLUMNS = ("method", "env", "episode", "seed", "steps", "decision_steps", "path_
            "false_occupied", "misclassified", "collisions", "pose_error_m")  # fmt: skip
 FIGURES = {  # column: (heading, scale)
     "steps": ("steps", 1.0),
-    "t95": ("t95", 1.0),
+    "t95": ("t95 (if reached)", 1.0),
     "correct_coverage": ("correct cov. %", 100.0),
     "misclassified": ("misclassified %", 100.0),
     "unsafe_free": ("unsafe free %", 100.0),
@@ -56,7 +56,7 @@ def run(args) -> None:
             for method in args.methods.split(","):
                 folder = f"outputs/noise-study/{map_name.replace(' ', '_')}-{level}-{method}"
                 command = [*BEEXP, "eval", f"method={method}", *env, *presets,
-                           f"episodes={args.episodes}", "workers=1", "progress=false",
+                           f"episodes={args.episodes}", f"workers={args.workers}", "progress=false",
                            f"store.root={args.store}", f"hydra.run.dir={folder}"]  # fmt: skip
                 print("+", " ".join(command[2:]), flush=True)
                 subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
@@ -131,9 +131,11 @@ def tables(args) -> None:
             part = by_map[by_map["level"] == level]
             if part.empty:
                 continue
-            n = part.groupby("method")["episode"].nunique()
-            print(f"\n### {map_name}, noise {level} ({n.min()}–{n.max()} episodes per method; "
-                  "mean; Δ: paired mean difference of steps, BCa 95 %)\n")  # fmt: skip
+            played = part.groupby("method")["episode"].agg(set)
+            common = set.intersection(*played)  # the episodes every method played
+            part = part[part["episode"].isin(common)]
+            print(f"\n### {map_name}, noise {level} ({len(common)} paired episodes; mean; "
+                  "Δ: paired mean difference of steps, BCa 95 %)\n")  # fmt: skip
             heads = [h for h, _ in FIGURES.values()]
             print("| method | " + " | ".join(heads) + " | success % | Δ vs "
                   + " | Δ vs ".join(BASELINES) + " |")  # fmt: skip
@@ -147,9 +149,12 @@ def tables(args) -> None:
                           for b in BASELINES]  # fmt: skip
                 print(f"| {method} | " + " | ".join(cells) + f" | {100 * ok:.1f} | "
                       + " | ".join(deltas) + " |")  # fmt: skip
-        ranks = by_map.groupby(["level", "method"])["steps"].mean().unstack("level")
+        ranks = (by_map[by_map.groupby(["level", "episode"])["method"].transform("nunique")
+                        == by_map["method"].nunique()]
+                 .groupby(["level", "method"])["steps"].mean().unstack("level"))  # fmt: skip
         print(f"\n### {map_name}: mean steps by level, and each method's rank (1 = fewest)\n")
-        ranks = ranks[[lv for lv in LEVELS if lv in ranks.columns]].sort_values("none")
+        present = [lv for lv in LEVELS if lv in ranks.columns]
+        ranks = ranks[present].sort_values(present[0])
         print("| method | " + " | ".join(f"{lv} (rank)" for lv in ranks.columns) + " |")
         print("|" + " --- |" * (len(ranks.columns) + 1))
         order = ranks.rank()
@@ -166,6 +171,7 @@ def main() -> None:
     study.add_argument("--episodes", type=int, default=100)
     study.add_argument("--methods", default=",".join(METHODS))
     study.add_argument("--maps", default=",".join(MAPS))
+    study.add_argument("--workers", type=int, default=1)
     dump = sub.add_parser("export")
     dump.add_argument("--store", default="runs-noise")
     dump.add_argument("--out", default=str(EPISODES))

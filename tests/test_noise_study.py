@@ -1,0 +1,61 @@
+"""scripts/noise_study.py: every level's composed env label maps back to that level, and the
+tables pair the methods over the episodes all of them played, against a direct computation."""
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from support.jobs import compose_job
+from support.stores import episode_row
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "noise_study.py"
+
+
+def study():
+    spec = importlib.util.spec_from_file_location("noise_study", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("map_name", ["office", "unseen offices"])
+def test_each_levels_env_label_maps_back_to_it(map_name):
+    noise = study()
+    for level, presets in noise.LEVELS.items():
+        job = compose_job("eval", "method=nearest_frontier", *noise.MAPS[map_name], *presets)
+        assert noise.level_of(job.env_label) == (map_name, level)
+
+
+def test_the_tables_pair_the_episodes_every_method_played(tmp_path):
+    noise = study()
+    label = compose_job("eval", "method=nearest_frontier", *noise.MAPS["office"],
+                        *noise.LEVELS["moderate"]).env_label  # fmt: skip
+    rng = np.random.default_rng(1)
+    rows = []
+    for method, episodes in (("nearest_frontier", 6), ("alpha_0.2", 5)):  # episode 5: one only
+        for episode in range(episodes):
+            rows.append(episode_row(method, episode, env=label, steps=int(rng.integers(150, 300)),
+                                    collisions=int(rng.integers(0, 4))))  # fmt: skip
+    frame = pd.DataFrame(rows)[list(noise.COLUMNS)]
+    path = tmp_path / "episodes.parquet"
+    frame.to_parquet(path)
+    proc = subprocess.run([sys.executable, str(SCRIPT), "tables", "--episodes", str(path)],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "### office, noise moderate (5 paired episodes" in out
+    paired = frame[frame["episode"] < 5]
+    mean = paired.groupby("method")["steps"].mean()
+    steps = paired.set_index(["method", "episode"])["steps"]
+    delta = steps["alpha_0.2"] - steps["nearest_frontier"]
+    row = next(line for line in out.splitlines() if line.startswith("| alpha_0.2 |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert float(cells[1]) == pytest.approx(mean["alpha_0.2"], abs=0.05)
+    assert cells[-2].startswith(f"{delta.mean():+.1f} [")
+    collisions = paired[paired["method"] == "alpha_0.2"]["collisions"].mean()
+    assert float(cells[6]) == pytest.approx(collisions, abs=0.05)
