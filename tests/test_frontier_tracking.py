@@ -1,5 +1,5 @@
 """beexp.sim.candidates.frontier_tracking: the frontier kept from the changed cells equals the full
-pipeline (frontier_candidates) exactly, after any sequence of changes (issue #13)."""
+pipeline (frontier_candidates) exactly, after any sequence of changes (docs/testing.md)."""
 
 import numpy as np
 from hypothesis import given, settings

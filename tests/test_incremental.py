@@ -1,5 +1,5 @@
 """The incremental structures of the env equal their full recomputation exactly, at every
-decision of episodes on random generated maps (issue #13): the probabilities and classes (kept
+decision of episodes on random generated maps: the probabilities and classes (kept
 from the cells scans changed), the costmap (kept up to date from new obstacles), the coverage
 count (kept from the cells each scan changed), the frontier candidates (one fused kernel vs the
 reference chain) and the information gain for every α (memo rows by log-odds value vs each

@@ -198,10 +198,11 @@ def test_entropies_vanish_at_certainty():
             assert float(behavioral_entropy(p, alpha)) == 0.0
 
 
-# DESIGN.md §2 table, p_free = 0.3. "seen once" is σ(logit 0.3) = 0.3, the clamp is σ(−4).
+# Closed-form entropies at p_free = 0.3: "seen once" is σ(logit 0.3) = 0.3, the clamp σ(−4)
+# (docs/calibration.md).
 ALPHA_COLUMNS = (0.2, 0.5, 1.0, 2.0, 5.0)
 TABLE_SEEN_ONCE = (0.688, 0.669, 0.611, 0.411, 0.025)
-# The formula gives H_B(σ(−4); 2) = 0.000475, which rounds to 0.000; the DESIGN table prints 0.001.
+# The formula gives H_B(σ(−4); 2) = 0.000475, which rounds to 0.000, not 0.001.
 FORMULA_AT_CLAMP = (0.607, 0.415, 0.090, 0.000, 0.000)
 
 
@@ -239,7 +240,7 @@ def test_behavioral_entropy_at_the_default_clamp(alpha, value):
 
 
 def test_design_table_clamp_alpha_2_printed_value_disagrees_with_formula():
-    """Documents the DESIGN.md table entry (clamp, α = 2) printed as 0.001."""
+    """H_B at the clamp for α = 2 is 4.75e-4: it rounds to 0.000, not to 0.001."""
     h = float(behavioral_entropy(float(probability(np.float64(-4.0))), 2.0))
     assert h == pytest.approx(4.750e-4, rel=1e-3)
     assert round(h, 3) != 0.001

@@ -1,5 +1,5 @@
 """Observation designs (beexp.sim.observation), the map-scaled budget, the identity of added
-settings, and a policy over three scorers (issue #14)."""
+settings, and a policy over three scorers."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Settings counted in cells as metric lengths (EnvConfig.cells_at_resolution_m, issue #14)."""
+"""Settings counted in cells as metric lengths (EnvConfig.cells_at_resolution_m, docs/simulation.md)."""
 
 from __future__ import annotations
 

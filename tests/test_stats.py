@@ -1,4 +1,4 @@
-"""Library statistics (issue #11) against definitions and independent computations.
+"""Library statistics against definitions and independent computations.
 
 The BCa bootstrap against scipy and a hand BCa on the same resamples, and against the
 t-interval on a large normal sample; the statsmodels logistic fit against a direct likelihood
@@ -222,7 +222,7 @@ def test_wilson_interval_is_statsmodels_on_integer_counts(confidence):
 
 def test_wilson_interval_contains_its_estimate_exactly():
     n = np.arange(1, 2001, dtype=np.float64)
-    _, lo, _ = wilson_interval(0, n)  # float rounding put lo at +5.6e-17 for n = 3 (issue #11)
+    _, lo, _ = wilson_interval(0, n)  # float rounding put lo at +5.6e-17 for n = 3
     _, _, hi = wilson_interval(n, n)
     assert np.all(lo == 0.0) and np.all(hi == 1.0)
     rng = np.random.default_rng(0)
@@ -252,7 +252,7 @@ def decision_frame(alphas, steps):
 
 
 def test_composition_figure_with_an_unused_target_in_a_bin():
-    """The crash of issue #11: 3 decisions in a bin, none at α = 5, gave a Wilson lower bound
+    """A former crash: 3 decisions in a bin, none at α = 5, gave a Wilson lower bound
     of 5.6e-17 above the share 0 and matplotlib's "yerr must not contain negative values"."""
     # Taken after 0, 3, 6 steps: bin 1–10, all α = 0.2; after 10–19: bin 11–20, half α = 5.
     decisions = decision_frame([0.2, 0.2, 0.2, 0.2, 5.0, 5.0, 0.2], [3, 6, 10, 13, 16, 19, 25])
