@@ -161,6 +161,25 @@ def tables(args) -> None:
         for method, row in ranks.iterrows():
             cells = [f"{row[lv]:.1f} ({order.loc[method, lv]:.0f})" for lv in ranks.columns]
             print(f"| {method} | " + " | ".join(cells) + " |")
+    outcomes(episodes.sort_values(["map", "level", "outcome"], key=_order))
+
+
+def _order(column):
+    """Sort keys: the levels in :data:`LEVELS` order, everything else as it is."""
+    return column.map(list(LEVELS).index) if column.name == "level" else column
+
+
+def outcomes(episodes) -> None:
+    """How the episodes of each map and level ended, over every method: the count of each
+    outcome with its mean steps and final coverage."""
+    print("\n### How the episodes ended (every method; mean steps and final coverage)\n")
+    print("| map | level | outcome | episodes | steps | coverage % | correct coverage % |")
+    print("|" + " --- |" * 7)
+    groups = episodes.groupby(["map", "level", "outcome"], sort=False)
+    for (map_name, level, outcome), part in groups:
+        print(f"| {map_name} | {level} | {outcome} | {len(part)} | {part['steps'].mean():.1f} | "
+              f"{100 * part['final_coverage'].mean():.1f} | "
+              f"{100 * part['correct_coverage'].mean():.1f} |")  # fmt: skip
 
 
 def main() -> None:
