@@ -181,14 +181,20 @@ def swap_in(root: Path, new: Path, backup: Path, tables) -> None:
     write_text_atomic(root / FORMAT_FILE, json.dumps({"format": STORE_FORMAT}) + "\n")
 
 
-def migrate_2(root: Path) -> None:
-    """Format 2 → 3: only the episodes table changes."""
-    backup = root / "format2-backup"
+def start_migration(root: Path, found: int) -> tuple[Path, Path, Store]:
+    """(backup folder, folder of the new tables, its store) of a migration from format
+    ``found``; refused while the backup of an interrupted one is still there."""
+    backup = root / f"format{found}-backup"
     if backup.exists():
         raise BeexpError(f"{backup} exists: a migration was interrupted; restore it first")
-    new = root / ".format3"
+    new = root / f".format{found + 1}"
     shutil.rmtree(new, ignore_errors=True)
-    target = Store(new)
+    return backup, new, Store(new)
+
+
+def migrate_2(root: Path) -> None:
+    """Format 2 → 3: only the episodes table changes."""
+    backup, new, target = start_migration(root, 2)
     for path in sorted((root / "episodes").glob("*.parquet")):
         target.write_table("episodes", path.name, with_accuracy(pd.read_parquet(path)))
     swap_in(root, new, backup, ["episodes"])
@@ -216,12 +222,7 @@ def migrate_1(root: Path, simulation: int) -> None:
     runs = pd.concat([pd.read_parquet(p) for p in sorted((root / "runs").glob("*.parquet"))])
     infos = {r["run_id"]: RunInfo(r, root, simulation) for _, r in runs.iterrows()}
     env_names = dict(zip(runs["run_id"], runs["env"], strict=True))
-    backup = root / "format1-backup"
-    if backup.exists():
-        raise BeexpError(f"{backup} exists: a migration was interrupted; restore it first")
-    new = root / ".format2"
-    shutil.rmtree(new, ignore_errors=True)
-    target = Store(new)
+    backup, new, target = start_migration(root, 1)
     for _, row in migrate_runs(runs, infos).iterrows():  # one file per run, as write_run does
         target.write_run(row["run_id"], row.to_dict())
     for table in ("episodes", "decisions", "steps", "training"):
