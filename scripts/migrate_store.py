@@ -37,6 +37,7 @@ import pandas as pd
 import yaml
 
 from beexp.errors import BeexpError
+from beexp.experiment.jobs import env_label_overrides
 from beexp.experiment.methods import Method
 from beexp.experiment.policy_source import from_file
 from beexp.experiment.rollout import make_env
@@ -159,7 +160,8 @@ ACCURACY = ("correct_coverage", "unsafe_free", "false_occupied", "misclassified"
 def with_accuracy(episodes: pd.DataFrame) -> pd.DataFrame:
     """Format-2 episode rows with the accuracy columns of format 3 (module docstring)."""
     frame = episodes.copy()
-    noisy = frame["env"].map(lambda label: any(f"{k}=" in label for k in UNCERTAINTY_SETTINGS))
+    noisy = frame["env"].map(lambda label: any(o.split("=")[0] in UNCERTAINTY_SETTINGS
+                                               for o in env_label_overrides(label)[1]))  # fmt: skip
     exact = {"correct_coverage": frame["final_coverage"], "unsafe_free": 0.0,
              "false_occupied": 0.0, "misclassified": 0.0, "pose_error_m": 0.0}  # fmt: skip
     for column, value in exact.items():

@@ -1,4 +1,5 @@
-"""Settings counted in cells as metric lengths (EnvConfig.cells_at_resolution_m, docs/simulation.md)."""
+"""Settings counted in cells as metric lengths (EnvConfig.cells_at_resolution_m,
+docs/simulation.md)."""
 
 from __future__ import annotations
 

@@ -38,6 +38,8 @@ class Uncertainty:
         self.odometry = odometry if odometry.enabled else None
         self.resolution_m = config.resolution_m
         self.pose = PoseError()
+        self._scan_noise = self.sensor or SensorNoise()  # a drifting pose alone: no event
+        self._no_draws: tuple[np.ndarray, np.ndarray] | None = None  # made on the first scan
 
     @property
     def enabled(self) -> bool:
@@ -50,13 +52,14 @@ class Uncertainty:
         self.pose = PoseError()
         if not self.enabled:
             return
-        episode = np_random.integers(2**63) if seed is None else int(seed)
-        self._sensor_rng = np.random.default_rng([int(episode), NOISE_STREAM])
-        self._pose_rng = np.random.default_rng([int(episode), POSE_STREAM])
+        episode = int(np_random.integers(2**63) if seed is None else seed)
+        self._sensor_rng = np.random.default_rng([episode, NOISE_STREAM])
+        self._pose_rng = np.random.default_rng([episode, POSE_STREAM])
 
-    def true_cell(self, believed: tuple[int, int]) -> tuple[int, int]:
-        """Where the robot is in the world when it believes itself on ``believed``."""
-        d_row, d_col = self.pose.offset(self.resolution_m)
+    def true_cell(self, believed: tuple[int, int], pose: PoseError | None = None):
+        """Where the robot is in the world when it believes itself on ``believed`` with the
+        pose error ``pose`` (None: the current one)."""
+        d_row, d_col = (pose or self.pose).offset(self.resolution_m)
         return believed[0] - d_row, believed[1] - d_col
 
     def moved(self, believed: tuple[int, int], distance_m: float, standable: np.ndarray) -> None:
@@ -66,8 +69,7 @@ class Uncertainty:
         if self.odometry is None:
             return
         drifted = self.pose.drifted(self.odometry, self._pose_rng.standard_normal(3), distance_m)
-        d_row, d_col = drifted.offset(self.resolution_m)
-        row, col = believed[0] - d_row, believed[1] - d_col
+        row, col = self.true_cell(believed, drifted)
         rows, cols = standable.shape
         if 0 <= row < rows and 0 <= col < cols and standable[row, col]:
             self.pose = drifted
@@ -80,8 +82,10 @@ class Uncertainty:
         if self.sensor is not None:
             uniform, normal = draws(self._sensor_rng, n_beams)
         else:
-            uniform, normal = np.ones((n_beams, 4)), np.zeros(n_beams)  # no event fires
+            if self._no_draws is None:
+                self._no_draws = np.ones((n_beams, 4)), np.zeros(n_beams)  # no event fires
+            uniform, normal = self._no_draws
         return lidar.scan_noisy(
-            occupied, log_odds, *self.true_cell(believed), self.sensor or SensorNoise(),
-            uniform, normal, at=believed, shift=self.pose.beam_shift(n_beams),
+            occupied, log_odds, *self.true_cell(believed), self._scan_noise, uniform, normal,
+            at=believed, shift=self.pose.beam_shift(n_beams),
         )  # fmt: skip
