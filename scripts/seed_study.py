@@ -32,6 +32,7 @@ BASELINES = ("alpha_0.2", "nearest_frontier", "tuned_heuristic")
 TUNED = "behavioral:0.5/m^2.0"  # conf/method/tuned_heuristic.yaml
 EPISODES = Path("results/seeds/episodes.parquet")
 HELD_OUT = "default[starts=eval]"  # the env label of the held-out starts (EVAL)
+THESIS_ABLATION = "dueling_per_coverage"  # the thesis model: conf/train.yaml's ablation
 EPISODE_COLUMNS = ("method", "env", "episode", "seed", "start_row", "start_col", "steps",
                    "decision_steps", "path_m", "return", "final_coverage", "t50", "t90", "t95",
                    "t98", "outcome", "ent_per_step", "return_per_decision")  # fmt: skip
@@ -42,10 +43,11 @@ def run(command: list[str]) -> None:
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
 
 
-def train_run_id(method: str, seed: int, store: str) -> str:
+def train_run_id(method: str, seed: int, store: str, ablation: str | None = None) -> str:
     from beexp.experiment.jobs import compose_job
 
-    return compose_job("train", f"method={method}", *TRAIN, f"seed={seed}",
+    extra = [f"ablation={ablation}"] if ablation else []
+    return compose_job("train", f"method={method}", *extra, *TRAIN, f"seed={seed}",
                        f"store.root={store}").run_id  # fmt: skip
 
 
@@ -58,41 +60,39 @@ def heuristics() -> list[str]:
 
 def run_study(args) -> None:
     seeds = [int(s) for s in args.seeds.split(",")]
-    methods = args.methods.split(",")
+    # (method, ablation or None, seed): the learners, then §5.3.2's ablations of the thesis model
+    runs = [(m, None, s) for m in args.methods.split(",") for s in seeds]
+    if args.ablations:
+        ablation_seeds = [int(s) for s in args.ablation_seeds.split(",")]
+        runs += [("model", a, s) for s in ablation_seeds for a in args.ablations.split(",")]
     out = Path("outputs/seed-study")
     common = [f"store.root={args.store}"]
+
+    def name(method, ablation, seed):
+        return f"{method}-{ablation}-{seed}" if ablation else f"{method}-{seed}"
+
     with ThreadPoolExecutor(args.parallel) as pool:
-        trainings = [
-            [
-                *BEEXP,
-                "train",
-                f"method={m}",
-                *TRAIN,
-                f"seed={s}",
-                *common,
-                f"hydra.run.dir={out}/train-{m}-{s}",
-            ]  # fmt: skip
-            for m in methods
-            for s in seeds
-        ]
+        trainings = [[*BEEXP, "train", f"method={m}", *([f"ablation={a}"] if a else []),
+                      *TRAIN, f"seed={s}", *common,
+                      f"hydra.run.dir={out}/train-{name(m, a, s)}"]
+                     for m, a, s in runs]  # fmt: skip
         list(pool.map(run, trainings))
         evals = [[*BEEXP, "eval", f"method={h}", *EVAL, *common,
                   f"hydra.run.dir={out}/eval-{h}"] for h in heuristics()]  # fmt: skip
-        for m in methods:
-            for s in seeds:
-                run_id = train_run_id(m, s, args.store)
-                final = Path(args.store) / "checkpoints" / run_id / "latest.pt"
-                for checkpoint, tag in ((run_id, "best"), (str(final), "final")):
-                    folder = f"hydra.run.dir={out}/eval-{m}-{s}-{tag}"
-                    evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={checkpoint}",
-                                  *EVAL, *common, folder])  # fmt: skip
+        for m, a, s in runs:
+            run_id = train_run_id(m, s, args.store, a)
+            final = Path(args.store) / "checkpoints" / run_id / "latest.pt"
+            for checkpoint, tag in ((run_id, "best"), (str(final), "final")):
+                folder = f"hydra.run.dir={out}/eval-{name(m, a, s)}-{tag}"
+                evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={checkpoint}",
+                              *EVAL, *common, folder])  # fmt: skip
         for env in args.unseen.split(",") if args.unseen else ():  # maps no seed trained on
             unseen = (f"env={env}", "episodes=500", "workers=1", "progress=false", *common)
             for h in BASELINES:
                 evals.append([*BEEXP, "eval", f"method={h}", *unseen,
                               f"hydra.run.dir={out}/{env}-{h}"])  # fmt: skip
-            for m in methods:
-                for s in seeds:
+            for m, a, s in runs:
+                if a is None:  # the ablations are compared on the held-out starts only
                     run_id = train_run_id(m, s, args.store)
                     evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={run_id}",
                                   *unseen, f"hydra.run.dir={out}/{env}-{m}-{s}"])  # fmt: skip
@@ -139,12 +139,15 @@ def seed_table(validations, tuned_grid=None):
     heuristics on the same validation episodes (from the tuning grid's episodes)."""
     import pandas as pd
 
+    from beexp.experiment.policy_source import ablation_of
+
     rows = []
     for run_id, part in validations.groupby("run_id"):
         part = part.sort_values("episode")
         best = part.sort_values(["eval_success", "eval_steps", "episode"],
                                 ascending=[False, True, True]).iloc[0]  # fmt: skip
-        row = {"method": part["method"].iloc[0], "seed": int(part["seed"].iloc[0]),
+        row = {"method": part["method"].iloc[0], "ablation": ablation_of(run_id),
+               "seed": int(part["seed"].iloc[0]),
                "run": run_id, "best validation": best["eval_steps"],
                "best at episode": int(best["episode"]) + 1,
                "final validation": part["eval_steps"].iloc[-1]}  # fmt: skip
@@ -155,7 +158,95 @@ def seed_table(validations, tuned_grid=None):
                                 ("tuned_heuristic", TUNED)):  # fmt: skip
                 row[label] = same.loc[same["scorer"] == spec, "steps"].mean()
         rows.append(row)
-    return pd.DataFrame(rows).sort_values(["method", "seed"])
+    return pd.DataFrame(rows).sort_values(["method", "ablation", "seed"])
+
+
+def label_parts(label: str) -> tuple[str, str | None, str]:
+    """(base, ablation, network) of a method label ``<base>@<ablation>-<hash>[:<stem>]`` (the
+    ablation its training run id names; None for a label without a training run), network
+    ``best`` or the file stem (``latest``: the final network)."""
+    from beexp.experiment.policy_source import ablation_of
+
+    base, _, policy = label.partition("@")
+    run, _, stem = policy.partition(":")
+    return base, ablation_of("train-" + run), stem or "best"
+
+
+def ablation_label(label: str) -> str | None:
+    """The §5.3.2 variant a ``model@<run>`` label's training run names, where it is not the
+    thesis model's (None for every other label)."""
+    base, ablation, _ = label_parts(label)
+    return ablation if base == "model" and ablation != THESIS_ABLATION else None
+
+
+def ablation_table(episodes, validations, reps: int):
+    """The four variants of §5.3.2 on the same training seeds (those every variant has; the
+    thesis model's other seeds are left out), best and final networks: steps relative to
+    α = 0.2 on the same episode (IQM over runs × episodes, 95 % bootstrap over runs and
+    episodes), and against the thesis model's runs: the IQM difference and the probability
+    that the thesis model needs fewer steps, each with its two-group bootstrap interval
+    (:func:`beexp.analysis.aggregate.two_group_interval`)."""
+    import numpy as np
+    import pandas as pd
+
+    from beexp.analysis.aggregate import (
+        bootstrap_interval,
+        iqm,
+        probability_of_improvement,
+        two_group_interval,
+    )
+    from beexp.analysis.verdict import paired_steps
+
+    seed_of = {}  # training run (without "train-") -> its seed
+    if validations is not None:
+        seed_of = dict(zip(validations["run_id"].str.removeprefix("train-"),
+                           validations["seed"], strict=True))  # fmt: skip
+
+    def seed(label):
+        return seed_of.get(label.partition("@")[2].partition(":")[0])
+
+    by_variant: dict[tuple[str, str], list[str]] = {}  # (ablation, network) -> labels
+    for label in sorted(episodes["method"].unique()):
+        base, ablation, network = label_parts(label)
+        if base == "model" and ablation:
+            by_variant.setdefault((ablation, network), []).append(label)
+    shared = set.intersection(*({seed(x) for x in labels} for labels in by_variant.values()))
+    rows = []
+    for network in ("best", "latest"):
+        variants = sorted(v for v, n in by_variant if n == network)
+        if THESIS_ABLATION not in variants:
+            continue
+        variants = [THESIS_ABLATION, *[v for v in variants if v != THESIS_ABLATION]]
+        chosen = {v: [x for x in by_variant[(v, network)] if seed(x) in shared] for v in variants}
+        labels = [x for v in variants for x in chosen[v]]
+        steps = paired_steps(episodes, ["alpha_0.2", *labels], HELD_OUT)
+        scores = {v: (steps.loc[chosen[v]] / steps.loc["alpha_0.2"]).to_numpy(np.float64)
+                  for v in variants}  # fmt: skip
+        thesis = scores[THESIS_ABLATION]
+        for v in variants:
+            rng = np.random.default_rng(0)
+            means = steps.loc[chosen[v]].mean(axis=1)
+            lo, hi = bootstrap_interval(scores[v], iqm, rng, reps)
+            row = {"variant": v, "network": "best.pt" if network == "best" else "final",
+                   "seeds": len(chosen[v]), "episodes": steps.shape[1],
+                   "steps": f"{means.mean():.1f}",
+                   "seed range": f"{means.min():.1f}–{means.max():.1f}",
+                   "IQM rel. α = 0.2": iqm(scores[v]), "95 %": f"[{lo:.3f}, {hi:.3f}]"}  # fmt: skip
+            if v != THESIS_ABLATION:
+                d_lo, d_hi = two_group_interval(
+                    scores[v], thesis, lambda a, b: iqm(a) - iqm(b), rng, reps
+                )
+                better = probability_of_improvement(-thesis, -scores[v])
+                p_lo, p_hi = two_group_interval(
+                    -thesis, -scores[v], probability_of_improvement, rng, reps
+                )
+                row.update({"Δ IQM vs thesis model": f"{iqm(scores[v]) - iqm(thesis):+.3f}",
+                            "Δ 95 %": f"[{d_lo:+.3f}, {d_hi:+.3f}]",
+                            "P(thesis model better)": better,
+                            "P 95 %": f"[{p_lo:.3f}, {p_hi:.3f}]"})  # fmt: skip
+            rows.append(row)
+    table = pd.DataFrame(rows)
+    return table.astype(object).where(table.notna(), "—")
 
 
 def trend_rows(decisions):
@@ -202,6 +293,7 @@ def tables(args) -> None:
     folder = Path(args.episodes).parent
     grid_file = Path(args.tuned)
     grid = pd.read_csv(grid_file) if grid_file.is_file() else None
+    validations = None
     if (folder / "validations.csv").is_file():
         validations = pd.read_csv(folder / "validations.csv")
         print("\n### Training runs: validation (steps, 20 validation episodes per seed)\n")
@@ -209,6 +301,13 @@ def tables(args) -> None:
     if (folder / "decisions.parquet").is_file():
         print("\n### α = 5 trend per seed (logistic, per 100 steps, clustered by episode)\n")
         print(markdown_rows(trend_rows(pd.read_parquet(folder / "decisions.parquet")), 3))
+    variants = episodes["method"].map(ablation_label)
+    learners, ablations = episodes[variants.isna()], episodes[variants.notna()]
+    if len(ablations):
+        print("\n### The ablations of §5.3.2 on the held-out starts (relative to alpha_0.2)\n")
+        held = pd.concat([learners[learners["env"] == HELD_OUT], ablations])
+        print(markdown_rows(ablation_table(held, validations, args.reps), 3))
+    episodes = learners
     for env, part in episodes.groupby("env"):  # the held-out starts, then unseen maps
         groups = seed_groups(part["method"].unique())
         for reference in BASELINES:
@@ -260,6 +359,12 @@ def main() -> None:
     study.add_argument("--methods", default="model,model_mixed")
     study.add_argument("--store", default="runs-seeds")
     study.add_argument("--parallel", type=int, default=2)
+    study.add_argument(
+        "--ablations",
+        default="per_coverage,dueling_coverage,dueling_per_shannon",
+        help="§5.3.2's variants of the thesis model beside it ('' for none)",
+    )
+    study.add_argument("--ablation-seeds", default="0,1,2")
     study.add_argument("--unseen", default="office_random,classroom",
                        help="generated-map envs for every seed's best network")  # fmt: skip
     dump = sub.add_parser("export", help="the store's eval episodes to a Parquet file")

@@ -13,6 +13,7 @@ from beexp.analysis.aggregate import (
     iqm,
     performance_profile,
     probability_of_improvement,
+    two_group_interval,
 )
 
 
@@ -69,3 +70,26 @@ def test_bootstrap_intervals():
     assert lo1 < iqm(one) < hi1
     with pytest.raises(ValueError, match="runs, tasks"):
         bootstrap_interval(np.zeros(3))
+
+
+def test_two_group_interval_redraws_each_group_s_runs_and_the_shared_tasks():
+    """Against a direct loop of the same draws: the tasks once, each method's runs on their
+    own; two one-run methods a constant apart differ by it in every draw (shared tasks)."""
+    rng = np.random.default_rng(3)
+    x, y = rng.normal(size=(3, 7)), rng.normal(1.0, size=(2, 7))
+
+    def difference(a, b):
+        return iqm(a) - iqm(b)
+
+    draws, expected = np.random.default_rng(5), []
+    for _ in range(200):
+        columns = draws.integers(7, size=7)
+        rows_x, rows_y = draws.integers(3, size=3), draws.integers(2, size=2)
+        expected.append(difference(x[np.ix_(rows_x, columns)], y[np.ix_(rows_y, columns)]))
+    lo, hi = two_group_interval(x, y, difference, np.random.default_rng(5), reps=200)
+    assert (lo, hi) == pytest.approx(tuple(np.quantile(expected, [0.025, 0.975])))
+    assert lo < iqm(x) - iqm(y) < hi
+    one = x[:1]
+    assert two_group_interval(one + 2.0, one, difference, reps=50) == pytest.approx((2.0, 2.0))
+    with pytest.raises(ValueError, match="same tasks"):
+        two_group_interval(x, y[:, :3], difference)

@@ -90,6 +90,22 @@ def test_seeds_of_one_training_config_group_and_other_configs_do_not(seed_store)
     }
 
 
+def test_the_ablations_of_one_base_are_groups_of_their_own():
+    """A run id names its ablation (``<ablation>-<hash>``): the seeds of §5.3.2's variants are
+    never pooled, and a base trained under one ablation only keeps its plain name."""
+    default = ["model@dueling_per_coverage-0123456789", "model@dueling_per_coverage-abcdef0123"]
+    plain = ["model@per_coverage-0a0a0a0a0a", "model@per_coverage-1b1b1b1b1b"]
+    lone = ["model@dueling_coverage-2c2c2c2c2c"]  # one seed: no group
+    finals = [f"{label}:latest" for label in plain]
+    labels = [*default, *plain, *lone, *finals, "nearest_frontier"]
+    assert seed_groups(labels) == {
+        "model/dueling_per_coverage[2 seeds]": default,
+        "model/per_coverage[2 seeds]": plain,
+        "model:latest[2 seeds]": finals,
+    }
+    assert seed_groups(default) == {"model[2 seeds]": default}
+
+
 def direct_iqm(values: np.ndarray) -> float:
     ordered = np.sort(values.ravel())
     cut = len(ordered) // 4

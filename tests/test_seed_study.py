@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from support.stores import episode_row
 
@@ -57,3 +58,47 @@ def test_the_tables_are_rebuilt_per_env_from_the_episode_file(tmp_path):
     table = out.split("### Table 5.1 on the held-out starts")[1]
     rows = [line for line in table.splitlines() if line.startswith("| model[2 seeds]")]
     assert len(rows) == 1 and "| 40 |" in rows[0]  # two seeds × 20 held-out episodes, pooled
+
+
+def test_the_ablations_are_a_table_of_their_own_on_the_shared_seeds(tmp_path):
+    """§5.3.2's variants: compared on the training seeds every variant has, never pooled into
+    the thesis model's group; the IQM difference against a direct computation."""
+    rng = np.random.default_rng(1)
+    thesis = [f"model@dueling_per_coverage-{c * 10}" for c in "abc"]  # seeds 0, 1, 2
+    variant = [f"model@per_coverage-{c * 10}" for c in "de"]  # seeds 0, 1
+    labels = ["alpha_0.2", "nearest_frontier", "tuned_heuristic", *thesis, *variant]
+    labels += [f"{label}:latest" for label in thesis + variant]
+    rows, steps = [], {}
+    for method in labels:
+        steps[method] = rng.integers(140, 200, size=20)
+        rows += [episode_row(method, e, env=HELD_OUT, steps=int(steps[method][e]),
+                             run_id=f"eval-{method}") for e in range(20)]  # fmt: skip
+    folder = tmp_path / "seeds"
+    folder.mkdir()
+    pd.DataFrame(rows).to_parquet(folder / "episodes.parquet")
+    runs = [label.removeprefix("model@") for label in thesis + variant]
+    seeds = [0, 1, 2, 0, 1]
+    pd.DataFrame({"run_id": [f"train-{r}" for r in runs], "seed": seeds, "method": "model",
+                  "episode": 2999, "eval_steps": 150.0, "eval_success": 1.0}).to_csv(
+        folder / "validations.csv", index=False)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), "tables", "--episodes", str(folder / "episodes.parquet"),
+         "--reps", "50", "--tuned", str(tmp_path / "none.csv")],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    held_out = out.split(f"### {HELD_OUT}: relative to alpha_0.2")[1].split("###")[0]
+    assert "model[3 seeds]" in held_out and "per_coverage" not in held_out
+    table = out.split("### The ablations of §5.3.2")[1].split("###")[0]
+    row = next(line for line in table.splitlines() if line.startswith("| per_coverage | best"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[2:4] == ["2", "20"]  # seeds 0 and 1, 20 episodes
+
+    def direct_iqm(names):
+        ratios = np.sort(np.concatenate([steps[n] / steps["alpha_0.2"] for n in names]))
+        cut = len(ratios) // 4
+        return ratios[cut : len(ratios) - cut].mean()
+
+    assert float(cells[8]) == pytest.approx(direct_iqm(variant) - direct_iqm(thesis[:2]), abs=1e-3)
+    assert any(
+        line.startswith("| dueling_per_coverage | final | 2 |") for line in table.splitlines()
+    )

@@ -73,6 +73,35 @@ def bootstrap_interval(
     return float(lo), float(hi)
 
 
+def two_group_interval(
+    x,
+    y,
+    statistic,
+    rng: np.random.Generator | None = None,
+    reps: int = 2000,
+    confidence: float = 0.95,
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of ``statistic(x, y)`` for two methods' (runs, tasks)
+    score matrices over the same tasks, e.g. the difference of their IQMs or the probability
+    of improvement of one over the other: each method's runs are drawn with replacement on
+    their own (they are separate trainings), the tasks once for both (an episode is the same
+    map and start for every method), as in :func:`bootstrap_interval`'s ``runs_and_tasks``."""
+    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    if x.ndim != 2 or y.ndim != 2 or 0 in x.shape or 0 in y.shape or x.shape[1] != y.shape[1]:
+        raise ValueError(f"x, y: need (runs, tasks) matrices over the same tasks, got "
+                         f"shapes {x.shape} and {y.shape}")  # fmt: skip
+    rng = np.random.default_rng(0) if rng is None else rng
+    tasks = x.shape[1]
+    values = []
+    for _ in range(reps):
+        columns = rng.integers(tasks, size=tasks)
+        rows_x, rows_y = rng.integers(len(x), size=len(x)), rng.integers(len(y), size=len(y))
+        values.append(statistic(x[np.ix_(rows_x, columns)], y[np.ix_(rows_y, columns)]))
+    alpha = (1 - confidence) / 2
+    lo, hi = np.quantile(np.asarray(values, np.float64), [alpha, 1 - alpha])
+    return float(lo), float(hi)
+
+
 def probability_of_improvement(x, y) -> float:
     """P(X > Y) (rliable ``probability_of_improvement``): for each task the Mann–Whitney
     probability that a run of X scores above a run of Y (ties count ½), averaged over tasks.

@@ -32,6 +32,7 @@ import pandas as pd
 from beexp.agents.config import learner_identity
 from beexp.analysis.aggregate import bootstrap_interval, iqm, probability_of_improvement
 from beexp.analysis.tables import load_bounds, paired_bound_rows
+from beexp.experiment.policy_source import ablation_of
 from beexp.experiment.store import Store
 from beexp.sim.settings import identity_settings
 
@@ -132,10 +133,12 @@ def seed_groups(labels, runs: pd.DataFrame | None = None) -> dict[str, list[str]
     ``<base>@<training run>`` of one base with two or more runs (``@shipped`` excluded: a
     shipped network is not one of a store's seeds); the runs' other files
     (``<base>@<run>:latest``, the final network beside the best) are a group of their own,
-    ``<base>:latest[…]``. Where ``runs`` (the store's runs table)
-    holds the evaluations' training runs and their configs, the runs of one base are split by
-    their training config without its seed, so that two ablations are never pooled; a base
-    with several such configurations gets ``<base>#1[…]``, ``<base>#2[…]``."""
+    ``<base>:latest[…]``. The runs of one base are split by the ablation their run id names
+    (``<ablation>-<hash>``, :func:`beexp.experiment.policy_source.ablation_of`): where a base
+    has runs of several ablations, each group is ``<base>/<ablation>[…]``. Where ``runs`` (the
+    store's runs table) holds the evaluations' training runs and their configs, the runs are
+    also split by their training config without its seed, so that two configurations are never
+    pooled; an ablation with several such configurations gets ``…#1[…]``, ``…#2[…]``."""
     by_base: dict[str, list[str]] = {}
     for label in sorted(set(labels)):
         base, at, policy = label.partition("@")
@@ -145,13 +148,18 @@ def seed_groups(labels, runs: pd.DataFrame | None = None) -> dict[str, list[str]
     configs = _training_configs(runs)
     groups = {}
     for base, members in by_base.items():
-        split: dict[str, list[str]] = {}
+        by_ablation: dict[str | None, list[str]] = {}
         for label in members:
-            split.setdefault(configs.get(label, ""), []).append(label)
-        parts = [m for m in split.values() if len(m) > 1]
-        for j, part in enumerate(parts, start=1):
-            name = base if len(parts) == 1 else f"{base}#{j}"
-            groups[group_label(name, len(part))] = part
+            run = label.partition("@")[2].partition(":")[0]
+            by_ablation.setdefault(ablation_of(f"train-{run}"), []).append(label)
+        for ablation, part in by_ablation.items():
+            name = base if len(by_ablation) == 1 else f"{base}/{ablation}"
+            split: dict[str, list[str]] = {}
+            for label in part:
+                split.setdefault(configs.get(label, ""), []).append(label)
+            pooled = [m for m in split.values() if len(m) > 1]
+            for j, same in enumerate(pooled, start=1):
+                groups[group_label(name if len(pooled) == 1 else f"{name}#{j}", len(same))] = same
     return groups
 
 
