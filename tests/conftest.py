@@ -10,9 +10,13 @@ blob and the seed (``pytest --hypothesis-seed=N``) that replay it.
 from __future__ import annotations
 
 import os
+import tempfile
 
 import pytest
 from hypothesis import settings
+
+# The observable-cell cache (beexp.sim.maps.observable) of the tests: never the user's folder.
+os.environ["BEEXP_CACHE_DIR"] = tempfile.mkdtemp(prefix="beexp-test-cache-")
 
 settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
 settings.register_profile("dev", print_blob=True)

@@ -18,8 +18,10 @@ from hypothesis import strategies as st
 from beexp.errors import BeexpError
 from beexp.sim.perception.memo import new_memo
 from beexp.sim.perception.rays import (
+    SubtreeTrie,
     bresenham,
     build_ray_trie,
+    padded_grid,
     trace_visible,
     trace_visible_plain,
     visible_union,
@@ -277,19 +279,49 @@ def test_single_obstacle_hit_reported_only_with_include_blocker():
     assert not {5 * 11 + 9, 5 * 11 + 10} & with_hit
 
 
-def test_visible_union_is_the_union_over_poses():
-    rng = np.random.default_rng(11)
-    occupied = rng.random((30, 30)) < 0.15
+def test_the_subtree_order_keeps_every_ray_and_makes_subtrees_contiguous():
     trie = build_ray_trie(90, 7.0)
+    t = SubtreeTrie.of(trie)
+
+    def paths(d_row, d_col, parent):  # each node as its ray from the origin
+        out = []
+        for i in range(len(parent)):
+            path, node = [], i
+            while node >= 0:
+                path.append((int(d_row[node]), int(d_col[node])))
+                node = parent[node]
+            out.append(tuple(path))
+        return sorted(out)
+
+    assert paths(t.d_row, t.d_col, t.parent) == paths(trie.d_row, trie.d_col, trie.parent)
+    for i in range(len(t.parent)):
+        inside = np.arange(i + 1, t.end[i])
+        assert np.all(t.parent[inside] >= i) and t.parent[i] < i  # parents first
+        below = {i}  # the nodes in [i, end) are exactly i's descendants
+        for j in range(i + 1, len(t.parent)):
+            if t.parent[j] in below:
+                below.add(j)
+        assert below == set(range(i, int(t.end[i])))
+
+
+@FAST
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.4), st.integers(8, 120), st.floats(1.5, 9.0))
+def test_visible_union_is_the_union_over_poses(seed, density, n_beams, range_cells):
+    rng = np.random.default_rng(seed)
+    occupied = rng.random((30, 30)) < density
+    trie = build_ray_trie(n_beams, range_cells)
+    t = SubtreeTrie.of(trie)
     poses = rng.integers(0, 30, (12, 2)).astype(np.int64)
-    stamp = np.zeros(occupied.size, np.int64)
-    out = np.empty(occupied.size, np.int64)
-    n = visible_union(occupied, poses, trie.d_row, trie.d_col, trie.parent, stamp, 1, out)
+    margin = t.reach + 1
+    grid = padded_grid(occupied, margin)
+    origins = ((poses[:, 0] + margin) * grid.shape[1] + poses[:, 1] + margin).astype(np.int64)
+    seen = np.zeros(grid.size, np.bool_)
+    visible_union(grid.reshape(-1), origins, *t.flat_offsets(grid.shape[1]), t.end, seen)
+    inside = seen.reshape(grid.shape)[margin:-margin, margin:-margin]
     expected = set()
     for r, c in poses:
         expected |= trace_visible_plain(occupied, int(r), int(c), trie, True)
-    assert len(set(out[:n].tolist())) == n
-    assert set(out[:n].tolist()) == expected
+    assert set(np.flatnonzero(inside).tolist()) == expected
 
 
 # ----------------------------------------------------------------------------- sensor model

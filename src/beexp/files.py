@@ -9,14 +9,15 @@ it), then renamed into place, which POSIX makes atomic within a folder.
 from __future__ import annotations
 
 import hashlib
-import os
-import uuid
-from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from beexp.atomic import temporary_name, write_with
+
+__all__ = ["file_digest", "temporary_name", "write_atomic", "write_text_atomic", "write_with"]
 
 
 def file_digest(path, algorithm: str = "sha256") -> str:
@@ -26,11 +27,6 @@ def file_digest(path, algorithm: str = "sha256") -> str:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
-
-
-def temporary_name(path: Path) -> Path:
-    """Where ``path`` is written before it is renamed into place (matches no ``*.parquet``)."""
-    return path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
 
 
 def write_atomic(path: Path, frame: pd.DataFrame | pa.Table) -> None:
@@ -43,16 +39,3 @@ def write_atomic(path: Path, frame: pd.DataFrame | pa.Table) -> None:
 def write_text_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` so that ``path`` is either absent, the old or the new text."""
     write_with(path, lambda temporary: Path(temporary).write_text(text))
-
-
-def write_with(path: Path, write: Callable[[Path], None]) -> None:
-    """Call ``write(temporary)`` and rename the temporary onto ``path`` (atomic within the
-    folder); the temporary is removed if ``write`` fails. Creates the folder."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = temporary_name(path)
-    try:
-        write(temporary)
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)

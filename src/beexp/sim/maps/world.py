@@ -11,8 +11,8 @@ import numpy as np
 from scipy import ndimage
 
 from beexp.errors import BeexpError
+from beexp.sim.maps.observable import observable_cells
 from beexp.sim.navigation.distance import obstacle_distance
-from beexp.sim.perception.rays import visible_union
 from beexp.sim.perception.sensing import Lidar
 from beexp.sim.settings import EnvConfig
 
@@ -124,13 +124,7 @@ class World:
         sizes = np.bincount(labels.ravel())
         sizes[0] = 0
         reachable = labels == int(np.argmax(sizes))
-        poses = np.argwhere(reachable).astype(np.int64)
-        stamp = np.zeros(occupied.size, np.int64)
-        out = np.empty(occupied.size, np.int64)
-        t = lidar.trie
-        count = visible_union(occupied, poses, t.d_row, t.d_col, t.parent, stamp, 1, out)
-        seen = np.sort(out[:count])
-        observable = seen[~occupied.reshape(-1)[seen]]
+        observable = observable_cells(occupied, reachable, lidar.trie)
         clear = reachable & (dist >= config.start_clearance_m / res)
         starts = np.argwhere(clear if clear.any() else reachable).astype(np.int64)
         return cls(occupied, reachable, observable, starts, name)

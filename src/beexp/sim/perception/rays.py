@@ -174,28 +174,102 @@ def trace_visible_plain(blocked, row, col, trie: RayTrie, include_blocker: bool)
     return visible
 
 
+@dataclass(frozen=True)
+class SubtreeTrie:
+    """A :class:`RayTrie`'s nodes in depth-first preorder, so that every node's descendants
+    follow it contiguously: ``end[i]`` is one past the last of node ``i``'s subtree. A pass
+    over them can skip a whole subtree at once where a beam stops (:func:`visible_union`).
+
+    Attributes:
+        d_row, d_col, parent: as in :class:`RayTrie`, renumbered (node 0 is the origin).
+        end: (n,) int64, one past the last descendant of each node.
+    """
+
+    d_row: np.ndarray
+    d_col: np.ndarray
+    parent: np.ndarray
+    end: np.ndarray
+
+    @classmethod
+    def of(cls, trie: RayTrie) -> SubtreeTrie:
+        n = len(trie.parent)
+        children: list[list[int]] = [[] for _ in range(n)]
+        for node in range(1, n):
+            children[int(trie.parent[node])].append(node)
+        order, end, new_index = [], np.empty(n, np.int64), np.empty(n, np.int64)
+        stack = [(0, False)]
+        while stack:  # iterative depth-first preorder; a node's end is set on its way out
+            node, leaving = stack.pop()
+            if leaving:
+                end[new_index[node]] = len(order)
+                continue
+            new_index[node] = len(order)
+            order.append(node)
+            stack.append((node, True))
+            stack.extend((child, False) for child in reversed(children[node]))
+        order = np.asarray(order, np.int64)
+        parent = trie.parent[order]
+        parent = np.where(parent >= 0, new_index[np.maximum(parent, 0)], -1)
+        return cls(trie.d_row[order], trie.d_col[order], parent.astype(np.int64), end)
+
+    @property
+    def reach(self) -> int:
+        """The largest row or column offset of a node."""
+        return int(max(np.abs(self.d_row).max(), np.abs(self.d_col).max()))
+
+    def flat_offsets(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(offset, side_a, side_b, diagonal) of :func:`visible_union` on a grid ``width``
+        cells wide."""
+        parent = np.maximum(self.parent, 0)
+        p_row, p_col = self.d_row[parent], self.d_col[parent]
+        diagonal = (self.parent >= 0) & (self.d_row != p_row) & (self.d_col != p_col)
+        return (self.d_row * width + self.d_col, p_row * width + self.d_col,
+                self.d_row * width + p_col, diagonal)  # fmt: skip
+
+
+OUTSIDE = 2  # visible_union's padded grid: 0 free, 1 occupied, 2 beyond the map
+
+
+def padded_grid(occupied: np.ndarray, margin: int) -> np.ndarray:
+    """(rows + 2 margin, cols + 2 margin) uint8: ``occupied`` (0 free, 1 occupied) framed by
+    ``margin`` cells of :data:`OUTSIDE`, so that no ray of that length leaves the array."""
+    grid = np.full((occupied.shape[0] + 2 * margin, occupied.shape[1] + 2 * margin), OUTSIDE,
+                   np.uint8)  # fmt: skip
+    grid[margin : margin + occupied.shape[0], margin : margin + occupied.shape[1]] = occupied
+    return grid
+
+
 @numba.njit(cache=True, nogil=True)
-def visible_union(occupied, poses, d_row, d_col, parent, stamp, token, out):
-    """Union of the LiDAR-visible cells (hits included) over many poses; returns its size.
+def visible_union(grid, origins, offset, side_a, side_b, diagonal, end, seen):
+    """Mark in ``seen`` the LiDAR-visible cells (hits included) from every origin.
+
+    The visible set from each origin is :func:`trace_visible`'s (``include_blocker``), traced
+    over a :class:`SubtreeTrie` on a :func:`padded_grid`: where a beam stops at a node, the
+    node's whole subtree is skipped, so an origin costs the cells it sees rather than every
+    node of the trie; the frame replaces the border test, and each node is one flat offset.
 
     Args:
-        occupied: (rows, cols) bool ground truth.
-        poses: (m, 2) int64 robot cells.
-        stamp: (rows * cols,) int64 scratch without ``token``; out: (rows * cols,) int64.
+        grid: flat padded grid (:func:`padded_grid`, margin at least the trie's reach).
+        origins: (m,) int64 flat indices of the robot cells in ``grid``.
+        offset: (n,) int64 flat offset of each node (``d_row * width + d_col``).
+        side_a, side_b: (n,) int64 flat offsets of the two cells beside a diagonal step
+            (the parent's row at the node's column, the node's row at the parent's column).
+        diagonal: (n,) bool, the node is a diagonal step from its parent.
+        end: the :class:`SubtreeTrie`'s subtree ends.
+        seen: (grid.size,) bool, set True at every visible cell.
     """
-    count = 0
-    for k in range(poses.shape[0]):
-        # Cells already stamped with ``token`` are skipped, so each call adds only new cells.
-        count += trace_visible(
-            occupied,
-            poses[k, 0],
-            poses[k, 1],
-            d_row,
-            d_col,
-            parent,
-            True,
-            stamp,
-            token,
-            out[count:],
-        )
-    return count
+    n = offset.shape[0]
+    for k in range(origins.shape[0]):
+        base = origins[k]
+        i = 0
+        while i < n:  # a node is visited only if its parent passes
+            cell = base + offset[i]
+            value = grid[cell]
+            if value == 2:  # OUTSIDE
+                i = end[i]
+                continue
+            if diagonal[i] and grid[base + side_a[i]] == 1 and grid[base + side_b[i]] == 1:
+                i = end[i]  # a diagonal step between two blocked cells touching at a corner
+                continue
+            seen[cell] = True
+            i = end[i] if value == 1 else i + 1

@@ -1,0 +1,117 @@
+"""The observable cells of a map, coverage's denominator (docs/simulation.md, "Coverage"):
+the free cells the LiDAR sees from some reachable cell, one :func:`visible_union` pass over
+every reachable cell, kept per map so that it is paid once.
+
+The cells are a function of the ground truth, the reachable cells and the ray trie, and the
+cache key is a digest of exactly those (with :data:`KERNEL_VERSION`), so a kept answer is the
+answer. They are kept in the process (the last :data:`MEMORY_MAPS` maps: an env's episodes, its
+clones, the methods of one process on the same map) and, for maps of :data:`DISK_MIN_CELLS`
+cells or more, on disk, so that a second process on the same map pays nothing either: in
+``$BEEXP_CACHE_DIR/observable`` (``off``: no disk cache), by default
+``$XDG_CACHE_HOME/beexp/observable`` (``~/.cache/beexp/observable``) beside the numba cache's
+folder (:mod:`beexp._numba_cache`). A file is one bit per cell; one that cannot be read is
+recomputed, and a folder that cannot be written is only not used.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections import OrderedDict
+from pathlib import Path
+
+import numpy as np
+
+from beexp.atomic import write_with
+from beexp.sim.perception.rays import RayTrie, SubtreeTrie, padded_grid, visible_union
+
+KERNEL_VERSION = 1  # raise when visible_union's "seen" changes: older files are never read
+DISK_MIN_CELLS = 40_000  # 200 × 200 cells: smaller maps take milliseconds
+MEMORY_MAPS = 16
+
+_kept: OrderedDict[str, np.ndarray] = OrderedDict()
+_subtrees: dict[tuple[int, float], SubtreeTrie] = {}
+
+
+def cache_folder(environ=os.environ) -> Path | None:
+    """The folder of the disk cache (module docstring), or None where it is turned off."""
+    chosen = environ.get("BEEXP_CACHE_DIR")
+    if chosen == "off":
+        return None
+    if chosen:
+        return Path(chosen) / "observable"
+    base = environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "beexp" / "observable"
+
+
+def map_key(occupied: np.ndarray, reachable: np.ndarray, trie: RayTrie) -> str:
+    """40 hex digits of SHA-1 over everything the observable cells depend on."""
+    h = hashlib.sha1(f"observable-{KERNEL_VERSION}".encode())
+    h.update(np.asarray(occupied.shape, np.int64).tobytes())
+    h.update(np.packbits(occupied).tobytes())
+    h.update(np.packbits(reachable).tobytes())
+    for nodes in (trie.d_row, trie.d_col, trie.parent):
+        h.update(np.ascontiguousarray(nodes, np.int64).tobytes())
+    return h.hexdigest()
+
+
+def compute_observable(occupied: np.ndarray, reachable: np.ndarray, trie: RayTrie) -> np.ndarray:
+    """(k,) int64 sorted flat indices of the free cells visible from some reachable cell."""
+    key = (trie.n_beams, trie.range_cells)
+    if key not in _subtrees:  # the trie is a function of its beams and range
+        _subtrees[key] = SubtreeTrie.of(trie)
+    t = _subtrees[key]
+    margin = t.reach + 1
+    grid = padded_grid(occupied, margin)
+    width = grid.shape[1]
+    rows, cols = np.nonzero(reachable)
+    origins = ((rows + margin) * width + cols + margin).astype(np.int64)
+    seen = np.zeros(grid.size, np.bool_)
+    visible_union(grid.reshape(-1), origins, *t.flat_offsets(width), t.end, seen)
+    inside = seen.reshape(grid.shape)[margin:-margin, margin:-margin]
+    return np.flatnonzero(inside & ~occupied).astype(np.int64)
+
+
+def observable_cells(
+    occupied: np.ndarray, reachable: np.ndarray, trie: RayTrie, folder: Path | None = None
+) -> np.ndarray:
+    """:func:`compute_observable`, kept in the process and on disk (module docstring);
+    ``folder``: the disk cache's (default :func:`cache_folder`). The array is read-only."""
+    key = map_key(occupied, reachable, trie)
+    if key in _kept:
+        _kept.move_to_end(key)
+        return _kept[key]
+    folder = cache_folder() if folder is None else folder
+    path = folder / f"{key}.npy" if folder is not None and occupied.size >= DISK_MIN_CELLS else None
+    observable = _read(path, occupied) if path is not None else None
+    if observable is None:
+        observable = compute_observable(occupied, reachable, trie)
+        if path is not None:
+            mask = np.zeros(occupied.size, np.bool_)
+            mask[observable] = True
+            try:
+                write_with(path, lambda temporary: _save(temporary, np.packbits(mask)))
+            except OSError:  # a read-only or full cache folder: computed each time
+                pass
+    observable.flags.writeable = False
+    _kept[key] = observable
+    while len(_kept) > MEMORY_MAPS:
+        _kept.popitem(last=False)
+    return observable
+
+
+def _save(path: Path, bits: np.ndarray) -> None:
+    with open(path, "wb") as handle:
+        np.save(handle, bits)
+
+
+def _read(path: Path, occupied: np.ndarray) -> np.ndarray | None:
+    """The kept cells at ``path``, or None where the file is absent or not one of ours."""
+    try:
+        bits = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError):
+        return None
+    if bits.dtype != np.uint8 or bits.shape != ((occupied.size + 7) // 8,):
+        return None
+    mask = np.unpackbits(bits, count=occupied.size).astype(np.bool_)
+    return np.flatnonzero(mask & ~occupied.reshape(-1)).astype(np.int64)
