@@ -1,12 +1,11 @@
 """`make bench`: the set-up of a map (docs/benchmarks.md, "Map set-up"): its observable cells
 (beexp.sim.maps.observable), the one part of an env's first reset that grows with the map
-times the sensor's reach, on real and generated maps at the resolutions SLAM writes.
+times the sensor's reach, on the shipped real maps at the resolutions SLAM writes.
 
-For each map, in one run: the kernel of one trace per reachable cell (the reference: one
-:func:`trace_visible` pass over every trie node per cell, how beexp computed it before the
-subtree order), the subtree-order kernel cold (no cache), the same map again in the process
-(memory), and in a fresh process state from the disk cache; each the median of ``--repeats``,
-the two kernels alternating. Both kernels' cells are checked equal.
+For each map, in one run: the reference (the definition: one :func:`trace_visible` pass over
+every trie node from every reachable cell), :func:`compute_observable` cold (no cache), the
+same map again in the process (memory), and in a fresh process state from the disk cache;
+each the median of ``--repeats``, the first two alternating. Both answers are checked equal.
 """
 
 from __future__ import annotations
@@ -70,7 +69,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, "
           f"python {platform.python_version()}")  # fmt: skip
-    print("\n| map | cells | reachable | reference kernel, s | subtree kernel, s | ratio "
+    print("\n| map | cells | reachable | reference, s | `compute_observable`, cold, s | ratio "
           "| again in the process, ms | from the disk cache, ms |")  # fmt: skip
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     folder = Path(tempfile.mkdtemp(prefix="beexp-bench-"))
@@ -96,7 +95,7 @@ def main() -> None:
         cached = f"{1e3 * statistics.median(disk):.1f}" if on_disk else "— (memory only)"
         o, n = statistics.median(old), statistics.median(new)
         print(f"| `{env_name}` at {resolution_m} m | {occupied.shape[0]} × {occupied.shape[1]} "
-              f"| {int(reachable.sum())} | {o:.2f} | {n:.2f} | ×{o / n:.1f} "
+              f"| {int(reachable.sum())} | {o:.2f} | {n:.3f} | ×{o / n:.1f} "
               f"| {1e3 * memory:.2f} | {cached} |" + ("" if same else " CELLS DIFFER"))  # fmt: skip
 
 

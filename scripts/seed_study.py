@@ -7,8 +7,11 @@ them, on unseen generated maps), and the tables of the doc.
     python scripts/seed_study.py export --store runs-seeds      # -> results/seeds/episodes.parquet
     python scripts/seed_study.py tables                         # the doc's tables, from that file
 
-``run`` also evaluates every seed's best network and the baselines on unseen generated maps
-(``--unseen``, default offices and classrooms). It is a sequence of ``beexp`` commands
+``run`` also trains §5.3.2's ablations of the thesis model (``--ablations``, on
+``--ablation-seeds``, default 0–2: the thesis model's own seeds are the first variant's), their
+best and final networks on the held-out starts, and evaluates every learner seed's best
+network and the baselines on unseen generated maps (``--unseen``, default offices and
+classrooms). It is a sequence of ``beexp`` commands
 (printed before each runs), so a re-run resumes a stopped training from its checkpoint and
 skips finished evaluations; two run at a time
 (``--parallel``). Training draws its starts from ``env.starts=train`` (validation episodes

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from beexp.sim.maps import observable
 from beexp.sim.perception.rays import build_ray_trie, trace_visible_plain
@@ -27,15 +29,26 @@ def empty_memory():
     observable._kept.clear()
 
 
-def test_the_observable_cells_are_the_free_cells_some_reachable_cell_sees():
-    occupied, reachable = office(24, 31)
-    reachable[:, 16:] = False  # only the left part is reachable
-    trie = build_ray_trie(60, 6.0)
+@settings(max_examples=40, deadline=None, database=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.35), st.integers(16, 90), st.floats(2.0, 9.0),
+       st.sampled_from([1, 2, 3]), st.sampled_from([1, 5, 64]))  # fmt: skip
+def test_the_observable_cells_are_the_free_cells_some_reachable_cell_sees(
+    seed, density, n_beams, range_cells, lattice, chunk
+):
+    """Against the per-beam twin from every reachable cell, whatever the lattice and chunks
+    (the pruning of subtrees whose box holds no unseen wanted cell skips nothing that counts)."""
+    rng = np.random.default_rng(seed)
+    occupied = rng.random((26, 33)) < density
+    reachable = ~occupied & (rng.random(occupied.shape) < 0.3)  # scattered, as a pocket is
+    trie = build_ray_trie(n_beams, range_cells)
     expected = set()
     for r, c in np.argwhere(reachable):
         expected |= trace_visible_plain(occupied, int(r), int(c), trie, True)
     expected = sorted(j for j in expected if not occupied.reshape(-1)[j])
-    assert observable.compute_observable(occupied, reachable, trie).tolist() == expected
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(observable, "LATTICE", lattice)
+        patch.setattr(observable, "CHUNK", chunk)
+        assert observable.compute_observable(occupied, reachable, trie).tolist() == expected
 
 
 def test_a_large_map_is_kept_on_disk_and_read_back_by_a_fresh_process(tmp_path, monkeypatch):

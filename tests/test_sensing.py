@@ -307,6 +307,7 @@ def test_the_subtree_order_keeps_every_ray_and_makes_subtrees_contiguous():
 @FAST
 @given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.4), st.integers(8, 120), st.floats(1.5, 9.0))
 def test_visible_union_is_the_union_over_poses(seed, density, n_beams, range_cells):
+    """With every cell wanted and none seen yet, the kernel marks every visible cell."""
     rng = np.random.default_rng(seed)
     occupied = rng.random((30, 30)) < density
     trie = build_ray_trie(n_beams, range_cells)
@@ -314,14 +315,29 @@ def test_visible_union_is_the_union_over_poses(seed, density, n_beams, range_cel
     poses = rng.integers(0, 30, (12, 2)).astype(np.int64)
     margin = t.reach + 1
     grid = padded_grid(occupied, margin)
-    origins = ((poses[:, 0] + margin) * grid.shape[1] + poses[:, 1] + margin).astype(np.int64)
+    height, width = grid.shape
+    origins = ((poses[:, 0] + margin) * width + poses[:, 1] + margin).astype(np.int64)
+    unseen = np.zeros((height + 1, width + 1), np.int64)
+    unseen[1:, 1:] = np.ones(grid.shape, np.int64).cumsum(axis=0).cumsum(axis=1)
+    check = np.ones(len(t.end), np.bool_)
     seen = np.zeros(grid.size, np.bool_)
-    visible_union(grid.reshape(-1), origins, *t.flat_offsets(grid.shape[1]), t.end, seen)
+    visible_union(grid.reshape(-1), width, origins, *t.flat_offsets(width), t.end, t.boxes(),
+                  check, unseen, seen)  # fmt: skip
     inside = seen.reshape(grid.shape)[margin:-margin, margin:-margin]
     expected = set()
     for r, c in poses:
-        expected |= trace_visible_plain(occupied, int(r), int(c), trie, True)
+        expected |= trace_visible_plain(
+            occupied, int(r), int(c), build_ray_trie(n_beams, range_cells), True
+        )
     assert set(np.flatnonzero(inside).tolist()) == expected
+
+
+def test_a_subtree_box_holds_every_descendant():
+    t = SubtreeTrie.of(build_ray_trie(90, 7.0))
+    box = t.boxes()
+    for i in range(len(t.parent)):
+        rows, cols = t.d_row[i : t.end[i]], t.d_col[i : t.end[i]]
+        assert tuple(box[i]) == (rows.min(), rows.max(), cols.min(), cols.max())
 
 
 # ----------------------------------------------------------------------------- sensor model

@@ -1,6 +1,6 @@
 """The observable cells of a map, coverage's denominator (docs/simulation.md, "Coverage"):
-the free cells the LiDAR sees from some reachable cell, one :func:`visible_union` pass over
-every reachable cell, kept per map so that it is paid once.
+the free cells the LiDAR sees from some reachable cell (:func:`compute_observable`), kept
+per map so that it is paid once.
 
 The cells are a function of the ground truth, the reachable cells and the ray trie, and the
 cache key is a digest of exactly those (with :data:`KERNEL_VERSION`), so a kept answer is the
@@ -21,6 +21,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
 
 from beexp.atomic import write_with
 from beexp.sim.perception.rays import RayTrie, SubtreeTrie, padded_grid, visible_union
@@ -28,9 +29,12 @@ from beexp.sim.perception.rays import RayTrie, SubtreeTrie, padded_grid, visible
 KERNEL_VERSION = 1  # raise when visible_union's "seen" changes: older files are never read
 DISK_MIN_CELLS = 40_000  # 200 × 200 cells: smaller maps take milliseconds
 MEMORY_MAPS = 16
+LATTICE = 8  # compute_observable's first origins: every 8th row and column
+CHUNK = 4096  # origins per summed-area table of the unseen cells
+CHECKED_SUBTREE = 16  # a subtree's box is tested where it has at least this many nodes
 
 _kept: OrderedDict[str, np.ndarray] = OrderedDict()
-_subtrees: dict[tuple[int, float], SubtreeTrie] = {}
+_subtrees: dict[tuple[int, float], tuple[SubtreeTrie, np.ndarray, np.ndarray]] = {}
 
 
 def cache_folder(environ=os.environ) -> Path | None:
@@ -56,18 +60,43 @@ def map_key(occupied: np.ndarray, reachable: np.ndarray, trie: RayTrie) -> str:
 
 
 def compute_observable(occupied: np.ndarray, reachable: np.ndarray, trie: RayTrie) -> np.ndarray:
-    """(k,) int64 sorted flat indices of the free cells visible from some reachable cell."""
+    """(k,) int64 sorted flat indices of the free cells visible from some reachable cell.
+
+    Every reachable cell's rays, with only the cells that can still change the answer
+    traced (:func:`visible_union`): the *wanted* cells are the free cells 8-connected
+    through free cells to a reachable one (a ray passes free cells only, each step to one of
+    the 8 neighbours, so no other free cell is ever seen). A first chunk of origins on a
+    :data:`LATTICE`-cell lattice sees most of them; each later chunk of :data:`CHUNK`
+    origins skips the subtrees whose box holds no wanted cell still unseen, and once none is
+    left the rest are not traced at all."""
     key = (trie.n_beams, trie.range_cells)
     if key not in _subtrees:  # the trie is a function of its beams and range
-        _subtrees[key] = SubtreeTrie.of(trie)
-    t = _subtrees[key]
+        t = SubtreeTrie.of(trie)
+        check = (t.end - np.arange(len(t.end))) >= CHECKED_SUBTREE
+        _subtrees[key] = (t, t.boxes(), check)
+    t, box, check = _subtrees[key]
     margin = t.reach + 1
     grid = padded_grid(occupied, margin)
-    width = grid.shape[1]
+    height, width = grid.shape
+    labels, _ = ndimage.label(~occupied, structure=np.ones((3, 3), bool))
+    linked = np.unique(labels[reachable])
+    wanted = np.zeros(grid.shape, np.bool_)
+    wanted[margin:-margin, margin:-margin] = np.isin(labels, linked[linked > 0])
     rows, cols = np.nonzero(reachable)
     origins = ((rows + margin) * width + cols + margin).astype(np.int64)
+    first = (rows % LATTICE == 0) & (cols % LATTICE == 0)
+    chunks = [origins[first]]
+    rest = origins[~first]
+    chunks += [rest[j : j + CHUNK] for j in range(0, len(rest), CHUNK)]
     seen = np.zeros(grid.size, np.bool_)
-    visible_union(grid.reshape(-1), origins, *t.flat_offsets(width), t.end, seen)
+    unseen = np.zeros((height + 1, width + 1), np.int64)
+    offsets = t.flat_offsets(width)
+    for chunk in chunks:
+        left = wanted & ~seen.reshape(grid.shape)
+        if not left.any():
+            break
+        unseen[1:, 1:] = left.cumsum(axis=0).cumsum(axis=1)
+        visible_union(grid.reshape(-1), width, chunk, *offsets, t.end, box, check, unseen, seen)
     inside = seen.reshape(grid.shape)[margin:-margin, margin:-margin]
     return np.flatnonzero(inside & ~occupied).astype(np.int64)
 

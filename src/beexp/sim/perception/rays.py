@@ -212,6 +212,19 @@ class SubtreeTrie:
         parent = np.where(parent >= 0, new_index[np.maximum(parent, 0)], -1)
         return cls(trie.d_row[order], trie.d_col[order], parent.astype(np.int64), end)
 
+    def boxes(self) -> np.ndarray:
+        """(n, 4) int64: the bounding box of each node's subtree, (least row offset, largest
+        row offset, least column offset, largest column offset)."""
+        n = len(self.parent)
+        box = np.stack([self.d_row, self.d_row, self.d_col, self.d_col], axis=1).astype(np.int64)
+        for i in range(n - 1, 0, -1):  # children after parents: fold each into its parent
+            p = self.parent[i]
+            box[p, 0] = min(box[p, 0], box[i, 0])
+            box[p, 1] = max(box[p, 1], box[i, 1])
+            box[p, 2] = min(box[p, 2], box[i, 2])
+            box[p, 3] = max(box[p, 3], box[i, 3])
+        return box
+
     @property
     def reach(self) -> int:
         """The largest row or column offset of a node."""
@@ -240,29 +253,44 @@ def padded_grid(occupied: np.ndarray, margin: int) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def visible_union(grid, origins, offset, side_a, side_b, diagonal, end, seen):
-    """Mark in ``seen`` the LiDAR-visible cells (hits included) from every origin.
+def visible_union(grid, width, origins, offset, side_a, side_b, diagonal, end, box, check,
+                  unseen, seen):  # fmt: skip
+    """Mark in ``seen`` the LiDAR-visible cells from every origin that can still matter.
 
     The visible set from each origin is :func:`trace_visible`'s (``include_blocker``), traced
     over a :class:`SubtreeTrie` on a :func:`padded_grid`: where a beam stops at a node, the
-    node's whole subtree is skipped, so an origin costs the cells it sees rather than every
-    node of the trie; the frame replaces the border test, and each node is one flat offset.
+    node's subtree is skipped; the frame replaces the border test, a node is one flat offset.
+    Only the *wanted* cells not yet seen matter (the free cells a ray can reach, in
+    :mod:`beexp.sim.maps.observable`): at a node where ``check``, a subtree whose bounding
+    box holds none of them is skipped too, since nothing in it can add one. ``unseen`` is a
+    summed-area table of them; one built before some of them were seen counts too many and
+    only skips less. So the wanted cells marked are exactly the union's wanted cells; other
+    cells may be left unmarked.
 
     Args:
-        grid: flat padded grid (:func:`padded_grid`, margin at least the trie's reach).
+        grid: flat padded grid (:func:`padded_grid`, margin beyond the trie's reach).
+        width: the padded grid's columns.
         origins: (m,) int64 flat indices of the robot cells in ``grid``.
-        offset: (n,) int64 flat offset of each node (``d_row * width + d_col``).
-        side_a, side_b: (n,) int64 flat offsets of the two cells beside a diagonal step
-            (the parent's row at the node's column, the node's row at the parent's column).
-        diagonal: (n,) bool, the node is a diagonal step from its parent.
-        end: the :class:`SubtreeTrie`'s subtree ends.
-        seen: (grid.size,) bool, set True at every visible cell.
+        offset, side_a, side_b, diagonal: :meth:`SubtreeTrie.flat_offsets` of ``width``.
+        end, box: :class:`SubtreeTrie` subtree ends and :meth:`SubtreeTrie.boxes`.
+        check: (n,) bool, the nodes where a subtree's box is tested.
+        unseen: (rows + 1, cols + 1) int64 summed-area table of the padded grid's unseen
+            wanted cells (``unseen[r, c]``: those above row r and left of column c).
+        seen: (grid.size,) bool, set True at visible cells.
     """
     n = offset.shape[0]
     for k in range(origins.shape[0]):
         base = origins[k]
+        row0 = base // width
+        col0 = base - row0 * width
         i = 0
         while i < n:  # a node is visited only if its parent passes
+            if check[i]:
+                r0, r1 = row0 + box[i, 0], row0 + box[i, 1] + 1
+                c0, c1 = col0 + box[i, 2], col0 + box[i, 3] + 1
+                if unseen[r1, c1] - unseen[r0, c1] - unseen[r1, c0] + unseen[r0, c0] == 0:
+                    i = end[i]
+                    continue
             cell = base + offset[i]
             value = grid[cell]
             if value == 2:  # OUTSIDE
