@@ -26,7 +26,7 @@ from scipy import ndimage
 from beexp.atomic import write_with
 from beexp.sim.perception.rays import RayTrie, SubtreeTrie, padded_grid, visible_union
 
-KERNEL_VERSION = 1  # raise when visible_union's "seen" changes: older files are never read
+KERNEL_VERSION = 1  # raise when what counts as observable changes: older files are then never read
 DISK_MIN_CELLS = 40_000  # 200 × 200 cells: smaller maps take milliseconds
 MEMORY_MAPS = 16
 LATTICE = 8  # compute_observable's first origins: every 8th row and column
