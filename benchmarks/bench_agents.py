@@ -93,7 +93,7 @@ def decisions_per_episode(episodes: int = 5) -> tuple[float, float]:
             _, _, terminated, truncated, info = env.step(0)
             done = terminated or truncated
         seconds += time.perf_counter() - start
-        counts.append(info["decision_steps"])
+        counts.append(info["n_decisions"])
     return float(np.mean(counts)), 1e3 * seconds / sum(counts)
 
 

@@ -44,7 +44,7 @@ def episodes_per_second(repeats: int, episodes: int, **kwargs) -> tuple[float, d
         rates.append(episodes / (time.perf_counter() - start))
     summary = {
         "steps": np.mean([i["steps"] for i in infos]),
-        "decisions": np.mean([i["decision_steps"] for i in infos]),
+        "decisions": np.mean([i["n_decisions"] for i in infos]),
     }
     return statistics.median(rates), summary
 
@@ -131,7 +131,7 @@ def stage_times(episodes: int, **kwargs) -> tuple[dict, dict]:
         setattr(owner, method, timed(name, getattr(owner, method)))
     decisions = 0
     for seed in range(episodes):
-        decisions += episode(env, seed)["decision_steps"]
+        decisions += episode(env, seed)["n_decisions"]
     per_call = {name: 1e3 * spent[name] / max(calls[name], 1) for name in STAGES}
     per_decision = {name: calls[name] / decisions for name in STAGES}
     return per_call, per_decision
@@ -191,7 +191,7 @@ def reference_ratio(seed: int = 0) -> tuple[float, float]:
     start = time.perf_counter()
     b = episode(PlainExplorationEnv(scorers=["behavioral:0.2"]), seed)
     reference_s = time.perf_counter() - start
-    same = (a["steps"], a["decision_steps"]) == (b["steps"], b["decision_steps"])
+    same = (a["steps"], a["n_decisions"]) == (b["steps"], b["n_decisions"])
     print(f"reference episode: same steps/decisions as the kernels: {same}")
     return fast_s, reference_s
 

@@ -1,8 +1,11 @@
-"""Upgrade a result store of format 1 (beexp 0.1) or 2 to format 3 in place; numbers are
+"""Upgrade a result store of format 1 (beexp 0.1), 2 or 3 to format 4 in place; numbers are
 unchanged.
 
     python scripts/migrate_store.py ROOT --simulation 2   # format 1
-    python scripts/migrate_store.py ROOT                  # format 2
+    python scripts/migrate_store.py ROOT                  # format 2 or 3
+
+Format 3 → 4: the count of an episode's decisions is ``n_decisions`` (was ``decision_steps``)
+in the episodes and training tables; nothing else changes.
 
 Format 2 → 3: episode rows get the map-accuracy columns (docs/noise.md). Every format-2 run
 of an env without noise or pose settings had the thesis' exact sensor and known pose, whose
@@ -194,22 +197,35 @@ def start_migration(root: Path, found: int) -> tuple[Path, Path, Store]:
     return backup, new, Store(new)
 
 
-def migrate_2(root: Path) -> None:
-    """Format 2 → 3: only the episodes table changes."""
-    backup, new, target = start_migration(root, 2)
-    for path in sorted((root / "episodes").glob("*.parquet")):
-        target.write_table("episodes", path.name, with_accuracy(pd.read_parquet(path)))
-    swap_in(root, new, backup, ["episodes"])
+RENAMED = {"decision_steps": "n_decisions"}  # format 3 → 4, episodes and training tables
+
+
+def renamed(frame: pd.DataFrame) -> pd.DataFrame:
+    """A table's rows with format 4's column names."""
+    return frame.rename(columns=RENAMED)
+
+
+def migrate_tables(root: Path, found: int, steps: dict) -> None:
+    """Format ``found`` → the current one where only some tables change: each table of
+    ``steps`` rewritten part by part with its function of a part's rows."""
+    backup, new, target = start_migration(root, found)
+    for table, step in steps.items():
+        for path in sorted((root / table).glob("*.parquet")):
+            target.write_table(table, path.name, step(pd.read_parquet(path)))
+    swap_in(root, new, backup, list(steps))
 
 
 def migrate(root: Path, simulation: int | None) -> None:
     marker = root / FORMAT_FILE
     if marker.is_file():
         found = json.loads(marker.read_text()).get("format")
-        if found == 2:
-            migrate_2(root)
+        steps = {2: {"episodes": lambda frame: renamed(with_accuracy(frame)), "training": renamed},
+                 3: {"episodes": renamed, "training": renamed}}  # fmt: skip
+        if found in steps:
+            migrate_tables(root, found, steps[found])
             Store(root).check_format()
-            print(f"{root}: format 2 → {STORE_FORMAT}; old episodes in {root}/format2-backup/")
+            print(f"{root}: format {found} → {STORE_FORMAT}; old tables in "
+                  f"{root}/format{found}-backup/")  # fmt: skip
             return
         raise BeexpError(f"the store at {root} has format {found} already: nothing to do")
     if simulation is None:
@@ -219,7 +235,7 @@ def migrate(root: Path, simulation: int | None) -> None:
 
 
 def migrate_1(root: Path, simulation: int) -> None:
-    """Format 1 → 3 (the columns of format 2 and those of format 3)."""
+    """Format 1 → 4 (the columns of formats 2, 3 and 4)."""
     store = Store(root)
     runs = pd.concat([pd.read_parquet(p) for p in sorted((root / "runs").glob("*.parquet"))])
     infos = {r["run_id"]: RunInfo(r, root, simulation) for _, r in runs.iterrows()}
@@ -236,14 +252,14 @@ def migrate_1(root: Path, simulation: int) -> None:
                 print(f"skipped {path}: its run is not in the runs table", file=sys.stderr)
                 continue
             if table == "episodes":
-                frame = with_accuracy(migrate_episodes(frame, info, env_names[run_id]))
+                frame = renamed(with_accuracy(migrate_episodes(frame, info, env_names[run_id])))
                 target.write_table(table, path.name, frame)
             elif table == "decisions":
                 decisions, choices = migrate_decisions(frame, info)
                 target.write_table("decisions", path.name, decisions)
                 target.write_table("alpha_choices", path.name, choices)
             else:
-                frame = frame.copy()
+                frame = renamed(frame)
                 frame["method"] = info.label
                 target.write_table(table, path.name, frame)
     swap_in(root, new, backup, TABLES)  # old table folders into the backup, new ones in place

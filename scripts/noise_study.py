@@ -35,7 +35,7 @@ METHODS = ("alpha_0.2", "shannon", "alpha_5.0", "nearest_frontier", "random_fron
            "tuned_heuristic", "model", "model_frontier")  # fmt: skip
 BASELINES = ("nearest_frontier", "alpha_0.2")
 EPISODES = Path("results/noise/episodes.parquet")
-COLUMNS = ("method", "env", "episode", "seed", "steps", "decision_steps", "path_m",
+COLUMNS = ("method", "env", "episode", "seed", "steps", "n_decisions", "path_m",
            "final_coverage", "t95", "outcome", "correct_coverage", "unsafe_free",
            "false_occupied", "misclassified", "collisions", "pose_error_m")  # fmt: skip
 FIGURES = {  # column: (heading, scale)

@@ -37,7 +37,7 @@ EPISODES = Path("results/seeds/episodes.parquet")
 HELD_OUT = "default[starts=eval]"  # the env label of the held-out starts (EVAL)
 THESIS_ABLATION = "dueling_per_coverage"  # the thesis model: conf/train.yaml's ablation
 EPISODE_COLUMNS = ("method", "env", "episode", "seed", "start_row", "start_col", "steps",
-                   "decision_steps", "path_m", "return", "final_coverage", "t50", "t90", "t95",
+                   "n_decisions", "path_m", "return", "final_coverage", "t50", "t90", "t95",
                    "t98", "outcome", "ent_per_step", "return_per_decision")  # fmt: skip
 
 
@@ -338,7 +338,7 @@ def table_5_1(episodes, groups) -> str:
     summary = comparison_summary(pooled, methods).set_index("method")
     t95 = pooled.groupby("method")["t95"].agg(["mean", "std"])
     published = thesis()
-    columns = [("return", "Return"), ("steps", "Steps"), ("decision_steps", "DecSteps"),
+    columns = [("return", "Return"), ("steps", "Steps"), ("n_decisions", "DecSteps"),
                ("path_m", "Path m"), ("ent_per_step", "Ent/Step"),
                ("return_per_decision", "Return/Dec")]  # fmt: skip
     head = ["method", "n", "success %", *[t for _, t in columns], "t95", "thesis steps"]

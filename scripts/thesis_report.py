@@ -25,7 +25,7 @@ from beexp.analysis.tables import paired_comparison, time_to_coverage_table
 from beexp.analysis.thesis import T98_MEDIAN, entropy_budget, reward_fit, step_fit, table_5_1
 from beexp.experiment.store import Store
 
-COLUMNS = ("return", "steps", "decision_steps", "path_m", "ent_per_step", "return_per_decision")
+COLUMNS = ("return", "steps", "n_decisions", "path_m", "ent_per_step", "return_per_decision")
 # (claim, smaller-steps method, larger-steps method) for each ordering the thesis reports.
 ORDERINGS = [
     ("alpha_0.2 < alpha_1.0 in steps", "alpha_0.2", "alpha_1.0"),
@@ -82,12 +82,12 @@ def table(ours: pd.DataFrame, thesis: pd.DataFrame) -> str:
 
 def shape(ours: pd.DataFrame) -> str:
     by = ours.groupby("method")
-    means = by[["path_m", "steps", "decision_steps"]].mean()
-    a, b = step_fit(means["path_m"], means["steps"], means["decision_steps"])
-    ea, eb = step_fit(ours["path_m"], ours["steps"], ours["decision_steps"])
+    means = by[["path_m", "steps", "n_decisions"]].mean()
+    a, b = step_fit(means["path_m"], means["steps"], means["n_decisions"])
+    ea, eb = step_fit(ours["path_m"], ours["steps"], ours["n_decisions"])
     budget = by.apply(lambda g: entropy_budget(g["ent_per_step"], g["steps"]).mean())
     be = [m for m in means.index if m.startswith("alpha_") or m in ("shannon", "renyi")]
-    dec = means.loc[be, "decision_steps"]
+    dec = means.loc[be, "n_decisions"]
     return "\n".join(
         [
             f"- step fit over method means: metres/step = {a:.3f} {b:+.3f} · decisions/step "
@@ -155,12 +155,12 @@ def plot(frames: dict[str, pd.DataFrame], path: str) -> None:
     thesis = table_5_1()
     fig, ax = plt.subplots(figsize=(5, 3.6))
     x = np.linspace(0.08, 0.26, 2)
-    ax.scatter(thesis.decision_steps / thesis.steps, thesis.path_m / thesis.steps, label="thesis")
+    ax.scatter(thesis.n_decisions / thesis.steps, thesis.path_m / thesis.steps, label="thesis")
     ax.plot(x, 0.582 - 0.296 * x, "C0--", lw=1)
     for k, (env, ours) in enumerate(frames.items(), start=1):
-        m = ours.groupby("method")[["path_m", "steps", "decision_steps"]].mean()
-        a, b = step_fit(m.path_m, m.steps, m.decision_steps)
-        ax.scatter(m.decision_steps / m.steps, m.path_m / m.steps, marker="s", label=env)
+        m = ours.groupby("method")[["path_m", "steps", "n_decisions"]].mean()
+        a, b = step_fit(m.path_m, m.steps, m.n_decisions)
+        ax.scatter(m.n_decisions / m.steps, m.path_m / m.steps, marker="s", label=env)
         ax.plot(x, a + b * x, f"C{k}--", lw=1)
     ax.set_xlabel("decisions per motion step")
     ax.set_ylabel("metres per motion step")

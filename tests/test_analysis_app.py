@@ -60,7 +60,7 @@ def test_every_output_is_written_and_the_snapshot_replays_the_run(real_store, tm
     stored = pd.read_parquet(real_store / "episodes")
     stored = stored[(stored["method"] == "alpha_0.2") & (stored["episode"] == 0)].iloc[0]
     gif = Image.open(out / "figures/snapshot_alpha_0.2_ep0.gif")
-    assert gif.n_frames == stored["decision_steps"] + 1
+    assert gif.n_frames == stored["n_decisions"] + 1
     end = Image.open(out / "figures/snapshot_alpha_0.2_ep0_end.png")
     assert end.size == (1216, 400)  # 3 panels of 100 x 100 cells at 4 px plus gaps
 
@@ -75,7 +75,7 @@ def test_snapshot_of_another_method_and_episode(real_store, tmp_path, capsys):
     shot = snapshot.replay_episode(run, episode, gif_scale=0.25)
     assert shot.matches and shot.steps == episode["steps"] and shot.mid.shape == shot.end.shape
     assert shot.mid_info[0] >= episode["steps"] / 2
-    assert len(shot.frames) == episode["decision_steps"] + 1 and shot.frames[0].width == 304
+    assert len(shot.frames) == episode["n_decisions"] + 1 and shot.frames[0].width == 304
     # A model run without a checkpoint is skipped with a note, not an error.
     config = yaml.safe_load(run["config"])
     config["method"] = {"scorers": ["behavioral:0.2", "behavioral:5.0"], "policy": "model"}

@@ -311,4 +311,4 @@ def test_demo_episode_is_the_stores_episode(tmp_path):
     ok(beexp(tmp_path, "eval", "method=alpha_5.0", "episodes=1", "seed=3", "progress=false",
              f"store.root={root}"))  # fmt: skip
     episode = pd.read_parquet(root / "episodes").iloc[0]
-    assert (steps, decisions) == (episode["steps"], episode["decision_steps"])
+    assert (steps, decisions) == (episode["steps"], episode["n_decisions"])

@@ -30,7 +30,7 @@ def test_a_submitit_local_sweep_writes_every_job_into_one_store(tmp_path):
     }
     decisions = load(root, "decisions")
     per_episode = decisions.groupby(["method", "episode"]).size()
-    expected = episodes.set_index(["method", "episode"])["decision_steps"]
+    expected = episodes.set_index(["method", "episode"])["n_decisions"]
     assert per_episode.sort_index().tolist() == expected.sort_index().tolist()
     assert set(load(root, "runs")["status"]) == {"complete"}
     # each job's summary went through logging into its own job log

@@ -61,7 +61,7 @@ def test_fixed_alpha_episode_explores_the_default_map(alpha_episode):
     assert final["coverage"] >= 0.95
     # Plausible effort on a 10 m x 10 m office: more than a straight sweep, far below max_steps.
     assert 50 <= final["steps"] <= 400
-    assert 10 <= final["decision_steps"] <= final["steps"]
+    assert 10 <= final["n_decisions"] <= final["steps"]
     assert final["path_m"] <= final["steps"] * env.config.motion_step_m + 1e-9
     assert final["path_m"] >= 0.5 * final["steps"] * env.config.resolution_m
 
@@ -278,7 +278,7 @@ def test_every_builtin_method_runs_through_the_same_loop():
             continue  # needs a trained checkpoint
         env = make_env(method, max_steps=15)
         result = run_episode(env, method, seed=2)
-        assert result.steps >= 1 and result.decision_steps == len(result.decisions)
+        assert result.steps >= 1 and result.n_decisions == len(result.decisions)
         assert all(d.action < len(method.scorers) for d in result.decisions)
 
 

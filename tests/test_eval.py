@@ -33,7 +33,7 @@ REPO = Path(__file__).resolve().parents[1]
 FAST = ("env.max_steps=15", "progress=false")
 EVAL_TABLES = ("runs", "episodes", "decisions", "steps")  # the tables `beexp eval` writes
 EPISODE_COLUMNS = (
-    "run_id", "method", "episode", "seed", "return", "steps", "decision_steps", "path_m",
+    "run_id", "method", "episode", "seed", "return", "steps", "n_decisions", "path_m",
     "ent_per_step", "return_per_decision", "final_coverage", "t50", "t90", "t95", "t98",
     "outcome", "wall_s",
 )  # fmt: skip
@@ -102,10 +102,10 @@ def assert_consistent(root: Path, n_episodes: int, method: str | None = None) ->
     assert sorted(episodes["episode"]) == list(range(n_episodes))
     assert not decisions.duplicated(["run_id", "episode", "decision"]).any()
     assert not steps.duplicated(["run_id", "episode", "step"]).any()
-    assert len(decisions) == episodes["decision_steps"].sum()
+    assert len(decisions) == episodes["n_decisions"].sum()
     assert len(steps) == episodes["steps"].sum()
     per_episode = episodes.set_index("episode")
-    assert (decisions.groupby("episode").size() == per_episode["decision_steps"]).all()
+    assert (decisions.groupby("episode").size() == per_episode["n_decisions"]).all()
     assert (steps.groupby("episode").size() == per_episode["steps"]).all()
     assert set(decisions["episode"]) <= set(episodes["episode"])
     return episodes
@@ -154,11 +154,11 @@ def test_eval_writes_episode_decision_step_and_run_rows(three):
     assert run_id.startswith("eval-alpha_0.2-")
     assert list(episodes.sort_values("episode")["seed"]) == [episode_seed(0, i) for i in range(3)]
     assert (episodes["steps"] <= 15).all() and (episodes["steps"] > 0).all()
-    assert (episodes["decision_steps"] > 0).all()
+    assert (episodes["n_decisions"] > 0).all()
     assert episodes["final_coverage"].between(0, 1).all()
     assert (episodes["wall_s"] > 0).all()
 
-    assert len(decisions) == episodes["decision_steps"].sum()
+    assert len(decisions) == episodes["n_decisions"].sum()
     assert len(steps) == episodes["steps"].sum()
     assert set(decisions["run_id"]) == {run_id} and set(steps["run_id"]) == {run_id}
     assert set(decisions["method"]) == {"alpha_0.2"} and set(steps["method"]) == {"alpha_0.2"}
@@ -582,7 +582,7 @@ def test_load_filters_by_method_and_run_id(two_methods):
     run_id = alpha["run_id"].iloc[0]
     decisions = load(root, "decisions", run_id=run_id)
     assert set(decisions["run_id"]) == {run_id}
-    assert len(decisions) == alpha["decision_steps"].sum()
+    assert len(decisions) == alpha["n_decisions"].sum()
     assert len(decisions) < len(load(root, "decisions"))
     store = beexp.experiment.store.Store(root)
     pd.testing.assert_frame_equal(

@@ -27,6 +27,7 @@ ACCURACY = ("correct_coverage", "unsafe_free", "false_occupied", "misclassified"
             "pose_error_m")  # fmt: skip
 NEW_EPISODE_COLUMNS = ["env", "simulation", "map", "map_digest", "ablation", "checkpoint",
                        "checkpoint_sha256", "train_run"]  # fmt: skip
+OLD_NAMES = {"n_decisions": "decision_steps"}  # formats 1–3
 KEYS = {
     "episodes": ["run_id", "episode"],
     "decisions": ["run_id", "episode", "decision"],
@@ -48,7 +49,7 @@ def _as_format_1(new: Path, old: Path) -> None:
         write_atomic(old / "runs" / path.name, run)
     for path in (new / "episodes").glob("*.parquet"):
         dropped = pd.read_parquet(path).drop(columns=[*NEW_EPISODE_COLUMNS, *ACCURACY])
-        write_atomic(old / "episodes" / path.name, dropped)
+        write_atomic(old / "episodes" / path.name, dropped.rename(columns=OLD_NAMES))
     (old / "steps").mkdir()
     for path in (new / "steps").glob("*.parquet"):
         shutil.copy2(path, old / "steps" / path.name)
@@ -96,20 +97,22 @@ def test_a_format_1_store_migrates_to_what_beexp_0_2_writes(tmp_path):
         [sys.executable, str(MIGRATE), str(old), "--simulation", str(SIMULATION_VERSION)],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
-    assert again.returncode == 2 and "format 3 already" in again.stderr
+    assert again.returncode == 2 and "format 4 already" in again.stderr
 
 
 @pytest.mark.slow
-def test_a_format_2_store_migrates_to_format_3_with_the_exact_sensors_accuracy(tmp_path):
-    """Format 2 lacked the accuracy columns: a store written now, with them dropped and its
-    marker at 2, migrates back to what beexp writes (collisions null: not recorded)."""
+def test_a_format_2_store_migrates_with_the_exact_sensors_accuracy(tmp_path):
+    """Format 2 lacked the accuracy columns and named the decision count ``decision_steps``: a
+    store written now, so changed and its marker at 2, migrates back to what beexp writes
+    (collisions null: not recorded)."""
     new = tmp_path / "new"
     run_eval(compose_job("eval", "method=nearest_frontier", "episodes=2", "env.max_steps=60",
                          "progress=false", f"store.root={new}"))  # fmt: skip
     old = tmp_path / "old"
     shutil.copytree(new, old)
     for path in (old / "episodes").glob("*.parquet"):
-        write_atomic(path, pd.read_parquet(path).drop(columns=list(ACCURACY)))
+        frame = pd.read_parquet(path).drop(columns=list(ACCURACY)).rename(columns=OLD_NAMES)
+        write_atomic(path, frame)
     (old / FORMAT_FILE).write_text('{"format": 2}\n')
     with pytest.raises(BeexpError, match="has format 2.*migrate_store.py ROOT upgrades it"):
         load(old, "episodes")
@@ -121,3 +124,30 @@ def test_a_format_2_store_migrates_to_format_3_with_the_exact_sensors_accuracy(t
     pd.testing.assert_frame_equal(got, want, check_exact=True)
     assert (want["correct_coverage"] == want["final_coverage"]).all()
     assert (old / "format2-backup" / "episodes").is_dir()
+
+
+def test_a_format_3_store_migrates_to_the_decision_count_s_new_name(tmp_path, trained):
+    """Format 3 named the decision count ``decision_steps`` in the episodes and training
+    tables; migrated, a store written now equals itself again, numbers untouched."""
+    _, root, _ = trained
+    new = tmp_path / "new"
+    shutil.copytree(root, new)
+    run_eval(compose_job("eval", "method=alpha_0.2", "episodes=2", "env.max_steps=60",
+                         "progress=false", f"store.root={new}"))  # fmt: skip
+    old = tmp_path / "old"
+    shutil.copytree(new, old)
+    for table in ("episodes", "training"):
+        for path in (old / table).glob("*.parquet"):
+            write_atomic(path, pd.read_parquet(path).rename(columns=OLD_NAMES))
+    (old / FORMAT_FILE).write_text('{"format": 3}\n')
+    with pytest.raises(BeexpError, match="has format 3.*migrate_store.py ROOT upgrades it"):
+        load(old, "episodes")
+    proc = subprocess.run([sys.executable, str(MIGRATE), str(old)], capture_output=True,
+                          text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "format 3 → 4" in proc.stdout
+    for table in ("episodes", "training"):
+        got, want = load(old, table), load(new, table)
+        assert "n_decisions" in got and len(got) > 0
+        pd.testing.assert_frame_equal(got, want, check_exact=True, obj=table)
+    assert sorted(p.name for p in (old / "format3-backup").iterdir()) == ["episodes", "training"]

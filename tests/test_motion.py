@@ -153,7 +153,7 @@ def test_old_rule_ends_a_decision_when_its_goal_stops_being_a_frontier():
     assert early > 0
     default = ExplorationEnv(scorers=["behavioral:0.2"])
     reference = drive_episode(default, seed=5)
-    assert early and info["decision_steps"] > reference[-1]["info"]["decision_steps"]
+    assert early and info["n_decisions"] > reference[-1]["info"]["n_decisions"]
 
 
 @pytest.fixture

@@ -39,7 +39,7 @@ def test_an_episode_row_has_the_episodes_columns_the_job_does_not_add(episode):
 
 def test_the_decision_records_add_up_to_the_episode(episode):
     records = episode.decisions
-    assert len(records) == episode.decision_steps
+    assert len(records) == episode.n_decisions
     assert records[-1].step == episode.steps and records[-1].coverage == episode.final_coverage
     assert [len(d.step_coverage) for d in records] == [
         b.step - a for a, b in zip([0] + [d.step for d in records], records, strict=False)

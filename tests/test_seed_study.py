@@ -35,7 +35,7 @@ def episodes_file(tmp_path: Path) -> Path:
     path = tmp_path / "seeds" / "episodes.parquet"
     path.parent.mkdir()
     columns = ["method", "env", "episode", "seed", "start_row", "start_col", "steps",
-               "decision_steps", "path_m", "return", "final_coverage", "t50", "t90", "t95",
+               "n_decisions", "path_m", "return", "final_coverage", "t50", "t90", "t95",
                "t98", "outcome", "ent_per_step", "return_per_decision"]  # fmt: skip
     pd.DataFrame(rows)[columns].to_parquet(path)
     return path

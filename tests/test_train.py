@@ -46,7 +46,7 @@ def test_training_writes_table_and_files(trained):
     assert (table["ablation"] == "dueling_per_coverage").all()
     expected_eps = [linear_decay(c.eps_start, c.eps_end, c.eps_fraction, e / 4) for e in range(4)]
     np.testing.assert_allclose(table["epsilon"], expected_eps)
-    decisions = table["decision_steps"].cumsum().to_numpy()
+    decisions = table["n_decisions"].cumsum().to_numpy()
     # one update per decision from the learning_starts-th decision on
     np.testing.assert_array_equal(
         table["updates"], np.maximum(0, decisions - c.learning_starts + 1)
@@ -65,10 +65,10 @@ def test_training_writes_table_and_files(trained):
     assert [p.name for p in folder.glob("replay*")] == ["replay-e000004.npz"]  # old ones gone
     latest = load_checkpoint(folder / "latest.pt")
     assert latest["episode"] == 4 and latest["updates"] == table["updates"].iloc[-1]
-    assert latest["decisions"] == table["decision_steps"].sum()
+    assert latest["decisions"] == table["n_decisions"].sum()
     assert latest["replay_file"] == "replay-e000004.npz"
     with np.load(folder / "replay-e000004.npz") as replay:
-        assert replay["scalars"][1] == min(c.buffer_capacity, (table["decision_steps"] + 1).sum())
+        assert replay["scalars"][1] == min(c.buffer_capacity, (table["n_decisions"] + 1).sum())
     runs = Store(root).load("runs", run_id=job.run_id)
     assert runs["status"].tolist() == ["complete"] and runs["kind"].tolist() == ["train"]
     parts = sorted(p.name for p in (root / "training").glob("*.parquet"))
@@ -220,7 +220,7 @@ def test_updates_follow_train_frequency_and_gradient_steps(tmp_path, frequency, 
     )
     table = run_train(job)
     starts = job.dqn.learning_starts
-    for decisions, updates in zip(table["decision_steps"].cumsum(), table["updates"], strict=True):
+    for decisions, updates in zip(table["n_decisions"].cumsum(), table["updates"], strict=True):
         phases = sum(1 for d in range(starts, decisions + 1) if d % frequency == 0)
         assert updates == gradient_steps * phases
 

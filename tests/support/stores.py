@@ -37,7 +37,7 @@ def episode_row(method, episode, **values):
     row = {
         "run_id": f"eval-{method}-test", "method": method, "episode": episode,
         "seed": 1000 + episode, "start_row": 10, "start_col": 20 + episode, "return": 500.0,
-        "steps": 150, "decision_steps": 30, "path_m": 75.0, "ent_per_step": 45.0,
+        "steps": 150, "n_decisions": 30, "path_m": 75.0, "ent_per_step": 45.0,
         "return_per_decision": 500.0 / 30, "final_coverage": 1.0,
         "t50": 40.0, "t90": 110.0, "t95": 130.0, "t98": 140.0, "outcome": "success", "wall_s": 0.1,
         "unsafe_free": 0.0, "false_occupied": 0.0, "misclassified": 0.0, "collisions": 0,
@@ -135,7 +135,7 @@ def synthetic_training():
         frames.append(pd.DataFrame({
             "run_id": f"train-{ablation}", "method": "model", "ablation": ablation, "episode": e,
             "return": 300 + e + rng.normal(0, 5, len(e)), "steps": 165 - 0.2 * e - k * 5.0,
-            "decision_steps": 30.0, "epsilon": 1 - e / 120, "loss": 0.1, "q_mean": 1.0,
+            "n_decisions": 30.0, "epsilon": 1 - e / 120, "loss": 0.1, "q_mean": 1.0,
             "wall_s": 1.0,
         }))  # fmt: skip
     return pd.concat(frames, ignore_index=True)

@@ -292,13 +292,13 @@ def snapshot_section(settings, data: StoreData, request, report, staging, fmt, r
         section.note(f"Model replayed with checkpoint `{shot.checkpoint}`.")
     if shot.matches:
         section.note(
-            f"Replay matches the store: {shot.steps} motion steps, {shot.decision_steps} decisions."
+            f"Replay matches the store: {shot.steps} motion steps, {shot.n_decisions} decisions."
         )
     else:
         message = (
             f"snapshot replay of {method} episode {index} differs from the store: "
-            f"{shot.steps} steps / {shot.decision_steps} decisions replayed, "
-            f"{shot.stored_steps} / {shot.stored_decision_steps} stored (code or config changed "
+            f"{shot.steps} steps / {shot.n_decisions} decisions replayed, "
+            f"{shot.stored_steps} / {shot.stored_n_decisions} stored (code or config changed "
             "since the run?)"
         )
         section.note("Warning: " + message)

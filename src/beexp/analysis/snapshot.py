@@ -5,7 +5,7 @@ resolved config (``runs.config``: the ``env`` settings and the method's ``scorer
 ``policy``) and its reset ``seed``: the episode is replayed with the same env and the same
 policy stream as :func:`beexp.experiment.rollout.run_episode`, and the replay is checked against
 the stored
-``steps`` and ``decision_steps``.
+``steps`` and ``n_decisions``.
 
 Methods with policy ``model`` need the trained checkpoint: the one given, else the file the
 eval run used (``runs.checkpoint``); the replay's step check confirms it is the same policy.
@@ -32,8 +32,8 @@ class Snapshot:
 
     Attributes:
         method, episode, seed: what was replayed.
-        steps, decision_steps: the replay's motion and decision steps.
-        stored_steps, stored_decision_steps: the store's values for the episode.
+        steps, n_decisions: the replay's motion and decision steps.
+        stored_steps, stored_n_decisions: the store's values for the episode.
         mid, end: (H, W, 3) uint8 renders (ground truth | belief | occupancy) at the first
             decision that reaches half the stored steps, and at the end.
         mid_info, end_info: (steps, decisions, coverage) at those renders.
@@ -45,9 +45,9 @@ class Snapshot:
     episode: int
     seed: int
     steps: int
-    decision_steps: int
+    n_decisions: int
     stored_steps: int
-    stored_decision_steps: int
+    stored_n_decisions: int
     mid: np.ndarray
     end: np.ndarray
     mid_info: tuple
@@ -57,7 +57,7 @@ class Snapshot:
 
     @property
     def matches(self) -> bool:
-        return (self.steps, self.decision_steps) == (self.stored_steps, self.stored_decision_steps)
+        return (self.steps, self.n_decisions) == (self.stored_steps, self.stored_n_decisions)
 
 
 def run_settings(config_yaml: str) -> tuple[dict, list, str]:
@@ -133,7 +133,7 @@ def replay_episode(
     def record(info: dict) -> None:  # after the reset and after every decision
         image = env.render()
         frames.append(_gif_frame(image, gif_scale))
-        moments["end"] = (image, (info["steps"], info["decision_steps"], info["coverage"]))
+        moments["end"] = (image, (info["steps"], info["n_decisions"], info["coverage"]))
         if "mid" not in moments and info["steps"] >= half:
             moments["mid"] = moments["end"]
 
@@ -148,9 +148,9 @@ def replay_episode(
         episode=int(episode["episode"]),
         seed=seed,
         steps=result.steps,
-        decision_steps=result.decision_steps,
+        n_decisions=result.n_decisions,
         stored_steps=int(episode["steps"]),
-        stored_decision_steps=int(episode["decision_steps"]),
+        stored_n_decisions=int(episode["n_decisions"]),
         mid=mid,
         end=image,
         mid_info=mid_info,

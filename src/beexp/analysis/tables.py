@@ -31,7 +31,7 @@ from beexp.sim.settings import COVERAGE_COLUMNS
 METRICS = (
     ("return", "Return", True),
     ("steps", "Steps", False),
-    ("decision_steps", "DecSteps", False),
+    ("n_decisions", "DecSteps", False),
     ("path_m", "Path m", False),
     ("ent_per_step", "Ent/Step", True),
     ("return_per_decision", "Return/Dec", True),

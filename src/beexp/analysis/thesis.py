@@ -33,8 +33,8 @@ COLUMNS = (
     "return_sd",
     "steps",
     "steps_sd",
-    "decision_steps",
-    "decision_steps_sd",
+    "n_decisions",
+    "n_decisions_sd",
     "path_m",
     "path_m_sd",
     "ent_per_step",
@@ -54,17 +54,15 @@ def table_5_1() -> pd.DataFrame:
     return pd.DataFrame.from_dict(_TABLE_5_1, orient="index", columns=list(COLUMNS))
 
 
-def step_fit(path_m, steps, decision_steps) -> tuple[float, float]:
+def step_fit(path_m, steps, n_decisions) -> tuple[float, float]:
     """Least-squares ``metres/step = a + b · decisions/step`` over rows (methods or episodes).
 
     With a full motion step of ``s`` metres and a last step per decision of ``l`` on average,
     ``metres/step = s − (s − l) · decisions/step``: ``a`` is the full step and ``a + b`` the
     mean last step. On Table 5.1: a = 0.582, b = −0.296.
     """
-    path_m, steps, decision_steps = (
-        np.asarray(v, np.float64) for v in (path_m, steps, decision_steps)
-    )
-    x, y = decision_steps / steps, path_m / steps
+    path_m, steps, n_decisions = (np.asarray(v, np.float64) for v in (path_m, steps, n_decisions))
+    x, y = n_decisions / steps, path_m / steps
     b, a = np.polyfit(x, y, 1)
     return float(a), float(b)
 

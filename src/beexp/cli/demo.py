@@ -73,7 +73,7 @@ def run_demo(argv: list[str]) -> int:
         ok = sum(r.outcome == "success" for r in results)
         print(
             f"{method.name:<18}{stat([r.steps for r in results]):>14}"
-            f"{stat([r.decision_steps for r in results]):>14}"
+            f"{stat([r.n_decisions for r in results]):>14}"
             f"{stat([r.path_m for r in results]):>14}"
             f"{np.mean([r.final_coverage for r in results]):>10.3f}{ok:>4}/{len(results)}"
         )

@@ -151,7 +151,7 @@ def method_episode(env_name: str, env_settings: dict, method_name: str, seed: in
         result.path_m,
         result.final_coverage,
         result.outcome,
-        result.decision_steps,
+        result.n_decisions,
         0,
         result.time_to_coverage[0.95],
         result.wall_s,

@@ -26,7 +26,7 @@ class EpisodeResult:
         start_row, start_col: the start cell.
         map, map_digest: the map's source and identity (``beexp.sim.maps.world.World``).
         return_: sum of decision rewards.
-        steps, decision_steps: motion steps and decisions.
+        steps, n_decisions: motion steps and decisions.
         path_m: path driven, metres.
         ent_per_step: Shannon map-entropy reduction per motion step, nats.
         final_coverage: coverage (0–1) at the end.
@@ -49,7 +49,7 @@ class EpisodeResult:
     map_digest: str = ""
     return_: float = 0.0
     steps: int = 0
-    decision_steps: int = 0
+    n_decisions: int = 0
     path_m: float = 0.0
     ent_per_step: float = 0.0
     final_coverage: float = 0.0
@@ -68,7 +68,7 @@ class EpisodeResult:
 
     @property
     def return_per_decision(self) -> float:
-        return self.return_ / self.decision_steps if self.decision_steps else math.nan
+        return self.return_ / self.n_decisions if self.n_decisions else math.nan
 
     def row(self) -> dict:
         """The episode's columns of the ``episodes`` table (those the job adds aside)."""
@@ -81,7 +81,7 @@ class EpisodeResult:
             "start_col": self.start_col,
             "return": self.return_,
             "steps": self.steps,
-            "decision_steps": self.decision_steps,
+            "n_decisions": self.n_decisions,
             "path_m": self.path_m,
             "ent_per_step": self.ent_per_step,
             "return_per_decision": self.return_per_decision,
@@ -183,7 +183,7 @@ def run_episode(
         result.decisions.append(decision)
     result.time_to_coverage = time_to_coverage(result.step_coverage)
     result.steps = info["steps"]
-    result.decision_steps = info["decision_steps"]
+    result.n_decisions = info["n_decisions"]
     result.path_m = float(info["path_m"])
     result.final_coverage = float(info["coverage"])
     for name, value in env.unwrapped.map_accuracy().items():

@@ -8,7 +8,7 @@ Arrow null (pandas reads it as NaN in float columns and as NaN/<NA> in integer c
 ``-1`` or sentinel strings. Timestamps are ``timestamp[us, UTC]``.
 
 :data:`STORE_FORMAT` is written into ``<root>/beexp-store.json``; a store of another format is
-refused with one line (``scripts/migrate_store.py`` upgrades formats 1 and 2).
+refused with one line (``scripts/migrate_store.py`` upgrades formats 1–3).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import pyarrow as pa
 
 from beexp.sim.settings import COVERAGE_THRESHOLDS, coverage_column
 
-STORE_FORMAT = 3
+STORE_FORMAT = 4
 
 _STRING, _INT, _FLOAT, _BOOL = pa.string(), pa.int64(), pa.float64(), pa.bool_()
 _TIME = pa.timestamp("us", tz="UTC")
@@ -103,10 +103,10 @@ SCHEMAS: dict[str, pa.Schema] = {
             _field("start_col", _INT, "start cell column"),
             _field("return", _FLOAT, "sum of decision rewards (Eq. 4.1 or 4.2)"),
             _field("steps", _INT, "motion steps"),
-            _field("decision_steps", _INT, "decisions"),
+            _field("n_decisions", _INT, "decisions in the episode"),
             _field("path_m", _FLOAT, "path driven, metres"),
             _field("ent_per_step", _FLOAT, "Shannon map-entropy reduction per motion step, nats"),
-            _optional("return_per_decision", _FLOAT, "return / decision_steps (null: none)"),
+            _optional("return_per_decision", _FLOAT, "return / n_decisions (null: none)"),
             _field("final_coverage", _FLOAT, "coverage (0-1) at the end"),
             *_COVERAGE_TIMES,
             *_ACCURACY,
@@ -155,7 +155,7 @@ SCHEMAS: dict[str, pa.Schema] = {
             _field("episode", _INT, "training episode (0-based)"),
             _field("return", _FLOAT, "episode return (unscaled reward)"),
             _field("steps", _INT, "motion steps"),
-            _field("decision_steps", _INT, "decisions"),
+            _field("n_decisions", _INT, "decisions in the episode"),
             _field("final_coverage", _FLOAT, "coverage at the end"),
             _field("epsilon", _FLOAT, "ε of the episode"),
             _optional("loss", _FLOAT, "mean TD loss of the episode's updates (null: none)"),

@@ -285,7 +285,7 @@ class Trainer:
             "episode": self.episode,
             "return": total,
             "steps": int(info["steps"]),
-            "decision_steps": int(info["decision_steps"]),
+            "n_decisions": int(info["n_decisions"]),
             "final_coverage": float(info["coverage"]),
             "epsilon": epsilon,
             "loss": float(np.mean(losses)) if losses else float("nan"),

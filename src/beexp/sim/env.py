@@ -87,7 +87,7 @@ class ExplorationEnv(Driving, gym.Env):
     | key | meaning |
     | --- | --- |
     | ``coverage`` | known share (0–1) of the free cells observable from reachable poses |
-    | ``steps`` / ``decision_steps`` | motion / decision steps so far |
+    | ``steps`` / ``n_decisions`` | motion / decision steps so far |
     | ``path_m`` | path driven so far, metres |
     | ``map_entropy`` | Shannon map entropy, nats (Eq. 3.7) |
     | ``robot`` | the robot's believed cell (row, col): its true cell unless the pose drifts |
@@ -427,7 +427,7 @@ class ExplorationEnv(Driving, gym.Env):
         info = {
             "coverage": self._coverage,
             "steps": self._steps,
-            "decision_steps": self._decisions,
+            "n_decisions": self._decisions,
             "path_m": self._path_m,
             "map_entropy": self._map_entropy,
             "robot": self._robot,
