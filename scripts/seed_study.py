@@ -233,7 +233,7 @@ def ablation_table(episodes, validations, reps: int):
             row = {"variant": v, "network": "best.pt" if network == "best" else "final",
                    "seeds": len(chosen[v]), "episodes": steps.shape[1],
                    "steps": f"{means.mean():.1f}",
-                   "seed range": f"{means.min():.1f}–{means.max():.1f}",
+                   "seed range": f"{means.min():.1f}–{means.max():.1f}" if len(means) > 1 else "—",
                    "IQM rel. α = 0.2": iqm(scores[v]), "95 %": f"[{lo:.3f}, {hi:.3f}]"}  # fmt: skip
             if v != THESIS_ABLATION:
                 d_lo, d_hi = two_group_interval(
