@@ -192,22 +192,7 @@ class SubtreeTrie:
 
     @classmethod
     def of(cls, trie: RayTrie) -> SubtreeTrie:
-        n = len(trie.parent)
-        children: list[list[int]] = [[] for _ in range(n)]
-        for node in range(1, n):
-            children[int(trie.parent[node])].append(node)
-        order, end, new_index = [], np.empty(n, np.int64), np.empty(n, np.int64)
-        stack = [(0, False)]
-        while stack:  # iterative depth-first preorder; a node's end is set on its way out
-            node, leaving = stack.pop()
-            if leaving:
-                end[new_index[node]] = len(order)
-                continue
-            new_index[node] = len(order)
-            order.append(node)
-            stack.append((node, True))
-            stack.extend((child, False) for child in reversed(children[node]))
-        order = np.asarray(order, np.int64)
+        order, end, new_index = _preorder(trie.parent)
         parent = trie.parent[order]
         parent = np.where(parent >= 0, new_index[np.maximum(parent, 0)], -1)
         return cls(trie.d_row[order], trie.d_col[order], parent.astype(np.int64), end)
@@ -215,15 +200,7 @@ class SubtreeTrie:
     def boxes(self) -> np.ndarray:
         """(n, 4) int64: the bounding box of each node's subtree, (least row offset, largest
         row offset, least column offset, largest column offset)."""
-        n = len(self.parent)
-        box = np.stack([self.d_row, self.d_row, self.d_col, self.d_col], axis=1).astype(np.int64)
-        for i in range(n - 1, 0, -1):  # children after parents: fold each into its parent
-            p = self.parent[i]
-            box[p, 0] = min(box[p, 0], box[i, 0])
-            box[p, 1] = max(box[p, 1], box[i, 1])
-            box[p, 2] = min(box[p, 2], box[i, 2])
-            box[p, 3] = max(box[p, 3], box[i, 3])
-        return box
+        return _subtree_boxes(self.d_row, self.d_col, self.parent)
 
     @property
     def reach(self) -> int:
@@ -238,6 +215,58 @@ class SubtreeTrie:
         diagonal = (self.parent >= 0) & (self.d_row != p_row) & (self.d_col != p_col)
         return (self.d_row * width + self.d_col, p_row * width + self.d_col,
                 self.d_row * width + p_col, diagonal)  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True)
+def _preorder(parent):
+    """(order, end, new index) of a parents-first trie's depth-first preorder: ``order[j]``
+    is the old index of new node j, ``end[j]`` one past its subtree, ``new_index[old]``."""
+    n = parent.shape[0]
+    counts = np.zeros(n + 1, np.int64)  # children per node, as offsets into ``children``
+    for node in range(1, n):
+        counts[parent[node] + 1] += 1
+    for node in range(n):
+        counts[node + 1] += counts[node]
+    children = np.empty(max(n - 1, 1), np.int64)
+    fill = counts[:n].copy()
+    for node in range(1, n):  # in index order, so children keep the trie's order
+        children[fill[parent[node]]] = node
+        fill[parent[node]] += 1
+    order, end, new_index = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    stack, leaving = np.empty(2 * n, np.int64), np.empty(2 * n, np.bool_)
+    stack[0], leaving[0] = 0, False
+    top, placed = 1, 0
+    while top > 0:  # iterative; a node's end is set on its way out
+        top -= 1
+        node = stack[top]
+        if leaving[top]:
+            end[new_index[node]] = placed
+            continue
+        new_index[node] = placed
+        order[placed] = node
+        placed += 1
+        stack[top], leaving[top] = node, True
+        top += 1
+        for j in range(counts[node + 1] - 1, counts[node] - 1, -1):  # first child on top
+            stack[top], leaving[top] = children[j], False
+            top += 1
+    return order, end, new_index
+
+
+@numba.njit(cache=True, nogil=True)
+def _subtree_boxes(d_row, d_col, parent):
+    n = parent.shape[0]
+    box = np.empty((n, 4), np.int64)
+    for i in range(n):
+        box[i, 0] = box[i, 1] = d_row[i]
+        box[i, 2] = box[i, 3] = d_col[i]
+    for i in range(n - 1, 0, -1):  # children after parents: fold each into its parent
+        p = parent[i]
+        box[p, 0] = min(box[p, 0], box[i, 0])
+        box[p, 1] = max(box[p, 1], box[i, 1])
+        box[p, 2] = min(box[p, 2], box[i, 2])
+        box[p, 3] = max(box[p, 3], box[i, 3])
+    return box
 
 
 OUTSIDE = 2  # visible_union's padded grid: 0 free, 1 occupied, 2 beyond the map
