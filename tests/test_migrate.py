@@ -100,6 +100,17 @@ def test_a_format_1_store_migrates_to_what_beexp_0_2_writes(tmp_path):
     assert again.returncode == 2 and "format 4 already" in again.stderr
 
 
+def marked_and_migrated(old: Path, found: int) -> subprocess.CompletedProcess:
+    """Mark the store at ``old`` as format ``found``, check that beexp refuses it, migrate it."""
+    (old / FORMAT_FILE).write_text(f'{{"format": {found}}}\n')
+    with pytest.raises(BeexpError, match=f"has format {found}.*migrate_store.py ROOT upgrades"):
+        load(old, "episodes")
+    proc = subprocess.run([sys.executable, str(MIGRATE), str(old)], capture_output=True,
+                          text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return proc
+
+
 @pytest.mark.slow
 def test_a_format_2_store_migrates_with_the_exact_sensors_accuracy(tmp_path):
     """Format 2 lacked the accuracy columns and named the decision count ``decision_steps``: a
@@ -113,12 +124,7 @@ def test_a_format_2_store_migrates_with_the_exact_sensors_accuracy(tmp_path):
     for path in (old / "episodes").glob("*.parquet"):
         frame = pd.read_parquet(path).drop(columns=list(ACCURACY)).rename(columns=OLD_NAMES)
         write_atomic(path, frame)
-    (old / FORMAT_FILE).write_text('{"format": 2}\n')
-    with pytest.raises(BeexpError, match="has format 2.*migrate_store.py ROOT upgrades it"):
-        load(old, "episodes")
-    proc = subprocess.run([sys.executable, str(MIGRATE), str(old)], capture_output=True,
-                          text=True, timeout=120)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
+    marked_and_migrated(old, 2)
     got, want = load(old, "episodes"), load(new, "episodes")
     assert got.pop("collisions").isna().all() and (want.pop("collisions") == 0).all()
     pd.testing.assert_frame_equal(got, want, check_exact=True)
@@ -139,12 +145,7 @@ def test_a_format_3_store_migrates_to_the_decision_count_s_new_name(tmp_path, tr
     for table in ("episodes", "training"):
         for path in (old / table).glob("*.parquet"):
             write_atomic(path, pd.read_parquet(path).rename(columns=OLD_NAMES))
-    (old / FORMAT_FILE).write_text('{"format": 3}\n')
-    with pytest.raises(BeexpError, match="has format 3.*migrate_store.py ROOT upgrades it"):
-        load(old, "episodes")
-    proc = subprocess.run([sys.executable, str(MIGRATE), str(old)], capture_output=True,
-                          text=True, timeout=120)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
+    proc = marked_and_migrated(old, 3)
     assert "format 3 → 4" in proc.stdout
     for table in ("episodes", "training"):
         got, want = load(old, table), load(new, table)
