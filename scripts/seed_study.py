@@ -164,21 +164,21 @@ def seed_table(validations, tuned_grid=None):
     return pd.DataFrame(rows).sort_values(["method", "ablation", "seed"])
 
 
-def label_parts(label: str) -> tuple[str, str | None, str]:
-    """(base, ablation, network) of a method label ``<base>@<ablation>-<hash>[:<stem>]`` (the
-    ablation its training run id names; None for a label without a training run), network
-    ``best`` or the file stem (``latest``: the final network)."""
+def label_parts(label: str) -> tuple[str, str, str | None, str]:
+    """(base, run, ablation, network) of a method label ``<base>@<run>[:<stem>]``: the training
+    run id without ``train-``, the ablation it names (None for a label without a training
+    run), network ``best`` or the file stem (``latest``: the final network)."""
     from beexp.experiment.policy_source import ablation_of
 
     base, _, policy = label.partition("@")
     run, _, stem = policy.partition(":")
-    return base, ablation_of("train-" + run), stem or "best"
+    return base, run, ablation_of("train-" + run), stem or "best"
 
 
 def ablation_label(label: str) -> str | None:
     """The §5.3.2 variant a ``model@<run>`` label's training run names, where it is not the
     thesis model's (None for every other label)."""
-    base, ablation, _ = label_parts(label)
+    base, _, ablation, _ = label_parts(label)
     return ablation if base == "model" and ablation != THESIS_ABLATION else None
 
 
@@ -206,11 +206,11 @@ def ablation_table(episodes, validations, reps: int):
                            validations["seed"], strict=True))  # fmt: skip
 
     def seed(label):
-        return seed_of.get(label.partition("@")[2].partition(":")[0])
+        return seed_of.get(label_parts(label)[1])
 
     by_variant: dict[tuple[str, str], list[str]] = {}  # (ablation, network) -> labels
     for label in sorted(episodes["method"].unique()):
-        base, ablation, network = label_parts(label)
+        base, _, ablation, network = label_parts(label)
         if base == "model" and ablation:
             by_variant.setdefault((ablation, network), []).append(label)
     shared = set.intersection(*({seed(x) for x in labels} for labels in by_variant.values()))

@@ -139,19 +139,16 @@ def seed_groups(labels, runs: pd.DataFrame | None = None) -> dict[str, list[str]
     store's runs table) holds the evaluations' training runs and their configs, the runs are
     also split by their training config without its seed, so that two configurations are never
     pooled; an ablation with several such configurations gets ``…#1[…]``, ``…#2[…]``."""
-    by_base: dict[str, list[str]] = {}
+    by_base: dict[str, dict[str | None, list[str]]] = {}  # base -> ablation -> labels
     for label in sorted(set(labels)):
         base, at, policy = label.partition("@")
         run, colon, stem = policy.partition(":")
         if at and run != "shipped":  # <run>:<stem>, another file of the run (latest.pt)
-            by_base.setdefault(f"{base}:{stem}" if colon else base, []).append(label)
+            by_ablation = by_base.setdefault(f"{base}:{stem}" if colon else base, {})
+            by_ablation.setdefault(ablation_of(f"train-{run}"), []).append(label)
     configs = _training_configs(runs)
     groups = {}
-    for base, members in by_base.items():
-        by_ablation: dict[str | None, list[str]] = {}
-        for label in members:
-            run = label.partition("@")[2].partition(":")[0]
-            by_ablation.setdefault(ablation_of(f"train-{run}"), []).append(label)
+    for base, by_ablation in by_base.items():
         for ablation, part in by_ablation.items():
             name = base if len(by_ablation) == 1 else f"{base}/{ablation}"
             split: dict[str, list[str]] = {}
