@@ -107,7 +107,9 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("reports", nargs="?", default="analysis-generalisation", type=Path)
     parser.add_argument("--store", default="runs-generalisation", type=Path)
-    parser.add_argument("--reference", default="model@shipped", help="policy to pair against")
+    parser.add_argument(
+        "--reference", default="model@shipped:model_allstarts", help="policy to pair against"
+    )
     parser.add_argument("--resolution", type=Path, help="also: the store of a resolution sweep")
     args = parser.parse_args(argv)
     for env in ENVS:

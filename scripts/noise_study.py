@@ -105,11 +105,15 @@ def method_of(label: str) -> str:
     return label.split("@")[0]
 
 
-def paired(part, method: str, baseline: str, column: str, rng) -> str:
+def paired(part, method: str, baseline: str, column: str) -> str:
     """Mean paired difference method − baseline of ``column`` over the episodes both played,
-    with its BCa 95 % interval."""
+    with its BCa 95 % interval (resampled from a fixed seed per pair, so that a row's interval
+    does not depend on the other rows of its table)."""
+    import numpy as np
+
     from beexp.analysis.stats import bca_mean_ci
 
+    rng = np.random.default_rng(0)
     a = part[part["method"] == method].set_index("episode")[column]
     b = part[part["method"] == baseline].set_index("episode")[column]
     d = (a - b).dropna()
@@ -118,14 +122,12 @@ def paired(part, method: str, baseline: str, column: str, rng) -> str:
 
 
 def tables(args) -> None:
-    import numpy as np
     import pandas as pd
 
     episodes = pd.read_parquet(args.episodes)
     where = episodes["env"].map(level_of)
     episodes = episodes.assign(map=[m for m, _ in where], level=[lv for _, lv in where],
                                method=episodes["method"].map(method_of))  # fmt: skip
-    rng = np.random.default_rng(0)
     for map_name, by_map in episodes.groupby("map", sort=False):
         for level in LEVELS:
             part = by_map[by_map["level"] == level]
@@ -145,7 +147,7 @@ def tables(args) -> None:
                 cells = [f"{row[c] * scale:.{3 if c == 'pose_error_m' else 1}f}"
                          for c, (_, scale) in FIGURES.items()]  # fmt: skip
                 ok = (part.loc[part["method"] == method, "outcome"] == "success").mean()
-                deltas = [paired(part, method, b, "steps", rng) if method != b else "—"
+                deltas = [paired(part, method, b, "steps") if method != b else "—"
                           for b in BASELINES]  # fmt: skip
                 print(f"| {method} | " + " | ".join(cells) + f" | {100 * ok:.1f} | "
                       + " | ".join(deltas) + " |")  # fmt: skip

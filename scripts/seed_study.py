@@ -9,7 +9,8 @@ them, on unseen generated maps), and the tables of the doc.
 
 ``run`` also trains §5.3.2's ablations of the thesis model (``--ablations``, on
 ``--ablation-seeds``, default 0–2: the thesis model's own seeds are the first variant's), their
-best and final networks on the held-out starts, and evaluates every learner seed's best
+best and final networks on the held-out starts, the shipped networks (``models/<method>.pt``,
+the median seeds) on the held-out starts too, and evaluates every learner seed's best
 network and the baselines on unseen generated maps (``--unseen``, default offices and
 classrooms). It is a sequence of ``beexp`` commands
 (printed before each runs), so a re-run resumes a stopped training from its checkpoint and
@@ -28,6 +29,8 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from beexp.sim.settings import COVERAGE_THRESHOLDS, coverage_column
+
 BEEXP = [sys.executable, "-m", "beexp.cli"]
 TRAIN = ("env=default", "env.starts=train", "train.threads=1", "progress=false")
 EVAL = ("env=default", "env.starts=eval", "episodes=500", "workers=1", "progress=false")
@@ -37,8 +40,9 @@ EPISODES = Path("results/seeds/episodes.parquet")
 HELD_OUT = "default[starts=eval]"  # the env label of the held-out starts (EVAL)
 THESIS_ABLATION = "dueling_per_coverage"  # the thesis model: conf/train.yaml's ablation
 EPISODE_COLUMNS = ("method", "env", "episode", "seed", "start_row", "start_col", "steps",
-                   "n_decisions", "path_m", "return", "final_coverage", "t50", "t90", "t95",
-                   "t98", "outcome", "ent_per_step", "return_per_decision")  # fmt: skip
+                   "n_decisions", "path_m", "return", "final_coverage",
+                   *(coverage_column(k) for k in COVERAGE_THRESHOLDS),  # t50 … t98
+                   "outcome", "ent_per_step", "return_per_decision")  # fmt: skip
 
 
 def run(command: list[str]) -> None:
@@ -62,6 +66,8 @@ def heuristics() -> list[str]:
 
 
 def run_study(args) -> None:
+    from beexp.agents.shipped import models_dir
+
     seeds = [int(s) for s in args.seeds.split(",")]
     # (method, ablation or None, seed): the learners, then §5.3.2's ablations of the thesis model
     runs = [(m, None, s) for m in args.methods.split(",") for s in seeds]
@@ -89,6 +95,11 @@ def run_study(args) -> None:
                 folder = f"hydra.run.dir={out}/eval-{name(m, a, s)}-{tag}"
                 evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={checkpoint}",
                               *EVAL, *common, folder])  # fmt: skip
+        for m in args.methods.split(","):  # the shipped network (the median seed) as shipped
+            shipped = models_dir() / f"{m}.pt"
+            if shipped.is_file():
+                evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={shipped}", *EVAL,
+                              *common, f"hydra.run.dir={out}/eval-{m}-shipped"])  # fmt: skip
         for env in args.unseen.split(",") if args.unseen else ():  # maps no seed trained on
             unseen = (f"env={env}", "episodes=500", "workers=1", "progress=false", *common)
             for h in BASELINES:
@@ -162,6 +173,19 @@ def seed_table(validations, tuned_grid=None):
                 row[label] = same.loc[same["scorer"] == spec, "steps"].mean()
         rows.append(row)
     return pd.DataFrame(rows).sort_values(["method", "ablation", "seed"])
+
+
+def median_runs(table):
+    """The run each configuration ships (docs/results.md, "The shipped models"): per method and
+    ablation, the middle run of its seeds ordered by best validation, then final validation,
+    then seed — the median seed by validation, a tie at the median going to the lower final
+    validation (an even count: the lower middle)."""
+    import pandas as pd
+
+    order = ["best validation", "final validation", "seed"]
+    rows = [part.sort_values(order).iloc[(len(part) - 1) // 2]
+            for _, part in table.groupby(["method", "ablation"])]  # fmt: skip
+    return pd.DataFrame(rows, columns=table.columns)[["method", "ablation", *order, "run"]]
 
 
 def label_parts(label: str) -> tuple[str, str, str | None, str]:
@@ -300,7 +324,10 @@ def tables(args) -> None:
     if (folder / "validations.csv").is_file():
         validations = pd.read_csv(folder / "validations.csv")
         print("\n### Training runs: validation (steps, 20 validation episodes per seed)\n")
-        print(markdown_rows(seed_table(validations, grid)))
+        runs = seed_table(validations, grid)
+        print(markdown_rows(runs))
+        print("\n### The shipped run of each configuration: the median seed by validation\n")
+        print(markdown_rows(median_runs(runs)))
     if (folder / "decisions.parquet").is_file():
         print("\n### α = 5 trend per seed (logistic, per 100 steps, clustered by episode)\n")
         print(markdown_rows(trend_rows(pd.read_parquet(folder / "decisions.parquet")), 3))
@@ -319,6 +346,12 @@ def tables(args) -> None:
             table = group_verdict(part, groups, others, reps=args.reps, per_seed=args.per_seed)
             print(markdown(table))
     held_out = episodes[episodes["env"] == HELD_OUT]
+    shipped = sorted(m for m in held_out["method"].unique() if m.endswith("@shipped"))
+    for reference in BASELINES if shipped else ():  # one network each: intervals over episodes
+        others = [reference, *[b for b in BASELINES if b != reference]]
+        print(f"\n### The shipped networks on the held-out starts: relative to {reference}\n")
+        table = group_verdict(held_out, {m: [m] for m in shipped}, others, reps=args.reps)
+        print(markdown(table))
     print("\n### Table 5.1 on the held-out starts (a seed group: its seeds' episodes pooled)\n")
     print(table_5_1(held_out, seed_groups(held_out["method"].unique())))
 

@@ -22,7 +22,7 @@ def episodes_file(tmp_path: Path) -> Path:
                          "model@dueling_per_coverage-aaaaaaaaaa",
                          "model@dueling_per_coverage-bbbbbbbbbb",
                          "model@dueling_per_coverage-aaaaaaaaaa:latest",
-                         "model@dueling_per_coverage-bbbbbbbbbb:latest"],
+                         "model@dueling_per_coverage-bbbbbbbbbb:latest", "model@shipped"],
               UNSEEN: ["alpha_0.2", "nearest_frontier", "tuned_heuristic",
                        "model@dueling_per_coverage-aaaaaaaaaa",
                        "model@dueling_per_coverage-bbbbbbbbbb"]}  # fmt: skip
@@ -58,6 +58,15 @@ def test_the_tables_are_rebuilt_per_env_from_the_episode_file(tmp_path):
     table = out.split("### Table 5.1 on the held-out starts")[1]
     rows = [line for line in table.splitlines() if line.startswith("| model[2 seeds]")]
     assert len(rows) == 1 and "| 40 |" in rows[0]  # two seeds × 20 held-out episodes, pooled
+    shipped = out.split("### The shipped networks on the held-out starts: relative to alpha_0.2")
+    shipped = shipped[1].split("###")[0]
+    row = next(line for line in shipped.splitlines() if "| model@shipped |" in line)
+    frame = pd.read_parquet(path)
+    mine = frame[(frame["method"] == "model@shipped")].set_index("episode")["steps"]
+    ref = frame[(frame["method"] == "alpha_0.2") & (frame["env"] == HELD_OUT)]
+    ratios = np.sort((mine / ref.set_index("episode")["steps"]).to_numpy())
+    iqm = ratios[5:15].mean()  # 20 episodes: the middle half
+    assert f"{iqm:.3f}" in row and "model@shipped" not in held_out  # not one of the seeds
 
 
 def test_the_ablations_are_a_table_of_their_own_on_the_shared_seeds(tmp_path):
@@ -102,3 +111,26 @@ def test_the_ablations_are_a_table_of_their_own_on_the_shared_seeds(tmp_path):
     assert any(
         line.startswith("| dueling_per_coverage | final | 2 |") for line in table.splitlines()
     )
+
+
+def test_the_shipped_run_is_the_median_seed_by_validation_ties_to_the_lower_final():
+    """Per configuration the middle seed by best validation; seeds tied at the median go to the
+    lower final validation, and each ablation is a configuration of its own."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("seed_study", SCRIPT)
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    best = [152.3, 150.05, 147.4, 150.05, 148.85]  # seeds 1 and 3 tie at the median
+    final = [158.5, 156.6, 150.0, 150.05, 154.35]
+    table = pd.DataFrame({"method": "model_mixed", "ablation": "dueling_per_coverage",
+                          "seed": range(5), "run": [f"train-x-{s}" for s in range(5)],
+                          "best validation": best, "final validation": final})  # fmt: skip
+    variant = pd.DataFrame({"method": "model", "ablation": "per_coverage", "seed": [0, 1, 2],
+                            "run": ["a", "b", "c"], "best validation": [161.7, 160.8, 170.0],
+                            "final validation": 160.0})  # fmt: skip
+    chosen = study.median_runs(pd.concat([table, variant]))
+    assert dict(zip(chosen["ablation"], chosen["seed"], strict=True)) == {"dueling_per_coverage": 3,
+                                                              "per_coverage": 0}  # fmt: skip
+    tied_other_way = table.assign(**{"final validation": [158.5, 150.0, 150.0, 156.6, 154.35]})
+    assert study.median_runs(tied_other_way)["seed"].tolist() == [1]
