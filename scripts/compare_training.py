@@ -1,15 +1,18 @@
-"""Learner settings at an equal wall-clock budget (docs/train.md): which train_frequency, bf16
+"""Learner settings at an equal compute budget (docs/train.md): which train_frequency, bf16
 or fp32, per-decision or per-step discounting gives the best greedy policy for the same CPU
-time.
+time, selected on validation episodes only.
 
     python scripts/compare_training.py --store runs-compare --budget-min 6 \
         --config f1-bf16 f2-bf16 f4-bf16 f4-fp32 f4-bf16-step
 
-Each config trains with ``beexp train`` for the number of episodes its measured cost per
-episode fits into the budget (``--seconds-per-episode`` overrides the estimate), then its
-``best.pt`` (chosen by the greedy validation) plays the same ``--eval-episodes`` evaluation
-episodes with ``beexp eval method=model``. Prints a Markdown table: episodes, updates, wall
-time, greedy steps (mean ± sd), success, and the paired difference against the first config.
+Each config trains with ``beexp train`` on the fixed office's training starts
+(``env.starts=train``) for the number of episodes its estimated cost per episode on the
+2-core development machine fits into the budget (a fixed cost model, so the comparison does
+not depend on what else the machine runs), then its ``best.pt`` (chosen by the in-training
+greedy validation) plays ``--validation-episodes`` further validation episodes of the same
+seed (the validation stream after those the training validated on: never a training or
+``beexp eval`` episode). Prints a Markdown table: episodes, updates, wall time, validation
+steps (mean ± sd), success, and the paired difference against the first config.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from beexp.experiment.store import Store
 UPDATE_S = {"bf16": 0.063, "fp32": 0.105}
 EPISODE_S = 0.16
 DECISIONS = 26
+IN_TRAINING_VALIDATION = 10  # validation episodes 0-9 pick best.pt; the comparison plays later ones
 
 
 def parse(config: str) -> dict:
@@ -47,13 +51,32 @@ def estimated_seconds(settings: dict) -> float:
     return EPISODE_S + DECISIONS / settings["train_frequency"] * update
 
 
+def validation_play(checkpoint, overrides, seed: int, count: int):
+    """(steps, success) arrays of ``checkpoint`` on validation episodes
+    ``IN_TRAINING_VALIDATION … + count - 1`` of ``seed``, in the env its training validated in."""
+    from beexp.experiment.methods import load_method
+    from beexp.experiment.rollout import make_env, run_episode
+    from beexp.experiment.seeds import validation_seed
+    from beexp.experiment.tune import training_env
+
+    env_kwargs, _ = training_env(overrides)
+    method = load_method("model")
+    env = make_env(method, **env_kwargs)
+    first = IN_TRAINING_VALIDATION
+    results = [run_episode(env, method, validation_seed(seed, i), checkpoint=checkpoint)
+               for i in range(first, first + count)]  # fmt: skip
+    return (np.array([r.steps for r in results]),
+            np.array([r.outcome == "success" for r in results]))  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--store", default="runs-compare")
     parser.add_argument("--budget-min", type=float, default=6.0)
     parser.add_argument("--config", nargs="+", default=["f1-bf16", "f2-bf16", "f4-bf16"])
-    parser.add_argument("--eval-episodes", type=int, default=50)
+    parser.add_argument("--validation-episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=1, help="train.threads")
     args = parser.parse_args()
     beexp = str(Path(sys.executable).with_name("beexp"))
     rows = []
@@ -66,9 +89,10 @@ def main() -> None:
             f"train.train_frequency={settings['train_frequency']}",
             f"train.bf16={str(settings['bf16']).lower()}",
             f"train.discount={settings['discount']}",
+            "env.starts=train",
             "train.eval_every=50",
-            "train.eval_episodes=10",
-            "train.threads=2",
+            f"train.eval_episodes={IN_TRAINING_VALIDATION}",
+            f"train.threads={args.threads}",
             f"seed={args.seed}",
             f"store.root={args.store}",
             "progress=false",
@@ -79,31 +103,23 @@ def main() -> None:
         if out.returncode:
             sys.exit(out.stderr)
         best, run_id = newest_best_checkpoint(args.store)  # the run just trained
-        evaluation = subprocess.run(
-            [beexp, "eval", "method=model", f"checkpoint={best}", f"episodes={args.eval_episodes}",
-             f"store.root={args.store}", "workers=2", "progress=false"],
-            capture_output=True, text=True,
-        )  # fmt: skip
-        if evaluation.returncode:
-            sys.exit(evaluation.stderr)
-        store = Store(args.store)
-        training = store.load("training", run_id=run_id)
-        evals = store.load("runs").query("kind == 'eval' and train_run == @run_id")
-        episodes_table = store.load("episodes", run_id=evals["run_id"].iloc[0])
+        steps, success = validation_play(best, overrides, args.seed, args.validation_episodes)
+        training = Store(args.store).load("training", run_id=run_id)
         rows.append(
             {
                 "config": config,
                 "episodes": episodes,
                 "updates": int(training["updates"].max()),
                 "wall_min": wall / 60,
-                "steps": episodes_table.sort_values("episode")["steps"].to_numpy(),
-                "success": (episodes_table["outcome"] == "success").mean(),
+                "steps": steps,
+                "success": success.mean(),
                 "run_id": run_id,
             }
         )
         print(f"{config}: {episodes} episodes in {wall / 60:.1f} min", file=sys.stderr)
     base = rows[0]["steps"]
-    print("| config | episodes | updates | train wall min | greedy steps | success | Δ vs first |")
+    print("| config | episodes | updates | train wall min | validation steps | success "
+          "| Δ vs first |")  # fmt: skip
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:
         d = r["steps"] - base

@@ -40,7 +40,7 @@ def test_candidate_features_match_independent_computations(settings, seed):
         for i, cell in enumerate(cells):
             traced = path_length_cells(decision.path_to(i)) * res
             assert table[i, col["path_m"]] == pytest.approx(traced, rel=1e-6)
-            straight = math.dist(env._robot, tuple(cell)) * res
+            straight = math.dist(env._state.robot, tuple(cell)) * res
             assert table[i, col["euclid_m"]] == pytest.approx(straight, rel=1e-6)
             others = [math.dist(tuple(cell), tuple(o)) * res for j, o in enumerate(cells) if j != i]
             if others:
@@ -64,8 +64,9 @@ def test_candidate_features_match_independent_computations(settings, seed):
                 frontier // spacing == np.array([r, c]) // spacing, axis=1
             )
             assert table[i, col["frontier_m"]] == pytest.approx(same.sum() * res)
+        state = env._state
         assert context.tolist() == pytest.approx(
-            [env._coverage, env._steps / env._budget, len(cells), mask.sum() * res]
+            [state.coverage, state.steps / state.budget, len(cells), mask.sum() * res]
         )
         checked += len(cells)
         _, _, terminated, truncated, _ = env.step(action)

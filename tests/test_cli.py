@@ -1,4 +1,4 @@
-"""The command line's Hydra habits (#11): version, help, ``--cfg job``, shell completion, logging,
+"""The command line's Hydra habits: version, help, ``--cfg job``, shell completion, logging,
 terminal-only progress bars, and ``beexp demo`` on the store's episode seeds.
 
 Commands run as subprocesses (``python -m beexp.cli ...``) in ``tmp_path``, so Hydra's

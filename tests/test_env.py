@@ -101,7 +101,8 @@ def test_coverage_is_the_known_share_of_the_observable_cells_after_every_scan():
         delta = scan()
         known = env._log_odds.reshape(-1)[env._world.observable]
         _, lo, hi = env._log_odds_thresholds
-        counts.append((env._known_observable, int(np.count_nonzero((known < lo) | (known > hi)))))
+        kept = env._state.known_observable
+        counts.append((kept, int(np.count_nonzero((known < lo) | (known > hi)))))
         return delta
 
     env._scan = checked_scan
@@ -142,7 +143,7 @@ def test_episode_seed_fixes_map_and_start_for_every_method():
     for method in ("alpha_0.2", "random_frontier", "random_alpha"):
         env = make_env(load_method(method), layout="random").unwrapped
         env.reset(seed=5)
-        starts.add((env._robot, env._world.occupied.tobytes()))
+        starts.add((env._state.robot, env._world.occupied.tobytes()))
     assert len(starts) == 1
 
 

@@ -741,7 +741,7 @@ def test_a_rerun_with_fewer_episodes_keeps_runs_episodes_at_the_rows_stored(tmp_
 
 
 def test_a_window_model_runs_on_a_300_cell_map_server_map_within_its_budget(tmp_path):
-    """Issue #14: ``beexp eval method=model env=ros env.map_path=<300 × 300 map>`` runs (a
+    """``beexp eval method=model env=ros env.map_path=<300 × 300 map>`` runs (a
     checkpoint of the window design reads any map size) and finishes within the budget the
     map's area gives; the whole-map thesis model is refused there in one line."""
     from support.agents import window_checkpoint

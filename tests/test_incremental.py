@@ -63,7 +63,7 @@ def check_decision(env):
     )
     known = env._log_odds.reshape(-1)[env._world.observable]
     _, lo, hi = env._log_odds_thresholds
-    assert env._known_observable == np.count_nonzero((known < lo) | (known > hi))
+    assert env._state.known_observable == np.count_nonzero((known < lo) | (known > hi))
     mask = frontier_mask_plain(free, unknown, occupied, c.frontier)
     labels, _ = ndimage.label(mask, np.ones((3, 3), bool))
     reference = representative_candidates_plain(

@@ -409,7 +409,7 @@ def test_information_gain_empty_inputs():
 @settings(max_examples=60, deadline=None, database=None)
 @given(seed=st.integers(0, 2**32 - 1), beams=st.sampled_from([8, 36, 90]))
 def test_kept_gains_equal_a_fresh_computation_after_any_changes(seed, beams):
-    """Issue #13: the gains kept from the previous call (candidates whose visibility square saw
+    """The gains kept from the previous call (candidates whose visibility square saw
     no change) equal computing every candidate afresh, bit for bit, after any sequence of
     changes: patches near the candidates, scattered cells, none at all."""
     rng = np.random.default_rng(seed)

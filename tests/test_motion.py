@@ -15,7 +15,7 @@ from PIL import Image
 from beexp.sim.candidates.frontiers import is_frontier_cell
 from beexp.sim.env import ExplorationEnv
 from beexp.sim.navigation.costmap import costmap
-from beexp.sim.navigation.motion import advance
+from beexp.sim.navigation.motion import DriveHost, advance
 from beexp.sim.navigation.planning import arc_lengths, astar, path_length_cells
 from beexp.sim.records import DriveLog
 
@@ -29,7 +29,7 @@ def record_scans(env):
     scan = env._scan
 
     def recording_scan():
-        poses.append(env._robot)
+        poses.append(env._state.robot)
         return scan()
 
     env._scan = recording_scan
@@ -42,7 +42,7 @@ def drive_episode(env, seed, action=0):
     out, done = [], False
     while not done:
         decision = env._decision
-        steps0, path0 = env._steps, env._path_m
+        steps0, path0 = env._state.steps, env._state.path_m
         _, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
         planned = None
@@ -87,7 +87,7 @@ def test_the_drive_kernel_equals_the_stepwise_loop(settings, steps_per_call):
             np.testing.assert_array_equal(a[0], b[0])
             assert a[1:] == b[1:]  # reward, terminated, truncated, info
             np.testing.assert_array_equal(fused._log_odds, stepwise._log_odds)
-            assert fused._known_observable == stepwise._known_observable
+            assert fused._state.known_observable == stepwise._state.known_observable
             replans += a[4]["decision"].replans
             done = a[2] or a[3]
     assert replans > 0 or not settings  # the maps with rooms make the robot re-plan
@@ -175,17 +175,17 @@ def test_a_path_blocked_mid_decision_is_replanned_to_the_same_goal(hidden_wall_m
     goal = (4, 5)  # behind the wall, unknown: the planner may cross unknown cells (Eq. 3.14)
     free, unknown, occupied = env._classes()
     cost = costmap(occupied, free, unknown, 0.1, env.config.planner)
-    length, path = astar(cost, env._robot, goal)
+    length, path = astar(cost, env._state.robot, goal)
     assert math.isfinite(length) and any(tuple(c) == (12, 5) for c in path)  # through the wall
     log = DriveLog()
     arrived = env._drive(path, log)
-    assert arrived and env._robot == goal and log.end == "arrived"
+    assert arrived and env._state.robot == goal and log.end == "arrived"
     assert len(log.replans_at_m) >= 1
     reachable = env._world.reachable
     assert all(reachable[p] for p in poses)
     # the detour passes the gap (cols 30-38): at least the octile distance via (12, 30)
     assert any(col >= 30 for _, col in poses)
-    assert env._path_m >= (24 * 2**0.5 + 1 + 8 * 2**0.5 + 17) * 0.1 - 1e-9
+    assert env._state.path_m >= (24 * 2**0.5 + 1 + 8 * 2**0.5 + 17) * 0.1 - 1e-9
 
 
 def test_an_unreachable_goal_ends_the_decision(hidden_wall_map, tmp_path):
@@ -197,10 +197,10 @@ def test_an_unreachable_goal_ends_the_decision(hidden_wall_map, tmp_path):
     env.reset(seed=0, options={"start": (36, 5)})
     free, unknown, occ = env._classes()
     cost = costmap(occ, free, unknown, 0.1, env.config.planner)
-    _, path = astar(cost, env._robot, (4, 5))
+    _, path = astar(cost, env._state.robot, (4, 5))
     log = DriveLog()
     assert not env._drive(path, log)
-    assert env._robot[0] > 12 and len(log.replans_at_m) >= 1 and log.end == "unreachable"
+    assert env._state.robot[0] > 12 and len(log.replans_at_m) >= 1 and log.end == "unreachable"
 
 
 def test_a_replanned_path_blocked_before_the_robot_moved_ends_the_decision(diagonal_pocket_map):
@@ -280,11 +280,10 @@ def test_nearest_scorers_pick_the_closest_candidate(kind):
         free, unknown, occupied = env._classes()
         cost = costmap(occupied, free, unknown, 0.1, env.config.planner)
         if kind == "nearest":
-            dist = [
-                path_length_cells(astar(cost, env._robot, tuple(c))[1]) for c in decision.candidates
-            ]
+            robot = env._state.robot
+            dist = [path_length_cells(astar(cost, robot, tuple(c))[1]) for c in decision.candidates]
         else:
-            dist = [math.dist(env._robot, tuple(c)) for c in decision.candidates]
+            dist = [math.dist(env._state.robot, tuple(c)) for c in decision.candidates]
         _, _, terminated, truncated, info = env.step(0)
         assert min(dist) == pytest.approx(
             dist[decision.candidates.tolist().index(list(info["decision"].chosen))]
@@ -313,3 +312,20 @@ def test_path_blocked_kernel_equals_its_numpy_twin(seed, length, occupied_share,
     footprint = disk_offsets(float(radius))[:, :2].astype(np.int64)
     want = path_blocked_plain(path, log_odds, footprint, 2.0)
     assert path_blocked(path, log_odds, footprint, 2.0) == want
+
+
+def test_both_envs_are_drive_hosts_whose_state_the_drive_advances():
+    """The drive loop's host protocol holds for the env and its plain twin, and one decision's
+    drive advances the episode state it names (steps, metres, the robot's cell)."""
+    from beexp.sim.plain import PlainExplorationEnv
+
+    for cls in (ExplorationEnv, PlainExplorationEnv):
+        env = cls()
+        env.reset(seed=4)
+        assert isinstance(env, DriveHost)
+        state = env._state
+        before = (state.steps, state.path_m, state.robot)
+        _, _, _, _, info = env.step(0)
+        assert env._state is state and state.steps > before[0] and state.path_m > before[1]
+        assert (info["steps"], info["path_m"], info["robot"]) == (state.steps, state.path_m,
+                                                                   state.robot)  # fmt: skip

@@ -194,4 +194,4 @@ def test_a_noisy_episode_misclassifies_known_cells():
     play(env, 3)
     accuracy = env.map_accuracy()
     assert accuracy["misclassified"] > 0.0 and accuracy["false_occupied"] > 0.0
-    assert accuracy["correct_coverage"] <= env._coverage
+    assert accuracy["correct_coverage"] <= env._state.coverage

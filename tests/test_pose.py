@@ -100,7 +100,7 @@ def test_a_drifting_pose_is_the_same_episode_per_seed_and_the_truth_holds_the_ro
     scan = env._scan
 
     def recording_scan():  # the true cell of every scan: a cell the robot can stand on
-        true = env._uncertainty.true_cell(env._robot)
+        true = env._uncertainty.true_cell(env._state.robot)
         poses.append(bool(env._world.reachable[true]))
         return scan()
 
@@ -118,7 +118,7 @@ def test_a_drifting_pose_misplaces_the_map_and_the_plain_env_refuses_it():
     env = ExplorationEnv(scorers=["nearest"], max_steps=300, **DRIFT)
     play(env, 2)
     accuracy = env.map_accuracy()
-    assert accuracy["misclassified"] > 0.0 and accuracy["correct_coverage"] < env._coverage
+    assert accuracy["misclassified"] > 0.0 and accuracy["correct_coverage"] < env._state.coverage
     from beexp.sim.plain import PlainExplorationEnv
 
     with pytest.raises(BeexpError, match="exact sensor and known pose"):

@@ -63,3 +63,21 @@ def sample_sd(values) -> float:
     if len(values) < 2:
         return math.nan
     return float(np.std(values, ddof=1))
+
+
+EVAL_SUMMARY = (("steps", "steps"), ("path_m", "path m"), ("return", "return"),
+                ("final_coverage", "coverage"))  # fmt: skip
+
+
+def episode_summary(episodes, columns=EVAL_SUMMARY) -> str:
+    """Per method (the ``method`` column of an episodes frame, in order of appearance): the
+    episode count, mean ± sample sd of each (column, title) of ``columns`` and the success
+    rate, as an aligned text table — ``beexp eval``'s run summary and ``beexp demo``'s."""
+    width = max([18, *(len(m) + 2 for m in episodes["method"].unique())])
+    header = f"{'method':<{width}}{'n':>5}" + "".join(f"{title:>20}" for _, title in columns)
+    lines = [header + f"{'success':>9}"]
+    for method, group in episodes.groupby("method", sort=False):
+        cells = "".join(f"{mean_sd(group[c].mean(), sample_sd(group[c])):>20}" for c, _ in columns)
+        success = (group["outcome"] == "success").mean()
+        lines.append(f"{method:<{width}}{len(group):>5}{cells}{success:>9.2f}")
+    return "\n".join(lines)

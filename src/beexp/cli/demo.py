@@ -7,11 +7,12 @@ import os
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 from beexp.cli.common import DEMO_METHODS, fail
 from beexp.cli.hydra_app import os_error_text
 from beexp.errors import BeexpError
+
+DEMO_SUMMARY = (("steps", "steps"), ("n_decisions", "decisions"), ("path_m", "path m"),
+                ("final_coverage", "coverage"))  # fmt: skip
 
 
 def run_demo(argv: list[str]) -> int:
@@ -37,12 +38,13 @@ def run_demo(argv: list[str]) -> int:
     )
     parser.add_argument("--out", default="analysis/out/demo", help="snapshot folder")
     args = parser.parse_args(argv)
+    import pandas as pd
     from PIL import Image
 
     from beexp.experiment.methods import load_method
     from beexp.experiment.rollout import make_env, run_episode
     from beexp.experiment.seeds import check_seed, episode_seed
-    from beexp.formatting import mean_sd, sample_sd
+    from beexp.formatting import episode_summary
 
     out = Path(args.out)
     try:
@@ -60,27 +62,18 @@ def run_demo(argv: list[str]) -> int:
     print(
         f"{args.episodes} paired episodes per method on the default office map (seed {args.seed})"
     )
-    print(f"{'method':<18}{'steps':>14}{'decisions':>14}{'path m':>14}{'coverage':>10}{'ok':>6}")
-
-    def stat(values):
-        return f"{mean_sd(float(np.mean(values)), sample_sd(values)):>13}"
-
+    rows = []
     for method in methods:
         env = make_env(method, render_mode="rgb_array")
         # episode i: the store's episode i (beexp eval seed=--seed), not a third set
         seeds = [episode_seed(args.seed, i) for i in range(args.episodes)]
         results = [run_episode(env, method, seed) for seed in seeds]
-        ok = sum(r.outcome == "success" for r in results)
-        print(
-            f"{method.name:<18}{stat([r.steps for r in results]):>14}"
-            f"{stat([r.n_decisions for r in results]):>14}"
-            f"{stat([r.path_m for r in results]):>14}"
-            f"{np.mean([r.final_coverage for r in results]):>10.3f}{ok:>4}/{len(results)}"
-        )
+        rows += [{"method": method.name, **r.row()} for r in results]
         try:
             _save_png(Image.fromarray(env.unwrapped.render()), out / f"final_{method.name}.png")
         except OSError as exc:
             return fail(f"--out={args.out}: cannot write there: {os_error_text(exc)}")
+    print(episode_summary(pd.DataFrame(rows), DEMO_SUMMARY))
     print(f"final snapshots (ground truth | belief and frontiers | occupancy) in {out}/")
     return 0
 

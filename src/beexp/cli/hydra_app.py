@@ -234,14 +234,15 @@ def _task(app: str):
             except OmegaConfBaseException as exc:
                 raise BeexpError(_config_error(exc)) from None
             if app == "eval":
-                from beexp.experiment.runner import run_eval, summary
+                from beexp.experiment.runner import run_eval
+                from beexp.formatting import episode_summary
 
                 if job.model:
                     log.info("method=%s: checkpoint %s (%s), stored as method %s",
                              job.method.name, job.checkpoint, job.model.how, job.label)  # fmt: skip
                 episodes = run_eval(job)
                 log.info("%s: %d episodes in %s/", job.run_id, len(episodes), job.store_root)
-                for line in summary(episodes).splitlines():  # one record a line: aligned
+                for line in episode_summary(episodes).splitlines():  # one record a line: aligned
                     log.info("%s", line)
             else:
                 from beexp.experiment.train import run_train

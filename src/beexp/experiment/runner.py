@@ -21,7 +21,6 @@ from beexp.experiment.eval_job import EvalJob
 from beexp.experiment.provenance import failed_status, now, run_row
 from beexp.experiment.seeds import episode_seed
 from beexp.experiment.store import CHUNK_EPISODES, Store, chunk_of
-from beexp.formatting import mean_sd, sample_sd
 from beexp.sim.env import SIMULATION_VERSION
 
 
@@ -123,23 +122,3 @@ def _run_tasks(job: EvalJob, store: Store, run_id: str, tasks, todo_chunks) -> N
     finally:
         bar.close()
     log_job_done(job.method.name, len(tasks), time.perf_counter() - start, job.store_root)
-
-
-def summary(episodes: pd.DataFrame) -> str:
-    """Mean ± sample sd of steps, path, return and coverage (the sd to the mean's decimals,
-    :func:`beexp.formatting.mean_sd`) and the success rate, as a text table."""
-    columns = [
-        ("steps", "steps"),
-        ("path_m", "path m"),
-        ("return", "return"),
-        ("final_coverage", "coverage"),
-    ]
-    lines = []
-    width = max([18, *(len(m) + 2 for m in episodes["method"].unique())])
-    header = f"{'method':<{width}}{'n':>5}" + "".join(f"{title:>20}" for _, title in columns)
-    lines.append(header + f"{'success':>9}")
-    for method, group in episodes.groupby("method", sort=False):
-        cells = "".join(f"{mean_sd(group[c].mean(), sample_sd(group[c])):>20}" for c, _ in columns)
-        success = (group["outcome"] == "success").mean()
-        lines.append(f"{method:<{width}}{len(group):>5}{cells}{success:>9.2f}")
-    return "\n".join(lines)

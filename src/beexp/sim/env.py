@@ -20,6 +20,7 @@ from beexp.errors import BeexpError
 from beexp.sim.candidates.features import candidate_table, decision_features
 from beexp.sim.candidates.frontiers import frontier_mask
 from beexp.sim.decision import DecisionPipeline, PreparedDecision, choose
+from beexp.sim.episode_state import EpisodeState
 from beexp.sim.maps.source import MapSource
 from beexp.sim.maps.world import World, update_known
 from beexp.sim.navigation.distance import disk_offsets
@@ -194,23 +195,20 @@ class ExplorationEnv(Driving, gym.Env):
         super().reset(seed=seed)
         self._uncertainty.reset(seed, self.np_random)
         self._world = world = self._make_world()
-        self._robot = self._maps.start(world, self.np_random, (options or {}).get("start"))
-        self._budget = self.config.budget(len(world.observable))
+        robot = self._maps.start(world, self.np_random, (options or {}).get("start"))
         self._log_odds = np.zeros(self.shape, np.float64)
         self._changes = ChangeLog()  # the cells each scan changed, this episode
         self._belief = BeliefView(self._log_odds, self.config.thresholds, self._changes)
         self._pipeline.start(self._changes)
         self._known = np.zeros(self._log_odds.size, np.bool_)  # outside the unknown band
-        self._known_observable = 0  # known cells among world.observable (coverage, §5.1.1)
-        self._map_entropy = self._log_odds.size * math.log(2.0)
-        self._steps = 0
-        self._decisions = 0
-        self._collisions = 0
-        self._path_m = 0.0
-        self._path = np.array([self._robot], np.int64)
-        self._goal = None
-        self._map_entropy += self._scan()
-        self._coverage = self._compute_coverage()
+        self._state = state = EpisodeState(
+            robot=robot,
+            budget=self.config.budget(len(world.observable)),
+            path=np.array([robot], np.int64),
+            map_entropy=self._log_odds.size * math.log(2.0),
+        )
+        state.map_entropy += self._scan()
+        state.coverage = self._compute_coverage()
         self._done = False
         self._prepare_decision()
         frame = self._frame()
@@ -276,8 +274,9 @@ class ExplorationEnv(Driving, gym.Env):
         :attr:`candidates` (:mod:`beexp.sim.candidates.features`): (n, F) float32 rows in the
         order of :attr:`candidates`, columns ``candidate_feature_names(analysis_alphas)``,
         and the (4,) context."""
-        return decision_features(self._decision, self._classes(), self._robot, self._coverage,
-                                 self._steps, self._budget, self.config,
+        state = self._state
+        return decision_features(self._decision, self._classes(), state.robot, state.coverage,
+                                 state.steps, state.budget, self.config,
                                  self._analysis_rows)  # fmt: skip
 
     def _decide(self, pick: int | None, utility: float, **chosen_by):
@@ -285,36 +284,36 @@ class ExplorationEnv(Driving, gym.Env):
         prepare the next; the step's (observation, reward, terminated, truncated, info), the
         info's ``decision`` a :class:`DecisionRecord` with ``chosen_by`` (scorer, alpha,
         action[, action_valid])."""
-        c = self.config
+        c, state = self.config, self._state
         decision = self._decision
-        coverage_before, entropy_before = self._coverage, self._map_entropy
-        steps_before, path_m_before = self._steps, self._path_m
-        self._decisions += 1
+        coverage_before, entropy_before = state.coverage, state.map_entropy
+        steps_before, path_m_before = state.steps, state.path_m
+        state.decisions += 1
         log = DriveLog()
         goal_reached = False
         if pick is not None:
             goal = decision.candidates[pick]
-            self._goal = (int(goal[0]), int(goal[1]))
-            self._path = decision.path_to(pick)
-            goal_reached = self._drive(self._path, log)
-            self._collisions += log.collisions
-            if not goal_reached and self._path_m == path_m_before:
-                self._pipeline.failed_goals.add(self._goal, self._robot)
+            state.goal = (int(goal[0]), int(goal[1]))
+            state.path = decision.path_to(pick)
+            goal_reached = self._drive(state.path, log)
+            state.collisions += log.collisions
+            if not goal_reached and state.path_m == path_m_before:
+                self._pipeline.failed_goals.add(state.goal, state.robot)
         self._prepare_decision()
         terminated = len(self._decision.candidates) == 0 or pick is None
-        truncated = not terminated and self._steps >= self._budget
+        truncated = not terminated and state.steps >= state.budget
         self._done = terminated or truncated
         reward = c.reward(
-            self._coverage - coverage_before,
-            entropy_before - self._map_entropy,
-            self._steps - steps_before,
-            terminated and self._coverage < c.success_coverage,
+            state.coverage - coverage_before,
+            entropy_before - state.map_entropy,
+            state.steps - steps_before,
+            terminated and state.coverage < c.success_coverage,
         )
         self._frames.append(self._frame())
         info = self._info()
-        chosen = (None, None) if pick is None else self._goal
+        chosen = (None, None) if pick is None else state.goal
         info["decision"] = DecisionRecord.of(
-            log, step=self._steps, coverage=self._coverage, map_entropy=self._map_entropy,
+            log, step=state.steps, coverage=state.coverage, map_entropy=state.map_entropy,
             n_candidates=len(decision.candidates), chosen_row=chosen[0], chosen_col=chosen[1],
             utility=utility, reward=float(reward), goal_reached=goal_reached,
             alpha_choices=decision.alpha_choices, **chosen_by,
@@ -343,8 +342,9 @@ class ExplorationEnv(Driving, gym.Env):
         from beexp.sim.render import render_panels
 
         mask = frontier_mask(*self._classes(), self.config.frontier)
-        return render_panels(self._world.occupied, self._belief.probability, mask, self._robot,
-                             self._path, self._goal)  # fmt: skip
+        state = self._state
+        return render_panels(self._world.occupied, self._belief.probability, mask, state.robot,
+                             state.path, state.goal)  # fmt: skip
 
     # ------------------------------------------------------------------------- internals
     def _classes(self):
@@ -356,7 +356,7 @@ class ExplorationEnv(Driving, gym.Env):
         """Candidates, reachability, path lengths and utilities for the next decision."""
         self._table = self._table_order = None
         self._decision = self._pipeline.prepare(
-            self._classes(), self._log_odds, self._robot, self._analysis_rows
+            self._classes(), self._log_odds, self._state.robot, self._analysis_rows
         )
 
     # The scan of a motion step; beexp.sim.plain swaps in its plain twin.
@@ -365,13 +365,13 @@ class ExplorationEnv(Driving, gym.Env):
         count of known observable cells, for the coverage, from the cells the scan changed."""
         if self._uncertainty.enabled:  # measured at the true pose, fused at the believed one
             delta = self._uncertainty.scan(
-                self._lidar, self._world.occupied, self._log_odds, self._robot
+                self._lidar, self._world.occupied, self._log_odds, self._state.robot
             )
         else:
-            delta = self._lidar.scan(self._world.occupied, self._log_odds, *self._robot)
+            delta = self._lidar.scan(self._world.occupied, self._log_odds, *self._state.robot)
         self._changes.append(self._lidar.changed)
         _, lo, hi = self._log_odds_thresholds
-        self._known_observable += update_known(
+        self._state.known_observable += update_known(
             self._log_odds.reshape(-1),
             self._lidar.changed,
             self._known,
@@ -383,7 +383,7 @@ class ExplorationEnv(Driving, gym.Env):
 
     def _euclidean_m(self, cells: np.ndarray) -> np.ndarray:
         """Straight-line distance (m) from the robot to each of ``cells`` (n, 2)."""
-        return np.hypot(*(cells - np.array(self._robot)).T) * self.config.resolution_m
+        return np.hypot(*(cells - np.array(self._state.robot)).T) * self.config.resolution_m
 
     def map_accuracy(self) -> dict:
         """The belief against the ground truth (:meth:`beexp.sim.maps.world.World.map_accuracy`):
@@ -392,10 +392,10 @@ class ExplorationEnv(Driving, gym.Env):
 
     def _compute_coverage(self) -> float:
         observable = len(self._world.observable)
-        return self._known_observable / observable if observable else 1.0
+        return self._state.known_observable / observable if observable else 1.0
 
     def _frame(self) -> np.ndarray:
-        return self._observer.frame(self._belief.probability, self._robot)
+        return self._observer.frame(self._belief.probability, self._state.robot)
 
     def _observation(self) -> np.ndarray:
         if self.config.observation == "candidates":
@@ -420,18 +420,20 @@ class ExplorationEnv(Driving, gym.Env):
 
     def _outcome(self, terminated: bool, truncated: bool) -> str:
         if terminated:
-            return "success" if self._coverage >= self.config.success_coverage else "incomplete"
+            reached = self._state.coverage >= self.config.success_coverage
+            return "success" if reached else "incomplete"
         return "truncated" if truncated else "running"
 
     def _info(self, start_info: bool = False) -> dict:
+        state = self._state
         info = {
-            "coverage": self._coverage,
-            "steps": self._steps,
-            "n_decisions": self._decisions,
-            "path_m": self._path_m,
-            "map_entropy": self._map_entropy,
-            "robot": self._robot,
-            "collisions": self._collisions,
+            "coverage": state.coverage,
+            "steps": state.steps,
+            "n_decisions": state.decisions,
+            "path_m": state.path_m,
+            "map_entropy": state.map_entropy,
+            "robot": state.robot,
+            "collisions": state.collisions,
             "pose_error_m": self._uncertainty.pose.position_m,
         }
         if self.config.observation == "candidates" and self._observes:
@@ -441,5 +443,5 @@ class ExplorationEnv(Driving, gym.Env):
             info["outcome"] = "running"
             info["map"] = self._world.name
             info["map_digest"] = self._world.digest
-            info["budget"] = self._budget
+            info["budget"] = state.budget
         return info

@@ -81,7 +81,7 @@ class PlainExplorationEnv(ExplorationEnv):
 
     def _scan(self) -> float:
         occupied = self._world.occupied
-        cells = trace_visible_plain(occupied, *self._robot, self._lidar.trie, True)
+        cells = trace_visible_plain(occupied, *self._state.robot, self._lidar.trie, True)
         before = shannon_map_entropy(self._log_odds)
         old = self._log_odds.copy()
         self._log_odds[...] = integrate_scan_plain(
@@ -90,5 +90,5 @@ class PlainExplorationEnv(ExplorationEnv):
         self._changes.append(np.flatnonzero(self._log_odds != old))
         _, lo, hi = self._log_odds_thresholds
         known = self._log_odds.reshape(-1)[self._world.observable]
-        self._known_observable = int(np.count_nonzero((known < lo) | (known > hi)))
+        self._state.known_observable = int(np.count_nonzero((known < lo) | (known > hi)))
         return shannon_map_entropy(self._log_odds) - before

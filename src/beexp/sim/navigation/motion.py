@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from functools import cached_property
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numba
 import numpy as np
@@ -30,6 +31,15 @@ from beexp.sim.maps.world import update_known
 from beexp.sim.navigation.planning import arc_lengths, astar
 from beexp.sim.perception.sensing import scan_into
 from beexp.sim.records import DriveLog
+
+if TYPE_CHECKING:  # the host's types, for DriveHost's annotations only
+    from beexp.sim.decision import DecisionPipeline
+    from beexp.sim.episode_state import EpisodeState
+    from beexp.sim.maps.world import World
+    from beexp.sim.perception.belief import ChangeLog
+    from beexp.sim.perception.sensing import Lidar
+    from beexp.sim.settings import EnvConfig
+    from beexp.sim.uncertainty import Uncertainty
 
 # Why :func:`drive_steps` returned.
 ARRIVED, ENDED, BLOCKED, PAUSED = 0, 1, 2, 3
@@ -41,14 +51,43 @@ ARRIVED, ENDED, BLOCKED, PAUSED = 0, 1, 2, 3
 DECISION_ENDS = ("arrived", "unreachable", "stalled", "held_back", "goal_seen", "budget")
 
 
+@runtime_checkable
+class DriveHost(Protocol):
+    """What :class:`Driving` needs of the env it is mixed into: the episode's
+    :class:`~beexp.sim.episode_state.EpisodeState` (robot, path, tallies), which it advances;
+    the belief it scans into and reads (``_log_odds``, ``_known``, ``_changes``, the LiDAR);
+    the ground truth; the decision pipeline's costmap and search, to re-plan; the pose error.
+    ``_scan`` (one motion step's scan, fused; returns the map-entropy change) and
+    ``_compute_coverage`` are the hooks: :class:`beexp.sim.plain.PlainExplorationEnv`
+    overrides ``_scan`` with its plain twin."""
+
+    config: EnvConfig
+    robot_footprint: np.ndarray
+    _state: EpisodeState
+    _world: World
+    _lidar: Lidar
+    _log_odds: np.ndarray
+    _known: np.ndarray
+    _changes: ChangeLog
+    _pipeline: DecisionPipeline
+    _uncertainty: Uncertainty
+    _occupied_log_odds: float
+    _log_odds_thresholds: tuple[float, float, float]
+
+    def _scan(self) -> float: ...
+
+    def _compute_coverage(self) -> float: ...
+
+    def _classes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
 class Driving:
-    """The drive loop of :class:`beexp.sim.env.ExplorationEnv`, a mixin: it moves the env's
-    robot (``_robot``, ``_path``, ``_steps``, ``_path_m``; the pose error of ``_uncertainty``,
-    :class:`~beexp.sim.uncertainty.Uncertainty`), fuses its scans (``_scan``,
-    ``_map_entropy``, ``_coverage``) and re-plans on the costmap of its decision pipeline
-    (``_pipeline``, :class:`~beexp.sim.decision.DecisionPipeline`); what one decision's drive
-    records (motion steps, re-plans, why it ended) goes to the
-    :class:`~beexp.sim.records.DriveLog` it is given.
+    """The drive loop of :class:`beexp.sim.env.ExplorationEnv`, a mixin over a
+    :class:`DriveHost`: it moves the robot of the episode's ``_state`` (cell, path, motion
+    steps, distance; the pose error of ``_uncertainty``), fuses a scan after each motion step
+    (``_scan``; the state's map entropy and coverage) and re-plans on the costmap of the
+    decision pipeline; what one decision's drive records (motion steps, re-plans, why it ended)
+    goes to the :class:`~beexp.sim.records.DriveLog` it is given.
 
     :meth:`_drive_stepwise` is the loop written out, a kernel call per part of a motion step;
     :meth:`_drive` runs the same loop in one kernel (:func:`drive_steps`) and returns to
@@ -71,7 +110,7 @@ class Driving:
             True when the robot arrived at the goal. ``log`` receives the coverage and map
             entropy after each motion step, the re-plans and why the decision ended.
         """
-        c, world = self.config, self._world
+        c, world, state = self.config, self._world, self._state
         goal = (int(path[-1, 0]), int(path[-1, 1]))
         free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
         step_cells = c.motion_step_m / c.resolution_m
@@ -89,21 +128,21 @@ class Driving:
             stop, end, target = advance(path, arc, at, s, step_cells, world.reachable, *offset)
             log.collisions += stop < end
             distance_m = (target - s) * c.resolution_m
-            self._path_m += distance_m
+            state.path_m += distance_m
             s, at = target, stop
-            self._robot = (int(path[at, 0]), int(path[at, 1]))
-            uncertainty.moved(self._robot, distance_m, world.reachable)
-            self._steps += 1
-            self._map_entropy += self._scan()
-            self._coverage = self._compute_coverage()
-            log.step_coverage.append(self._coverage)
-            log.step_entropy.append(self._map_entropy)
+            state.robot = (int(path[at, 0]), int(path[at, 1]))
+            uncertainty.moved(state.robot, distance_m, world.reachable)
+            state.steps += 1
+            state.map_entropy += self._scan()
+            state.coverage = self._compute_coverage()
+            log.step_coverage.append(state.coverage)
+            log.step_entropy.append(state.map_entropy)
             if s >= arc[-1]:
                 log.end = "arrived"
                 return True
             held_back = stop < end and not self._path_blocked(path[at:])  # by ground truth
             if (
-                self._steps >= self._budget
+                state.steps >= state.budget
                 or held_back
                 or c.stop_at_seen_goal
                 and not is_frontier_cell(
@@ -118,8 +157,7 @@ class Driving:
         changed cells of each call's scans go to the change log as one entry."""
         if self._uncertainty.enabled:  # noisy scans and drift draw per step: the stepwise loop
             return self._drive_stepwise(path, log)
-        c = self.config
-        world = self._world
+        c, world, state = self.config, self._world, self._state
         goal = (int(path[-1, 0]), int(path[-1, 1]))
         free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
         coverage, entropy, changed = self._drive_buffers
@@ -127,7 +165,7 @@ class Driving:
         replanned = False  # the kernel's flag: path was planned just now, do not test it first
         from_replan = False  # path came from a re-plan of this decision
         while True:
-            status, at, s, self._steps, self._path_m, self._map_entropy, known, taken, n, held = (
+            status, at, s, state.steps, state.path_m, state.map_entropy, known, taken, n, held = (
                 drive_steps(
                     path,
                     arc,
@@ -137,10 +175,10 @@ class Driving:
                     c.motion_step_m / c.resolution_m,
                     c.resolution_m,
                     world.reachable,
-                    self._steps,
-                    self._budget,
-                    self._path_m,
-                    self._map_entropy,
+                    state.steps,
+                    state.budget,
+                    state.path_m,
+                    state.map_entropy,
                     self._log_odds,
                     self.robot_footprint,
                     self._occupied_log_odds,
@@ -150,7 +188,7 @@ class Driving:
                     world.observable_mask,
                     unk_lo_l,
                     unk_hi_l,
-                    self._known_observable,
+                    state.known_observable,
                     len(world.observable),
                     c.stop_at_seen_goal,
                     free_l,
@@ -159,13 +197,13 @@ class Driving:
                     changed,
                 )
             )
-            self._known_observable = known
+            state.known_observable = known
             log.collisions += held
             if n:
                 self._changes.append(changed[:n])
             if taken:
-                self._robot = (int(path[at, 0]), int(path[at, 1]))
-                self._coverage = float(coverage[taken - 1])
+                state.robot = (int(path[at, 0]), int(path[at, 1]))
+                state.coverage = float(coverage[taken - 1])
                 log.step_coverage.extend(coverage[:taken].tolist())
                 log.step_entropy.extend(entropy[:taken].tolist())
             if status == BLOCKED:
@@ -186,7 +224,8 @@ class Driving:
         the goal seen (``stop_at_seen_goal``; the robot may have been held back as well),
         else held back by ground truth the belief does not show."""
         free_l, unk_lo_l, unk_hi_l = self._log_odds_thresholds
-        if self._steps >= self._budget:
+        state = self._state
+        if state.steps >= state.budget:
             return "budget"
         if self.config.stop_at_seen_goal and not is_frontier_cell(
             self._log_odds, goal[0], goal[1], free_l, unk_lo_l, unk_hi_l
@@ -223,19 +262,19 @@ class Driving:
         if replanned and s == 0.0:
             log.end = "stalled"
             return None
-        log.replans_at_m.append(self._path_m)
+        log.replans_at_m.append(self._state.path_m)
         path = self._plan_to(goal)
         if path is None:
             log.end = "unreachable"
         else:
-            self._path = path
+            self._state.path = path
         return path
 
     def _plan_to(self, goal: tuple[int, int]) -> np.ndarray | None:
         """A* from the robot to ``goal`` on the current costmap; None if unreachable."""
         free, unknown, occupied = self._classes()
         cost = self._pipeline.cost(occupied, free, unknown)
-        length, path = astar(cost, self._robot, goal, self._pipeline.search)
+        length, path = astar(cost, self._state.robot, goal, self._pipeline.search)
         return path if math.isfinite(length) else None
 
 
