@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from beexp.experiment.policy_source import newest_best_checkpoint
+from beexp.experiment.model_source import newest_best_checkpoint
 from beexp.experiment.store import Store
 
 # seconds per episode on the 2-core development machine (26 decisions per episode, the default

@@ -42,7 +42,7 @@ import yaml
 from beexp.errors import BeexpError
 from beexp.experiment.jobs import env_label_overrides
 from beexp.experiment.methods import Method
-from beexp.experiment.policy_source import from_file
+from beexp.experiment.model_source import from_file
 from beexp.experiment.rollout import make_env
 from beexp.experiment.schema import STORE_FORMAT, TABLES
 from beexp.experiment.store import FORMAT_FILE, Store

@@ -153,7 +153,7 @@ def seed_table(validations, tuned_grid=None):
     heuristics on the same validation episodes (from the tuning grid's episodes)."""
     import pandas as pd
 
-    from beexp.experiment.policy_source import ablation_of
+    from beexp.experiment.model_source import ablation_of
 
     rows = []
     for run_id, part in validations.groupby("run_id"):
@@ -192,7 +192,7 @@ def label_parts(label: str) -> tuple[str, str, str | None, str]:
     """(base, run, ablation, network) of a method label ``<base>@<run>[:<stem>]``: the training
     run id without ``train-``, the ablation it names (None for a label without a training
     run), network ``best`` or the file stem (``latest``: the final network)."""
-    from beexp.experiment.policy_source import ablation_of
+    from beexp.experiment.model_source import ablation_of
 
     base, _, policy = label.partition("@")
     run, _, stem = policy.partition(":")

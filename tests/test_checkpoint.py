@@ -169,7 +169,7 @@ def test_model_checkpoint_order_explicit_store_then_shipped(trained, tmp_path, m
     """checkpoint=PATH or a training run id, else the newest run (of ablation=), else the
     shipped model; each policy gets its own method label."""
     from beexp.agents import shipped
-    from beexp.experiment.policy_source import locate_checkpoint
+    from beexp.experiment.model_source import locate_checkpoint
 
     job, root, _ = trained
     best = job.checkpoint_dir() / "best.pt"

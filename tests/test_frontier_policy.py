@@ -399,7 +399,7 @@ def test_rollout_training_resumes_to_the_same_network(tmp_path):
 
 # -------------------------------------------------------------------- the shipped network
 def test_the_shipped_network_plays_maps_of_any_size_and_resolution(tmp_path):
-    from beexp.experiment.policy_source import locate_checkpoint
+    from beexp.experiment.model_source import locate_checkpoint
 
     method = load_method("model_frontier")
     source = locate_checkpoint(tmp_path / "runs", method.name, method.scorers,

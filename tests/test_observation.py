@@ -261,7 +261,7 @@ def test_the_newest_training_run_is_chosen_among_those_of_the_actions_and_design
     newest of the right ones is taken, and a shipped model only of the right design."""
     import pandas as pd
 
-    import beexp.experiment.policy_source as source
+    import beexp.experiment.model_source as source
     from beexp.agents.shipped import shipped_checkpoint
 
     base = ["behavioral:0.2", "behavioral:5.0"]

@@ -78,7 +78,7 @@ def test_training_writes_table_and_files(trained):
 def test_training_best_checkpoint_is_usable_and_rerun_is_idempotent(trained):
     job, root, table = trained
     best = job.checkpoint_dir() / "best.pt"
-    from beexp.experiment.policy_source import newest_best_checkpoint
+    from beexp.experiment.model_source import newest_best_checkpoint
 
     assert newest_best_checkpoint(root) == (best, job.run_id)
     assert newest_best_checkpoint(root, "dueling_per_coverage") == (best, job.run_id)

@@ -2,7 +2,7 @@
 
 ``beexp eval method=model`` uses the newest training run's ``best.pt`` when the store holds
 one, else the shipped checkpoint listed in ``models/MANIFEST.json`` for the method's action
-set (:mod:`beexp.experiment.policy_source`). A shipped file is a beexp checkpoint (``torch.load``
+set (:mod:`beexp.experiment.model_source`). A shipped file is a beexp checkpoint (``torch.load``
 with ``weights_only=True``) whose network tensors are stored as float16 to keep it small; its
 SHA-256 is checked against the manifest before it is used, so a corrupted or replaced file
 fails with one line before any episode runs.

@@ -32,7 +32,7 @@ import pandas as pd
 from beexp.agents.config import learner_identity
 from beexp.analysis.aggregate import bootstrap_interval, iqm, probability_of_improvement
 from beexp.analysis.tables import load_bounds, paired_bound_rows
-from beexp.experiment.policy_source import ablation_of
+from beexp.experiment.model_source import ablation_of
 from beexp.experiment.store import Store
 from beexp.sim.settings import identity_settings
 
@@ -134,7 +134,7 @@ def seed_groups(labels, runs: pd.DataFrame | None = None) -> dict[str, list[str]
     shipped network is not one of a store's seeds); the runs' other files
     (``<base>@<run>:latest``, the final network beside the best) are a group of their own,
     ``<base>:latest[…]``. The runs of one base are split by the ablation their run id names
-    (``<ablation>-<hash>``, :func:`beexp.experiment.policy_source.ablation_of`): where a base
+    (``<ablation>-<hash>``, :func:`beexp.experiment.model_source.ablation_of`): where a base
     has runs of several ablations, each group is ``<base>/<ablation>[…]``. Where ``runs`` (the
     store's runs table) holds the evaluations' training runs and their configs, the runs are
     also split by their training config without its seed, so that two configurations are never

@@ -12,7 +12,7 @@
 | :mod:`~beexp.experiment.episode_rows` | an episode's rows of the store's tables |
 | :mod:`~beexp.experiment.train_job` | a validated ``beexp train`` job and its run id |
 | :mod:`~beexp.experiment.train` | ``beexp train``: the DQN loop, its table and checkpoints |
-| :mod:`~beexp.experiment.policy_source` | which checkpoint ``method=model`` uses, and its label |
+| :mod:`~beexp.experiment.model_source` | which checkpoint ``method=model`` uses, and its label |
 | :mod:`~beexp.experiment.schema` | the store's table schemas |
 | :mod:`~beexp.experiment.store` | the Parquet result store: layout, chunks, locks, reads |
 | :mod:`~beexp.experiment.provenance` | versions, git commit, the runs row |

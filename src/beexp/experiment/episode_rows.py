@@ -24,7 +24,7 @@ def episode_tables(job: EvalJob, episode: int, seed: int, result: EpisodeResult)
         **key,
         "env": job.env_label,
         "simulation": SIMULATION_VERSION,
-        **job.policy_columns,
+        **job.model_columns,
         **result.row(),
     }
     ds = result.decisions

@@ -11,7 +11,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from beexp.experiment.config import env_settings
 from beexp.experiment.methods import Method, make_policy
-from beexp.experiment.policy_source import ModelSource, locate_checkpoint
+from beexp.experiment.model_source import ModelSource, locate_checkpoint
 from beexp.experiment.provenance import make_run_id
 from beexp.experiment.rollout import make_env, policy_rng
 from beexp.experiment.store import check_store_root
@@ -31,7 +31,7 @@ class EvalJob:
     seed: int
     workers: int
     store_root: str
-    model: ModelSource | None  # the trained policy of a ``model`` method, None otherwise
+    model: ModelSource | None  # the trained network of a ``model`` method, None otherwise
     progress: bool
     config_yaml: str
     env_label: str  # env_choice with the command line's env.* overrides (runs.env)
@@ -111,12 +111,12 @@ class EvalJob:
 
     @property
     def label(self) -> str:
-        """The method column of the job's rows: ``model@<policy>`` for a trained policy."""
+        """The method column of the job's rows: ``model@<tag>`` for a trained network."""
         return self.model.method_label(self.method.name) if self.model else self.method.name
 
     @property
-    def policy_columns(self) -> dict:
-        """The policy's provenance, on the runs row and on every episode row."""
+    def model_columns(self) -> dict:
+        """The trained network's provenance, on the runs row and on every episode row."""
         m = self.model
         return {
             "ablation": m and m.ablation,

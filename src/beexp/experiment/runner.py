@@ -76,7 +76,7 @@ def _run_eval_locked(job: EvalJob, store: Store) -> pd.DataFrame:
         episodes=max(job.episodes, max(done) + 1 if done else 0),
         seed=job.seed,
         config_yaml=job.config_yaml,
-        **job.policy_columns,
+        **job.model_columns,
     )
     if tasks:
         store.write_run(run_id, row)

@@ -34,7 +34,7 @@ def _optional(name: str, type_: pa.DataType, doc: str) -> pa.Field:
 
 _KEY = [
     _field("run_id", _STRING, "job that produced the row (runs.run_id)"),
-    _field("method", _STRING, "method label: the method's name; model@<policy> for a trained one"),
+    _field("method", _STRING, "method label: the method's name; model@<tag> for a trained network"),
 ]
 _COVERAGE_TIMES = [  # t50, t90, t95, t98: one per threshold of COVERAGE_THRESHOLDS
     _optional(
@@ -55,8 +55,8 @@ _ACCURACY = [  # the final belief against the ground truth (docs/noise.md); null
 _EPISODE_KEY = [*_KEY, _field("episode", _INT, "episode index i (0-based)")]
 _DECISION_KEY = [*_EPISODE_KEY, _field("decision", _INT, "decision index within the episode")]
 _POLICY = [
-    _optional("ablation", _STRING, "ablation of the policy's training run (null: none)"),
-    _optional("checkpoint", _STRING, "checkpoint file a trained policy was loaded from"),
+    _optional("ablation", _STRING, "ablation of the network's training run (null: none)"),
+    _optional("checkpoint", _STRING, "checkpoint file a trained network was loaded from"),
     _optional("checkpoint_sha256", _STRING, "SHA-256 of that file"),
     _optional("train_run", _STRING, "training run the checkpoint comes from"),
 ]

@@ -53,7 +53,7 @@ class PlannerConfig:
 
 def costmap(occupied, free, unknown, resolution_m: float, config: PlannerConfig) -> np.ndarray:
     """Cell costs of Eq. 3.14, (rows, cols) float64, ``inf`` for impassable cells, computed
-    from scratch (the reference of :class:`Costmap`, which keeps them up to date).
+    from scratch (the plain twin of :class:`Costmap`, which keeps them up to date).
 
     Args:
         occupied, free, unknown: (rows, cols) bool belief classes.

@@ -174,7 +174,7 @@ def arc_lengths(path: np.ndarray) -> np.ndarray:
 
 
 def grid_graph(cost: np.ndarray, start=None):
-    """The costmap as a ``scipy.sparse`` directed graph, the reference the kernels must equal.
+    """The costmap as a ``scipy.sparse`` directed graph, the plain twin the kernels must equal.
 
     With ``start`` (row, col), that cell gets the kernels' escape edges: out of it even when it
     is impassable itself, and diagonally without the corner rule.

@@ -1,13 +1,13 @@
-"""Which trained policy a ``method=model`` evaluation uses, and the label it is stored under.
+"""Which trained network a ``method=model`` evaluation uses, and the label it is stored under.
 
 ``checkpoint=`` names a file or a training run id (``train-<ablation>-<hash>``: that run's
 ``best.pt``). Without it, the newest training run in the store for the method's actions and
 the env's observation design (and of ``ablation=`` when given) is used, else the shipped model
 for them (:mod:`beexp.agents.shipped`).
-Each trained policy gets its own method label, ``<method>@<tag>``: ``model@<training run
+Each trained network gets its own method label, ``<method>@<tag>``: ``model@<training run
 without its train- prefix>`` for a run's ``best.pt``, with ``:<file stem>`` for another file of
 a run, ``model@shipped`` for the shipped model (found as such or given by path), so
-evaluations of different policies never share a label in the store. Nothing here imports
+evaluations of different networks never share a label in the store. Nothing here imports
 torch unless a file has to be opened to find its training run.
 """
 
