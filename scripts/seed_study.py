@@ -337,21 +337,21 @@ def tables(args) -> None:
         print("\n### The ablations of §5.3.2 on the held-out starts (relative to alpha_0.2)\n")
         held = pd.concat([learners[learners["env"] == HELD_OUT], ablations])
         print(markdown_rows(ablation_table(held, validations, args.reps), 3))
-    episodes = learners
-    for env, part in episodes.groupby("env"):  # the held-out starts, then unseen maps
-        groups = seed_groups(part["method"].unique())
+
+    def verdicts(part, groups, heading: str, **options) -> None:
+        """``groups`` against each baseline in turn, a table each."""
         for reference in BASELINES:
             others = [reference, *[b for b in BASELINES if b != reference]]
-            print(f"\n### {env}: relative to {reference}\n")
-            table = group_verdict(part, groups, others, reps=args.reps, per_seed=args.per_seed)
-            print(markdown(table))
+            print(f"\n### {heading}: relative to {reference}\n")
+            print(markdown(group_verdict(part, groups, others, reps=args.reps, **options)))
+
+    episodes = learners
+    for env, part in episodes.groupby("env"):  # the held-out starts, then unseen maps
+        verdicts(part, seed_groups(part["method"].unique()), env, per_seed=args.per_seed)
     held_out = episodes[episodes["env"] == HELD_OUT]
     shipped = sorted(m for m in held_out["method"].unique() if m.endswith("@shipped"))
-    for reference in BASELINES if shipped else ():  # one network each: intervals over episodes
-        others = [reference, *[b for b in BASELINES if b != reference]]
-        print(f"\n### The shipped networks on the held-out starts: relative to {reference}\n")
-        table = group_verdict(held_out, {m: [m] for m in shipped}, others, reps=args.reps)
-        print(markdown(table))
+    if shipped:  # one network each: intervals over episodes
+        verdicts(held_out, {m: [m] for m in shipped}, "The shipped networks on the held-out starts")
     print("\n### Table 5.1 on the held-out starts (a seed group: its seeds' episodes pooled)\n")
     print(table_5_1(held_out, seed_groups(held_out["method"].unique())))
 
