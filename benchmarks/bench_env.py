@@ -181,8 +181,8 @@ def _decisions_on(n: int, decisions: int, seeds: int, observation: str = "full")
     }
 
 
-def reference_ratio(seed: int = 0) -> tuple[float, float]:
-    """Wall seconds of one episode with the kernels and with the reference pipeline."""
+def plain_twin_ratio(seed: int = 0) -> tuple[float, float]:
+    """Wall seconds of one episode with the kernels and with the plain twin pipeline."""
     fast = ExplorationEnv(scorers=["behavioral:0.2"])
     episode(fast, seed)
     start = time.perf_counter()
@@ -190,10 +190,10 @@ def reference_ratio(seed: int = 0) -> tuple[float, float]:
     fast_s = time.perf_counter() - start
     start = time.perf_counter()
     b = episode(PlainExplorationEnv(scorers=["behavioral:0.2"]), seed)
-    reference_s = time.perf_counter() - start
+    plain_s = time.perf_counter() - start
     same = (a["steps"], a["n_decisions"]) == (b["steps"], b["n_decisions"])
-    print(f"reference episode: same steps/decisions as the kernels: {same}")
-    return fast_s, reference_s
+    print(f"plain twin episode: same steps/decisions as the kernels: {same}")
+    return fast_s, plain_s
 
 
 def main() -> None:
@@ -242,10 +242,10 @@ def main() -> None:
             f"| {row['changed']:.0f} | {row['known']:.0f} |"
         )
     if not args.no_plain:
-        fast_s, reference_s = reference_ratio()
+        fast_s, plain_s = plain_twin_ratio()
         print(
-            f"| one episode: kernels / reference pipeline, s | {fast_s:.3f} / {reference_s:.1f} "
-            f"(×{reference_s / fast_s:.0f}) |"
+            f"| one episode: kernels / plain twin pipeline, s | {fast_s:.3f} / {plain_s:.1f} "
+            f"(×{plain_s / fast_s:.0f}) |"
         )
 
 

@@ -2,7 +2,7 @@
 (beexp.sim.maps.observable), the one part of an env's first reset that grows with the map
 times the sensor's reach, on the shipped real maps at the resolutions SLAM writes.
 
-For each map, in one run: the reference (the definition: one :func:`trace_visible` pass over
+For each map, in one run: the definition (one :func:`trace_visible` pass over
 every trie node from every reachable cell), :func:`compute_observable` cold (no cache), the
 same map again in the process (memory), and in a fresh process state from the disk cache;
 each the median of ``--repeats``, the first two alternating. Both answers are checked equal.
@@ -32,7 +32,7 @@ MAPS = (("default", 0.1), ("ros_hall", 0.05), ("ros_tb3", 0.025), ("ros_sample",
 
 @numba.njit(cache=True, nogil=True)
 def trace_per_cell(occupied, poses, d_row, d_col, parent, stamp, out):
-    """The reference: one :func:`trace_visible` (hits included) per pose, every trie node."""
+    """The definition: one :func:`trace_visible` (hits included) per pose, every trie node."""
     count = 0
     for k in range(poses.shape[0]):
         count += trace_visible(occupied, poses[k, 0], poses[k, 1], d_row, d_col, parent, True,
@@ -40,7 +40,7 @@ def trace_per_cell(occupied, poses, d_row, d_col, parent, stamp, out):
     return count
 
 
-def reference_cells(occupied, reachable, trie) -> np.ndarray:
+def definition_cells(occupied, reachable, trie) -> np.ndarray:
     poses = np.argwhere(reachable).astype(np.int64)
     stamp = np.zeros(occupied.size, np.int64)
     out = np.empty(occupied.size, np.int64)
@@ -69,20 +69,20 @@ def main() -> None:
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, "
           f"python {platform.python_version()}")  # fmt: skip
-    print("\n| map | cells | reachable | reference, s | `compute_observable`, cold, s | ratio "
+    print("\n| map | cells | reachable | definition, s | `compute_observable`, cold, s | ratio "
           "| again in the process, ms | from the disk cache, ms |")  # fmt: skip
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     folder = Path(tempfile.mkdtemp(prefix="beexp-bench-"))
     for env_name, resolution_m in MAPS:
         world, trie = world_of(env_name, resolution_m)
         occupied, reachable = world.occupied, world.reachable
-        same = np.array_equal(reference_cells(occupied, reachable, trie), world.observable)
-        reference = partial(reference_cells, occupied, reachable, trie)
+        same = np.array_equal(definition_cells(occupied, reachable, trie), world.observable)
+        definition = partial(definition_cells, occupied, reachable, trie)
         cold = partial(observable.compute_observable, occupied, reachable, trie)
         kept = partial(observable.observable_cells, occupied, reachable, trie, folder)
         old, new = [], []
         for _ in range(args.repeats):
-            old.append(timed(reference))
+            old.append(timed(definition))
             new.append(timed(cold))
         observable._kept.clear()
         kept()  # computed and written

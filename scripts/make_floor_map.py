@@ -12,14 +12,13 @@ checking that policies and budgets work beyond the thesis' 10 m x 10 m.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_sample_map import DEFAULT_OUT, FREE, OCCUPIED, pgm_bytes, yaml_text  # noqa: E402
+from make_sample_map import FREE, OCCUPIED, pgm_bytes, write_main, yaml_text  # noqa: E402
 
 from beexp.sim.maps.generators import generate  # noqa: E402
 
@@ -44,10 +43,7 @@ def write(out: Path) -> list[Path]:
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
-    for path in write(parser.parse_args(argv).out):
-        print(f"{path} ({path.stat().st_size} bytes)")
+    write_main(write, __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

@@ -107,11 +107,17 @@ def write(out: Path) -> list[Path]:
     return [pgm, yaml]
 
 
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def write_main(writer, description: str, argv=None) -> None:
+    """A map script's command line: ``--out`` (default the shipped maps' folder), then
+    ``writer(out)`` and each file it wrote, with its size."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
-    for path in write(parser.parse_args(argv).out):
+    for path in writer(parser.parse_args(argv).out):
         print(f"{path} ({path.stat().st_size} bytes)")
+
+
+def main(argv=None) -> None:
+    write_main(write, __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,12 @@
-"""Upgrade a result store of format 1 (beexp 0.1), 2 or 3 to format 4 in place; numbers are
-unchanged.
+"""Upgrade a result store of format 1 (beexp 0.1), 2, 3 or 4 to format 5 in place; numbers
+are unchanged.
 
     python scripts/migrate_store.py ROOT --simulation 2   # format 1
-    python scripts/migrate_store.py ROOT                  # format 2 or 3
+    python scripts/migrate_store.py ROOT                  # format 2, 3 or 4
+
+Format 4 → 5: decision rows get the map-accuracy columns ``misclassified`` and ``unsafe_free``
+(docs/noise.md): 0 for a run of an env without noise or pose settings (the exact sensor's
+belief is exactly right), null for a noisy env's run (not recorded).
 
 Format 3 → 4: the count of an episode's decisions is ``n_decisions`` (was ``decision_steps``)
 in the episodes and training tables; nothing else changes.
@@ -160,11 +164,15 @@ ACCURACY = ("correct_coverage", "unsafe_free", "false_occupied", "misclassified"
             "collisions", "pose_error_m")  # fmt: skip
 
 
+def is_noisy(env_label: str) -> bool:
+    """Whether an env label sets a noise or pose setting (its runs' beliefs may be wrong)."""
+    return any(o.split("=")[0] in UNCERTAINTY_SETTINGS for o in env_label_overrides(env_label)[1])
+
+
 def with_accuracy(episodes: pd.DataFrame) -> pd.DataFrame:
     """Format-2 episode rows with the accuracy columns of format 3 (module docstring)."""
     frame = episodes.copy()
-    noisy = frame["env"].map(lambda label: any(o.split("=")[0] in UNCERTAINTY_SETTINGS
-                                               for o in env_label_overrides(label)[1]))  # fmt: skip
+    noisy = frame["env"].map(is_noisy)
     exact = {"correct_coverage": frame["final_coverage"], "unsafe_free": 0.0,
              "false_occupied": 0.0, "misclassified": 0.0, "pose_error_m": 0.0}  # fmt: skip
     for column, value in exact.items():
@@ -197,6 +205,23 @@ def start_migration(root: Path, found: int) -> tuple[Path, Path, Store]:
     return backup, new, Store(new)
 
 
+def with_decision_accuracy(decisions: pd.DataFrame, noisy_runs: set) -> pd.DataFrame:
+    """Format-4 decision rows with the accuracy columns of format 5 (module docstring)."""
+    frame = decisions.copy()
+    noisy = frame["run_id"].isin(noisy_runs)
+    for column in ("misclassified", "unsafe_free"):
+        frame[column] = pd.Series(0.0, index=frame.index, dtype="float64").mask(noisy)
+    return frame
+
+
+def noisy_runs(root: Path) -> set:
+    """The run ids of the store's runs whose env sets a noise or pose setting."""
+    paths = sorted((root / "runs").glob("*.parquet"))
+    runs = [pd.read_parquet(p, columns=["run_id", "env"]) for p in paths]
+    runs = pd.concat(runs) if runs else pd.DataFrame(columns=["run_id", "env"])
+    return set(runs.loc[runs["env"].map(is_noisy), "run_id"])
+
+
 RENAMED = {"decision_steps": "n_decisions"}  # format 3 → 4, episodes and training tables
 
 
@@ -219,8 +244,15 @@ def migrate(root: Path, simulation: int | None) -> None:
     marker = root / FORMAT_FILE
     if marker.is_file():
         found = json.loads(marker.read_text()).get("format")
-        steps = {2: {"episodes": lambda frame: renamed(with_accuracy(frame)), "training": renamed},
-                 3: {"episodes": renamed, "training": renamed}}  # fmt: skip
+        noisy = noisy_runs(root)
+
+        def decisions(frame):
+            return with_decision_accuracy(frame, noisy)
+
+        steps = {2: {"episodes": lambda frame: renamed(with_accuracy(frame)), "training": renamed,
+                     "decisions": decisions},
+                 3: {"episodes": renamed, "training": renamed, "decisions": decisions},
+                 4: {"decisions": decisions}}  # fmt: skip
         if found in steps:
             migrate_tables(root, found, steps[found])
             Store(root).check_format()
@@ -235,7 +267,7 @@ def migrate(root: Path, simulation: int | None) -> None:
 
 
 def migrate_1(root: Path, simulation: int) -> None:
-    """Format 1 → 4 (the columns of formats 2, 3 and 4)."""
+    """Format 1 → 5 (the columns of formats 2 to 5)."""
     store = Store(root)
     runs = pd.concat([pd.read_parquet(p) for p in sorted((root / "runs").glob("*.parquet"))])
     infos = {r["run_id"]: RunInfo(r, root, simulation) for _, r in runs.iterrows()}
@@ -256,6 +288,8 @@ def migrate_1(root: Path, simulation: int) -> None:
                 target.write_table(table, path.name, frame)
             elif table == "decisions":
                 decisions, choices = migrate_decisions(frame, info)
+                noisy = {run_id} if is_noisy(env_names[run_id]) else set()
+                decisions = with_decision_accuracy(decisions, noisy)
                 target.write_table("decisions", path.name, decisions)
                 target.write_table("alpha_choices", path.name, choices)
             else:

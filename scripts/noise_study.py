@@ -31,8 +31,9 @@ MAPS = {  # the fixed office's held-out starts, and generated offices no policy 
     "office": ("env=default", "env.starts=eval"),
     "unseen offices": ("env=office_random",),
 }
-METHODS = ("alpha_0.2", "shannon", "alpha_5.0", "nearest_frontier", "random_frontier",
-           "tuned_heuristic", "model", "model_frontier")  # fmt: skip
+METHODS = ("alpha_0.2", "shannon", "renyi", "alpha_5.0", "random_alpha", "nearest_frontier",
+           "random_frontier", "tuned_heuristic", "model", "model_mixed",
+           "model_frontier")  # fmt: skip
 BASELINES = ("nearest_frontier", "alpha_0.2")
 EPISODES = Path("results/noise/episodes.parquet")
 COLUMNS = ("method", "env", "episode", "seed", "steps", "n_decisions", "path_m",
@@ -49,17 +50,49 @@ FIGURES = {  # column: (heading, scale)
 }
 
 
+NOISY_TRAINING = ("method=model", "env=default", "env.starts=train", *LEVELS["moderate"],
+                  "train.threads=1", "progress=false")  # fmt: skip
+
+
+def noisy_run_id(seed: int, store: str) -> str:
+    """The run id of the thesis learner trained at level ``moderate`` with ``seed``."""
+    from beexp.experiment.jobs import compose_job
+
+    return compose_job("train", *NOISY_TRAINING, f"seed={seed}", f"store.root={store}").run_id
+
+
+def beexp(*arguments: str) -> None:
+    command = [*BEEXP, *arguments]
+    print("+", " ".join(command[2:]), flush=True)
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+
+
 def run(args) -> None:
+    """Every method at every level on every map; then, for each of ``--noisy-seeds``, the thesis
+    learner trained at ``moderate`` (in ``--train-store``: a store of its own, so that
+    ``method=model`` in the study's store keeps playing the shipped network) and its ``best.pt``
+    in every cell."""
+    from beexp.experiment.store import Store
+
     maps = {m: MAPS[m] for m in args.maps.split(",")}
+    common = (f"episodes={args.episodes}", f"workers={args.workers}", "progress=false",
+              f"store.root={args.store}")  # fmt: skip
     for map_name, env in maps.items():
         for level, presets in LEVELS.items():
             for method in args.methods.split(","):
                 folder = f"outputs/noise-study/{map_name.replace(' ', '_')}-{level}-{method}"
-                command = [*BEEXP, "eval", f"method={method}", *env, *presets,
-                           f"episodes={args.episodes}", f"workers={args.workers}", "progress=false",
-                           f"store.root={args.store}", f"hydra.run.dir={folder}"]  # fmt: skip
-                print("+", " ".join(command[2:]), flush=True)
-                subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+                beexp("eval", f"method={method}", *env, *presets, *common,
+                      f"hydra.run.dir={folder}")  # fmt: skip
+    for seed in (int(s) for s in args.noisy_seeds.split(",")) if args.noisy_seeds else ():
+        beexp("train", *NOISY_TRAINING, f"seed={seed}", f"store.root={args.train_store}",
+              f"hydra.run.dir=outputs/noise-study/train-moderate-{seed}")  # fmt: skip
+        run_id = noisy_run_id(seed, args.train_store)
+        best = Store(args.train_store).best_checkpoint(run_id)
+        for map_name, env in maps.items():
+            for level, presets in LEVELS.items():
+                folder = f"outputs/noise-study/{map_name.replace(' ', '_')}-{level}-{run_id}"
+                beexp("eval", "method=model", f"checkpoint={best}", *env, *presets, *common,
+                      f"hydra.run.dir={folder}")  # fmt: skip
 
 
 def export(args) -> None:
@@ -101,8 +134,11 @@ def level_of(env_label: str) -> tuple[str, str]:
 
 
 def method_of(label: str) -> str:
-    """The method of a stored label (``model@shipped`` → ``model``)."""
-    return label.split("@")[0]
+    """A stored label's row name in the tables: a shipped network by its method
+    (``model@shipped`` → ``model``), any other network by its label (``model@<training run>``,
+    e.g. the learner trained under noise)."""
+    base, _, tag = label.partition("@")
+    return base if tag == "shipped" else label
 
 
 def paired(part, method: str, baseline: str, column: str) -> str:
@@ -193,6 +229,8 @@ def main() -> None:
     study.add_argument("--methods", default=",".join(METHODS))
     study.add_argument("--maps", default=",".join(MAPS))
     study.add_argument("--workers", type=int, default=1)
+    study.add_argument("--noisy-seeds", default="", help="seeds of the learner trained noisy")
+    study.add_argument("--train-store", default="runs-noise-train")
     dump = sub.add_parser("export")
     dump.add_argument("--store", default="runs-noise")
     dump.add_argument("--out", default=str(EPISODES))

@@ -67,6 +67,7 @@ def heuristics() -> list[str]:
 
 def run_study(args) -> None:
     from beexp.agents.shipped import models_dir
+    from beexp.experiment.store import LATEST_CHECKPOINT, Store
 
     seeds = [int(s) for s in args.seeds.split(",")]
     # (method, ablation or None, seed): the learners, then §5.3.2's ablations of the thesis model
@@ -90,7 +91,7 @@ def run_study(args) -> None:
                   f"hydra.run.dir={out}/eval-{h}"] for h in heuristics()]  # fmt: skip
         for m, a, s in runs:
             run_id = train_run_id(m, s, args.store, a)
-            final = Path(args.store) / "checkpoints" / run_id / "latest.pt"
+            final = Store(args.store).checkpoint_dir(run_id) / LATEST_CHECKPOINT
             for checkpoint, tag in ((run_id, "best"), (str(final), "final")):
                 folder = f"hydra.run.dir={out}/eval-{name(m, a, s)}-{tag}"
                 evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={checkpoint}",

@@ -1,5 +1,6 @@
 """The layering of docs/architecture.md: no import circles anywhere in the package, and the
-layer contracts of pyproject.toml (``lint-imports``, run by ``make test``) hold."""
+layer contracts of pyproject.toml (``lint-imports``, run by ``make test``) hold, and no module
+is over 450 lines."""
 
 from __future__ import annotations
 
@@ -43,3 +44,12 @@ def test_the_simulator_imports_without_pandas_torch_or_hydra():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_no_module_is_over_450_lines():
+    """A module that grows past 450 lines holds more than one concept (docs/architecture.md):
+    split it by concept before adding to it."""
+    src = Path(__file__).resolve().parents[1] / "src" / "beexp"
+    long = {str(p.relative_to(src)): n for p in src.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > 450}  # fmt: skip
+    assert long == {}

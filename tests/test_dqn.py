@@ -63,7 +63,7 @@ def test_q_network_plain_head():
     torch.testing.assert_close(q, net.head(net.fc(net.encoder(x))))
 
 
-def test_linear_schedule():
+def test_linear_decay_of_epsilon():
     assert linear_decay(1.0, 0.05, 0.5, 0.0) == 1.0
     assert linear_decay(1.0, 0.05, 0.5, 0.25) == pytest.approx(0.525)
     assert linear_decay(1.0, 0.05, 0.5, 0.5) == pytest.approx(0.05)

@@ -154,7 +154,7 @@ def test_frontier_config_validation():
 # ----------------------------------------------------------------------------- masks
 
 
-def test_frontier_mask_matches_reference_on_random_grids():
+def test_frontier_mask_matches_the_plain_twin_on_random_grids():
     rng = np.random.default_rng(31415)
     for _ in range(200):
         free, unknown, occupied = random_classes(rng)
@@ -169,7 +169,7 @@ def test_frontier_mask_matches_reference_on_random_grids():
 @pytest.mark.parametrize("clearance", [0, 1, 2])
 @pytest.mark.parametrize("min_cells", [0, 1, 3, 8])
 @pytest.mark.parametrize("border", [0, 1, 3])
-def test_strict_mask_matches_reference_for_each_setting(clearance, min_cells, border):
+def test_strict_mask_matches_the_plain_twin_for_each_setting(clearance, min_cells, border):
     rng = np.random.default_rng(100 * clearance + 10 * min_cells + border)
     config = FrontierConfig(
         strict=True,
@@ -362,7 +362,7 @@ def brute_force_candidates(cells, labels, spacing):
     return np.array(out, np.int64).reshape(-1, 2)
 
 
-def test_representative_candidates_match_reference_and_definition():
+def test_representative_candidates_match_the_plain_twin_and_definition():
     rng = np.random.default_rng(55)
     for i in range(120):
         free, unknown, occupied = random_classes(rng, max_side=45)
@@ -413,7 +413,7 @@ def test_frontier_candidates_are_frontier_cells():
         assert len(set(labels[candidates[:, 0], candidates[:, 1]].tolist())) == n
 
 
-def test_frontier_candidates_equal_the_reference_chain():
+def test_frontier_candidates_equal_the_plain_chain():
     """The fused kernel's candidates are the reference mask, scipy's labels and the numpy
     representatives, exactly (random grids, overlapping classes included)."""
     rng = np.random.default_rng(77)

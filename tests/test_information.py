@@ -30,7 +30,7 @@ def random_belief(rng, shape):
     return log_odds
 
 
-def test_information_gain_matches_reference_across_changing_beliefs():
+def test_information_gain_matches_the_plain_twin_across_changing_beliefs():
     rng = np.random.default_rng(2024)
     scorers = [Scorer.parse(s) for s in ("behavioral:0.2", "shannon", "behavioral:5", "renyi:2")]
     trie = build_ray_trie(60, 8.0)

@@ -28,6 +28,7 @@ ACCURACY = ("correct_coverage", "unsafe_free", "false_occupied", "misclassified"
 NEW_EPISODE_COLUMNS = ["env", "simulation", "map", "map_digest", "ablation", "checkpoint",
                        "checkpoint_sha256", "train_run"]  # fmt: skip
 OLD_NAMES = {"n_decisions": "decision_steps"}  # formats 1–3
+DECISION_ACCURACY = ["misclassified", "unsafe_free"]  # formats 1–4 had none
 KEYS = {
     "episodes": ["run_id", "episode"],
     "decisions": ["run_id", "episode", "decision"],
@@ -54,7 +55,7 @@ def _as_format_1(new: Path, old: Path) -> None:
     for path in (new / "steps").glob("*.parquet"):
         shutil.copy2(path, old / "steps" / path.name)
     for path in (new / "decisions").glob("*.parquet"):
-        decisions = pd.read_parquet(path)
+        decisions = pd.read_parquet(path).drop(columns=DECISION_ACCURACY)
         for column in ("chosen_row", "chosen_col"):
             decisions[column] = decisions[column].fillna(-1).astype(np.int64)
         choices = pd.read_parquet(new / "alpha_choices" / path.name)
@@ -97,7 +98,13 @@ def test_a_format_1_store_migrates_to_what_beexp_0_2_writes(tmp_path):
         [sys.executable, str(MIGRATE), str(old), "--simulation", str(SIMULATION_VERSION)],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
-    assert again.returncode == 2 and "format 4 already" in again.stderr
+    assert again.returncode == 2 and "format 5 already" in again.stderr
+
+
+def without_decision_accuracy(old: Path) -> None:
+    """Drop the decision rows' accuracy columns (formats before 5 had none)."""
+    for path in (old / "decisions").glob("*.parquet"):
+        write_atomic(path, pd.read_parquet(path).drop(columns=DECISION_ACCURACY))
 
 
 def marked_and_migrated(old: Path, found: int) -> subprocess.CompletedProcess:
@@ -124,7 +131,9 @@ def test_a_format_2_store_migrates_with_the_exact_sensors_accuracy(tmp_path):
     for path in (old / "episodes").glob("*.parquet"):
         frame = pd.read_parquet(path).drop(columns=list(ACCURACY)).rename(columns=OLD_NAMES)
         write_atomic(path, frame)
+    without_decision_accuracy(old)
     marked_and_migrated(old, 2)
+    pd.testing.assert_frame_equal(load(old, "decisions"), load(new, "decisions"))
     got, want = load(old, "episodes"), load(new, "episodes")
     assert got.pop("collisions").isna().all() and (want.pop("collisions") == 0).all()
     pd.testing.assert_frame_equal(got, want, check_exact=True)
@@ -145,10 +154,40 @@ def test_a_format_3_store_migrates_to_the_decision_count_s_new_name(tmp_path, tr
     for table in ("episodes", "training"):
         for path in (old / table).glob("*.parquet"):
             write_atomic(path, pd.read_parquet(path).rename(columns=OLD_NAMES))
+    without_decision_accuracy(old)
     proc = marked_and_migrated(old, 3)
-    assert "format 3 → 4" in proc.stdout
-    for table in ("episodes", "training"):
+    assert "format 3 → 5" in proc.stdout
+    for table in ("episodes", "training", "decisions"):
         got, want = load(old, table), load(new, table)
-        assert "n_decisions" in got and len(got) > 0
+        assert len(got) > 0
         pd.testing.assert_frame_equal(got, want, check_exact=True, obj=table)
-    assert sorted(p.name for p in (old / "format3-backup").iterdir()) == ["episodes", "training"]
+    assert "n_decisions" in load(old, "episodes")
+    backup = sorted(p.name for p in (old / "format3-backup").iterdir())
+    assert backup == ["decisions", "episodes", "training"]
+
+
+@pytest.mark.slow
+def test_a_format_4_store_migrates_with_the_exact_sensors_decision_accuracy(tmp_path):
+    """Format 4 had no accuracy columns on decision rows: an exact run's migrate to 0, as beexp
+    writes them now; a noisy run's to null (not recorded), its other columns untouched."""
+    new = tmp_path / "new"
+    for noise in ((), ("noise=moderate", "pose=slam")):
+        run_eval(compose_job("eval", "method=nearest_frontier", "episodes=2", "env.max_steps=60",
+                             *noise, "progress=false", f"store.root={new}"))  # fmt: skip
+    old = tmp_path / "old"
+    shutil.copytree(new, old)
+    without_decision_accuracy(old)
+    proc = marked_and_migrated(old, 4)
+    assert "format 4 → 5" in proc.stdout
+    got, want = (load(root, "decisions").sort_values(KEYS["decisions"]).reset_index(drop=True)
+                 for root in (old, new))  # fmt: skip
+    runs = load(new, "runs").set_index("run_id")["env"]
+    noisy = got["run_id"].map(runs).str.contains("noise")
+    assert noisy.any() and (~noisy).any()
+    assert got.loc[noisy, DECISION_ACCURACY].isna().all().all()
+    assert (want.loc[noisy, "misclassified"] > 0).any()  # the noisy run did record some
+    pd.testing.assert_frame_equal(got[~noisy], want[~noisy], check_exact=True)
+    pd.testing.assert_frame_equal(
+        got.drop(columns=DECISION_ACCURACY), want.drop(columns=DECISION_ACCURACY), check_exact=True
+    )
+    assert sorted(p.name for p in (old / "format4-backup").iterdir()) == ["decisions"]

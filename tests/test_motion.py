@@ -299,8 +299,8 @@ def test_path_blocked_kernel_equals_its_numpy_twin(seed, length, occupied_share,
     """On random beliefs and random 8-connected paths (off-grid corners included), the numba
     kernel and the numpy twin agree: any path cell after the first, or a cut corner, within
     the footprint of a cell believed occupied."""
+    from beexp.sim.navigation.blocking import path_blocked, path_blocked_plain
     from beexp.sim.navigation.distance import disk_offsets
-    from beexp.sim.navigation.motion import path_blocked, path_blocked_plain
 
     rng = np.random.default_rng(seed)
     log_odds = np.where(rng.random((12, 15)) < occupied_share, 3.0, -1.0)

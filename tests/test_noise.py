@@ -195,3 +195,29 @@ def test_a_noisy_episode_misclassifies_known_cells():
     accuracy = env.map_accuracy()
     assert accuracy["misclassified"] > 0.0 and accuracy["false_occupied"] > 0.0
     assert accuracy["correct_coverage"] <= env._state.coverage
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [{}, {"layout": "random"}, MODERATE, {"odometry_noise_m": 0.05, "odometry_noise_rad": 0.05}],
+    ids=["exact", "exact-generated", "noisy", "drifting"],
+)
+def test_every_decision_records_the_map_accuracy_after_it(settings):
+    """A decision's ``misclassified`` and ``unsafe_free`` are the belief's accuracy after it;
+    with the exact sensor at the true pose they are recorded as 0 without the computation,
+    which gives 0 at every decision too."""
+    from beexp.sim.env import ExplorationEnv
+
+    env = ExplorationEnv(scorers=["nearest", "behavioral:0.2"], max_steps=200, **settings)
+    recorded = []
+    for seed in (3, 4):
+        env.reset(seed=seed)
+        done, k = False, 0
+        while not done:
+            _, _, terminated, truncated, info = env.step(k % 2)
+            done, k = terminated or truncated, k + 1
+            decision, accuracy = info["decision"], env.map_accuracy()
+            assert decision.misclassified == accuracy["misclassified"]
+            assert decision.unsafe_free == accuracy["unsafe_free"]
+            recorded.append(decision.misclassified)
+    assert (max(recorded) > 0.0) == bool(settings.keys() - {"layout"})

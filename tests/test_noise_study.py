@@ -59,3 +59,12 @@ def test_the_tables_pair_the_episodes_every_method_played(tmp_path):
     assert cells[-2].startswith(f"{delta.mean():+.1f} [")
     collisions = paired[paired["method"] == "alpha_0.2"]["collisions"].mean()
     assert float(cells[6]) == pytest.approx(collisions, abs=0.05)
+
+
+def test_a_shipped_network_is_named_by_its_method_and_a_trained_run_by_its_label():
+    noise = study()
+    assert noise.method_of("model@shipped") == "model"
+    assert noise.method_of("model_frontier@shipped") == "model_frontier"
+    assert noise.method_of("alpha_0.2") == "alpha_0.2"
+    run = "model@dueling_per_coverage-0123456789"
+    assert noise.method_of(run) == run

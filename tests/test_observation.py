@@ -13,7 +13,7 @@ from beexp.agents.checkpoint import check_compatible, load_checkpoint
 from beexp.agents.policy import GreedyQPolicy
 from beexp.errors import BeexpError
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.observation import WindowObservation, block_mean, draw_robot_mask
+from beexp.sim.observation import BlockMean, WindowObservation, block_mean, draw_robot_mask
 from beexp.sim.settings import NEUTRAL_SETTINGS, EnvConfig, identity_settings
 from support.agents import window_checkpoint
 
@@ -43,6 +43,32 @@ def reference_block_mean(grid, rows, cols):
 def test_block_mean_matches_its_definition(h, w, rows, cols, seed):
     grid = np.random.default_rng(seed).random((h, w))
     np.testing.assert_allclose(block_mean(grid, rows, cols), reference_block_mean(grid, rows, cols))
+
+
+@settings(max_examples=40, deadline=None, database=None)
+@given(
+    st.integers(1, 60),
+    st.integers(1, 60),
+    st.integers(1, 30),
+    st.integers(1, 30),
+    st.integers(0, 2**32 - 1),
+)
+def test_kept_block_means_equal_fresh_ones_bit_for_bit_call_after_call(h, w, rows, cols, seed):
+    """A :class:`BlockMean` reuses its sums' buffers: each call gives exactly the block means
+    of a fresh computation (``np.add.reduceat`` into new arrays, divided by the counts), for
+    any earlier grids."""
+    rng = np.random.default_rng(seed)
+    kept = BlockMean((h, w), rows, cols)
+    for _ in range(3):
+        grid = rng.random((h, w))
+        out = grid
+        for axis, n in ((0, rows), (1, cols)):
+            if n != out.shape[axis]:
+                starts = (np.arange(n) * out.shape[axis]) // n
+                counts = np.maximum(np.diff(starts, append=out.shape[axis]), 1)
+                out = np.add.reduceat(out, starts, axis=axis)
+                out = out / (counts[:, None] if axis == 0 else counts[None, :])
+        np.testing.assert_array_equal(kept(grid), out)
 
 
 def test_block_mean_closed_forms():

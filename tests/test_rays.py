@@ -155,7 +155,7 @@ def test_ray_trie_rejects_bad_arguments():
 # ----------------------------------------------------------------------------- ray casting
 
 
-def test_trace_visible_matches_reference_on_random_grids():
+def test_trace_visible_matches_the_plain_twin_on_random_grids():
     rng = np.random.default_rng(20240601)
     for _ in range(150):
         trie = build_ray_trie(int(rng.integers(1, 90)), float(rng.uniform(0.3, 14.0)))

@@ -107,7 +107,7 @@ def test_shannon_map_entropy_closed_forms():
     st.floats(0.5, 8.0),
     st.integers(0, 2**32 - 1),
 )
-def test_integrate_scan_matches_reference_and_entropy_change(p_occ, p_free, l_min, l_max, seed):
+def test_integrate_scan_matches_the_plain_twin_and_entropy(p_occ, p_free, l_min, l_max, seed):
     rng = np.random.default_rng(seed)
     model = SensorModel(p_occ, p_free, l_min, l_max)
     rows, cols = (int(x) for x in rng.integers(1, 30, 2))

@@ -8,7 +8,7 @@ Arrow null (pandas reads it as NaN in float columns and as NaN/<NA> in integer c
 ``-1`` or sentinel strings. Timestamps are ``timestamp[us, UTC]``.
 
 :data:`STORE_FORMAT` is written into ``<root>/beexp-store.json``; a store of another format is
-refused with one line (``scripts/migrate_store.py`` upgrades formats 1–3).
+refused with one line (``scripts/migrate_store.py`` upgrades formats 1–4).
 """
 
 from __future__ import annotations
@@ -16,9 +16,10 @@ from __future__ import annotations
 import pandas as pd
 import pyarrow as pa
 
+from beexp.sim.records import stored_fields
 from beexp.sim.settings import COVERAGE_THRESHOLDS, coverage_column
 
-STORE_FORMAT = 4
+STORE_FORMAT = 5
 
 _STRING, _INT, _FLOAT, _BOOL = pa.string(), pa.int64(), pa.float64(), pa.bool_()
 _TIME = pa.timestamp("us", tz="UTC")
@@ -64,6 +65,20 @@ _ENV = [
     _field("env", _STRING, "env config name, with any env.* overrides: default[p_free=0.25]"),
     _field("simulation", _INT, "simulation-semantics version (beexp.sim.env.SIMULATION_VERSION)"),
 ]
+
+_ARROW_TYPES = {"int": _INT, "float": _FLOAT, "str": _STRING, "bool": _BOOL}
+
+
+def _decision_columns() -> list[pa.Field]:
+    """The decisions table's columns after its key: the stored fields of
+    :class:`beexp.sim.records.DecisionRecord`, their type from the annotation (``int | None``:
+    an int column), their description and nullability from the field's metadata."""
+    return [
+        _field(f.name, _ARROW_TYPES[f.type.removesuffix(" | None")], f.metadata["doc"],
+               nullable=f.metadata["nullable"])
+        for f in stored_fields()
+    ]  # fmt: skip
+
 
 SCHEMAS: dict[str, pa.Schema] = {
     "runs": pa.schema(
@@ -114,24 +129,7 @@ SCHEMAS: dict[str, pa.Schema] = {
             _field("wall_s", _FLOAT, "wall time of the episode, seconds"),
         ]
     ),
-    "decisions": pa.schema(
-        [
-            *_DECISION_KEY,
-            _field("step", _INT, "motion steps so far, after this decision's motion"),
-            _field("action", _INT, "action index into the method's scorers"),
-            _optional("alpha", _FLOAT, "Prelec α of the scorer (1 for Shannon; null: not BE)"),
-            _field("scorer", _STRING, "scorer used, e.g. behavioral:0.2"),
-            _field("coverage", _FLOAT, "coverage after the decision"),
-            _field("map_entropy", _FLOAT, "Shannon map entropy after the decision, nats"),
-            _field("n_candidates", _INT, "reachable frontier candidates at the decision"),
-            _optional("chosen_row", _INT, "row of the chosen candidate (null: none)"),
-            _optional("chosen_col", _INT, "its column"),
-            _optional("utility", _FLOAT, "utility of the choice (Eq. 4.6; -path for nearest)"),
-            _field("reward", _FLOAT, "reward of the decision"),
-            _field("goal_reached", _BOOL, "the robot arrived at the chosen candidate"),
-            _field("replans", _INT, "re-plans of the decision's path because it was blocked"),
-        ]
-    ),
+    "decisions": pa.schema([*_DECISION_KEY, *_decision_columns()]),
     "alpha_choices": pa.schema(
         [
             *_DECISION_KEY,

@@ -194,7 +194,7 @@ class Store:
             upgrade = ""
             if found == 1:
                 upgrade = " (scripts/migrate_store.py ROOT --simulation N upgrades it)"
-            elif found in (2, 3):
+            elif isinstance(found, int) and 2 <= found < STORE_FORMAT:
                 upgrade = " (scripts/migrate_store.py ROOT upgrades it)"
             raise BeexpError(
                 f"the store at {self.root} has format {found}, this beexp reads and writes "

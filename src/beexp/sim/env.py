@@ -312,10 +312,13 @@ class ExplorationEnv(Driving, gym.Env):
         self._frames.append(self._frame())
         info = self._info()
         chosen = (None, None) if pick is None else state.goal
+        exact = not self._uncertainty.enabled  # the belief is exactly right: nothing to count
+        accuracy = {"misclassified": 0.0, "unsafe_free": 0.0} if exact else self.map_accuracy()
         info["decision"] = DecisionRecord.of(
             log, step=state.steps, coverage=state.coverage, map_entropy=state.map_entropy,
             n_candidates=len(decision.candidates), chosen_row=chosen[0], chosen_col=chosen[1],
             utility=utility, reward=float(reward), goal_reached=goal_reached,
+            misclassified=accuracy["misclassified"], unsafe_free=accuracy["unsafe_free"],
             alpha_choices=decision.alpha_choices, **chosen_by,
         )  # fmt: skip
         info["outcome"] = self._outcome(terminated, truncated)

@@ -58,21 +58,48 @@ def _draw_robot_mask(plane, footprint, row, col):
             plane[r, c] = 1
 
 
+def _blocks(size: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(first input index, input count as float64) of each of the ``n`` blocks of ``size``."""
+    starts = (np.arange(n) * size) // n
+    return starts, np.maximum(np.diff(starts, append=size), 1).astype(np.float64)
+
+
+class BlockMean:
+    """Block means of grids of one ``shape`` resampled to (``rows``, ``cols``): output cell
+    (i, j) is the mean of input rows ⌊i·H/rows⌋ … ⌊(i+1)·H/rows⌋ − 1 and the same for
+    columns; where the output is finer than the input, a block is the single input cell
+    ⌊i·H/rows⌋ (nearest neighbour).
+
+    The blocks' sums are taken rows first, then columns (``np.add.reduceat``), into buffers
+    kept from call to call, and divided in place: the same bits as fresh arrays, and at
+    640 × 480 cells several times faster (``reduceat`` allocating its output is the slow
+    part; docs/benchmarks.md, "The window observation"). A call's result is a buffer that the
+    next call overwrites (the grid itself when the shapes are equal)."""
+
+    def __init__(self, shape, rows: int, cols: int):
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.stages = []  # (axis, block starts, counts shaped to divide, sums buffer)
+        height, width = self.shape
+        if rows != height:
+            starts, counts = _blocks(height, rows)
+            self.stages.append((0, starts, counts[:, None], np.empty((rows, width))))
+            height = rows
+        if cols != width:
+            starts, counts = _blocks(width, cols)
+            self.stages.append((1, starts, counts[None, :], np.empty((height, cols))))
+
+    def __call__(self, grid: np.ndarray) -> np.ndarray:
+        out = np.asarray(grid, np.float64)
+        for axis, starts, counts, sums in self.stages:
+            out = np.add.reduceat(out, starts, axis=axis, out=sums)
+            out /= counts
+        return out
+
+
 def block_mean(grid: np.ndarray, rows: int, cols: int) -> np.ndarray:
-    """``grid`` resampled to (rows, cols) by block means: output cell (i, j) is the mean of
-    input rows ⌊i·H/rows⌋ … ⌊(i+1)·H/rows⌋ − 1 and the same for columns; where the output is
-    finer than the input, a block is the single input cell ⌊i·H/rows⌋ (nearest neighbour)."""
-    grid = np.asarray(grid, np.float64)
-    out = grid
-    for axis, n in ((0, rows), (1, cols)):
-        size = grid.shape[axis]
-        if n == size:
-            continue
-        starts = (np.arange(n) * size) // n
-        counts = np.maximum(np.diff(starts, append=size), 1)
-        sums = np.add.reduceat(out, starts, axis=axis)
-        out = sums / (counts[:, None] if axis == 0 else counts[None, :])
-    return out
+    """``grid`` resampled to (rows, cols) by block means (:class:`BlockMean`), a new array
+    (``grid`` itself when the shapes are equal)."""
+    return BlockMean(np.shape(grid), rows, cols)(grid)
 
 
 class FullMapObservation:
@@ -102,22 +129,27 @@ class WindowObservation:
         self.map_shape = tuple(map_shape)
         self.shape = (cells, cells)
         self.window = max(1, round(window_m / resolution_m))  # the window's side in map cells
+        self._window_cells = np.empty((self.window, self.window))  # rewritten every frame
+        self._window_means = BlockMean((self.window, self.window), cells, cells)
+        self._overview_means = BlockMean(self.map_shape, cells, cells)
 
     def frame(self, probability: np.ndarray, robot) -> np.ndarray:
         n = self.shape[0]
         rows, cols = self.map_shape
         out = np.empty((3, n, n), np.float32)
-        out[0] = block_mean(self._window(probability, robot), n, n)
-        out[1] = block_mean(probability, n, n)
+        out[0] = self._window_means(self._window(probability, robot))
+        out[1] = self._overview_means(probability)
         out[2] = 0.0
         out[2, robot[0] * n // rows, robot[1] * n // cols] = 1.0
         return out
 
     def _window(self, probability: np.ndarray, robot) -> np.ndarray:
-        """The ``window`` × ``window`` cells centred on the robot; 1 beyond the map."""
+        """The ``window`` × ``window`` cells centred on the robot; 1 beyond the map (a
+        buffer that the next call overwrites)."""
         w = self.window
         top, left = robot[0] - w // 2, robot[1] - w // 2
-        out = np.ones((w, w), np.float64)
+        out = self._window_cells
+        out.fill(1.0)
         r0, r1 = max(top, 0), min(top + w, self.map_shape[0])
         c0, c1 = max(left, 0), min(left + w, self.map_shape[1])
         if r0 < r1 and c0 < c1:

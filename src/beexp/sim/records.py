@@ -12,7 +12,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 
-_STORED = {"stored": True}  # field metadata: a column of the decisions table
+
+def stored(doc: str, nullable: bool = False):
+    """A field that is a column of the ``decisions`` table: its description in the store's
+    schema, and whether it may be null (:data:`beexp.experiment.schema.SCHEMAS` is built from
+    these, its type from the field's annotation)."""
+    return field(metadata={"stored": True, "doc": doc, "nullable": nullable})
 
 
 @dataclass
@@ -55,6 +60,11 @@ class DecisionRecord:
         reward: the decision's reward (Eq. 4.1 or 4.2).
         goal_reached: the robot arrived at the candidate (False: unreachable, or cut short).
         replans: re-plans of the decision's path because it became blocked.
+        misclassified, unsafe_free: the belief's map accuracy after it (:meth:`beexp.sim.maps.
+            world.World.map_accuracy`, docs/noise.md): the share of its known cells on the
+            wrong side, and of them those believed free that are occupied. Computed when the
+            sensor or the pose is uncertain; with the exact sensor at the true pose the belief
+            is exactly right, so both are 0 (tested against the computation).
 
     Not stored as decision columns:
         alpha_choices: α → the candidate BE(α) would have chosen, for α in
@@ -66,19 +76,21 @@ class DecisionRecord:
         action_valid: (``candidates`` design) the row held a candidate (else: row 0).
     """
 
-    step: int = field(metadata=_STORED)
-    action: int = field(metadata=_STORED)
-    alpha: float = field(metadata=_STORED)
-    scorer: str = field(metadata=_STORED)
-    coverage: float = field(metadata=_STORED)
-    map_entropy: float = field(metadata=_STORED)
-    n_candidates: int = field(metadata=_STORED)
-    chosen_row: int | None = field(metadata=_STORED)
-    chosen_col: int | None = field(metadata=_STORED)
-    utility: float = field(metadata=_STORED)
-    reward: float = field(metadata=_STORED)
-    goal_reached: bool = field(metadata=_STORED)
-    replans: int = field(metadata=_STORED)
+    step: int = stored("motion steps so far, after this decision's motion")
+    action: int = stored("action index into the method's scorers")
+    alpha: float = stored("Prelec α of the scorer (1 for Shannon; null: not BE)", nullable=True)
+    scorer: str = stored("scorer used, e.g. behavioral:0.2")
+    coverage: float = stored("coverage after the decision")
+    map_entropy: float = stored("Shannon map entropy after the decision, nats")
+    n_candidates: int = stored("reachable frontier candidates at the decision")
+    chosen_row: int | None = stored("row of the chosen candidate (null: none)", nullable=True)
+    chosen_col: int | None = stored("its column", nullable=True)
+    utility: float = stored("utility of the choice (Eq. 4.6; -path for nearest)", nullable=True)
+    reward: float = stored("reward of the decision")
+    goal_reached: bool = stored("the robot arrived at the chosen candidate")
+    replans: int = stored("re-plans of the decision's path because it was blocked")
+    misclassified: float = stored("share of known cells misclassified (null: not recorded)", True)
+    unsafe_free: float = stored("share of known cells believed free, truly occupied", True)
     alpha_choices: dict = field(default_factory=dict)
     step_coverage: list = field(default_factory=list)
     step_entropy: list = field(default_factory=list)
@@ -101,6 +113,13 @@ class DecisionRecord:
         return None if self.chosen_row is None else (self.chosen_row, self.chosen_col)
 
 
+def stored_fields() -> tuple:
+    """The :class:`DecisionRecord` fields the ``decisions`` table stores, in its order
+    (``dataclasses.Field``: the annotation, and the ``doc`` and ``nullable`` of
+    :func:`stored` in ``metadata``)."""
+    return tuple(f for f in fields(DecisionRecord) if f.metadata.get("stored"))
+
+
 def stored_columns() -> tuple[str, ...]:
-    """The :class:`DecisionRecord` fields the ``decisions`` table stores, in its order."""
-    return tuple(f.name for f in fields(DecisionRecord) if f.metadata.get("stored"))
+    """The names of :func:`stored_fields`: the decisions table's columns after its key."""
+    return tuple(f.name for f in stored_fields())

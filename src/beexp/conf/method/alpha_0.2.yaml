@@ -1,3 +1,2 @@
 # Fixed risk attitude: behavioral entropy with Prelec alpha = 0.2 (thesis hb_0.2).
 scorers: [behavioral:0.2]
-policy: constant

@@ -1,3 +1,2 @@
 # The reachable candidate nearest the robot in straight-line distance (not path length).
 scorers: [nearest_euclidean]
-policy: constant

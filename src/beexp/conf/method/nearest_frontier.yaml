@@ -1,3 +1,2 @@
 # The reachable candidate with the shortest planned path.
 scorers: [nearest]
-policy: constant

@@ -1,3 +1,2 @@
 # A uniformly random reachable candidate.
 scorers: [random]
-policy: constant

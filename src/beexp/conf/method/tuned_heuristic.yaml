@@ -3,4 +3,3 @@
 # validation episodes of the default map (seeds 0-4, env.starts=train; results/tuned/default.csv):
 # information gain / path length^2, Prelec alpha = 0.5.
 scorers: ["behavioral:0.5/m^2.0"]
-policy: constant

@@ -1,13 +1,8 @@
 """Motion along a planned path (§3.5, §4.3.4, §5.1): :class:`Driving`, the env's drive loop,
-and its kernels — where one motion step stops (:func:`advance`) and whether the rest of the
-path has become impassable (§3.5: re-plan "when the current plan becomes invalid"), checked
-before every motion step.
-
-A path is blocked when a cell on it after the first, or a corner cell that one of its diagonal
-moves cuts, lies within the robot radius of a cell believed occupied (Eq. 3.14). Beliefs are
-monotone (free cells are never hit, occupied ones never passed), so a cell that was passable
-stays passable unless an obstacle appears near it. :func:`path_blocked` is the kernel the env
-calls; :func:`path_blocked_plain` its plain numpy twin.
+and its kernels — a decision's drive in one kernel (:func:`drive_steps`) and where one motion
+step stops (:func:`advance`). Before every motion step the rest of the path is checked for
+having become impassable (§3.5: re-plan "when the current plan becomes invalid";
+:func:`beexp.sim.navigation.blocking.path_blocked`).
 
 Every decision makes progress (docs/simulation.md, "Motion"): a re-planned path that is found
 blocked again before the robot advanced along it ends the decision (``stalled``) instead of
@@ -28,6 +23,7 @@ import numpy as np
 
 from beexp.sim.candidates.frontiers import is_frontier_cell
 from beexp.sim.maps.world import update_known
+from beexp.sim.navigation.blocking import path_blocked
 from beexp.sim.navigation.planning import arc_lengths, astar
 from beexp.sim.perception.sensing import scan_into
 from beexp.sim.records import DriveLog
@@ -242,7 +238,7 @@ class Driving:
 
     def _path_blocked(self, path: np.ndarray) -> bool:
         """Whether the rest of ``path`` crosses a cell the costmap now forbids
-        (:func:`beexp.sim.navigation.motion.path_blocked`)."""
+        (:func:`beexp.sim.navigation.blocking.path_blocked`)."""
         return path_blocked(
             np.ascontiguousarray(path, np.int64),
             self._log_odds,
@@ -408,57 +404,3 @@ def advance(path, arc, at, s, step_cells, standable, d_row, d_col):
     elif end + 1 < arc.shape[0] and arc[end + 1] - target < target - arc[end]:
         stop = end + 1  # stopped nearer to the next cell: scan from there
     return stop, end, target
-
-
-@numba.njit(cache=True, nogil=True)
-def _near_occupied(row, col, log_odds, footprint, occupied_log_odds):
-    rows, cols = log_odds.shape
-    for k in range(footprint.shape[0]):
-        r, c = row + footprint[k, 0], col + footprint[k, 1]
-        if 0 <= r < rows and 0 <= c < cols and log_odds[r, c] >= occupied_log_odds:
-            return True
-    return False
-
-
-@numba.njit(cache=True, nogil=True)
-def path_blocked(path, log_odds, footprint, occupied_log_odds) -> bool:
-    """Whether ``path`` ((n, 2) int64 cells, from the robot's on) is blocked.
-
-    Args:
-        path: the rest of the path; its first cell (the robot's) is not checked.
-        log_odds: (rows, cols) float64 belief.
-        footprint: (k, 2) int64 offsets within the robot radius.
-        occupied_log_odds: the log odds from which a cell counts as occupied.
-    """
-    n = path.shape[0]
-    for i in range(1, n):
-        if _near_occupied(path[i, 0], path[i, 1], log_odds, footprint, occupied_log_odds):
-            return True
-    for i in range(n - 1):
-        dr, dc = path[i + 1, 0] - path[i, 0], path[i + 1, 1] - path[i, 1]
-        if abs(dr) + abs(dc) == 2 and (
-            _near_occupied(path[i, 0] + dr, path[i, 1], log_odds, footprint, occupied_log_odds)
-            or _near_occupied(path[i, 0], path[i, 1] + dc, log_odds, footprint, occupied_log_odds)
-        ):
-            return True
-    return False
-
-
-def path_blocked_plain(path, log_odds, footprint, occupied_log_odds) -> bool:
-    """Plain numpy twin of :func:`path_blocked`."""
-    if len(path) < 2:
-        return False
-    steps = path[1:] - path[:-1]
-    diagonal = np.abs(steps).sum(axis=1) == 2
-    corners = np.concatenate(
-        [
-            path[:-1][diagonal] + steps[diagonal] * np.array([1, 0]),
-            path[:-1][diagonal] + steps[diagonal] * np.array([0, 1]),
-        ]
-    )
-    cells = np.concatenate([path[1:], corners])
-    near = (cells[:, None, :] + footprint[None, :, :]).reshape(-1, 2)
-    rows, cols = log_odds.shape
-    inside = (near[:, 0] >= 0) & (near[:, 0] < rows) & (near[:, 1] >= 0) & (near[:, 1] < cols)
-    near = near[inside]
-    return bool(np.any(log_odds[near[:, 0], near[:, 1]] >= occupied_log_odds))
