@@ -5,6 +5,11 @@ noise and pose uncertainty, and the doc's tables.
     python scripts/noise_study.py export --store runs-noise   # -> results/noise/episodes.parquet
     python scripts/noise_study.py tables                      # the doc's tables, from that file
 
+    python scripts/noise_study.py run --store runs-noise --episodes 500 --noisy-seeds 0
+        # and the thesis learner trained at ``moderate`` (seed 0), played in every cell
+    python scripts/noise_study.py export --store runs-noise --decisions-store runs-noise
+        # and the belief's accuracy through the episodes (accuracy_by_step.parquet)
+
 A level is a pair of presets (:data:`LEVELS`): ``none`` the thesis' robot, ``moderate`` the
 hobby-class LiDAR with a SLAM-bounded pose (``noise=moderate pose=slam``), ``high`` the poor
 LiDAR on odometry alone (``noise=high pose=odometry``). Every method plays the same episode
@@ -96,7 +101,9 @@ def run(args) -> None:
 
 
 def export(args) -> None:
-    """The store's episode rows (the columns of :data:`COLUMNS`) as one small file."""
+    """The store's episode rows (the columns of :data:`COLUMNS`) as one small file; with
+    ``--decisions-store``, that store's decision accuracy through the episodes, binned by
+    motion step (:func:`accuracy_by_step`), as a second."""
     from beexp.experiment.store import Store
     from beexp.files import write_atomic
 
@@ -104,6 +111,28 @@ def export(args) -> None:
     frame = episodes[list(COLUMNS)].sort_values(["env", "method", "episode"])
     write_atomic(Path(args.out), frame.reset_index(drop=True))
     print(f"{len(frame)} episodes of {frame['method'].nunique()} labels -> {args.out}")
+    if args.decisions_store:
+        decisions = Store(args.decisions_store).load("decisions")
+        envs = Store(args.decisions_store).load("episodes")[["run_id", "env"]].drop_duplicates()
+        binned = accuracy_by_step(decisions.merge(envs, on="run_id"))
+        out = Path(args.out).with_name(ACCURACY_BY_STEP)
+        write_atomic(out, binned)
+        print(f"{len(binned)} rows of decision accuracy -> {out}")
+
+
+ACCURACY_BY_STEP = "accuracy_by_step.parquet"
+STEP_BIN = 50  # motion steps per bin of the accuracy through an episode
+
+
+def accuracy_by_step(decisions):
+    """Per method, env and bin of :data:`STEP_BIN` motion steps (the decision's ``step``, 1-50
+    in the first bin): the decisions in the bin and their mean ``misclassified`` and
+    ``unsafe_free`` shares (the belief after each decision)."""
+    bins = (decisions["step"] - 1) // STEP_BIN * STEP_BIN
+    grouped = decisions.assign(first_step=bins + 1).groupby(["method", "env", "first_step"])
+    out = grouped.agg(decisions=("step", "size"), misclassified=("misclassified", "mean"),
+                      unsafe_free=("unsafe_free", "mean"))  # fmt: skip
+    return out.reset_index()
 
 
 def preset_settings(presets) -> dict[str, float]:
@@ -200,6 +229,30 @@ def tables(args) -> None:
             cells = [f"{row[lv]:.1f} ({order.loc[method, lv]:.0f})" for lv in ranks.columns]
             print(f"| {method} | " + " | ".join(cells) + " |")
     outcomes(episodes.sort_values(["map", "level", "outcome"], key=_order))
+    binned = Path(args.episodes).with_name(ACCURACY_BY_STEP)
+    if binned.is_file():
+        accuracy_through_episodes(pd.read_parquet(binned))
+
+
+def accuracy_through_episodes(binned) -> None:
+    """The belief's misclassified share after the decisions in each bin of motion steps, per
+    map, level and method (:func:`accuracy_by_step`)."""
+    where = binned["env"].map(level_of)
+    binned = binned.assign(map=[m for m, _ in where], level=[lv for _, lv in where],
+                           method=binned["method"].map(method_of))  # fmt: skip
+    for (map_name, level), part in binned.groupby(["map", "level"], sort=False):
+        if level == "none":
+            continue  # the exact sensor's belief is exactly right: 0 throughout
+        table = part.pivot(index="first_step", columns="method", values="misclassified")
+        counts = part.pivot(index="first_step", columns="method", values="decisions")
+        print(f"\n### {map_name}, noise {level}: misclassified % of the known cells after "
+              f"the decisions ending in each {STEP_BIN} motion steps (decisions)\n")  # fmt: skip
+        print("| motion steps | " + " | ".join(table.columns) + " |")
+        print("|" + " --- |" * (len(table.columns) + 1))
+        for first, row in table.iterrows():
+            cells = [f"{100 * row[m]:.1f} ({counts.loc[first, m]:.0f})" if row[m] == row[m]
+                     else "—" for m in table.columns]  # fmt: skip
+            print(f"| {first}–{first + STEP_BIN - 1} | " + " | ".join(cells) + " |")
 
 
 def _order(column):
@@ -234,6 +287,11 @@ def main() -> None:
     dump = sub.add_parser("export")
     dump.add_argument("--store", default="runs-noise")
     dump.add_argument("--out", default=str(EPISODES))
+    dump.add_argument(
+        "--decisions-store",
+        default=None,
+        help="a store whose decision rows give the accuracy through the episodes",
+    )
     show = sub.add_parser("tables")
     show.add_argument("--episodes", default=str(EPISODES))
     args = parser.parse_args()

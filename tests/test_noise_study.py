@@ -68,3 +68,18 @@ def test_a_shipped_network_is_named_by_its_method_and_a_trained_run_by_its_label
     assert noise.method_of("alpha_0.2") == "alpha_0.2"
     run = "model@dueling_per_coverage-0123456789"
     assert noise.method_of(run) == run
+
+
+def test_the_accuracy_through_the_episodes_is_the_mean_per_bin_of_motion_steps():
+    noise = study()
+    decisions = pd.DataFrame({
+        "method": ["a"] * 5 + ["b"], "env": ["e"] * 6, "step": [1, 50, 51, 120, 149, 3],
+        "misclassified": [0.1, 0.3, 0.2, 0.4, 0.6, 0.9], "unsafe_free": [0, 0.1, 0, 0.2, 0.2, 0.5],
+    })  # fmt: skip
+    out = noise.accuracy_by_step(decisions)
+    a = out[out["method"] == "a"]
+    assert a["first_step"].tolist() == [1, 51, 101] and a["decisions"].tolist() == [2, 1, 2]
+    assert a["misclassified"].tolist() == pytest.approx([0.2, 0.2, 0.5])
+    assert a["unsafe_free"].tolist() == pytest.approx([0.05, 0.0, 0.2])
+    b = out[out["method"] == "b"]
+    assert (b["first_step"].tolist(), b["misclassified"].tolist()) == ([1], [0.9])
