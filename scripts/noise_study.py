@@ -125,10 +125,11 @@ STEP_BIN = 50  # motion steps per bin of the accuracy through an episode
 
 
 def accuracy_by_step(decisions):
-    """Per method, env and bin of :data:`STEP_BIN` motion steps (the decision's ``step``, 1-50
-    in the first bin): the decisions in the bin and their mean ``misclassified`` and
+    """Per method, env and bin of :data:`STEP_BIN` motion steps (the decision's ``step``: 0-50
+    in the first bin, a decision that has not moved the robot yet among them, then 51-100, …;
+    ``first_step`` 1, 51, …): the decisions in the bin and their mean ``misclassified`` and
     ``unsafe_free`` shares (the belief after each decision)."""
-    bins = (decisions["step"] - 1) // STEP_BIN * STEP_BIN
+    bins = (decisions["step"] - 1).clip(lower=0) // STEP_BIN * STEP_BIN
     grouped = decisions.assign(first_step=bins + 1).groupby(["method", "env", "first_step"])
     out = grouped.agg(decisions=("step", "size"), misclassified=("misclassified", "mean"),
                       unsafe_free=("unsafe_free", "mean"))  # fmt: skip
@@ -252,7 +253,8 @@ def accuracy_through_episodes(binned) -> None:
         for first, row in table.iterrows():
             cells = [f"{100 * row[m]:.1f} ({counts.loc[first, m]:.0f})" if row[m] == row[m]
                      else "—" for m in table.columns]  # fmt: skip
-            print(f"| {first}–{first + STEP_BIN - 1} | " + " | ".join(cells) + " |")
+            print(f"| {0 if first == 1 else first}–{first + STEP_BIN - 1} | "
+                  + " | ".join(cells) + " |")  # fmt: skip
 
 
 def _order(column):

@@ -73,7 +73,7 @@ def test_a_shipped_network_is_named_by_its_method_and_a_trained_run_by_its_label
 def test_the_accuracy_through_the_episodes_is_the_mean_per_bin_of_motion_steps():
     noise = study()
     decisions = pd.DataFrame({
-        "method": ["a"] * 5 + ["b"], "env": ["e"] * 6, "step": [1, 50, 51, 120, 149, 3],
+        "method": ["a"] * 5 + ["b"], "env": ["e"] * 6, "step": [0, 50, 51, 120, 149, 3],
         "misclassified": [0.1, 0.3, 0.2, 0.4, 0.6, 0.9], "unsafe_free": [0, 0.1, 0, 0.2, 0.2, 0.5],
     })  # fmt: skip
     out = noise.accuracy_by_step(decisions)
