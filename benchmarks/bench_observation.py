@@ -1,8 +1,8 @@
 """`make bench`: the window design's observation frame (docs/simulation.md, Observation) at
 map sizes from the thesis' 100 × 100 cells to 640 × 480 (docs/benchmarks.md, "The window
 observation"): a 10 m window at 0.025 m (400 × 400 cells) and the whole-map overview, both
-block-averaged to 100 × 100, on a random belief. Beside it, in the same run, the overview's
-block means into fresh arrays divided by integer counts, as the frame computed them before
+block-averaged to 100 × 100, on a random belief. Beside it, in the same run, the same frame
+built with fresh arrays and a division by integer counts, as it was built before
 :class:`beexp.sim.observation.BlockMean` kept its buffers (the same bits, checked): the ratio
 is the figure to compare across machines.
 """
@@ -17,7 +17,7 @@ from functools import partial
 
 import numpy as np
 
-from beexp.sim.observation import BlockMean, WindowObservation
+from beexp.sim.observation import WindowObservation
 
 SIZES = ((100, 100), (200, 200), (400, 400), (480, 640))
 
@@ -36,6 +36,22 @@ def block_mean_fresh(grid, rows, cols):
     return out
 
 
+def frame_fresh(observer: WindowObservation, probability, robot) -> np.ndarray:
+    """The window frame with a fresh window array and fresh block means (the same bits)."""
+    n, w = observer.shape[0], observer.window
+    rows, cols = observer.map_shape
+    window = np.ones((w, w))
+    top, left = robot[0] - w // 2, robot[1] - w // 2
+    r0, r1, c0, c1 = max(top, 0), min(top + w, rows), max(left, 0), min(left + w, cols)
+    window[r0 - top : r1 - top, c0 - left : c1 - left] = probability[r0:r1, c0:c1]
+    out = np.empty((3, n, n), np.float32)
+    out[0] = block_mean_fresh(window, n, n)
+    out[1] = block_mean_fresh(probability, n, n)
+    out[2] = 0.0
+    out[2, robot[0] * n // rows, robot[1] * n // cols] = 1.0
+    return out
+
+
 def median_ms(call, repeats: int) -> float:
     times = []
     for _ in range(repeats):
@@ -51,23 +67,20 @@ def main() -> None:
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     print(f"{platform.processor() or platform.machine()}, median of {args.repeats}")
-    print("\n| map cells | window frame, ms | overview, kept buffers, ms | overview, fresh arrays, "
-          "ms | ratio |")  # fmt: skip
-    print("| --- | --- | --- | --- | --- |")
+    print("\n| map cells | window frame, kept buffers, ms | same, fresh arrays, ms | ratio |")
+    print("| --- | --- | --- | --- |")
     for shape in SIZES:
         probability = rng.random(shape)
         observer = WindowObservation(shape, resolution_m=0.025, window_m=10.0, cells=100)
-        overview = BlockMean(shape, 100, 100)
         robot = (shape[0] // 2, shape[1] // 2)
-        assert np.array_equal(overview(probability), block_mean_fresh(probability, 100, 100))
-        calls = {
-            "frame": partial(observer.frame, probability, robot),
-            "kept": partial(overview, probability),
-            "fresh": partial(block_mean_fresh, probability, 100, 100),
+        kept = partial(observer.frame, probability, robot)
+        fresh = partial(frame_fresh, observer, probability, robot)
+        assert np.array_equal(kept(), fresh())
+        ms = {
+            name: median_ms(call, args.repeats) for name, call in (("kept", kept), ("fresh", fresh))
         }
-        ms = {name: median_ms(call, args.repeats) for name, call in calls.items()}
-        print(f"| {shape[0]} × {shape[1]} | {ms['frame']:.2f} | {ms['kept']:.2f} | "
-              f"{ms['fresh']:.2f} | ×{ms['fresh'] / ms['kept']:.1f} |")  # fmt: skip
+        print(f"| {shape[0]} × {shape[1]} | {ms['kept']:.2f} | {ms['fresh']:.2f} | "
+              f"×{ms['fresh'] / ms['kept']:.2f} |")  # fmt: skip
 
 
 if __name__ == "__main__":

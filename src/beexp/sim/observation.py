@@ -71,10 +71,9 @@ class BlockMean:
     ⌊i·H/rows⌋ (nearest neighbour).
 
     The blocks' sums are taken rows first, then columns (``np.add.reduceat``), into buffers
-    kept from call to call, and divided in place: the same bits as fresh arrays, and at
-    640 × 480 cells several times faster (``reduceat`` allocating its output is the slow
-    part; docs/benchmarks.md, "The window observation"). A call's result is a buffer that the
-    next call overwrites (the grid itself when the shapes are equal)."""
+    kept from call to call, and divided in place: the same bits as fresh arrays, without an
+    allocation per frame (docs/benchmarks.md, "The window observation"). A call's result is a
+    buffer that the next call overwrites (the grid itself when the shapes are equal)."""
 
     def __init__(self, shape, rows: int, cols: int):
         self.shape = (int(shape[0]), int(shape[1]))
