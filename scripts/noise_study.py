@@ -9,6 +9,8 @@ noise and pose uncertainty, and the doc's tables.
         # and the thesis learner trained at ``moderate`` (seed 0), played in every cell
     python scripts/noise_study.py export --store runs-noise --decisions-store runs-noise
         # and the belief's accuracy through the episodes (accuracy_by_step.parquet)
+    python scripts/noise_study.py export --store runs-more --keep results/noise/episodes.parquet
+        # the committed cells, with those runs-more played replaced or added
 
 A level is a pair of presets (:data:`LEVELS`): ``none`` the thesis' robot, ``moderate`` the
 hobby-class LiDAR with a SLAM-bounded pose (``noise=moderate pose=slam``), ``high`` the poor
@@ -107,8 +109,12 @@ def export(args) -> None:
     from beexp.experiment.store import Store
     from beexp.files import write_atomic
 
-    episodes = Store(args.store).load("episodes")
-    frame = episodes[list(COLUMNS)].sort_values(["env", "method", "episode"])
+    episodes = Store(args.store).load("episodes")[list(COLUMNS)]
+    if args.keep:
+        import pandas as pd
+
+        episodes = extended(pd.read_parquet(args.keep), episodes)
+    frame = episodes.sort_values(["env", "method", "episode"])
     write_atomic(Path(args.out), frame.reset_index(drop=True))
     print(f"{len(frame)} episodes of {frame['method'].nunique()} labels -> {args.out}")
     if args.decisions_store:
@@ -118,6 +124,19 @@ def export(args) -> None:
         out = Path(args.out).with_name(ACCURACY_BY_STEP)
         write_atomic(out, binned)
         print(f"{len(binned)} rows of decision accuracy -> {out}")
+
+
+def extended(kept, played):
+    """The rows of an earlier episodes file (``kept``) whose label and env ``played`` has none
+    of, and every row of ``played``: a re-played (method, env) cell replaces the earlier one
+    whole, a new one is added."""
+    import pandas as pd
+
+    def cells(frame):
+        return pd.MultiIndex.from_frame(frame[["method", "env"]])
+
+    old = kept[~cells(kept).isin(cells(played))]
+    return pd.concat([old[list(COLUMNS)], played[list(COLUMNS)]], ignore_index=True)
 
 
 ACCURACY_BY_STEP = "accuracy_by_step.parquet"
@@ -289,6 +308,11 @@ def main() -> None:
     dump = sub.add_parser("export")
     dump.add_argument("--store", default="runs-noise")
     dump.add_argument("--out", default=str(EPISODES))
+    dump.add_argument(
+        "--keep",
+        default=None,
+        help="an earlier episodes file: its cells the store did not play are kept",
+    )
     dump.add_argument(
         "--decisions-store",
         default=None,

@@ -83,3 +83,26 @@ def test_the_accuracy_through_the_episodes_is_the_mean_per_bin_of_motion_steps()
     assert a["unsafe_free"].tolist() == pytest.approx([0.05, 0.0, 0.2])
     b = out[out["method"] == "b"]
     assert (b["first_step"].tolist(), b["misclassified"].tolist()) == ([1], [0.9])
+
+
+def test_an_export_keeps_the_earlier_cells_a_store_did_not_replay():
+    noise = study()
+    kept = pd.DataFrame(
+        [
+            episode_row(m, e, env=env, steps=100 + e)
+            for m, env in (("a", "x"), ("a", "y"), ("b", "x"))
+            for e in range(3)
+        ]
+    )
+    played = pd.DataFrame(
+        [
+            episode_row(m, e, env=env, steps=200 + e)
+            for m, env in (("a", "y"), ("c", "x"))
+            for e in range(2)
+        ]
+    )
+    out = noise.extended(kept[list(noise.COLUMNS)], played[list(noise.COLUMNS)])
+    cells = out.groupby(["method", "env"])["steps"].agg(list).to_dict()
+    assert cells == {("a", "x"): [100, 101, 102], ("b", "x"): [100, 101, 102],
+                     ("a", "y"): [200, 201], ("c", "x"): [200, 201]}  # fmt: skip
+    assert list(out.columns) == list(noise.COLUMNS)
