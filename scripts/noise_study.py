@@ -249,9 +249,36 @@ def tables(args) -> None:
             cells = [f"{row[lv]:.1f} ({order.loc[method, lv]:.0f})" for lv in ranks.columns]
             print(f"| {method} | " + " | ".join(cells) + " |")
     outcomes(episodes.sort_values(["map", "level", "outcome"], key=_order))
+    against_shipped(episodes.sort_values(["map", "level"], key=_order, kind="stable"))
     binned = Path(args.episodes).with_name(ACCURACY_BY_STEP)
     if binned.is_file():
         accuracy_through_episodes(pd.read_parquet(binned))
+
+
+def against_shipped(episodes) -> None:
+    """Each trained network that is not shipped (a ``model@<training run>`` row, e.g. the
+    learner trained under noise) against the shipped network of its method, per map and
+    level, on the episodes both played: mean steps, success and the paired difference of
+    steps (:func:`paired`)."""
+    methods = set(episodes["method"])
+    for label in sorted(m for m in methods if "@" in m and m.partition("@")[0] in methods):
+        shipped = label.partition("@")[0]
+        print(f"\n### {label} against the shipped {shipped} (mean over the paired episodes; "
+              f"Δ: paired mean difference of steps, BCa 95 %)\n")  # fmt: skip
+        print("| map | level | episodes | steps | shipped steps | success % | shipped success % "
+              "| Δ steps |")  # fmt: skip
+        print("|" + " --- |" * 8)
+        for (map_name, level), part in episodes.groupby(["map", "level"], sort=False):
+            both = part[part["method"].isin([label, shipped])]
+            common = set.intersection(*both.groupby("method")["episode"].agg(set))
+            both = both[both["episode"].isin(common)]
+            if both["method"].nunique() < 2:
+                continue
+            steps = both.groupby("method")["steps"].mean()
+            ok = (both["outcome"] == "success").groupby(both["method"]).mean() * 100
+            print(f"| {map_name} | {level} | {len(common)} | {steps[label]:.1f} | "
+                  f"{steps[shipped]:.1f} | {ok[label]:.1f} | {ok[shipped]:.1f} | "
+                  f"{paired(both, label, shipped, 'steps')} |")  # fmt: skip
 
 
 def accuracy_through_episodes(binned) -> None:

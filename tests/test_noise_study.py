@@ -106,3 +106,25 @@ def test_an_export_keeps_the_earlier_cells_a_store_did_not_replay():
     assert cells == {("a", "x"): [100, 101, 102], ("b", "x"): [100, 101, 102],
                      ("a", "y"): [200, 201], ("c", "x"): [200, 201]}  # fmt: skip
     assert list(out.columns) == list(noise.COLUMNS)
+
+
+def test_a_trained_network_is_paired_with_the_shipped_one_of_its_method(tmp_path):
+    noise = study()
+    label = compose_job("eval", "method=nearest_frontier", *noise.MAPS["office"],
+                        *noise.LEVELS["high"]).env_label  # fmt: skip
+    trained = "model@dueling_per_coverage-0123456789"
+    rows = [episode_row("model@shipped", e, env=label, steps=200 + 10 * e) for e in range(4)]
+    rows += [episode_row(trained, e, env=label, steps=190 + 5 * e,
+                         outcome="success" if e else "truncated") for e in range(3)]  # fmt: skip
+    path = tmp_path / "episodes.parquet"
+    pd.DataFrame(rows)[list(noise.COLUMNS)].to_parquet(path)
+    proc = subprocess.run([sys.executable, str(SCRIPT), "tables", "--episodes", str(path)],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    _, heading, section = proc.stdout.partition(f"### {trained} against the shipped model")
+    assert heading
+    row = next(line for line in section.splitlines() if line.startswith("| office | high |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    # episodes 0-2: trained 190, 195, 200 (mean 195); shipped 200, 210, 220 (mean 210)
+    assert cells[2:7] == ["3", "195.0", "210.0", "66.7", "100.0"]
+    assert cells[7].startswith("-15.0 [")
