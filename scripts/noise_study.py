@@ -213,7 +213,9 @@ def tables(args) -> None:
     where = episodes["env"].map(level_of)
     episodes = episodes.assign(map=[m for m, _ in where], level=[lv for _, lv in where],
                                method=episodes["method"].map(method_of))  # fmt: skip
-    for map_name, by_map in episodes.groupby("map", sort=False):
+    trained = episodes["method"].str.contains("@")  # networks of a training run: their own table
+    study = episodes[~trained]
+    for map_name, by_map in study.groupby("map", sort=False):
         for level in LEVELS:
             part = by_map[by_map["level"] == level]
             if part.empty:
@@ -248,7 +250,7 @@ def tables(args) -> None:
         for method, row in ranks.iterrows():
             cells = [f"{row[lv]:.1f} ({order.loc[method, lv]:.0f})" for lv in ranks.columns]
             print(f"| {method} | " + " | ".join(cells) + " |")
-    outcomes(episodes.sort_values(["map", "level", "outcome"], key=_order))
+    outcomes(study.sort_values(["map", "level", "outcome"], key=_order))
     against_shipped(episodes.sort_values(["map", "level"], key=_order, kind="stable"))
     binned = Path(args.episodes).with_name(ACCURACY_BY_STEP)
     if binned.is_file():
@@ -257,28 +259,30 @@ def tables(args) -> None:
 
 def against_shipped(episodes) -> None:
     """Each trained network that is not shipped (a ``model@<training run>`` row, e.g. the
-    learner trained under noise) against the shipped network of its method, per map and
-    level, on the episodes both played: mean steps, success and the paired difference of
-    steps (:func:`paired`)."""
+    learner trained under noise) against the shipped network of its method and the
+    :data:`BASELINES`, per map and level, on the episodes all of them played: mean steps,
+    success and the paired differences of steps (:func:`paired`)."""
     methods = set(episodes["method"])
     for label in sorted(m for m in methods if "@" in m and m.partition("@")[0] in methods):
         shipped = label.partition("@")[0]
         print(f"\n### {label} against the shipped {shipped} (mean over the paired episodes; "
               f"Δ: paired mean difference of steps, BCa 95 %)\n")  # fmt: skip
-        print("| map | level | episodes | steps | shipped steps | success % | shipped success % "
-              "| Δ steps |")  # fmt: skip
-        print("|" + " --- |" * 8)
+        print("| map | level | episodes | steps | success % | shipped steps | shipped success % "
+              f"| Δ vs {shipped} | Δ vs " + " | Δ vs ".join(BASELINES) + " |")  # fmt: skip
+        print("|" + " --- |" * (6 + len(BASELINES)))
         for (map_name, level), part in episodes.groupby(["map", "level"], sort=False):
-            both = part[part["method"].isin([label, shipped])]
-            common = set.intersection(*both.groupby("method")["episode"].agg(set))
-            both = both[both["episode"].isin(common)]
-            if both["method"].nunique() < 2:
+            rows = part[part["method"].isin([label, shipped, *BASELINES])]
+            if not {label, shipped} <= set(rows["method"]):
                 continue
-            steps = both.groupby("method")["steps"].mean()
-            ok = (both["outcome"] == "success").groupby(both["method"]).mean() * 100
+            common = set.intersection(*rows.groupby("method")["episode"].agg(set))
+            rows = rows[rows["episode"].isin(common)]
+            steps = rows.groupby("method")["steps"].mean()
+            ok = (rows["outcome"] == "success").groupby(rows["method"]).mean() * 100
+            deltas = [paired(rows, label, other, "steps") if other in steps else "—"
+                      for other in (shipped, *BASELINES)]  # fmt: skip
             print(f"| {map_name} | {level} | {len(common)} | {steps[label]:.1f} | "
-                  f"{steps[shipped]:.1f} | {ok[label]:.1f} | {ok[shipped]:.1f} | "
-                  f"{paired(both, label, shipped, 'steps')} |")  # fmt: skip
+                  f"{ok[label]:.1f} | {steps[shipped]:.1f} | {ok[shipped]:.1f} | "
+                  + " | ".join(deltas) + " |")  # fmt: skip
 
 
 def accuracy_through_episodes(binned) -> None:

@@ -126,5 +126,6 @@ def test_a_trained_network_is_paired_with_the_shipped_one_of_its_method(tmp_path
     row = next(line for line in section.splitlines() if line.startswith("| office | high |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     # episodes 0-2: trained 190, 195, 200 (mean 195); shipped 200, 210, 220 (mean 210)
-    assert cells[2:7] == ["3", "195.0", "210.0", "66.7", "100.0"]
-    assert cells[7].startswith("-15.0 [")
+    assert cells[2:7] == ["3", "195.0", "66.7", "210.0", "100.0"]
+    assert cells[7].startswith("-15.0 [") and cells[8:] == ["—", "—"]  # no baselines played
+    assert "| model@" not in proc.stdout.split("### How the episodes ended")[0]  # not a study row
