@@ -38,7 +38,9 @@ MAPS = {  # the fixed office's held-out starts, and generated offices no policy 
     "office": ("env=default", "env.starts=eval"),
     "unseen offices": ("env=office_random",),
 }
-METHODS = ("alpha_0.2", "shannon", "renyi", "alpha_5.0", "random_alpha", "nearest_frontier",
+# every heuristic and the shipped networks of docs/noise.md
+METHODS = ("alpha_0.2", "alpha_0.5", "alpha_0.8", "shannon", "alpha_2.0", "alpha_3.0",
+           "alpha_5.0", "renyi", "random_alpha", "nearest_frontier", "nearest_euclidean",
            "random_frontier", "tuned_heuristic", "model", "model_mixed",
            "model_frontier")  # fmt: skip
 BASELINES = ("nearest_frontier", "alpha_0.2")
@@ -269,7 +271,7 @@ def against_shipped(episodes) -> None:
               f"Δ: paired mean difference of steps, BCa 95 %)\n")  # fmt: skip
         print("| map | level | episodes | steps | success % | shipped steps | shipped success % "
               f"| Δ vs {shipped} | Δ vs " + " | Δ vs ".join(BASELINES) + " |")  # fmt: skip
-        print("|" + " --- |" * (6 + len(BASELINES)))
+        print("|" + " --- |" * (8 + len(BASELINES)))
         for (map_name, level), part in episodes.groupby(["map", "level"], sort=False):
             rows = part[part["method"].isin([label, shipped, *BASELINES])]
             if not {label, shipped} <= set(rows["method"]):

@@ -123,7 +123,10 @@ def test_a_trained_network_is_paired_with_the_shipped_one_of_its_method(tmp_path
     assert proc.returncode == 0, proc.stderr
     _, heading, section = proc.stdout.partition(f"### {trained} against the shipped model")
     assert heading
-    row = next(line for line in section.splitlines() if line.startswith("| office | high |"))
+    lines = section.splitlines()
+    header = next(i for i, line in enumerate(lines) if line.startswith("| map |"))
+    assert lines[header].count("|") == lines[header + 1].count("|")  # the separator's columns
+    row = next(line for line in lines if line.startswith("| office | high |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     # episodes 0-2: trained 190, 195, 200 (mean 195); shipped 200, 210, 220 (mean 210)
     assert cells[2:7] == ["3", "195.0", "66.7", "210.0", "100.0"]
