@@ -113,6 +113,7 @@ soak: setup
 bench: setup
 	$(PY) benchmarks/bench_env.py
 	$(PY) benchmarks/bench_setup.py
+	$(PY) benchmarks/bench_native.py
 	$(PY) benchmarks/bench_observation.py
 	$(PY) benchmarks/bench_eval.py
 	$(PY) benchmarks/bench_agents.py

@@ -392,8 +392,9 @@ def test_a_reused_workspace_is_left_clean_and_goal_results_equal_the_full_ones(s
         assert c == c_fresh or (math.isnan(c) and math.isnan(c_fresh))
         np.testing.assert_array_equal(path, path_fresh)
     dist, length, via, done, is_goal = workspace.arrays[1:6]
+    pos = workspace.arrays[-1]  # the heap's slots
     assert np.isinf(dist).all() and np.isinf(length).all()
-    assert (via == -1).all() and not done.any() and not is_goal.any()
+    assert (via == -1).all() and not done.any() and not is_goal.any() and (pos == -1).all()
 
 
 @FAST

@@ -41,10 +41,10 @@ def padded_flat(cost) -> np.ndarray:
 
 
 def is_clean(workspace: SearchWorkspace) -> bool:
-    _, dist, length, via, done, is_goal, *_ = workspace.arrays
+    _, dist, length, via, done, is_goal, *_, pos = workspace.arrays
     return bool(
         np.isinf(dist).all() and np.isinf(length).all() and (via == -1).all()
-        and not done.any() and not is_goal.any()
+        and not done.any() and not is_goal.any() and (pos == -1).all()
     )  # fmt: skip
 
 
@@ -55,28 +55,30 @@ def is_clean(workspace: SearchWorkspace) -> bool:
 )
 def test_the_indexed_heap_pops_in_key_order_and_tracks_every_position(keys, decreases):
     """Insert every node (``_sift_up`` from the end), lower some keys in place (decrease-key:
-    ``_sift_up`` from the node's position), then pop all: the keys come out sorted, and after
-    every operation ``pos`` is the inverse of the heap array (−1 for popped nodes)."""
+    ``_sift_up`` from the node's slot), then pop all: the keys come out sorted, and after every
+    operation ``pos`` is the inverse of the heap array (−1 for popped nodes) and each slot's
+    key is its node's."""
     n = len(keys)
     key = np.array(keys, np.float64)
-    heap = np.empty(n, np.int64)
+    heap, hkey = np.empty(n, np.int64), np.empty(n)
     pos = np.full(n, -1, np.int64)
 
     def consistent(size):
-        return all(pos[heap[i]] == i for i in range(size))
+        return all(pos[heap[i]] == i and hkey[i] == key[heap[i]] for i in range(size))
 
     for size, node in enumerate(range(n), start=1):
-        heap[size - 1] = node
-        _sift_up(heap, pos, key, size - 1)
+        heap[size - 1], hkey[size - 1] = node, key[node]
+        _sift_up(heap, hkey, pos, size - 1)
         assert consistent(size)
     for node, share in decreases:
         node %= n
         key[node] *= share
-        _sift_up(heap, pos, key, pos[node])
+        hkey[pos[node]] = key[node]
+        _sift_up(heap, hkey, pos, pos[node])
         assert consistent(n)
     popped, size = [], n
     while size:
-        node, size = _pop(heap, pos, key, size)
+        node, size = _pop(heap, hkey, pos, size)
         popped.append(int(node))
         assert pos[node] == -1 and consistent(size)
     assert sorted(popped) == list(range(n))
@@ -109,7 +111,7 @@ def search_with(kernel: str, cost, start_flat: int, goals: np.ndarray):
     """(dist, length, via) over the padded grid of one ``kernel`` search to ``goals``, in a
     fresh workspace, and whether the workspace is clean again after ``_clean``."""
     workspace = SearchWorkspace(cost.shape)
-    padded, dist, length, via, done, is_goal, entry_cell, entry_next = workspace.arrays
+    padded, dist, length, via, done, is_goal, entry_cell, entry_next, *heap = workspace.arrays
     cols = cost.shape[1]
     width, offsets, remaining, s, least, largest = _grid(
         cost, start_flat, goals, padded, dist, length, is_goal
@@ -118,7 +120,7 @@ def search_with(kernel: str, cost, start_flat: int, goals: np.ndarray):
         args = (least, largest, padded, dist, length, via, done, is_goal, entry_cell, entry_next)
         touched = _bucket_search(offsets, remaining, s, *args)
     else:
-        args = (padded, dist, length, via, done, is_goal, entry_cell)
+        args = (padded, dist, length, via, done, is_goal, entry_cell, *heap)
         touched = _heap_search(cols, width, offsets, remaining, s, -1, 0.0, *args)
     found = dist.copy(), length.copy(), via.copy()
     _clean(entry_cell, touched, goals, cols, dist, length, via, done, is_goal)

@@ -46,6 +46,9 @@ class SearchWorkspace:
             np.zeros(n, np.bool_),  # is_goal
             np.empty(8 * n + 1, np.int64),  # bucket entries: cell (and the touched cells)
             np.empty(8 * n + 1, np.int64),  # bucket entries: next entry
+            np.empty(n, np.int64),  # heap search: the binary heap's cells, by slot
+            np.empty(n),  # heap search: each slot's key (dist, + the A* bound)
+            np.full(n, -1, np.int64),  # heap search: a cell's slot in the heap, −1 none
         )
 
 

@@ -19,41 +19,44 @@ MOVES = np.array([(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), 
 
 
 @numba.njit(cache=True, nogil=True)
-def _sift_up(heap, pos, key, i):
-    node = heap[i]
+def _sift_up(heap, hkey, pos, i):
+    """Move the entry at slot ``i`` of an indexed binary heap up to its place. ``heap[j]`` is
+    the node at slot ``j``, ``hkey[j]`` its key (kept beside it, so a comparison reads one
+    array) and ``pos[node]`` its slot."""
+    node, key = heap[i], hkey[i]
     while i > 0:
         up = (i - 1) >> 1
-        if key[heap[up]] <= key[node]:
+        if hkey[up] <= key:
             break
-        heap[i] = heap[up]
+        heap[i], hkey[i] = heap[up], hkey[up]
         pos[heap[i]] = i
         i = up
-    heap[i] = node
+    heap[i], hkey[i] = node, key
     pos[node] = i
 
 
 @numba.njit(cache=True, nogil=True)
-def _pop(heap, pos, key, size):
+def _pop(heap, hkey, pos, size):
     """Remove and return the node of least key from an indexed binary heap of ``size``."""
     top = heap[0]
     pos[top] = -1
     size -= 1
     if size == 0:
         return top, 0
-    node = heap[size]
+    node, key = heap[size], hkey[size]
     i = 0
     while True:
         child = 2 * i + 1
         if child >= size:
             break
-        if child + 1 < size and key[heap[child + 1]] < key[heap[child]]:
+        if child + 1 < size and hkey[child + 1] < hkey[child]:
             child += 1
-        if key[node] <= key[heap[child]]:
+        if key <= hkey[child]:
             break
-        heap[i] = heap[child]
+        heap[i], hkey[i] = heap[child], hkey[child]
         pos[heap[i]] = i
         i = child
-    heap[i] = node
+    heap[i], hkey[i] = node, key
     pos[node] = i
     return top, size
 
@@ -186,27 +189,28 @@ def _heap_search(
     done,
     is_goal,
     touched,
+    heap,
+    hkey,
+    pos,
 ):
     """Dijkstra / A* with an indexed binary heap; A* when ``target >= 0`` (octile heuristic
     × ``h_weight``, after a reachability check). Each cell is at most once in the heap
-    (decrease-key). Returns the number of cells touched (listed in ``touched``)."""
-    n = padded.shape[0]
+    (decrease-key). ``heap``, ``hkey`` and ``pos`` (−1 everywhere) are the heap's arrays
+    (:func:`_sift_up`), kept in the workspace and ``pos`` left as found: a search pays for the
+    cells it touches, not for the map. Returns the number of cells touched (listed in
+    ``touched``)."""
     touched[0] = s
     count = 1
     if target >= 0:
         goal = (target // cols + 1) * width + target % cols + 1
         if not _can_reach(padded, width, s, goal, done, touched[1:]):
             return count  # unreachable: no search floods the map
-    key = np.full(n, np.inf)
-    heap = np.empty(n, np.int64)
-    pos = np.full(n, -1, np.int64)
     tr, tc = (target // cols, target % cols) if target >= 0 else (0, 0)
-    key[s] = 0.0
-    heap[0] = s
+    heap[0], hkey[0] = s, 0.0
     pos[s] = 0
     size = 1
     while size > 0 and remaining > 0:
-        node, size = _pop(heap, pos, key, size)
+        node, size = _pop(heap, hkey, pos, size)
         done[node] = True
         if is_goal[node]:
             remaining -= 1
@@ -226,13 +230,15 @@ def _heap_search(
                 if target >= 0:
                     a, b = abs(nxt // width - 1 - tr), abs(nxt % width - 1 - tc)
                     h = h_weight * (max(a, b) + (SQRT2 - 1.0) * min(a, b))
-                key[nxt] = new + h
                 if pos[nxt] < 0:
-                    heap[size] = nxt
+                    heap[size], hkey[size] = nxt, new + h
                     size += 1
-                    _sift_up(heap, pos, key, size - 1)
-                else:
-                    _sift_up(heap, pos, key, pos[nxt])
+                    _sift_up(heap, hkey, pos, size - 1)
+                else:  # a lower key for the same cell: decrease-key
+                    hkey[pos[nxt]] = new + h
+                    _sift_up(heap, hkey, pos, pos[nxt])
+    for i in range(count):  # pos as found (the other arrays: _clean)
+        pos[touched[i]] = -1
     return count
 
 
@@ -317,6 +323,9 @@ def shortest(
     is_goal,
     entry_cell,
     entry_next,
+    heap,
+    hkey,
+    pos,
     full,
 ):
     """One search in a clean workspace, its results, and the workspace cleaned again.
@@ -364,6 +373,9 @@ def shortest(
             done,
             is_goal,
             entry_cell,
+            heap,
+            hkey,
+            pos,
         )
     goal_dist = np.empty(goals.shape[0])
     goal_length = np.empty(goals.shape[0])
