@@ -7,7 +7,8 @@ first ``--decisions`` decisions of ``--episodes`` episodes of α = 0.2 (``observ
 ``beexp eval`` runs a heuristic with), each decision's time in every stage as the env calls it
 (the stages of ``bench_env.py``, the drive split into its motion steps and its A* re-plans), the
 cells its scans changed and its re-plans. Prints the medians per decision and the means (the
-re-plans are rare but long, so the two differ most there).
+re-plans are rare but long, so the two differ most there), each the median of ``--rounds``
+rounds (the episodes are the same in every round, so the rounds differ by the machine only).
 """
 
 from __future__ import annotations
@@ -77,16 +78,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--decisions", type=int, default=40)
     parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=3, help="each figure: the rounds' median")
     args = parser.parse_args()
     print(
         f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}"
     )
     print("\n| stage | " + " | ".join(f"{c} × {r} at {m} m" for r, c, m in MAPS) + " |")
     print("| --- |" + " ---: |" * len(MAPS))
-    curves = [decisions_on(r, c, m, args.decisions, args.episodes) for r, c, m in MAPS]
+    rounds = [[decisions_on(r, c, m, args.decisions, args.episodes) for r, c, m in MAPS]
+              for _ in range(args.rounds)]  # fmt: skip
 
     def row(title, key, how=statistics.median, fmt="{:.2f}"):
-        cells = [fmt.format(how([d[key] for d in curve])) for curve in curves]
+        cells = [fmt.format(statistics.median(how([d[key] for d in one[j]]) for one in rounds))
+                 for j in range(len(MAPS))]  # fmt: skip
         print(f"| {title} | " + " | ".join(cells) + " |")
 
     row("decisions measured", "step", len, "{}")

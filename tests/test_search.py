@@ -152,6 +152,33 @@ def test_the_bucket_search_and_the_heap_search_settle_the_same_costs(seed, sprea
 
 
 @FAST
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["bucket", "heap"]))
+def test_goals_on_impassable_cells_change_nothing_the_search_settles(seed, kernel):
+    """Adding goals on impassable cells (never settled: no move enters one) leaves every
+    array of the search as it is without them, cell for cell, moves included: the same cells
+    settled in the same order, and no flood of the map waiting for them. A goal on the
+    start is settled even where the start is impassable."""
+    rng = np.random.default_rng(seed)
+    cost = random_costmap(rng)
+    rows, cols = cost.shape
+    start_flat = int(rng.integers(rows * cols))
+    cells = np.arange(rows * cols, dtype=np.int64)
+    passable = cells[np.isfinite(cost.ravel())]
+    goals = rng.choice(passable, size=min(len(passable), int(rng.integers(0, 5))), replace=False)
+    blocked = cells[~np.isfinite(cost.ravel()) & (cells != start_flat)]
+    extra = np.concatenate([goals, rng.permutation(blocked)]).astype(np.int64)
+    without, clean = search_with(kernel, cost, start_flat, goals.astype(np.int64))
+    with_blocked, clean_too = search_with(kernel, cost, start_flat, extra)
+    assert clean and clean_too
+    for got, want in zip(with_blocked, without, strict=True):
+        np.testing.assert_array_equal(got, want)
+    cost.ravel()[start_flat] = np.inf
+    (dist, _, _), _ = search_with(kernel, cost, start_flat, np.array([start_flat], np.int64))
+    s = (start_flat // cols + 1) * (cols + 2) + start_flat % cols + 1
+    assert dist[s] == 0.0
+
+
+@FAST
 @given(st.integers(0, 2**32 - 1))
 def test_moves_path_reads_back_the_path_of_the_parents(seed):
     """The path :func:`moves_path` follows from the padded moves is the one

@@ -66,8 +66,13 @@ def _grid(cost, start, goals, padded, dist, length, is_goal):
     """Search state in a clean workspace: ``cost`` padded with an impassable border (no
     bounds checks), the goal mask, the start.
 
-    Returns the row width, the 8 neighbour offsets, the number of distinct goals, the padded
-    start and the least and largest finite cost ((∞, −∞) when no cell is passable).
+    A goal on an impassable cell (other than the start) is left out of the mask: no move
+    enters it, so it is never settled, and waiting for it would flood everything reachable.
+    Its results stay ∞ either way, and the search settles the same cells in the same order
+    up to its last reachable goal.
+
+    Returns the row width, the 8 neighbour offsets, the number of goals to settle, the
+    padded start and the least and largest finite cost ((∞, −∞) when no cell is passable).
     """
     rows, cols = cost.shape
     width = cols + 2
@@ -81,13 +86,13 @@ def _grid(cost, start, goals, padded, dist, length, is_goal):
     offsets = np.empty(8, np.int64)
     for m in range(8):
         offsets[m] = MOVES[m, 0] * width + MOVES[m, 1]
+    s = (start // cols + 1) * width + start % cols + 1
     remaining = 0
     for g in goals:
         gp = (g // cols + 1) * width + g % cols + 1
-        if not is_goal[gp]:
+        if not is_goal[gp] and (padded[gp] < np.inf or gp == s):
             is_goal[gp] = True
             remaining += 1
-    s = (start // cols + 1) * width + start % cols + 1
     dist[s] = 0.0
     length[s] = 0.0
     return width, offsets, remaining, s, least, largest
