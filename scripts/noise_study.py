@@ -131,14 +131,10 @@ def export(args) -> None:
 def extended(kept, played):
     """The rows of an earlier episodes file (``kept``) whose label and env ``played`` has none
     of, and every row of ``played``: a re-played (method, env) cell replaces the earlier one
-    whole, a new one is added."""
-    import pandas as pd
+    whole, a new one is added (:func:`beexp.analysis.result_files.extended`)."""
+    from beexp.analysis import result_files
 
-    def cells(frame):
-        return pd.MultiIndex.from_frame(frame[["method", "env"]])
-
-    old = kept[~cells(kept).isin(cells(played))]
-    return pd.concat([old[list(COLUMNS)], played[list(COLUMNS)]], ignore_index=True)
+    return result_files.extended(kept, played, ["method", "env"], COLUMNS)
 
 
 ACCURACY_BY_STEP = "accuracy_by_step.parquet"

@@ -12,7 +12,12 @@ them, on unseen generated maps), and the tables of the doc.
 best and final networks on the held-out starts, the shipped networks (``models/<method>.pt``,
 the median seeds) on the held-out starts too, and evaluates every learner seed's best
 network and the baselines on unseen generated maps (``--unseen``, default offices and
-classrooms). It is a sequence of ``beexp`` commands
+classrooms), and trains the configurations of :data:`TRAINED_ON` on generated maps
+(``--trained-on model_office``, on ``--trained-on-seeds``), each seed's best network on the
+held-out starts and the unseen envs; in the tables a configuration's runs are a seed group of
+its own (``model_office[5 seeds]``). ``export --keep results/seeds`` merges the store's
+cells into the committed files (a re-played (label, env) cell replaces the earlier one), so a
+study whose store is gone is extended, not re-run. It is a sequence of ``beexp`` commands
 (printed before each runs), so a re-run resumes a stopped training from its checkpoint and
 skips finished evaluations; two run at a time
 (``--parallel``). Training draws its starts from ``env.starts=train`` (validation episodes
@@ -39,6 +44,9 @@ TUNED = "behavioral:0.5/m^2.0"  # conf/method/tuned_heuristic.yaml
 EPISODES = Path("results/seeds/episodes.parquet")
 HELD_OUT = "default[starts=eval]"  # the env label of the held-out starts (EVAL)
 THESIS_ABLATION = "dueling_per_coverage"  # the thesis model: conf/train.yaml's ablation
+# configurations trained on generated maps (no held-out starts needed: their training, validation
+# and evaluation maps come from separate seed streams), by the name their seed group gets
+TRAINED_ON = {"model_office": ("method=model", "env=office_random")}
 EPISODE_COLUMNS = ("method", "env", "episode", "seed", "start_row", "start_col", "steps",
                    "n_decisions", "path_m", "return", "final_coverage",
                    *(coverage_column(k) for k in COVERAGE_THRESHOLDS),  # t50 … t98
@@ -56,6 +64,13 @@ def train_run_id(method: str, seed: int, store: str, ablation: str | None = None
     extra = [f"ablation={ablation}"] if ablation else []
     return compose_job("train", f"method={method}", *extra, *TRAIN, f"seed={seed}",
                        f"store.root={store}").run_id  # fmt: skip
+
+
+def trained_on_run_id(config: str, seed: int) -> str:
+    """The run id of configuration ``config`` of :data:`TRAINED_ON` trained with ``seed``."""
+    from beexp.experiment.jobs import compose_job
+
+    return compose_job("train", *TRAINED_ON[config], *TRAIN[2:], f"seed={seed}").run_id
 
 
 def heuristics() -> list[str]:
@@ -112,19 +127,48 @@ def run_study(args) -> None:
                     evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={run_id}",
                                   *unseen, f"hydra.run.dir={out}/{env}-{m}-{s}"])  # fmt: skip
         list(pool.map(run, evals))
+        # the configurations trained on generated maps: every seed's best network on the
+        # fixed office's held-out starts and on every unseen env
+        configs = [(c, s) for c in args.trained_on.split(",") if c
+                   for s in (int(x) for x in args.trained_on_seeds.split(","))]  # fmt: skip
+        trainings = [[*BEEXP, "train", *TRAINED_ON[c], *TRAIN[2:], f"seed={s}", *common,
+                      f"hydra.run.dir={out}/train-{c}-{s}"] for c, s in configs]  # fmt: skip
+        list(pool.map(run, trainings))
+        evals = []
+        for c, s in configs:
+            run_id = trained_on_run_id(c, s)
+            plays = [("held-out", EVAL)]
+            plays += [(env, (f"env={env}", "episodes=500", "workers=1", "progress=false"))
+                      for env in (args.unseen.split(",") if args.unseen else ())]  # fmt: skip
+            for where, env in plays:
+                evals.append([*BEEXP, "eval", "method=model", f"checkpoint={run_id}", *env,
+                              *common, f"hydra.run.dir={out}/{where}-{c}-{s}"])  # fmt: skip
+        list(pool.map(run, evals))
 
 
 def export(args) -> None:
     """The store's eval episodes (episode rows only) and its training runs' validations as
     small files beside each other."""
+    import pandas as pd
+
+    from beexp.analysis.result_files import extended
     from beexp.experiment.store import Store
     from beexp.files import write_atomic, write_text_atomic
+
+    def merged(frame, name, keys):
+        """``frame``, with the cells of the ``--keep`` folder's file of ``name`` it has none of."""
+        kept = Path(args.keep) / name if args.keep else None
+        if kept is None or not kept.is_file():
+            return frame
+        earlier = pd.read_parquet(kept) if name.endswith(".parquet") else read_validations(kept)
+        return extended(earlier, frame, keys)
 
     store = Store(args.store)
     runs = store.load("runs")
     episodes = store.load("episodes")
     episodes = episodes[episodes["run_id"].isin(runs.loc[runs["kind"] == "eval", "run_id"])]
-    frame = episodes[list(EPISODE_COLUMNS)].sort_values(["method", "episode"])
+    frame = merged(episodes[list(EPISODE_COLUMNS)], EPISODES.name, ["method", "env"])
+    frame = frame.sort_values(["method", "env", "episode"])
     out = Path(args.out)
     write_atomic(out, frame.reset_index(drop=True))
     print(f"{len(frame)} episodes of {frame['method'].nunique()} labels -> {out}")
@@ -132,6 +176,7 @@ def export(args) -> None:
     held_out = episodes.loc[episodes["env"] == HELD_OUT, "run_id"]
     learned = decisions[decisions["method"].str.contains("@") & decisions["run_id"].isin(held_out)]
     slim = learned[["run_id", "method", "episode", "decision", "step", "alpha"]]
+    slim = merged(slim, "decisions.parquet", ["method"])
     write_atomic(out.with_name("decisions.parquet"), slim.reset_index(drop=True))
     print(f"{len(slim)} decisions of the learned labels")
     training = store.load("training")
@@ -143,9 +188,41 @@ def export(args) -> None:
         training["eval_steps"].notna() & training["run_id"].isin(seeds), columns
     ]
     validations.insert(1, "seed", validations["run_id"].map(seeds))
+    configs = {trained_on_run_id(c, seed): c for c in TRAINED_ON for seed in set(seeds.values())}
+    pairs = zip(validations["run_id"], validations["method"], strict=True)
+    validations["config"] = [configs.get(r, m) for r, m in pairs]
+    validations = merged(validations, "validations.csv", ["run_id"])
     text = validations.sort_values(["run_id", "episode"]).to_csv(index=False)
     write_text_atomic(out.with_name("validations.csv"), text)
     print(f"{len(validations)} validations of {validations['run_id'].nunique()} runs")
+
+
+def read_validations(path):
+    """The validations file; a run without a ``config`` (a file written before configurations
+    trained on generated maps were exported) is its method's."""
+    import pandas as pd
+
+    validations = pd.read_csv(path)
+    if "config" not in validations:
+        validations["config"] = validations["method"]
+    return validations
+
+
+def relabelled(labels, validations):
+    """Method labels with the base of every training run of a :data:`TRAINED_ON`
+    configuration replaced by the configuration's name (``model@<run>`` →
+    ``model_office@<run>``), so that its seeds form a group of their own."""
+    config_of = {}
+    if validations is not None:
+        named = validations[validations["config"] != validations["method"]]
+        config_of = dict(zip(named["run_id"].str.removeprefix("train-"), named["config"],
+                             strict=True))  # fmt: skip
+
+    def one(label):
+        base, run, _, _ = label_parts(label)
+        return config_of[run] + label[len(base) :] if run in config_of else label
+
+    return labels.map(one)
 
 
 def seed_table(validations, tuned_grid=None):
@@ -161,7 +238,7 @@ def seed_table(validations, tuned_grid=None):
         part = part.sort_values("episode")
         best = part.sort_values(["eval_success", "eval_steps", "episode"],
                                 ascending=[False, True, True]).iloc[0]  # fmt: skip
-        row = {"method": part["method"].iloc[0], "ablation": ablation_of(run_id),
+        row = {"method": part["config"].iloc[0], "ablation": ablation_of(run_id),
                "seed": int(part["seed"].iloc[0]),
                "run": run_id, "best validation": best["eval_steps"],
                "best at episode": int(best["episode"]) + 1,
@@ -323,7 +400,8 @@ def tables(args) -> None:
     grid = pd.read_csv(grid_file) if grid_file.is_file() else None
     validations = None
     if (folder / "validations.csv").is_file():
-        validations = pd.read_csv(folder / "validations.csv")
+        validations = read_validations(folder / "validations.csv")
+        episodes["method"] = relabelled(episodes["method"], validations)
         print("\n### Training runs: validation (steps, 20 validation episodes per seed)\n")
         runs = seed_table(validations, grid)
         print(markdown_rows(runs))
@@ -331,7 +409,9 @@ def tables(args) -> None:
         print(markdown_rows(median_runs(runs)))
     if (folder / "decisions.parquet").is_file():
         print("\n### α = 5 trend per seed (logistic, per 100 steps, clustered by episode)\n")
-        print(markdown_rows(trend_rows(pd.read_parquet(folder / "decisions.parquet")), 3))
+        decisions = pd.read_parquet(folder / "decisions.parquet")
+        decisions["method"] = relabelled(decisions["method"], validations)
+        print(markdown_rows(trend_rows(decisions), 3))
     variants = episodes["method"].map(ablation_label)
     learners, ablations = episodes[variants.isna()], episodes[variants.notna()]
     if len(ablations):
@@ -404,9 +484,15 @@ def main() -> None:
     study.add_argument("--ablation-seeds", default="0,1,2")
     study.add_argument("--unseen", default="office_random,classroom",
                        help="generated-map envs for every seed's best network")  # fmt: skip
+    study.add_argument("--trained-on", default="", help="configurations trained on generated "
+                       f"maps, of: {', '.join(TRAINED_ON)}")  # fmt: skip
+    study.add_argument("--trained-on-seeds", default="0,1,2,3,4")
     dump = sub.add_parser("export", help="the store's eval episodes to a Parquet file")
     dump.add_argument("--store", default="runs-seeds")
     dump.add_argument("--out", default=str(EPISODES))
+    dump.add_argument(
+        "--keep", default="", help="a folder of earlier files: their cells the store did not play"
+    )
     show = sub.add_parser("tables", help="the doc's tables from the episodes file")
     show.add_argument("--episodes", default=str(EPISODES))
     show.add_argument("--tuned", default="results/tuned/default.csv", help="the tuning grid")

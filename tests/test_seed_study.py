@@ -134,3 +134,50 @@ def test_the_shipped_run_is_the_median_seed_by_validation_ties_to_the_lower_fina
                                                               "per_coverage": 0}  # fmt: skip
     tied_other_way = table.assign(**{"final validation": [158.5, 150.0, 150.0, 156.6, 154.35]})
     assert study.median_runs(tied_other_way)["seed"].tolist() == [1]
+
+
+def test_a_configuration_trained_on_generated_maps_is_a_seed_group_of_its_own(tmp_path):
+    """Runs of a TRAINED_ON configuration (named in the validations' ``config``) are relabelled
+    ``<config>@<run>``: their seeds form ``model_office[2 seeds]`` beside ``model[2 seeds]``,
+    not one pooled group, in the verdicts and in the validation table."""
+    path = episodes_file(tmp_path)
+    frame = pd.read_parquet(path)
+    seeds = ["model@dueling_per_coverage-aaaaaaaaaa", "model@dueling_per_coverage-bbbbbbbbbb"]
+    office = frame[frame["method"].isin(seeds)].copy()
+    office["method"] = office["method"].str.replace("aaaaaaaaaa", "cccccccccc")
+    office["method"] = office["method"].str.replace("bbbbbbbbbb", "dddddddddd")
+    office["steps"] += 30  # a worse configuration: pooled with the other it would be hidden
+    pd.concat([frame, office]).to_parquet(path)
+    rows = []
+    for run, seed, config in (("aaaaaaaaaa", 0, "model"), ("bbbbbbbbbb", 1, "model"),
+                              ("cccccccccc", 0, "model_office"),
+                              ("dddddddddd", 1, "model_office")):  # fmt: skip
+        for episode, steps in ((49, 180.0), (99, 170.0)):
+            rows.append({"run_id": f"train-dueling_per_coverage-{run}", "seed": seed,
+                         "method": "model", "episode": episode, "eval_steps": steps,
+                         "eval_success": 1.0, "config": config})  # fmt: skip
+    pd.DataFrame(rows).to_csv(path.with_name("validations.csv"), index=False)
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), "tables", "--episodes", str(path), "--reps", "50",
+         "--tuned", str(tmp_path / "none.csv")],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    for env in (HELD_OUT, UNSEEN):
+        table = out.split(f"### {env}: relative to alpha_0.2")[1].split("###")[0]
+        assert "| model[2 seeds] |" in table and "| model_office[2 seeds] |" in table
+        assert "[4 seeds]" not in table
+        office_steps = office[office["env"] == env].groupby("method")["steps"].mean().mean()
+        row = next(line for line in table.splitlines() if "| model_office[2 seeds] |" in line)
+        assert f"| {office_steps:.1f} |" in row  # the mean of its seeds' means
+    shipped = out.split("### The shipped run of each configuration")[1].split("###")[0]
+    assert "| model_office |" in shipped and "| model |" in shipped
+
+
+def test_export_keep_replaces_the_cells_a_store_played_and_keeps_the_others():
+    from beexp.analysis.result_files import extended
+
+    kept = pd.DataFrame({"method": ["a", "a", "b"], "env": ["x", "y", "x"], "steps": [1, 2, 3]})
+    played = pd.DataFrame({"method": ["a", "c"], "env": ["x", "x"], "steps": [10, 30]})
+    out = extended(kept, played, ["method", "env"]).sort_values(["method", "env"])
+    assert out.to_dict("list") == {"method": ["a", "a", "b", "c"], "env": ["x", "y", "x", "x"],
+                                   "steps": [10, 2, 3, 30]}  # fmt: skip
