@@ -108,12 +108,11 @@ STAGES = {  # (env part, method) → what it is; all run through the env, as in 
 }
 
 
-def stage_times(episodes: int, **kwargs) -> tuple[dict, dict]:
-    """Mean ms per call of each stage over whole episodes, and the mean calls per decision."""
-    env = ExplorationEnv(scorers=["behavioral:0.2"], **kwargs)
-    episode(env, 0)
-    spent = dict.fromkeys(STAGES, 0.0)
-    calls = dict.fromkeys(STAGES, 0)
+def instrument(env, stages) -> tuple[dict, dict]:
+    """Wrap each (env part, method) of ``stages`` so that its calls add their seconds and
+    their count to the two dicts returned (keyed by stage), which the caller may reset."""
+    spent = dict.fromkeys(stages, 0.0)
+    calls = dict.fromkeys(stages, 0)
 
     def timed(name, method):
         def run(*args):
@@ -125,10 +124,18 @@ def stage_times(episodes: int, **kwargs) -> tuple[dict, dict]:
 
         return run
 
-    for name in STAGES:
+    for name in stages:
         part, method = name
         owner = getattr(env, part) if part else env
         setattr(owner, method, timed(name, getattr(owner, method)))
+    return spent, calls
+
+
+def stage_times(episodes: int, **kwargs) -> tuple[dict, dict]:
+    """Mean ms per call of each stage over whole episodes, and the mean calls per decision."""
+    env = ExplorationEnv(scorers=["behavioral:0.2"], **kwargs)
+    episode(env, 0)
+    spent, calls = instrument(env, STAGES)
     decisions = 0
     for seed in range(episodes):
         decisions += episode(env, seed)["n_decisions"]

@@ -19,7 +19,7 @@ import statistics
 import time
 
 import numpy as np
-from bench_env import STAGES
+from bench_env import STAGES, instrument
 
 from beexp.sim.env import ExplorationEnv
 
@@ -37,23 +37,7 @@ def decisions_on(rows: int, cols: int, resolution_m: float, decisions: int, epis
                          observation="none")  # fmt: skip
     env.reset(seed=0)
     env.step(0)  # compile / load the kernels, build the map's set-up
-    spent = dict.fromkeys(COLUMNS, 0.0)
-    calls = dict.fromkeys(COLUMNS, 0)
-
-    def timed(name, method):
-        def run(*args):
-            start = time.perf_counter()
-            out = method(*args)
-            spent[name] += time.perf_counter() - start
-            calls[name] += 1
-            return out
-
-        return run
-
-    for name in COLUMNS:
-        part, method = name
-        owner = getattr(env, part) if part else env
-        setattr(owner, method, timed(name, getattr(owner, method)))
+    spent, calls = instrument(env, COLUMNS)
     out = []
     for seed in range(episodes):
         env.reset(seed=seed)

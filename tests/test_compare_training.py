@@ -1,7 +1,6 @@
 """scripts/compare_training.py: the settings comparison over training seeds. Its table against
 a direct computation on synthetic files, the selection rule, and one tiny end-to-end run."""
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -9,14 +8,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compare_training.py"
+from support.scripts import SCRIPTS, load_script
+
+SCRIPT = SCRIPTS / "compare_training.py"
 
 
 def compare():
-    spec = importlib.util.spec_from_file_location("compare_training", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("compare_training")
 
 
 def write_runs(folder: Path, means: dict, seeds, episodes: int, spread: float, rng) -> None:

@@ -1,15 +1,12 @@
 """scripts/mutants.py: every mutant names a line that its module holds exactly once, so a
 mutation run cannot stop on a line that moved, and every mutation changes the line."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-spec = importlib.util.spec_from_file_location("mutants", ROOT / "scripts" / "mutants.py")
-mutants = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(mutants)
+from support.scripts import SCRIPTS, load_script
+
+ROOT = SCRIPTS.parent
+mutants = load_script("mutants")
 
 
 @pytest.mark.parametrize("mutant", mutants.MUTANTS, ids=[m[4] for m in mutants.MUTANTS])

@@ -1,26 +1,22 @@
 """scripts/noise_study.py: every level's composed env label maps back to that level, and the
 tables pair the methods over the episodes all of them played, against a direct computation."""
 
-import importlib.util
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from support.jobs import compose_job
+from support.scripts import SCRIPTS, load_script
 from support.stores import episode_row
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "noise_study.py"
+SCRIPT = SCRIPTS / "noise_study.py"
 
 
 def study():
-    spec = importlib.util.spec_from_file_location("noise_study", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("noise_study")
 
 
 @pytest.mark.parametrize("map_name", ["office", "unseen offices"])

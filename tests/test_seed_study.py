@@ -9,9 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from support.scripts import SCRIPTS, load_script
 from support.stores import episode_row
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "seed_study.py"
+SCRIPT = SCRIPTS / "seed_study.py"
 HELD_OUT, UNSEEN = "default[starts=eval]", "office_random"
 
 
@@ -41,13 +42,18 @@ def episodes_file(tmp_path: Path) -> Path:
     return path
 
 
-def test_the_tables_are_rebuilt_per_env_from_the_episode_file(tmp_path):
-    path = episodes_file(tmp_path)
-    out = subprocess.run(
+def tables_output(path: Path, tmp_path: Path) -> str:
+    """What ``seed_study.py tables`` prints for the episodes file ``path`` (no tuning grid)."""
+    return subprocess.run(
         [sys.executable, str(SCRIPT), "tables", "--episodes", str(path), "--reps", "50",
          "--tuned", str(tmp_path / "none.csv")],
         capture_output=True, text=True, check=True,
     ).stdout  # fmt: skip
+
+
+def test_the_tables_are_rebuilt_per_env_from_the_episode_file(tmp_path):
+    path = episodes_file(tmp_path)
+    out = tables_output(path, tmp_path)
     for env in (HELD_OUT, UNSEEN):
         for reference in ("alpha_0.2", "nearest_frontier", "tuned_heuristic"):
             assert f"### {env}: relative to {reference}" in out
@@ -90,11 +96,7 @@ def test_the_ablations_are_a_table_of_their_own_on_the_shared_seeds(tmp_path):
     pd.DataFrame({"run_id": [f"train-{r}" for r in runs], "seed": seeds, "method": "model",
                   "episode": 2999, "eval_steps": 150.0, "eval_success": 1.0}).to_csv(
         folder / "validations.csv", index=False)  # fmt: skip
-    out = subprocess.run(
-        [sys.executable, str(SCRIPT), "tables", "--episodes", str(folder / "episodes.parquet"),
-         "--reps", "50", "--tuned", str(tmp_path / "none.csv")],
-        capture_output=True, text=True, check=True,
-    ).stdout  # fmt: skip
+    out = tables_output(folder / "episodes.parquet", tmp_path)
     held_out = out.split(f"### {HELD_OUT}: relative to alpha_0.2")[1].split("###")[0]
     assert "model[3 seeds]" in held_out and "per_coverage" not in held_out
     table = out.split("### The ablations of §5.3.2")[1].split("###")[0]
@@ -116,11 +118,7 @@ def test_the_ablations_are_a_table_of_their_own_on_the_shared_seeds(tmp_path):
 def test_the_shipped_run_is_the_median_seed_by_validation_ties_to_the_lower_final():
     """Per configuration the middle seed by best validation; seeds tied at the median go to the
     lower final validation, and each ablation is a configuration of its own."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("seed_study", SCRIPT)
-    study = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(study)
+    study = load_script("seed_study")
     best = [152.3, 150.05, 147.4, 150.05, 148.85]  # seeds 1 and 3 tie at the median
     final = [158.5, 156.6, 150.0, 150.05, 154.35]
     table = pd.DataFrame({"method": "model_mixed", "ablation": "dueling_per_coverage",
@@ -157,11 +155,7 @@ def test_a_configuration_trained_on_generated_maps_is_a_seed_group_of_its_own(tm
                          "method": "model", "episode": episode, "eval_steps": steps,
                          "eval_success": 1.0, "config": config})  # fmt: skip
     pd.DataFrame(rows).to_csv(path.with_name("validations.csv"), index=False)
-    out = subprocess.run(
-        [sys.executable, str(SCRIPT), "tables", "--episodes", str(path), "--reps", "50",
-         "--tuned", str(tmp_path / "none.csv")],
-        capture_output=True, text=True, check=True,
-    ).stdout  # fmt: skip
+    out = tables_output(path, tmp_path)
     for env in (HELD_OUT, UNSEEN):
         table = out.split(f"### {env}: relative to alpha_0.2")[1].split("###")[0]
         assert "| model[2 seeds] |" in table and "| model_office[2 seeds] |" in table
