@@ -15,15 +15,21 @@ network and the baselines on unseen generated maps (``--unseen``, default office
 classrooms), and trains the configurations of :data:`TRAINED_ON` on generated maps
 (``--trained-on model_office``, on ``--trained-on-seeds``), each seed's best network on the
 held-out starts and the unseen envs; in the tables a configuration's runs are a seed group of
-its own (``model_office[5 seeds]``). ``export --keep results/seeds`` merges the store's
-cells into the committed files (a re-played (label, env) cell replaces the earlier one), so a
-study whose store is gone is extended, not re-run. It is a sequence of ``beexp`` commands
-(printed before each runs), so a re-run resumes a stopped training from its checkpoint and
-skips finished evaluations; two run at a time
-(``--parallel``). Training draws its starts from ``env.starts=train`` (validation episodes
-too: ``best.pt`` is selected on them), evaluation from ``env.starts=eval``: cells at least
-1 m from every training start (docs/simulation.md, "Starts"). ``tables`` needs only the
-committed episodes file, so a reader re-derives every number without re-running.
+its own (``model_office[5 seeds]``):
+
+    python scripts/seed_study.py run --methods "" --ablations "" --no-baselines \
+        --trained-on model_office --store runs-office
+    python scripts/seed_study.py export --store runs-office --keep results/seeds
+
+``export --keep results/seeds`` merges the store's cells into the committed files (a
+re-played (label, env) cell replaces the earlier one), so a study whose store is gone is
+extended, not re-run. ``run`` is a sequence of ``beexp`` commands (printed before each runs),
+so a re-run resumes a stopped training from its checkpoint and skips finished evaluations;
+two run at a time (``--parallel``). Training on the fixed office draws its starts from
+``env.starts=train`` (validation episodes too: ``best.pt`` is selected on them), evaluation
+from ``env.starts=eval``: cells at least 1 m from every training start (docs/simulation.md,
+"Starts"). ``tables`` needs only the committed files, so a reader re-derives every number
+without re-running.
 """
 
 from __future__ import annotations
@@ -86,7 +92,8 @@ def run_study(args) -> None:
 
     seeds = [int(s) for s in args.seeds.split(",")]
     # (method, ablation or None, seed): the learners, then §5.3.2's ablations of the thesis model
-    runs = [(m, None, s) for m in args.methods.split(",") for s in seeds]
+    methods = [m for m in args.methods.split(",") if m]
+    runs = [(m, None, s) for m in methods for s in seeds]
     if args.ablations:
         ablation_seeds = [int(s) for s in args.ablation_seeds.split(",")]
         runs += [("model", a, s) for s in ablation_seeds for a in args.ablations.split(",")]
@@ -103,7 +110,8 @@ def run_study(args) -> None:
                      for m, a, s in runs]  # fmt: skip
         list(pool.map(run, trainings))
         evals = [[*BEEXP, "eval", f"method={h}", *EVAL, *common,
-                  f"hydra.run.dir={out}/eval-{h}"] for h in heuristics()]  # fmt: skip
+                  f"hydra.run.dir={out}/eval-{h}"]
+                 for h in ([] if args.no_baselines else heuristics())]  # fmt: skip
         for m, a, s in runs:
             run_id = train_run_id(m, s, args.store, a)
             final = Store(args.store).checkpoint_dir(run_id) / LATEST_CHECKPOINT
@@ -111,14 +119,14 @@ def run_study(args) -> None:
                 folder = f"hydra.run.dir={out}/eval-{name(m, a, s)}-{tag}"
                 evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={checkpoint}",
                               *EVAL, *common, folder])  # fmt: skip
-        for m in args.methods.split(","):  # the shipped network (the median seed) as shipped
+        for m in methods:  # the shipped network (the median seed) as shipped
             shipped = models_dir() / f"{m}.pt"
             if shipped.is_file():
                 evals.append([*BEEXP, "eval", f"method={m}", f"checkpoint={shipped}", *EVAL,
                               *common, f"hydra.run.dir={out}/eval-{m}-shipped"])  # fmt: skip
         for env in args.unseen.split(",") if args.unseen else ():  # maps no seed trained on
             unseen = (f"env={env}", "episodes=500", "workers=1", "progress=false", *common)
-            for h in BASELINES:
+            for h in () if args.no_baselines else BASELINES:
                 evals.append([*BEEXP, "eval", f"method={h}", *unseen,
                               f"hydra.run.dir={out}/{env}-{h}"])  # fmt: skip
             for m, a, s in runs:
@@ -487,6 +495,8 @@ def main() -> None:
     study.add_argument("--trained-on", default="", help="configurations trained on generated "
                        f"maps, of: {', '.join(TRAINED_ON)}")  # fmt: skip
     study.add_argument("--trained-on-seeds", default="0,1,2,3,4")
+    study.add_argument("--no-baselines", action="store_true",
+                       help="play no heuristic (the committed files have them)")  # fmt: skip
     dump = sub.add_parser("export", help="the store's eval episodes to a Parquet file")
     dump.add_argument("--store", default="runs-seeds")
     dump.add_argument("--out", default=str(EPISODES))
