@@ -75,17 +75,20 @@ def train_overrides(config: str, seed: int, budget_min: float, store: str, threa
     ]
 
 
-def comparison_play(checkpoint, overrides, count: int):
-    """(steps, success) arrays of ``checkpoint`` on validation episodes
-    ``IN_TRAINING_VALIDATION … + count - 1`` of :data:`COMPARISON_SEED`, in the env its
-    training validated in."""
+BASELINES = ("alpha_0.2", "alpha_5.0", "random_alpha", "nearest_frontier")  # on the same episodes
+
+
+def comparison_play(checkpoint, overrides, count: int, method_name: str = "model"):
+    """(steps, success) arrays of ``checkpoint`` (None: a method that needs none) on
+    validation episodes ``IN_TRAINING_VALIDATION … + count - 1`` of :data:`COMPARISON_SEED`,
+    in the env its training validated in."""
     from beexp.experiment.methods import load_method
     from beexp.experiment.rollout import make_env, run_episode
     from beexp.experiment.seeds import validation_seed
     from beexp.experiment.tune import training_env
 
     env_kwargs, _ = training_env(overrides)
-    method = load_method("model")
+    method = load_method(method_name)
     env = make_env(method, **env_kwargs)
     first = IN_TRAINING_VALIDATION
     results = [run_episode(env, method, validation_seed(COMPARISON_SEED, i), checkpoint=checkpoint)
@@ -101,6 +104,18 @@ def run_study(args) -> None:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    baselines = out / "baselines.csv"
+    if not baselines.exists():  # the heuristics on the comparison episodes, for reference
+        overrides = train_overrides(DEFAULT, 0, args.budget_min, args.store, args.threads)
+        frames = []
+        for name in BASELINES:
+            steps, success = comparison_play(None, overrides, args.validation_episodes, name)
+            episodes = np.arange(len(steps)) + IN_TRAINING_VALIDATION
+            frames.append(pd.DataFrame({"method": name, "episode": episodes, "steps": steps,
+                                        "success": success}))  # fmt: skip
+        partial = baselines.with_suffix(".partial")
+        pd.concat(frames).to_csv(partial, index=False)
+        partial.replace(baselines)
     for seed in (int(s) for s in args.seeds.split(",")):
         for config in args.config:
             path = out / f"{config}-s{seed}.csv"
@@ -152,6 +167,11 @@ def tables(args) -> None:
 
     frame = load(Path(args.results))
     scores = score_matrices(frame)
+    baselines = Path(args.results) / "baselines.csv"
+    if baselines.is_file():
+        reference = pd.read_csv(baselines).groupby("method")["steps"].mean()
+        print("The heuristics on the same episodes: " + ", ".join(
+            f"{m} {reference[m]:.1f}" for m in BASELINES if m in reference) + "\n")  # fmt: skip
     configs = sorted(scores, key=lambda c: estimated_seconds(parse(c)))
     best = min(configs, key=lambda c: scores[c].mean())
 

@@ -77,5 +77,8 @@ def test_a_tiny_run_plays_the_same_comparison_episodes_for_every_seed_and_resume
         assert frame["episode"].tolist() == [10, 11]  # validation episodes of seed 0, after 0-9
         assert frame["train_episodes"].iloc[0] == budgeted
     assert frames[0]["run_id"].iloc[0] != frames[1]["run_id"].iloc[0]
+    baselines = pd.read_csv(results / "baselines.csv")
+    assert sorted(baselines["method"].unique()) == sorted(compare().BASELINES)
+    assert set(baselines["episode"]) == {10, 11}  # the same comparison episodes
     again = subprocess.run(command, check=True, capture_output=True, text=True)
     assert again.stderr.count(": done") == 2  # each (config, seed) file found: not re-trained
