@@ -101,6 +101,7 @@ def run_study(args) -> None:
     from beexp.experiment.jobs import compose_job
     from beexp.experiment.model_source import best_checkpoint
     from beexp.experiment.store import Store
+    from beexp.files import write_text_atomic
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -113,9 +114,7 @@ def run_study(args) -> None:
             episodes = np.arange(len(steps)) + IN_TRAINING_VALIDATION
             frames.append(pd.DataFrame({"method": name, "episode": episodes, "steps": steps,
                                         "success": success}))  # fmt: skip
-        partial = baselines.with_suffix(".partial")
-        pd.concat(frames).to_csv(partial, index=False)
-        partial.replace(baselines)
+        write_text_atomic(baselines, pd.concat(frames).to_csv(index=False))
     for seed in (int(s) for s in args.seeds.split(",")):
         for config in args.config:
             path = out / f"{config}-s{seed}.csv"
@@ -139,9 +138,7 @@ def run_study(args) -> None:
             frame = frame.assign(config=config, seed=seed, run_id=run_id, wall_min=wall / 60,
                                  train_episodes=int(training["episode"].max()) + 1,
                                  updates=int(training["updates"].max()))  # fmt: skip
-            partial = path.with_suffix(".partial")
-            frame.to_csv(partial, index=False)
-            partial.replace(path)  # a file is there only once complete
+            write_text_atomic(path, frame.to_csv(index=False))  # there only once complete
             print(f"{config} seed {seed}: {steps.mean():.1f} steps, {wall / 60:.1f} min",
                   file=sys.stderr, flush=True)  # fmt: skip
 
