@@ -151,10 +151,8 @@ def load(results: Path = RESULTS) -> pd.DataFrame:
 
 
 def score_matrices(frame: pd.DataFrame) -> dict[str, np.ndarray]:
-    """Per config the (seeds, episodes) matrix of comparison steps, on the seeds every config
-    has (each row one training run, the columns the shared episodes)."""
-    seeds = set.intersection(*(set(g["seed"]) for _, g in frame.groupby("config")))
-    frame = frame[frame["seed"].isin(seeds)]
+    """Per config the (seeds, episodes) matrix of comparison steps: each row one training run
+    (the config's seeds, in order), the columns the episodes every run played."""
     return {config: g.pivot(index="seed", columns="episode", values="steps").to_numpy(np.float64)
             for config, g in frame.groupby("config")}  # fmt: skip
 
@@ -178,12 +176,11 @@ def tables(args) -> None:
     def interval(x, y):
         return two_group_interval(x, y, delta, rng=np.random.default_rng(0), reps=args.reps)
 
-    seeds, episodes = scores[best].shape
-    print(f"{seeds} training seeds × {episodes} comparison episodes per setting; "
-          f"Δ: difference of mean steps, 95 % bootstrap over runs and episodes\n")  # fmt: skip
-    print("| setting | 3000 episodes cost (est.) | episodes | updates | validation steps "
+    print(f"{scores[best].shape[1]} comparison episodes per run; Δ: difference of mean steps, "
+          "95 % bootstrap over runs and episodes\n")  # fmt: skip
+    print("| setting | 3000 episodes cost (est.) | seeds | episodes | updates | validation steps "
           "| seed range | Δ vs the default [95 %] | Δ vs the best [95 %] |")  # fmt: skip
-    print("| --- | ---: | ---: | ---: | ---: | --- | ---: | ---: |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |")
     equal = []
     for config in configs:
         rows = frame[frame["config"] == config].drop_duplicates("seed")
@@ -198,7 +195,7 @@ def tables(args) -> None:
         if config == best or interval(x, scores[best])[0] <= 0:  # best has the least mean
             equal.append(config)
         cost = FULL_RUN * estimated_seconds(parse(config)) / 60
-        print(f"| {config} | {cost:.0f} min | {rows['train_episodes'].mean():.0f} | "
+        print(f"| {config} | {cost:.0f} min | {len(x)} | {rows['train_episodes'].mean():.0f} | "
               f"{rows['updates'].mean():.0f} | {x.mean():.1f} | "
               f"{per_seed.min():.1f}–{per_seed.max():.1f} | {cells[0]} | {cells[1]} |")  # fmt: skip
     chosen = min(equal, key=lambda c: estimated_seconds(parse(c)))

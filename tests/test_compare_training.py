@@ -28,16 +28,17 @@ def write_runs(folder: Path, means: dict, seeds, episodes: int, spread: float, r
                 folder / f"{config}-s{seed}.csv", index=False)  # fmt: skip
 
 
-def test_the_matrices_hold_the_seeds_every_config_has(tmp_path):
+def test_the_matrices_hold_each_configs_seeds_over_the_same_episodes(tmp_path):
     ct = compare()
     rng = np.random.default_rng(0)
     write_runs(tmp_path, {"f1-bf16": 100, "f4-bf16": 102}, [0, 1, 2], 8, 5.0, rng)
-    write_runs(tmp_path, {"f4-fp32": 130}, [0, 1], 8, 5.0, rng)  # seed 2 missing
+    write_runs(tmp_path, {"f4-fp32": 130}, [0, 1], 8, 5.0, rng)  # seed 2 not trained
     frame = ct.load(tmp_path)
     scores = ct.score_matrices(frame)
-    assert {c: m.shape for c, m in scores.items()} == {c: (2, 8) for c in scores}
+    assert {c: m.shape for c, m in scores.items()} == {"f1-bf16": (3, 8), "f4-bf16": (3, 8),
+                                                       "f4-fp32": (2, 8)}  # fmt: skip
     for config, matrix in scores.items():
-        for row, seed in enumerate((0, 1)):
+        for row, seed in enumerate(range(len(matrix))):
             want = frame[(frame["config"] == config) & (frame["seed"] == seed)]
             np.testing.assert_array_equal(matrix[row], want.sort_values("episode")["steps"])
 
@@ -54,10 +55,11 @@ def test_the_table_and_the_rule_follow_the_direct_computation(tmp_path, capsys):
     rows = {line.split("|")[1].strip(): line.split("|") for line in out.splitlines()
             if line.startswith("| f")}  # fmt: skip
     for config, matrix in scores.items():
-        assert rows[config][5].strip() == f"{matrix.mean():.1f}"
+        assert rows[config][6].strip() == f"{matrix.mean():.1f}"
+        assert rows[config][3].strip() == str(len(matrix))
         if config != ct.DEFAULT:
             delta = matrix.mean() - scores[ct.DEFAULT].mean()
-            assert rows[config][7].strip().startswith(f"{delta:+.1f} [")
+            assert rows[config][8].strip().startswith(f"{delta:+.1f} [")
     best = min(scores, key=lambda c: scores[c].mean())
     assert best == "f1-bf16"
     assert "f4-fp32" not in out.splitlines()[-1].split("tied with it")[1].split(";")[0]
