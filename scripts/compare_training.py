@@ -176,10 +176,11 @@ def tables(args) -> None:
     def interval(x, y):
         return two_group_interval(x, y, delta, rng=np.random.default_rng(0), reps=args.reps)
 
-    print(f"{scores[best].shape[1]} comparison episodes per run; Δ: difference of mean steps, "
-          "95 % bootstrap over runs and episodes\n")  # fmt: skip
+    print(f"{scores[best].shape[1]} comparison episodes per run; per seed: each run's mean, in "
+          "seed order; Δ: difference of mean steps, 95 % bootstrap over runs and "
+          "episodes\n")  # fmt: skip
     print("| setting | 3000 episodes cost (est.) | seeds | episodes | updates | validation steps "
-          "| seed range | Δ vs the default [95 %] | Δ vs the best [95 %] |")  # fmt: skip
+          "| per seed | Δ vs the default [95 %] | Δ vs the best [95 %] |")  # fmt: skip
     print("| --- | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |")
     equal = []
     for config in configs:
@@ -195,12 +196,14 @@ def tables(args) -> None:
         if config == best or interval(x, scores[best])[0] <= 0:  # best has the least mean
             equal.append(config)
         cost = FULL_RUN * estimated_seconds(parse(config)) / 60
+        seeds = " / ".join(f"{v:.1f}" for v in per_seed)
         print(f"| {config} | {cost:.0f} min | {len(x)} | {rows['train_episodes'].mean():.0f} | "
-              f"{rows['updates'].mean():.0f} | {x.mean():.1f} | "
-              f"{per_seed.min():.1f}–{per_seed.max():.1f} | {cells[0]} | {cells[1]} |")  # fmt: skip
-    chosen = min(equal, key=lambda c: estimated_seconds(parse(c)))
+              f"{rows['updates'].mean():.0f} | {x.mean():.1f} | {seeds} | {cells[0]} | "
+              f"{cells[1]} |")  # fmt: skip
+    # the cheapest of the tied; at equal cost the default (conf/train.yaml) stays
+    chosen = min(equal, key=lambda c: (estimated_seconds(parse(c)), c != DEFAULT))
     print(f"\nbest: {best}; tied with it (interval includes 0): {', '.join(equal)}; "
-          f"the rule (the cheapest of those) selects {chosen}")  # fmt: skip
+          f"the rule (the cheapest, the default at equal cost) selects {chosen}")  # fmt: skip
 
 
 def main() -> None:
