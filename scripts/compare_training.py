@@ -40,6 +40,7 @@ IN_TRAINING_VALIDATION = 10  # validation episodes 0-9 pick best.pt; the compari
 COMPARISON_SEED = 0  # the master seed whose validation stream the comparison episodes come from
 DEFAULT = "f4-bf16"  # conf/train.yaml's settings
 CONFIGS = ["f1-bf16", "f2-bf16", "f4-bf16", "f4-fp32", "f4-bf16-step"]
+BASELINES = ("alpha_0.2", "alpha_5.0", "random_alpha", "nearest_frontier")  # on the same episodes
 
 
 def parse(config: str) -> dict:
@@ -73,9 +74,6 @@ def train_overrides(config: str, seed: int, budget_min: float, store: str, threa
         f"store.root={store}",
         "progress=false",
     ]
-
-
-BASELINES = ("alpha_0.2", "alpha_5.0", "random_alpha", "nearest_frontier")  # on the same episodes
 
 
 def comparison_play(checkpoint, overrides, count: int, method_name: str = "model"):
@@ -186,14 +184,14 @@ def tables(args) -> None:
     for config in configs:
         rows = frame[frame["config"] == config].drop_duplicates("seed")
         x, per_seed = scores[config], scores[config].mean(axis=1)
-        cells = []
+        cells, bounds = [], {}
         for ref in (DEFAULT, best):
             if config == ref or ref not in scores:
                 cells.append("—")
                 continue
-            lo, hi = interval(x, scores[ref])
+            bounds[ref] = lo, hi = interval(x, scores[ref])
             cells.append(f"{delta(x, scores[ref]):+.1f} [{lo:+.1f}, {hi:+.1f}]")
-        if config == best or interval(x, scores[best])[0] <= 0:  # best has the least mean
+        if config == best or bounds[best][0] <= 0:  # best has the least mean
             equal.append(config)
         cost = FULL_RUN * estimated_seconds(parse(config)) / 60
         seeds = " / ".join(f"{v:.1f}" for v in per_seed)

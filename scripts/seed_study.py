@@ -43,7 +43,8 @@ from pathlib import Path
 from beexp.sim.settings import COVERAGE_THRESHOLDS, coverage_column
 
 BEEXP = [sys.executable, "-m", "beexp.cli"]
-TRAIN = ("env=default", "env.starts=train", "train.threads=1", "progress=false")
+RUNTIME = ("train.threads=1", "progress=false")  # how a training runs, not what it trains
+TRAIN = ("env=default", "env.starts=train", *RUNTIME)
 EVAL = ("env=default", "env.starts=eval", "episodes=500", "workers=1", "progress=false")
 BASELINES = ("alpha_0.2", "nearest_frontier", "tuned_heuristic")
 TUNED = "behavioral:0.5/m^2.0"  # conf/method/tuned_heuristic.yaml
@@ -76,7 +77,7 @@ def trained_on_run_id(config: str, seed: int) -> str:
     """The run id of configuration ``config`` of :data:`TRAINED_ON` trained with ``seed``."""
     from beexp.experiment.jobs import compose_job
 
-    return compose_job("train", *TRAINED_ON[config], *TRAIN[2:], f"seed={seed}").run_id
+    return compose_job("train", *TRAINED_ON[config], *RUNTIME, f"seed={seed}").run_id
 
 
 def heuristics() -> list[str]:
@@ -139,7 +140,7 @@ def run_study(args) -> None:
         # fixed office's held-out starts and on every unseen env
         configs = [(c, s) for c in args.trained_on.split(",") if c
                    for s in (int(x) for x in args.trained_on_seeds.split(","))]  # fmt: skip
-        trainings = [[*BEEXP, "train", *TRAINED_ON[c], *TRAIN[2:], f"seed={s}", *common,
+        trainings = [[*BEEXP, "train", *TRAINED_ON[c], *RUNTIME, f"seed={s}", *common,
                       f"hydra.run.dir={out}/train-{c}-{s}"] for c, s in configs]  # fmt: skip
         list(pool.map(run, trainings))
         evals = []
