@@ -11,7 +11,7 @@ DESCRIPTIONS = {
     "eval": "run paired episodes of one method (or a -m sweep) into the result store",
     "train": "train the DQN that picks the Prelec alpha at every decision (needs torch)",
     "figures": "the tables, figures and report.md of thesis §5 from the result store",
-    "store": "check every file of a result store (store check), repair it (--repair)",
+    "store": "check every file of a result store (store check, --repair), merge stores",
     "demo": "a quick paired comparison on the default map, without the store",
 }
 HELP = """usage: beexp {{eval,train,figures,store,demo}} [args ...]

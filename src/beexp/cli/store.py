@@ -1,4 +1,6 @@
-"""``beexp store check [--repair]``: verify every file of a result store (like ``git fsck``).
+"""``beexp store check [--repair]``: verify every file of a result store (like ``git fsck``);
+``beexp store merge SRC…``: copy the runs of other stores into it
+(:mod:`beexp.experiment.store_merge`).
 
 Prints one line per problem (``path: what is wrong``) and a summary line; exit status 0 when the
 store is clean, 1 when problems were found, 2 for a usage error. ``--repair`` moves corrupt
@@ -20,9 +22,11 @@ EPILOG = """examples:
   beexp store check store.root=/data/runs  (or --root /data/runs)
   beexp store check --repair               move corrupt files into runs/quarantine/,
                                            remove orphan temporaries, name the runs to re-run
+  beexp store merge other/runs store.root=runs
+                                           copy the runs and chunks runs/ lacks from other/runs
 
-exit status: 0 the store is clean (after --repair: every problem repaired), 1 problems
-found (left), 2 a usage error.
+exit status: 0 the store is clean (after --repair: every problem repaired; merge: merged),
+1 problems found (left), 2 a usage error or a merge refused (nothing written).
 """
 
 
@@ -30,7 +34,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse whose usage errors are beexp's one line and status 2."""
 
     def error(self, message: str):
-        raise BeexpError(f"{self.prog}: {message} (beexp store check --help)")
+        raise BeexpError(f"{self.prog}: {message} (beexp store --help)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -40,7 +44,7 @@ def _parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    commands = parser.add_subparsers(dest="action", metavar="check", required=True)
+    commands = parser.add_subparsers(dest="action", metavar="{check,merge}", required=True)
     check = commands.add_parser(
         "check",
         help="check every file of the store (--repair: and repair it)",
@@ -59,6 +63,19 @@ def _parser() -> argparse.ArgumentParser:
         "name the runs to re-run",
     )
     check.add_argument("overrides", nargs="*", metavar="store.root=PATH")
+    merge = commands.add_parser(
+        "merge",
+        help="copy into the store the runs and finished chunks of other stores",
+        description="Copy into the store (the target) every run and finished chunk of the "
+        "SOURCE stores that it lacks; a chunk both hold must hold the same episodes. Sources "
+        "are only read. A later `beexp eval` of a merged run plays only its missing episodes.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    merge.error = parser.error  # type: ignore[method-assign]
+    merge.add_argument("--root", help="the target store (default runs; also store.root=PATH)")
+    merge.add_argument("items", nargs="+", metavar="SOURCE", help="stores to copy from "
+                       "(and store.root=PATH, the target)")  # fmt: skip
     return parser
 
 
@@ -69,6 +86,8 @@ def run_store(argv: list[str]) -> int:
 
     try:
         args = _parser().parse_args(argv)
+        if args.action == "merge":
+            return _merge(args)
         root = _store_root(args)
         report = check_store(root)
         for problem in report.problems:
@@ -87,6 +106,20 @@ def run_store(argv: list[str]) -> int:
         print(f"re-run {run_id}: {how}")
     print(repaired.summary())
     return 1 if repaired.left else 0
+
+
+def _merge(args) -> int:
+    from beexp.experiment.store_merge import merge_stores
+
+    args.overrides = [i for i in args.items if i.startswith("store.root=")]
+    sources = [i for i in args.items if not i.startswith("store.root=")]
+    if not sources:
+        raise BeexpError("beexp store merge: give the stores to merge from (beexp store --help)")
+    report = merge_stores(sources, _store_root(args))
+    for line in report.left:
+        print(line)
+    print(report.summary())
+    return 0
 
 
 def _store_root(args) -> str:
