@@ -219,6 +219,10 @@ def _heap_search(
         done[node] = True
         if is_goal[node]:
             remaining -= 1
+        # the node's distance from the target in rows and columns (one division per node, not
+        # two per neighbour: the same integers, so the same keys)
+        node_dr = node // width - 1 - tr
+        node_dc = node - (node // width) * width - 1 - tc
         for m in range(8):
             nxt = node + offsets[m]
             if padded[nxt] == np.inf or done[nxt] or _corner_cut(padded, node, nxt, m, s):
@@ -233,7 +237,7 @@ def _heap_search(
                 via[nxt] = m
                 h = 0.0
                 if target >= 0:
-                    a, b = abs(nxt // width - 1 - tr), abs(nxt % width - 1 - tc)
+                    a, b = abs(node_dr + MOVES[m, 0]), abs(node_dc + MOVES[m, 1])
                     h = h_weight * (max(a, b) + (SQRT2 - 1.0) * min(a, b))
                 if pos[nxt] < 0:
                     heap[size], hkey[size] = nxt, new + h
