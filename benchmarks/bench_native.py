@@ -9,6 +9,8 @@ first ``--decisions`` decisions of ``--episodes`` episodes of α = 0.2 (``observ
 cells its scans changed and its re-plans. Prints the medians per decision and the means (the
 re-plans are rare but long, so the two differ most there), each the median of ``--rounds``
 rounds (the episodes are the same in every round, so the rounds differ by the machine only).
+Then the same for the window model (``models/model_window.pt``, ``observation=window``): a
+decision from its observation to the next, and the network's forward pass within it.
 """
 
 from __future__ import annotations
@@ -58,6 +60,36 @@ def decisions_on(rows: int, cols: int, resolution_m: float, decisions: int, epis
     return out
 
 
+def window_model_decisions(
+    rows: int, cols: int, resolution_m: float, decisions: int, episodes: int
+) -> list[dict]:
+    """Per decision of the window model (``models/model_window.pt``, ``observation=window``):
+    its ms from the observation to the next one, the network's forward pass and the step."""
+    from beexp.agents.policy import GreedyQPolicy
+    from beexp.agents.shipped import models_dir
+
+    env = ExplorationEnv(scorers=["behavioral:0.2", "behavioral:5.0"], layout="office",
+                         map_rows=rows, map_cols=cols, resolution_m=resolution_m,
+                         max_steps=10**6, observation="window")  # fmt: skip
+    policy = GreedyQPolicy(models_dir() / "model_window.pt", env.observation_space.shape,
+                           ("behavioral:0.2", "behavioral:5.0"), "window")  # fmt: skip
+    observation, info = env.reset(seed=0)
+    env.step(policy(observation, info))  # compile / load the kernels, build the map's set-up
+    out = []
+    for seed in range(episodes):
+        observation, info = env.reset(seed=seed)
+        for _ in range(decisions):
+            start = time.perf_counter()
+            action = policy(observation, info)
+            chosen = time.perf_counter()
+            observation, _, terminated, truncated, info = env.step(action)
+            done = time.perf_counter()
+            out.append({"window_model": 1e3 * (done - start), "forward": 1e3 * (chosen - start)})
+            if terminated or truncated:
+                break
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--decisions", type=int, default=40)
@@ -87,6 +119,15 @@ def main() -> None:
     row("cells changed per decision, mean", "changed", statistics.fmean, "{:.0f}")
     row("A* re-plans per decision, mean", "replans", statistics.fmean)
     row("decisions with a re-plan, share", "replans", lambda v: np.mean(np.array(v) > 0))
+    window = [[window_model_decisions(r, c, m, args.decisions, args.episodes) for r, c, m in MAPS]
+              for _ in range(args.rounds)]  # fmt: skip
+    for title, key in (
+        ("window-model decision (network + step, `model_window.pt`), median ms", "window_model"),
+        ("its network forward pass, median ms", "forward"),
+    ):
+        medians = [[statistics.median(d[key] for d in one[j]) for one in window]
+                   for j in range(len(MAPS))]  # fmt: skip
+        print(f"| {title} | " + " | ".join(f"{statistics.median(m):.2f}" for m in medians) + " |")
 
 
 if __name__ == "__main__":

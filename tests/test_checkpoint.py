@@ -127,6 +127,43 @@ def test_greedy_policy_refuses_another_observation_shape(tmp_path):
         GreedyQPolicy(tmp_path / "m.pt", (6, 40, 40), ["behavioral:0.2", "behavioral:1.0"])
 
 
+@pytest.mark.parametrize(
+    "name, scorers, observation",
+    [
+        ("model.pt", ("behavioral:0.2", "behavioral:5.0"), "full"),
+        ("model_window.pt", ("behavioral:0.2", "behavioral:5.0"), "window"),
+    ],
+)
+def test_a_greedy_policy_runs_on_one_thread_with_the_q_values_of_any_thread_count(
+    name, scorers, observation
+):
+    """The greedy policy sets one torch thread (batch-1 forward passes, parallel episodes from
+    the workers); the shipped grid networks' Q values are bit for bit those of more threads, so
+    no stored episode depends on the count."""
+    from beexp.agents.shipped import models_dir
+    from beexp.sim.env import ExplorationEnv
+
+    env = ExplorationEnv(scorers=list(scorers), observation=observation)
+    before = torch.get_num_threads()
+    try:
+        policy = GreedyQPolicy(models_dir() / name, env.observation_space.shape, scorers,
+                               observation)  # fmt: skip
+        assert torch.get_num_threads() == 1
+        frames, (frame, _) = [], env.reset(seed=3)
+        for k in range(6):
+            frames.append(frame)
+            frame, *_ = env.step(k % 2)
+        batch = torch.as_tensor(np.stack(frames))
+        q = {}
+        for threads in (1, 2, 4):
+            torch.set_num_threads(threads)
+            with torch.no_grad():
+                q[threads] = torch.cat([policy.network(batch[i : i + 1]) for i in range(6)])
+        assert all(torch.equal(q[1], q[t]) for t in q)
+    finally:
+        torch.set_num_threads(before)
+
+
 # --------------------------------------------------------------- shipped model
 def test_exported_model_is_small_weights_only_and_checksummed(tmp_path):
     from beexp.agents import shipped

@@ -94,11 +94,12 @@ class GreedyQPolicy:
         )
         check_compatible(payload, needed, scorers, checkpoint_path)
         self.network = build_network(arch)
-        if observation == "candidates":
-            # A forward pass of ~10^5 weights at batch 1 gains nothing from more threads, and
-            # beside other processes their barriers made it 5× slower (docs/frontier-policy.md);
-            # parallel episodes come from the eval's workers. The Q values are the same.
-            torch.set_num_threads(1)
+        # One thread: a forward pass at batch 1 gains nothing from more, and beside other
+        # processes (an eval's other workers, a training) their barriers made it 2–10× slower
+        # (docs/benchmarks.md, "Model evaluations"); parallel episodes come from the eval's
+        # workers. The Q values are bit for bit those of any thread count
+        # (tests/test_checkpoint.py).
+        torch.set_num_threads(1)
         load_network(self.network, payload["network"], checkpoint_path)
         check_finite_weights(self.network, checkpoint_path)
         self.network.eval()
