@@ -45,16 +45,15 @@ def _parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     commands = parser.add_subparsers(dest="action", metavar="{check,merge}", required=True)
-    check = commands.add_parser(
+    check = _command(
+        commands,
+        parser,
         "check",
         help="check every file of the store (--repair: and repair it)",
         description="Check every file of a result store: Parquet files readable with their "
         "table's schema, runs vs episodes, chunk rows joined to episodes, orphan "
         "temporaries, the lock folder.",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    check.error = parser.error  # type: ignore[method-assign]
     check.add_argument("--root", help="the store (default runs; also store.root=PATH)")
     check.add_argument(
         "--repair",
@@ -63,20 +62,28 @@ def _parser() -> argparse.ArgumentParser:
         "name the runs to re-run",
     )
     check.add_argument("overrides", nargs="*", metavar="store.root=PATH")
-    merge = commands.add_parser(
+    merge = _command(
+        commands,
+        parser,
         "merge",
         help="copy into the store the runs and finished chunks of other stores",
         description="Copy into the store (the target) every run and finished chunk of the "
         "SOURCE stores that it lacks; a chunk both hold must hold the same episodes. Sources "
         "are only read. A later `beexp eval` of a merged run plays only its missing episodes.",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    merge.error = parser.error  # type: ignore[method-assign]
     merge.add_argument("--root", help="the target store (default runs; also store.root=PATH)")
     merge.add_argument("items", nargs="+", metavar="SOURCE", help="stores to copy from "
                        "(and store.root=PATH, the target)")  # fmt: skip
     return parser
+
+
+def _command(commands, parser, name: str, **texts) -> argparse.ArgumentParser:
+    """A ``beexp store`` subcommand with the shared epilog and the one-line usage errors."""
+    command = commands.add_parser(
+        name, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter, **texts
+    )
+    command.error = parser.error  # type: ignore[method-assign]
+    return command
 
 
 def run_store(argv: list[str]) -> int:
