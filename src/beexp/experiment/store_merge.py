@@ -110,7 +110,8 @@ def merge_stores(sources, target) -> MergeReport:
 
 def _source(root, into: Store) -> Store:
     path = check_store_root(root)
-    if not (path / FORMAT_FILE).is_file():
+    tables = path.is_dir() and any((path / t).is_dir() for t in (RUN_ROW, *CHUNK_TABLES))
+    if not (path / FORMAT_FILE).is_file() and not tables:
         raise BeexpError(f"{root}: not a result store (no {FORMAT_FILE}); nothing was merged")
     if path.resolve() == into.root.resolve():
         raise BeexpError(f"{root} is the target store itself: give other stores to merge")
