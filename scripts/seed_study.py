@@ -237,7 +237,9 @@ def relabelled(labels, validations):
 def seed_table(validations, tuned_grid=None):
     """Per training run: its best validation (the checkpoint ``best.pt`` holds: the most
     successful, then the fewest steps, then the earliest) and its final one, beside the
-    heuristics on the same validation episodes (from the tuning grid's episodes)."""
+    heuristics on the same validation episodes (from the tuning grid's episodes: the fixed
+    office's, so a configuration of :data:`TRAINED_ON`, which validates on its own maps, has
+    none)."""
     import pandas as pd
 
     from beexp.experiment.model_source import ablation_of
@@ -252,7 +254,7 @@ def seed_table(validations, tuned_grid=None):
                "run": run_id, "best validation": best["eval_steps"],
                "best at episode": int(best["episode"]) + 1,
                "final validation": part["eval_steps"].iloc[-1]}  # fmt: skip
-        if tuned_grid is not None:
+        if tuned_grid is not None and row["method"] not in TRAINED_ON:
             same = tuned_grid[tuned_grid["seed"] == row["seed"]]
             for label, spec in (("alpha_0.2", "behavioral:0.2"),
                                 ("nearest_frontier", "nearest"),

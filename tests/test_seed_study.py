@@ -134,6 +134,23 @@ def test_the_shipped_run_is_the_median_seed_by_validation_ties_to_the_lower_fina
     assert study.median_runs(tied_other_way)["seed"].tolist() == [1]
 
 
+def test_the_validation_table_sets_the_fixed_office_heuristics_beside_fixed_office_runs_only():
+    """The heuristics' columns come from the tuning grid, played on the fixed office's
+    validation episodes of each seed: beside a run of a configuration trained on generated maps
+    (which validates on its own maps) they are empty."""
+    study = load_script("seed_study")
+    validations = pd.DataFrame({
+        "run_id": [f"train-dueling_per_coverage-{r * 10}" for r in "ac"],
+        "seed": [0, 0], "method": "model", "episode": [99, 99], "eval_steps": [160.0, 200.0],
+        "eval_success": 1.0, "config": ["model", "model_office"]})  # fmt: skip
+    grid = pd.DataFrame({"seed": 0, "scorer": ["behavioral:0.2", "nearest", study.TUNED],
+                         "steps": [166.0, 155.0, 152.0]})  # fmt: skip
+    table = study.seed_table(validations, grid).set_index("method")
+    assert table.loc["model", ["alpha_0.2", "nearest_frontier", "tuned_heuristic"]].tolist() == [
+        166.0, 155.0, 152.0]  # fmt: skip
+    assert table.loc["model_office", ["alpha_0.2", "nearest_frontier"]].isna().all()
+
+
 def test_a_configuration_trained_on_generated_maps_is_a_seed_group_of_its_own(tmp_path):
     """Runs of a TRAINED_ON configuration (named in the validations' ``config``) are relabelled
     ``<config>@<run>``: their seeds form ``model_office[2 seeds]`` beside ``model[2 seeds]``,
