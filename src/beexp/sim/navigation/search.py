@@ -219,10 +219,11 @@ def _heap_search(
         done[node] = True
         if is_goal[node]:
             remaining -= 1
-        # the node's distance from the target in rows and columns (one division per node, not
-        # two per neighbour: the same integers, so the same keys)
-        node_dr = node // width - 1 - tr
-        node_dc = node - (node // width) * width - 1 - tc
+        # the node's offsets from the target in rows and columns (one division per node, not
+        # two per neighbour; a settled node is inside the border, so a neighbour's are these
+        # plus its move: the same integers, so the same keys)
+        node_row = node // width
+        node_dr, node_dc = node_row - 1 - tr, node - node_row * width - 1 - tc
         for m in range(8):
             nxt = node + offsets[m]
             if padded[nxt] == np.inf or done[nxt] or _corner_cut(padded, node, nxt, m, s):
