@@ -73,15 +73,14 @@ class _Plan:
     """A merge's copies, (source file, target file), and their write order by run: its chunks
     (each chunk's files in :data:`CHUNK_TABLES` order) or training files, then its run row."""
 
-    chunks: dict[tuple[str, int], list[tuple[Path, Path]]] = field(default_factory=dict)
+    chunks: dict[str, dict[int, list[tuple[Path, Path]]]] = field(default_factory=dict)
     training: dict[str, list[tuple[Path, Path]]] = field(default_factory=dict)
     rows: dict[str, tuple[Path, Path]] = field(default_factory=dict)
 
     def by_run(self):
-        runs = {r for r, _ in self.chunks} | set(self.training) | set(self.rows)
-        for run_id in sorted(runs):
-            copies = [c for (r, _), files in sorted(self.chunks.items()) if r == run_id
-                      for c in files]  # fmt: skip
+        for run_id in sorted(set(self.chunks) | set(self.training) | set(self.rows)):
+            chunks = self.chunks.get(run_id, {})
+            copies = [c for chunk in sorted(chunks) for c in chunks[chunk]]
             copies += self.training.get(run_id, [])
             copies += [self.rows[run_id]] if run_id in self.rows else []
             yield run_id, copies
@@ -187,8 +186,9 @@ def _plan(stores: list[Store], into: Store, report: MergeReport) -> _Plan:
                     if not _more_episodes(have, episodes, run_id, chunk):
                         report.chunks_kept += in_target
                         continue
-                report.chunks_added += (run_id, chunk) not in plan.chunks
-                plan.chunks[run_id, chunk] = [
+                planned = plan.chunks.setdefault(run_id, {})
+                report.chunks_added += chunk not in planned
+                planned[chunk] = [
                     (path, into.root / table / chunk_name(run_id, chunk))
                     for path, table in zip(files, CHUNK_TABLES, strict=True)
                 ]
