@@ -45,8 +45,9 @@ reproduce: setup
 # and random α, paired over the same episodes, into runs-generalisation/, and a report per env.
 # (a)+(b) the fixed map and unseen generated offices and classrooms, 500 episodes: the thesis
 # model and model_mixed trained from every start (one seed each, models/*_allstarts.pt), the
-# layout-trained one (models/model_office.pt), the five-α action set and the window-design
-# models (offices for 3000 and 1500 episodes; offices and classrooms).
+# layout-trained one (one seed under simulation version 2, models/model_office_sim2.pt), the
+# five-α action set and the window-design models (offices for 3000 and 1500 episodes; offices
+# and classrooms).
 # (c) the shipped maps of other sizes (the 12 m x 9 m sample office, the 30 m x 30 m generated
 # floor, the real TurtleBot3 arena, MRPT's real hall; ENV:EPISODES, the floor's episodes are
 # ~15x longer): only the window design reads them.
@@ -65,7 +66,7 @@ generalisation: setup
 	  $(GEN_EVAL) method=model_five env=$$env episodes=500 && \
 	  $(GEN_EVAL) method=model checkpoint=models/model_allstarts.pt env=$$env episodes=500 && \
 	  $(GEN_EVAL) method=model_mixed checkpoint=models/model_mixed_allstarts.pt env=$$env episodes=500 && \
-	  $(GEN_EVAL) method=model checkpoint=models/model_office.pt env=$$env episodes=500 && \
+	  $(GEN_EVAL) method=model checkpoint=models/model_office_sim2.pt env=$$env episodes=500 && \
 	  $(GEN_EVAL) $(GEN_WINDOW) env=$$env episodes=500 && \
 	  $(GEN_EVAL) $(GEN_LAYOUTS) env=$$env episodes=500 && \
 	  $(GEN_EVAL) $(GEN_WINDOW_1500) env=$$env episodes=500 || exit 1; \

@@ -192,6 +192,21 @@ def test_exported_model_is_small_weights_only_and_checksummed(tmp_path):
     assert "\n" not in str(info.value)
 
 
+def test_every_shipped_model_matches_its_manifest_and_has_a_card():
+    """Each entry of the package's MANIFEST.json names a file of that SHA-256 with its card
+    beside it (``<name>.md`` titled with the name), and every checkpoint file of the folder
+    has an entry."""
+    from beexp.agents import shipped
+
+    folder = shipped.models_dir()
+    entries = shipped.manifest(folder)
+    assert {entry["file"] for entry in entries.values()} == {p.name for p in folder.glob("*.pt")}
+    for name, entry in entries.items():
+        assert shipped.sha256(folder / entry["file"]) == entry["sha256"], name
+        card = folder / f"{name}.md"
+        assert card.read_text().startswith(f"# Model card: `{name}` (`{entry['file']}`)"), name
+
+
 def test_of_two_shipped_models_for_one_action_set_the_methods_own_is_used(tmp_path):
     from beexp.agents import shipped
 
