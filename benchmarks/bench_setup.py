@@ -3,7 +3,8 @@
 times the sensor's reach, on the shipped real maps at the resolutions SLAM writes.
 
 For each map, in one run: the definition (one :func:`trace_visible` pass over
-every trie node from every reachable cell), :func:`compute_observable` cold (no cache), the
+every trie node from every reachable cell), :func:`compute_observable` cold (no cache, the
+sensor's subtree and arrival tries built as in a process's first map), the
 same map again in the process (memory), and in a fresh process state from the disk cache;
 each the median of ``--repeats``, the first two alternating. Both answers are checked equal.
 """
@@ -78,7 +79,12 @@ def main() -> None:
         occupied, reachable = world.occupied, world.reachable
         same = np.array_equal(definition_cells(occupied, reachable, trie), world.observable)
         definition = partial(definition_cells, occupied, reachable, trie)
-        cold = partial(observable.compute_observable, occupied, reachable, trie)
+
+        def cold(occupied=occupied, reachable=reachable, trie=trie):
+            observable._subtrees.clear()  # a process's first map with this sensor: the
+            observable._arrivals.clear()  # subtree and arrival tries are built too
+            return observable.compute_observable(occupied, reachable, trie)
+
         kept = partial(observable.observable_cells, occupied, reachable, trie, folder)
         old, new = [], []
         for _ in range(args.repeats):

@@ -31,12 +31,12 @@ def empty_memory():
 
 @settings(max_examples=40, deadline=None, database=None)
 @given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.35), st.integers(16, 90), st.floats(2.0, 9.0),
-       st.sampled_from([1, 2, 3]), st.sampled_from([1, 5, 64]))  # fmt: skip
+       st.sampled_from([(), (1,), (3,), (4, 2), (64, 32, 16, 8)]))  # fmt: skip
 def test_the_observable_cells_are_the_free_cells_some_reachable_cell_sees(
-    seed, density, n_beams, range_cells, lattice, chunk
+    seed, density, n_beams, range_cells, lattices
 ):
-    """Against the per-beam twin from every reachable cell, whatever the lattice and chunks
-    (the pruning of subtrees whose box holds no unseen wanted cell skips nothing that counts)."""
+    """Against the per-beam twin from every reachable cell, whatever the forward passes leave
+    to the backward search: none (every origin traced), some, or every cell (no pass)."""
     rng = np.random.default_rng(seed)
     occupied = rng.random((26, 33)) < density
     reachable = ~occupied & (rng.random(occupied.shape) < 0.3)  # scattered, as a pocket is
@@ -46,8 +46,7 @@ def test_the_observable_cells_are_the_free_cells_some_reachable_cell_sees(
         expected |= trace_visible_plain(occupied, int(r), int(c), trie, True)
     expected = sorted(j for j in expected if not occupied.reshape(-1)[j])
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(observable, "LATTICE", lattice)
-        patch.setattr(observable, "CHUNK", chunk)
+        patch.setattr(observable, "LATTICES", lattices)
         assert observable.compute_observable(occupied, reachable, trie).tolist() == expected
 
 

@@ -24,17 +24,18 @@ import numpy as np
 from scipy import ndimage
 
 from beexp.atomic import write_with
+from beexp.sim.perception.arrivals import ArrivalTrie, ray_steps, seen_from_reachable
 from beexp.sim.perception.rays import RayTrie, SubtreeTrie, padded_grid, visible_union
 
 KERNEL_VERSION = 1  # raise when what counts as observable changes: older files are then never read
 DISK_MIN_CELLS = 40_000  # 200 × 200 cells: smaller maps take milliseconds
 MEMORY_MAPS = 16
-LATTICE = 8  # compute_observable's first origins: every 8th row and column
-CHUNK = 4096  # origins per summed-area table of the unseen cells
+LATTICES = (64, 32, 16, 8)  # compute_observable's forward passes: every 64th row and column, ...
 CHECKED_SUBTREE = 16  # a subtree's box is tested where it has at least this many nodes
 
 _kept: OrderedDict[str, np.ndarray] = OrderedDict()
 _subtrees: dict[tuple[int, float], tuple[SubtreeTrie, np.ndarray, np.ndarray]] = {}
+_arrivals: dict[tuple[int, float], tuple[ArrivalTrie, np.ndarray]] = {}
 
 
 def cache_folder(environ=os.environ) -> Path | None:
@@ -62,13 +63,15 @@ def map_key(occupied: np.ndarray, reachable: np.ndarray, trie: RayTrie) -> str:
 def compute_observable(occupied: np.ndarray, reachable: np.ndarray, trie: RayTrie) -> np.ndarray:
     """(k,) int64 sorted flat indices of the free cells visible from some reachable cell.
 
-    Every reachable cell's rays, with only the cells that can still change the answer
-    traced (:func:`visible_union`): the *wanted* cells are the free cells 8-connected
-    through free cells to a reachable one (a ray passes free cells only, each step to one of
-    the 8 neighbours, so no other free cell is ever seen). A first chunk of origins on a
-    :data:`LATTICE`-cell lattice sees most of them; each later chunk of :data:`CHUNK`
-    origins skips the subtrees whose box holds no wanted cell still unseen, and once none is
-    left the rest are not traced at all."""
+    Only the *wanted* cells are asked about: the free cells 8-connected through free cells to
+    a reachable one (a ray passes free cells only, each step to one of the 8 neighbours, so no
+    other free cell is ever seen). Forward first: the reachable cells on a coarse lattice
+    trace their rays, then those on ever finer ones (:data:`LATTICES`), each pass skipping
+    the subtrees whose box holds no wanted cell still unseen (:func:`visible_union`); these
+    see most wanted cells in a few thousand traces. Then backward: each wanted cell still
+    unseen walks the rays that could reach it back towards their robot cells
+    (:func:`seen_from_reachable`), which settles it without tracing every origin nearby, as
+    a forward trace would need to prove a hidden cell hidden."""
     key = (trie.n_beams, trie.range_cells)
     if key not in _subtrees:  # the trie is a function of its beams and range
         t = SubtreeTrie.of(trie)
@@ -84,19 +87,35 @@ def compute_observable(occupied: np.ndarray, reachable: np.ndarray, trie: RayTri
     wanted[margin:-margin, margin:-margin] = np.isin(labels, linked[linked > 0])
     rows, cols = np.nonzero(reachable)
     origins = ((rows + margin) * width + cols + margin).astype(np.int64)
-    first = (rows % LATTICE == 0) & (cols % LATTICE == 0)
-    chunks = [origins[first]]
-    rest = origins[~first]
-    chunks += [rest[j : j + CHUNK] for j in range(0, len(rest), CHUNK)]
     seen = np.zeros(grid.size, np.bool_)
+    seen[origins] = True  # a robot cell sees itself
     unseen = np.zeros((height + 1, width + 1), np.int64)
     offsets = t.flat_offsets(width)
-    for chunk in chunks:
+    traced = np.zeros(len(origins), np.bool_)
+    for step in LATTICES:
+        chosen = (rows % step == 0) & (cols % step == 0) & ~traced
+        traced |= chosen
         left = wanted & ~seen.reshape(grid.shape)
         if not left.any():
             break
         unseen[1:, 1:] = left.cumsum(axis=0).cumsum(axis=1)
-        visible_union(grid.reshape(-1), width, chunk, *offsets, t.end, box, check, unseen, seen)
+        visible_union(grid.reshape(-1), width, origins[chosen], *offsets, t.end, box, check,
+                      unseen, seen)  # fmt: skip
+    targets = np.flatnonzero(wanted.reshape(-1) & ~seen)
+    if len(targets):
+        if key not in _arrivals:
+            a = ArrivalTrie.of(trie)
+            _arrivals[key] = (a, (a.end - np.arange(len(a.end))) >= CHECKED_SUBTREE)
+        a, checked = _arrivals[key]
+        steps = ray_steps(grid.reshape(-1), width, origins, margin)
+        robots = np.zeros((height + 1, width + 1), np.int64)
+        robots[1:, 1:] = steps.reshape(grid.shape) == 0
+        robots = robots.cumsum(axis=0).cumsum(axis=1)
+        found = np.zeros(len(targets), np.bool_)
+        seen_from_reachable(grid.reshape(-1), width, targets, *a.flat_offsets(width), a.end,
+                            a.origin, a.slack, a.origin_box, checked, steps, robots,
+                            found)  # fmt: skip
+        seen[targets[found]] = True
     inside = seen.reshape(grid.shape)[margin:-margin, margin:-margin]
     return np.flatnonzero(inside & ~occupied).astype(np.int64)
 

@@ -192,7 +192,7 @@ class SubtreeTrie:
 
     @classmethod
     def of(cls, trie: RayTrie) -> SubtreeTrie:
-        order, end, new_index = _preorder(trie.parent)
+        order, end, new_index = preorder(trie.parent)
         parent = trie.parent[order]
         parent = np.where(parent >= 0, new_index[np.maximum(parent, 0)], -1)
         return cls(trie.d_row[order], trie.d_col[order], parent.astype(np.int64), end)
@@ -210,15 +210,20 @@ class SubtreeTrie:
     def flat_offsets(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(offset, side_a, side_b, diagonal) of :func:`visible_union` on a grid ``width``
         cells wide."""
-        parent = np.maximum(self.parent, 0)
-        p_row, p_col = self.d_row[parent], self.d_col[parent]
-        diagonal = (self.parent >= 0) & (self.d_row != p_row) & (self.d_col != p_col)
-        return (self.d_row * width + self.d_col, p_row * width + self.d_col,
-                self.d_row * width + p_col, diagonal)  # fmt: skip
+        return step_offsets(self.d_row, self.d_col, self.parent, width)
+
+
+def step_offsets(d_row, d_col, parent, width):
+    """Each node's flat offset, its step's two side cells (the parent's row and the node's
+    column, the node's row and the parent's column) and whether the step is diagonal."""
+    above = np.maximum(parent, 0)
+    p_row, p_col = d_row[above], d_col[above]
+    diagonal = (parent >= 0) & (d_row != p_row) & (d_col != p_col)
+    return d_row * width + d_col, p_row * width + d_col, d_row * width + p_col, diagonal
 
 
 @numba.njit(cache=True, nogil=True)
-def _preorder(parent):
+def preorder(parent):
     """(order, end, new index) of a parents-first trie's depth-first preorder: ``order[j]``
     is the old index of new node j, ``end[j]`` one past its subtree, ``new_index[old]``."""
     n = parent.shape[0]
