@@ -44,6 +44,12 @@ METHODS = ("alpha_0.2", "alpha_0.5", "alpha_0.8", "shannon", "alpha_2.0", "alpha
            "random_frontier", "tuned_heuristic", "model", "model_mixed",
            "model_frontier")  # fmt: skip
 BASELINES = ("nearest_frontier", "alpha_0.2")
+LINKS = (  # the pairs of :func:`links`: neighbouring risk attitudes, the other entropies, rules
+    ("alpha_0.2", "shannon"), ("shannon", "alpha_5.0"), ("alpha_0.5", "alpha_0.2"),
+    ("alpha_0.8", "alpha_0.2"), ("alpha_3.0", "alpha_5.0"), ("renyi", "shannon"),
+    ("renyi", "alpha_5.0"), ("random_alpha", "shannon"), ("random_alpha", "alpha_5.0"),
+    ("nearest_euclidean", "nearest_frontier"), ("tuned_heuristic", "nearest_frontier"),
+)  # fmt: skip
 EPISODES = Path("results/noise/episodes.parquet")
 COLUMNS = ("method", "env", "episode", "seed", "steps", "n_decisions", "path_m",
            "final_coverage", "t95", "outcome", "correct_coverage", "unsafe_free",
@@ -211,6 +217,7 @@ def tables(args) -> None:
     where = episodes["env"].map(level_of)
     episodes = episodes.assign(map=[m for m, _ in where], level=[lv for _, lv in where],
                                method=episodes["method"].map(method_of))  # fmt: skip
+    episodes["success"] = 100.0 * (episodes["outcome"] == "success")
     trained = episodes["method"].str.contains("@")  # networks of a training run: their own table
     study = episodes[~trained]
     for map_name, by_map in study.groupby("map", sort=False):
@@ -248,11 +255,59 @@ def tables(args) -> None:
         for method, row in ranks.iterrows():
             cells = [f"{row[lv]:.1f} ({order.loc[method, lv]:.0f})" for lv in ranks.columns]
             print(f"| {method} | " + " | ".join(cells) + " |")
+    links(study)
+    success_at(study, "high")
     outcomes(study.sort_values(["map", "level", "outcome"], key=_order))
     against_shipped(episodes.sort_values(["map", "level"], key=_order, kind="stable"))
     binned = Path(args.episodes).with_name(ACCURACY_BY_STEP)
     if binned.is_file():
         accuracy_through_episodes(pd.read_parquet(binned))
+
+
+def _cells(study):
+    """The (map, level) cells of the study in table order, each on the episodes every method
+    played there."""
+    for (map_name, level), part in sorted(
+        study.groupby(["map", "level"], sort=False), key=lambda item: list(LEVELS).index(item[0][1])
+    ):
+        common = set.intersection(*part.groupby("method")["episode"].agg(set))
+        yield map_name, level, part[part["episode"].isin(common)]
+
+
+def links(study) -> None:
+    """The paired differences of steps of :data:`LINKS` in every cell: whether the α ordering
+    and the rules' order hold where the tables' baselines do not say."""
+    cells = sorted(_cells(study), key=lambda cell: cell[0] != "office")
+    print("\n### Paired differences of steps, first − second (mean, BCa 95 %)\n")
+    print("| first − second | " + " | ".join(f"{m}, {lv}" for m, lv, _ in cells) + " |")
+    print("|" + " --- |" * (len(cells) + 1))
+    for first, second in LINKS:
+        values = [paired(part, first, second, "steps") if {first, second} <= set(part["method"])
+                  else "—" for _, _, part in cells]  # fmt: skip
+        if any(v != "—" for v in values):
+            print(f"| {first} − {second} | " + " | ".join(values) + " |")
+
+
+def success_at(study, level: str) -> None:
+    """Every method's success rate at ``level`` with its paired difference (points) against
+    the :data:`BASELINES` on the same episodes."""
+    cells = sorted((c for c in _cells(study) if c[1] == level), key=lambda c: c[0] != "office")
+    if not cells:
+        return
+    print(f"\n### Success at noise {level} (%, and the paired difference in points against "
+          "the baselines, BCa 95 %)\n")  # fmt: skip
+    heads = [
+        f"{m}: {h}" for m, _, _ in cells for h in ("success %", *(f"Δ vs {b}" for b in BASELINES))
+    ]
+    print("| method | " + " | ".join(heads) + " |")
+    print("|" + " --- |" * (len(heads) + 1))
+    for method in sorted(set(study["method"])):
+        row = []
+        for _, _, part in cells:
+            row.append(f"{part.loc[part['method'] == method, 'success'].mean():.1f}")
+            row += [paired(part, method, b, "success") if b in set(part["method"]) - {method}
+                    else "—" for b in BASELINES]  # fmt: skip
+        print(f"| {method} | " + " | ".join(row) + " |")
 
 
 def against_shipped(episodes) -> None:

@@ -57,6 +57,43 @@ def test_the_tables_pair_the_episodes_every_method_played(tmp_path):
     assert float(cells[6]) == pytest.approx(collisions, abs=0.05)
 
 
+def test_the_links_and_the_success_table_are_the_paired_differences(tmp_path):
+    noise = study()
+    label = compose_job("eval", "method=nearest_frontier", *noise.MAPS["office"],
+                        *noise.LEVELS["high"]).env_label  # fmt: skip
+    rng = np.random.default_rng(2)
+    methods = ("nearest_frontier", "alpha_0.2", "shannon")
+    rows = [episode_row(method, episode, env=label, steps=int(rng.integers(150, 500)),
+                        outcome=str(rng.choice(["success", "truncated"])))
+            for method in methods for episode in range(8)]  # fmt: skip
+    frame = pd.DataFrame(rows)[list(noise.COLUMNS)]
+    path = tmp_path / "episodes.parquet"
+    frame.to_parquet(path)
+    proc = subprocess.run([sys.executable, str(SCRIPT), "tables", "--episodes", str(path)],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    steps = frame.set_index(["method", "episode"])["steps"]
+    link = next(line for line in lines if line.startswith("| alpha_0.2 − shannon |"))
+    assert (
+        link.split("|")[2]
+        .strip()
+        .startswith(f"{(steps['alpha_0.2'] - steps['shannon']).mean():+.1f} [")
+    )
+    assert not any(line.startswith("| shannon − alpha_5.0 |") for line in lines)  # not played
+    success = frame.assign(ok=100.0 * (frame["outcome"] == "success")).set_index(
+        ["method", "episode"]
+    )["ok"]
+    start = lines.index(
+        next(line for line in lines if line.startswith("### Success at noise high"))
+    )
+    row = next(line for line in lines[start:] if line.startswith("| shannon |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert float(cells[1]) == pytest.approx(success["shannon"].mean(), abs=0.05)
+    difference = (success["shannon"] - success["nearest_frontier"]).mean()
+    assert cells[2].startswith(f"{difference:+.1f} [")
+
+
 def test_a_shipped_network_is_named_by_its_method_and_a_trained_run_by_its_label():
     noise = study()
     assert noise.method_of("model@shipped") == "model"
