@@ -94,7 +94,7 @@ def run(args) -> None:
               f"store.root={args.store}")  # fmt: skip
     for map_name, env in maps.items():
         for level, presets in LEVELS.items():
-            for method in args.methods.split(","):
+            for method in (m for m in args.methods.split(",") if m):  # "": the networks only
                 folder = f"outputs/noise-study/{map_name.replace(' ', '_')}-{level}-{method}"
                 beexp("eval", f"method={method}", *env, *presets, *common,
                       f"hydra.run.dir={folder}")  # fmt: skip
