@@ -11,17 +11,9 @@ from hypothesis import strategies as st
 
 from beexp.sim.perception.arrivals import ArrivalTrie, ray_steps, seen_from_reachable
 from beexp.sim.perception.rays import build_ray_trie, padded_grid, trace_visible_plain
+from support.tries import root_path
 
 FAST = settings(max_examples=60, deadline=None, database=None)
-
-
-def root_path(trie, node):
-    """Offsets from the root to ``node`` following ``parent``."""
-    path = []
-    while node >= 0:
-        path.append((int(trie.d_row[node]), int(trie.d_col[node])))
-        node = int(trie.parent[node])
-    return path[::-1]
 
 
 @pytest.mark.parametrize(("n_beams", "range_cells"), [(1, 3.0), (24, 4.5), (90, 7.0)])

@@ -19,6 +19,16 @@ def study():
     return load_script("noise_study")
 
 
+def printed_tables(frame, tmp_path) -> str:
+    """What ``noise_study.py tables`` prints for ``frame`` (episode rows) as the episodes file."""
+    path = tmp_path / "episodes.parquet"
+    frame[list(study().COLUMNS)].to_parquet(path)
+    proc = subprocess.run([sys.executable, str(SCRIPT), "tables", "--episodes", str(path)],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
 @pytest.mark.parametrize("map_name", ["office", "unseen offices"])
 def test_each_levels_env_label_maps_back_to_it(map_name):
     noise = study()
@@ -38,12 +48,7 @@ def test_the_tables_pair_the_episodes_every_method_played(tmp_path):
             rows.append(episode_row(method, episode, env=label, steps=int(rng.integers(150, 300)),
                                     collisions=int(rng.integers(0, 4))))  # fmt: skip
     frame = pd.DataFrame(rows)[list(noise.COLUMNS)]
-    path = tmp_path / "episodes.parquet"
-    frame.to_parquet(path)
-    proc = subprocess.run([sys.executable, str(SCRIPT), "tables", "--episodes", str(path)],
-                          capture_output=True, text=True)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    out = proc.stdout
+    out = printed_tables(frame, tmp_path)
     assert "### office, noise moderate (5 paired episodes" in out
     paired = frame[frame["episode"] < 5]
     mean = paired.groupby("method")["steps"].mean()
@@ -67,12 +72,7 @@ def test_the_links_and_the_success_table_are_the_paired_differences(tmp_path):
                         outcome=str(rng.choice(["success", "truncated"])))
             for method in methods for episode in range(8)]  # fmt: skip
     frame = pd.DataFrame(rows)[list(noise.COLUMNS)]
-    path = tmp_path / "episodes.parquet"
-    frame.to_parquet(path)
-    proc = subprocess.run([sys.executable, str(SCRIPT), "tables", "--episodes", str(path)],
-                          capture_output=True, text=True)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    lines = proc.stdout.splitlines()
+    lines = printed_tables(frame, tmp_path).splitlines()
     steps = frame.set_index(["method", "episode"])["steps"]
     link = next(line for line in lines if line.startswith("| alpha_0.2 − shannon |"))
     assert (
@@ -149,12 +149,8 @@ def test_a_trained_network_is_paired_with_the_shipped_one_of_its_method(tmp_path
     rows = [episode_row("model@shipped", e, env=label, steps=200 + 10 * e) for e in range(4)]
     rows += [episode_row(trained, e, env=label, steps=190 + 5 * e,
                          outcome="success" if e else "truncated") for e in range(3)]  # fmt: skip
-    path = tmp_path / "episodes.parquet"
-    pd.DataFrame(rows)[list(noise.COLUMNS)].to_parquet(path)
-    proc = subprocess.run([sys.executable, str(SCRIPT), "tables", "--episodes", str(path)],
-                          capture_output=True, text=True)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    _, heading, section = proc.stdout.partition(f"### {trained} against the shipped model")
+    out = printed_tables(pd.DataFrame(rows), tmp_path)
+    _, heading, section = out.partition(f"### {trained} against the shipped model")
     assert heading
     lines = section.splitlines()
     header = next(i for i, line in enumerate(lines) if line.startswith("| map |"))
@@ -164,4 +160,4 @@ def test_a_trained_network_is_paired_with_the_shipped_one_of_its_method(tmp_path
     # episodes 0-2: trained 190, 195, 200 (mean 195); shipped 200, 210, 220 (mean 210)
     assert cells[2:7] == ["3", "195.0", "66.7", "210.0", "100.0"]
     assert cells[7].startswith("-15.0 [") and cells[8:] == ["—", "—"]  # no baselines played
-    assert "| model@" not in proc.stdout.split("### How the episodes ended")[0]  # not a study row
+    assert "| model@" not in out.split("### How the episodes ended")[0]  # not a study row

@@ -22,6 +22,7 @@ from beexp.sim.perception.rays import (
     visible_union,
 )
 from beexp.sim.perception.sensing import Lidar, SensorModel
+from support.tries import root_path
 
 FAST = settings(max_examples=60, deadline=None, database=None)
 
@@ -43,15 +44,6 @@ def random_grid(rng, max_side=24):
     rows, cols = (int(x) for x in rng.integers(1, max_side, 2))
     blocked = rng.random((rows, cols)) < rng.uniform(0.0, 0.6)
     return blocked
-
-
-def trie_root_path(trie, node):
-    """Offsets from the origin to ``node`` following ``parent`` (the node's root path)."""
-    path = []
-    while node >= 0:
-        path.append((int(trie.d_row[node]), int(trie.d_col[node])))
-        node = int(trie.parent[node])
-    return path[::-1]
 
 
 # ----------------------------------------------------------------------------- bresenham
@@ -130,7 +122,7 @@ def test_ray_trie_properties(n_beams, range_cells):
         node = 0
         for r, c in beam[1:]:
             node = child[(node, r, c)]
-        assert trie_root_path(trie, node) == beam
+        assert root_path(trie, node) == beam
     # Every node is a prefix of some beam: the node count is the number of distinct prefixes.
     prefixes = {tuple(beam[:k]) for beam in beams for k in range(1, len(beam) + 1)}
     assert n == len(prefixes)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from beexp.sim.perception.rays import RayTrie, preorder, step_offsets
+from beexp.sim.perception.rays import RayTrie, box_count, preorder, step_offsets
 
 
 @dataclass(frozen=True)
@@ -227,12 +227,9 @@ def seen_from_reachable(grid, width, targets, offset, side_a, side_b, diagonal, 
             if grid[cell] != 0 or steps[cell] > slack[i]:
                 i = end[i]
                 continue
-            if check[i]:
-                r0, r1 = row0 + box[i, 0], row0 + box[i, 1] + 1
-                c0, c1 = col0 + box[i, 2], col0 + box[i, 3] + 1
-                if robots[r1, c1] - robots[r0, c1] - robots[r1, c0] + robots[r0, c0] == 0:
-                    i = end[i]
-                    continue
+            if check[i] and box_count(robots, row0, col0, box[i]) == 0:
+                i = end[i]
+                continue
             if diagonal[i] and grid[base + side_a[i]] == 1 and grid[base + side_b[i]] == 1:
                 i = end[i]
                 continue

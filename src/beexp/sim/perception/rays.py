@@ -286,6 +286,15 @@ def padded_grid(occupied: np.ndarray, margin: int) -> np.ndarray:
     return grid
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def box_count(table, row0, col0, box):
+    """The cells a summed-area ``table`` counts in ``box`` (least row offset, largest, least
+    column offset, largest: :meth:`SubtreeTrie.boxes`) placed at ``(row0, col0)``."""
+    r0, r1 = row0 + box[0], row0 + box[1] + 1
+    c0, c1 = col0 + box[2], col0 + box[3] + 1
+    return table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]
+
+
 @numba.njit(cache=True, nogil=True)
 def visible_union(grid, width, origins, offset, side_a, side_b, diagonal, end, box, check,
                   unseen, seen):  # fmt: skip
@@ -319,12 +328,9 @@ def visible_union(grid, width, origins, offset, side_a, side_b, diagonal, end, b
         col0 = base - row0 * width
         i = 0
         while i < n:  # a node is visited only if its parent passes
-            if check[i]:
-                r0, r1 = row0 + box[i, 0], row0 + box[i, 1] + 1
-                c0, c1 = col0 + box[i, 2], col0 + box[i, 3] + 1
-                if unseen[r1, c1] - unseen[r0, c1] - unseen[r1, c0] + unseen[r0, c0] == 0:
-                    i = end[i]
-                    continue
+            if check[i] and box_count(unseen, row0, col0, box[i]) == 0:
+                i = end[i]
+                continue
             cell = base + offset[i]
             value = grid[cell]
             if value == 2:  # OUTSIDE
