@@ -225,10 +225,9 @@ def tables(args) -> None:
             part = by_map[by_map["level"] == level]
             if part.empty:
                 continue
-            played = part.groupby("method")["episode"].agg(set)
-            common = set.intersection(*played)  # the episodes every method played
-            part = part[part["episode"].isin(common)]
-            print(f"\n### {map_name}, noise {level} ({len(common)} paired episodes; mean; "
+            part = paired_rows(part)
+            common = part["episode"].nunique()
+            print(f"\n### {map_name}, noise {level} ({common} paired episodes; mean; "
                   "Δ: paired mean difference of steps, BCa 95 %)\n")  # fmt: skip
             heads = [h for h, _ in FIGURES.values()]
             print("| method | " + " | ".join(heads) + " | success % | Δ vs "
@@ -264,14 +263,19 @@ def tables(args) -> None:
         accuracy_through_episodes(pd.read_parquet(binned))
 
 
+def paired_rows(part):
+    """The rows of ``part`` (one map and level) on the episodes every method of it played."""
+    common = set.intersection(*part.groupby("method")["episode"].agg(set))
+    return part[part["episode"].isin(common)]
+
+
 def _cells(study):
     """The (map, level) cells of the study in table order, each on the episodes every method
     played there."""
     for (map_name, level), part in sorted(
         study.groupby(["map", "level"], sort=False), key=lambda item: list(LEVELS).index(item[0][1])
     ):
-        common = set.intersection(*part.groupby("method")["episode"].agg(set))
-        yield map_name, level, part[part["episode"].isin(common)]
+        yield map_name, level, paired_rows(part)
 
 
 def links(study) -> None:
@@ -327,13 +331,12 @@ def against_shipped(episodes) -> None:
             rows = part[part["method"].isin([label, shipped, *BASELINES])]
             if not {label, shipped} <= set(rows["method"]):
                 continue
-            common = set.intersection(*rows.groupby("method")["episode"].agg(set))
-            rows = rows[rows["episode"].isin(common)]
+            rows = paired_rows(rows)
             steps = rows.groupby("method")["steps"].mean()
             ok = (rows["outcome"] == "success").groupby(rows["method"]).mean() * 100
             deltas = [paired(rows, label, other, "steps") if other in steps else "—"
                       for other in (shipped, *BASELINES)]  # fmt: skip
-            print(f"| {map_name} | {level} | {len(common)} | {steps[label]:.1f} | "
+            print(f"| {map_name} | {level} | {rows['episode'].nunique()} | {steps[label]:.1f} | "
                   f"{ok[label]:.1f} | {steps[shipped]:.1f} | {ok[shipped]:.1f} | "
                   + " | ".join(deltas) + " |")  # fmt: skip
 

@@ -17,7 +17,13 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from beexp.sim.perception.rays import RayTrie, box_count, preorder, step_offsets
+from beexp.sim.perception.rays import (
+    RayTrie,
+    box_count,
+    preordered,
+    step_offsets,
+    subtree_boxes,
+)
 
 
 @dataclass(frozen=True)
@@ -56,12 +62,10 @@ class ArrivalTrie:
     @classmethod
     def of(cls, trie: RayTrie) -> ArrivalTrie:
         d_row, d_col, parent, origin = _arrivals(trie.d_row, trie.d_col, trie.parent)
-        order, end, new_index = preorder(parent)
-        parent = parent[order]
-        parent = np.where(parent >= 0, new_index[np.maximum(parent, 0)], -1).astype(np.int64)
+        order, end, parent = preordered(parent)
         origin, d_row, d_col = origin[order], d_row[order], d_col[order]
         return cls(d_row, d_col, parent, end, origin, _slack(parent, origin),
-                   _origin_boxes(d_row, d_col, parent, origin))  # fmt: skip
+                   subtree_boxes(d_row, d_col, parent, origin))  # fmt: skip
 
     def flat_offsets(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """As :meth:`SubtreeTrie.flat_offsets`: a step's two side cells are the same whichever
@@ -126,32 +130,6 @@ def _slack(parent, origin):
         if deepest[i] > deepest[parent[i]]:
             deepest[parent[i]] = deepest[i]
     return np.where(deepest >= 0, deepest - depth, -1)
-
-
-@numba.njit(cache=True, nogil=True)
-def _origin_boxes(d_row, d_col, parent, origin):
-    """:attr:`ArrivalTrie.origin_box` of a parents-first tree."""
-    n = parent.shape[0]
-    box = np.zeros((n, 4), np.int64)
-    box[:, 1] = box[:, 3] = -1
-    some = origin.copy()
-    for i in range(n):
-        if origin[i]:
-            box[i, 0] = box[i, 1] = d_row[i]
-            box[i, 2] = box[i, 3] = d_col[i]
-    for i in range(n - 1, 0, -1):  # children after parents: fold each into its parent
-        if not some[i]:
-            continue
-        p = parent[i]
-        if not some[p]:
-            box[p] = box[i]
-            some[p] = True
-            continue
-        box[p, 0] = min(box[p, 0], box[i, 0])
-        box[p, 1] = max(box[p, 1], box[i, 1])
-        box[p, 2] = min(box[p, 2], box[i, 2])
-        box[p, 3] = max(box[p, 3], box[i, 3])
-    return box
 
 
 @numba.njit(cache=True, nogil=True)

@@ -192,15 +192,14 @@ class SubtreeTrie:
 
     @classmethod
     def of(cls, trie: RayTrie) -> SubtreeTrie:
-        order, end, new_index = preorder(trie.parent)
-        parent = trie.parent[order]
-        parent = np.where(parent >= 0, new_index[np.maximum(parent, 0)], -1)
-        return cls(trie.d_row[order], trie.d_col[order], parent.astype(np.int64), end)
+        order, end, parent = preordered(trie.parent)
+        return cls(trie.d_row[order], trie.d_col[order], parent, end)
 
     def boxes(self) -> np.ndarray:
         """(n, 4) int64: the bounding box of each node's subtree, (least row offset, largest
         row offset, least column offset, largest column offset)."""
-        return _subtree_boxes(self.d_row, self.d_col, self.parent)
+        every = np.ones(len(self.parent), np.bool_)
+        return subtree_boxes(self.d_row, self.d_col, self.parent, every)
 
     @property
     def reach(self) -> int:
@@ -222,8 +221,17 @@ def step_offsets(d_row, d_col, parent, width):
     return d_row * width + d_col, p_row * width + d_col, d_row * width + p_col, diagonal
 
 
+def preordered(parent: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(order, end, parent) of a parents-first tree renumbered in depth-first preorder
+    (:func:`_preorder`): ``order[j]`` the old index of new node j, ``end[j]`` one past its
+    subtree, ``parent`` the new parents (``-1`` for the root)."""
+    order, end, new_index = _preorder(parent)
+    above = parent[order]
+    return order, end, np.where(above >= 0, new_index[np.maximum(above, 0)], -1).astype(np.int64)
+
+
 @numba.njit(cache=True, nogil=True)
-def preorder(parent):
+def _preorder(parent):
     """(order, end, new index) of a parents-first trie's depth-first preorder: ``order[j]``
     is the old index of new node j, ``end[j]`` one past its subtree, ``new_index[old]``."""
     n = parent.shape[0]
@@ -259,14 +267,26 @@ def preorder(parent):
 
 
 @numba.njit(cache=True, nogil=True)
-def _subtree_boxes(d_row, d_col, parent):
+def subtree_boxes(d_row, d_col, parent, counted):
+    """(n, 4) int64: the bounding box of the ``counted`` nodes of each node's subtree (the node
+    itself included) of a parents-first tree, as :meth:`SubtreeTrie.boxes`; ``(0, -1, 0, -1)``,
+    an empty box, where the subtree has none."""
     n = parent.shape[0]
-    box = np.empty((n, 4), np.int64)
+    box = np.zeros((n, 4), np.int64)
+    box[:, 1] = box[:, 3] = -1
+    some = counted.copy()
     for i in range(n):
-        box[i, 0] = box[i, 1] = d_row[i]
-        box[i, 2] = box[i, 3] = d_col[i]
+        if counted[i]:
+            box[i, 0] = box[i, 1] = d_row[i]
+            box[i, 2] = box[i, 3] = d_col[i]
     for i in range(n - 1, 0, -1):  # children after parents: fold each into its parent
+        if not some[i]:
+            continue
         p = parent[i]
+        if not some[p]:
+            box[p] = box[i]
+            some[p] = True
+            continue
         box[p, 0] = min(box[p, 0], box[i, 0])
         box[p, 1] = max(box[p, 1], box[i, 1])
         box[p, 2] = min(box[p, 2], box[i, 2])
