@@ -1,6 +1,6 @@
 """Tests of beexp.sim.perception.arrivals: the arrival trie against the rays it walks back,
 ``ray_steps`` against a plain breadth-first count, and ``seen_from_reachable`` against the
-per-beam trace from every robot cell on seeded random grids."""
+per-beam trace from every robot cell on seeded random grids, its witnesses included."""
 
 from __future__ import annotations
 
@@ -9,7 +9,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beexp.sim.perception.arrivals import ArrivalTrie, ray_steps, seen_from_reachable
+from beexp.sim.perception.arrivals import (
+    SEEN_FROM_NONE,
+    UNKNOWN,
+    ArrivalTrie,
+    offset_key,
+    ray_steps,
+    seen_from_reachable,
+)
 from beexp.sim.perception.rays import build_ray_trie, padded_grid, trace_visible_plain
 from support.tries import root_path
 
@@ -40,6 +47,15 @@ def test_the_arrival_trie_holds_every_ray_walked_back_and_nothing_else(n_beams, 
         assert a.slack[i] == depth[origins].max() - depth[i]
         rows, cols = a.d_row[origins], a.d_col[origins]
         assert tuple(a.origin_box[i]) == (rows.min(), rows.max(), cols.min(), cols.max())
+    assert a.reach == max(np.abs(a.d_row).max(), np.abs(a.d_col).max())
+    listed = []  # the origin nodes by offset: each under its own offset, once
+    for d_row in range(-a.reach, a.reach + 1):
+        for d_col in range(-a.reach, a.reach + 1):
+            k = offset_key(d_row, d_col, a.reach)
+            nodes = a.origin_nodes[a.origin_start[k] : a.origin_start[k + 1]]
+            assert np.all(a.d_row[nodes] == d_row) and np.all(a.d_col[nodes] == d_col)
+            listed += nodes.tolist()
+    assert sorted(listed) == np.flatnonzero(a.origin).tolist()
 
 
 def plain_ray_steps(grid, seeds, cap):
@@ -85,19 +101,25 @@ def test_ray_steps_are_the_breadth_first_counts(seed, density, cap):
 
 @FAST
 @given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.45), st.integers(4, 100), st.floats(1.5, 8.0),
-       st.sampled_from([1, 16]))  # fmt: skip
+       st.sampled_from([1, 16]), st.booleans())  # fmt: skip
 def test_seen_from_reachable_is_whether_some_robot_cell_traces_the_cell(
-    seed, density, n_beams, range_cells, checked
+    seed, density, n_beams, range_cells, checked, known
 ):
-    """Every free cell of a random grid asked about, against the per-beam trace from every
-    robot cell; with boxes tested at every node and at large subtrees only."""
+    """Every free cell of a random grid asked about in a random order, against the per-beam
+    trace from every robot cell: the cells seen, each with a robot cell that sees it. With
+    boxes tested at every node and at large subtrees only; with ``known``, the robot cells
+    given as their own witnesses and some hidden cells not asked about given as seen from
+    none (what :func:`compute_observable` knows before it asks)."""
     rng = np.random.default_rng(seed)
     occupied = rng.random((22, 25)) < density
     robots = ~occupied & (rng.random(occupied.shape) < 0.1)
     trie = build_ray_trie(n_beams, range_cells)
-    seen = set()
+    seen_from = {}
     for r, c in np.argwhere(robots):
-        seen |= trace_visible_plain(occupied, int(r), int(c), trie, True)
+        seen_from[int(r) * occupied.shape[1] + int(c)] = trace_visible_plain(
+            occupied, int(r), int(c), trie, True
+        )
+    seen = set().union(*seen_from.values())
     a = ArrivalTrie.of(trie)
     margin = int(max(np.abs(trie.d_row).max(), np.abs(trie.d_col).max())) + 1
     grid = padded_grid(occupied, margin)
@@ -108,11 +130,28 @@ def test_seen_from_reachable_is_whether_some_robot_cell_traces_the_cell(
     steps = ray_steps(grid.reshape(-1), width, origins, margin)
     table = np.zeros((height + 1, width + 1), np.int64)
     table[1:, 1:] = inner.cumsum(axis=0).cumsum(axis=1)
-    cells = np.argwhere(~occupied & ~robots)
-    targets = ((cells[:, 0] + margin) * width + cells[:, 1] + margin).astype(np.int64)
-    found = np.zeros(len(targets), np.bool_)
+
+    def padded(r, c):
+        return (int(r) + margin) * width + int(c) + margin
+
+    witness = np.full(grid.size, UNKNOWN, np.int64)
+    cells = rng.permutation(np.argwhere(~occupied & ~robots))
+    if known:
+        witness[origins] = origins
+        hidden = [(r, c) for r, c in cells if r * occupied.shape[1] + c not in seen]
+        given_hidden = hidden[: len(hidden) // 2]
+        witness[[padded(r, c) for r, c in given_hidden]] = SEEN_FROM_NONE
+        cells = np.array([cell for cell in cells.tolist() if tuple(cell) not in given_hidden])
+    cells = cells.reshape(-1, 2)
+    targets = np.array([padded(r, c) for r, c in cells], np.int64)
     check = (a.end - np.arange(len(a.end))) >= checked
-    seen_from_reachable(grid.reshape(-1), width, targets, *a.flat_offsets(width), a.end,
-                        a.origin, a.slack, a.origin_box, check, steps, table, found)  # fmt: skip
-    expected = [int(r) * occupied.shape[1] + int(c) in seen for r, c in cells]
-    assert found.tolist() == expected
+    seen_from_reachable(grid.reshape(-1), width, targets, *a.flat_offsets(width), a.parent,
+                        a.end, a.origin, a.slack, a.origin_box, check, a.reach, a.origin_start,
+                        a.origin_nodes, steps, table, witness)  # fmt: skip
+    flat = [int(r) * occupied.shape[1] + int(c) for r, c in cells]
+    assert [witness[t] >= 0 for t in targets] == [cell in seen for cell in flat]
+    assert np.all(witness[targets] != UNKNOWN)
+    for target, cell in zip(targets, flat, strict=True):
+        if witness[target] >= 0:  # a robot cell that sees it
+            row, col = divmod(int(witness[target]), width)
+            assert cell in seen_from[(row - margin) * occupied.shape[1] + col - margin]

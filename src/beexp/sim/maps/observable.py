@@ -24,7 +24,13 @@ import numpy as np
 from scipy import ndimage
 
 from beexp.atomic import write_with
-from beexp.sim.perception.arrivals import ArrivalTrie, ray_steps, seen_from_reachable
+from beexp.sim.perception.arrivals import (
+    SEEN_FROM_NONE,
+    UNKNOWN,
+    ArrivalTrie,
+    ray_steps,
+    seen_from_reachable,
+)
 from beexp.sim.perception.rays import RayTrie, SubtreeTrie, padded_grid, visible_union
 
 KERNEL_VERSION = 1  # raise when what counts as observable changes: older files are then never read
@@ -71,7 +77,9 @@ def compute_observable(occupied: np.ndarray, reachable: np.ndarray, trie: RayTri
     see most wanted cells in a few thousand traces. Then backward: each wanted cell still
     unseen walks the rays that could reach it back towards their robot cells
     (:func:`seen_from_reachable`), which settles it without tracing every origin nearby, as
-    a forward trace would need to prove a hidden cell hidden."""
+    a forward trace would need to prove a hidden cell hidden. They are settled nearest the
+    robots first, each trying its settled neighbours' robot cells before it walks, and a
+    cell found hidden cuts the rays through it from the walks of the cells behind it."""
     key = (trie.n_beams, trie.range_cells)
     if key not in _subtrees:  # the trie is a function of its beams and range
         t = SubtreeTrie.of(trie)
@@ -111,11 +119,15 @@ def compute_observable(occupied: np.ndarray, reachable: np.ndarray, trie: RayTri
         robots = np.zeros((height + 1, width + 1), np.int64)
         robots[1:, 1:] = steps.reshape(grid.shape) == 0
         robots = robots.cumsum(axis=0).cumsum(axis=1)
-        found = np.zeros(len(targets), np.bool_)
-        seen_from_reachable(grid.reshape(-1), width, targets, *a.flat_offsets(width), a.end,
-                            a.origin, a.slack, a.origin_box, checked, steps, robots,
-                            found)  # fmt: skip
-        seen[targets[found]] = True
+        witness = np.full(grid.size, UNKNOWN, np.int64)
+        witness[origins] = origins
+        witness[(grid.reshape(-1) == 0) & ~wanted.reshape(-1)] = SEEN_FROM_NONE
+        targets = targets[np.argsort(steps[targets], kind="stable")]  # nearest the robots first
+        seen_from_reachable(grid.reshape(-1), width, targets, *a.flat_offsets(width), a.parent,
+                            a.end, a.origin, a.slack, a.origin_box, checked, a.reach,
+                            a.origin_start, a.origin_nodes, steps, robots,
+                            witness)  # fmt: skip
+        seen[targets[witness[targets] >= 0]] = True
     inside = seen.reshape(grid.shape)[margin:-margin, margin:-margin]
     return np.flatnonzero(inside & ~occupied).astype(np.int64)
 

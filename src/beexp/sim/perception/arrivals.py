@@ -3,9 +3,10 @@ reaches a cell, asked of the cell itself. The :class:`ArrivalTrie` merges every 
 :class:`RayTrie` (the names not defined here are :mod:`beexp.sim.perception.rays`'), walked
 back from the cell it reaches to its robot cell, into one tree; :func:`seen_from_reachable`
 walks it from a cell over the free cells, skipping where no ray can end on a reachable cell
-(:func:`ray_steps` counts how far that is). :mod:`beexp.sim.maps.observable` asks it of the
-cells the forward traces leave unseen: a hidden cell is settled by the few rays that could
-reach it, where a forward trace needs every origin in range.
+(:func:`ray_steps` counts how far that is) and where a ray would pass a cell already known to
+be seen from none. :mod:`beexp.sim.maps.observable` asks it of the cells the forward traces
+leave unseen: a hidden cell is settled by the few rays that could reach it, where a forward
+trace needs every origin in range.
 
 Flat indices are into a :func:`padded_grid`, as in :func:`visible_union`.
 """
@@ -24,6 +25,9 @@ from beexp.sim.perception.rays import (
     step_offsets,
     subtree_boxes,
 )
+
+UNKNOWN = -1  # a cell of seen_from_reachable's ``witness`` not yet settled
+SEEN_FROM_NONE = -2  # one that no reachable cell sees
 
 
 @dataclass(frozen=True)
@@ -49,6 +53,12 @@ class ArrivalTrie:
         origin_box: (n, 4) int64, the bounding box of the ``origin`` nodes below each node
             (the node itself included) as in :meth:`SubtreeTrie.boxes`; ``(0, -1, 0, -1)``, an
             empty box, where there is none.
+        reach: the largest ``|d_row|`` or ``|d_col|``.
+        origin_start, origin_nodes: the ``origin`` nodes by their offset, the robot cell's
+            from the reached cell: those of ``(d_row, d_col)`` are ``origin_nodes[
+            origin_start[k]:origin_start[k + 1]]`` with ``k = (d_row + reach) * (2 reach + 1)
+            + d_col + reach`` (:func:`offset_key`), several where rays of several beams join
+            the same two cells.
     """
 
     d_row: np.ndarray
@@ -58,14 +68,24 @@ class ArrivalTrie:
     origin: np.ndarray
     slack: np.ndarray
     origin_box: np.ndarray
+    reach: int
+    origin_start: np.ndarray
+    origin_nodes: np.ndarray
 
     @classmethod
     def of(cls, trie: RayTrie) -> ArrivalTrie:
         d_row, d_col, parent, origin = _arrivals(trie.d_row, trie.d_col, trie.parent)
         order, end, parent = preordered(parent)
         origin, d_row, d_col = origin[order], d_row[order], d_col[order]
+        reach = int(max(np.abs(d_row).max(), np.abs(d_col).max()))
+        nodes = np.flatnonzero(origin)
+        keys = offset_key(d_row[nodes], d_col[nodes], reach)
+        by_key = np.argsort(keys, kind="stable")
+        start = np.zeros((2 * reach + 1) ** 2 + 1, np.int64)
+        start[1:] = np.cumsum(np.bincount(keys, minlength=(2 * reach + 1) ** 2))
         return cls(d_row, d_col, parent, end, origin, _slack(parent, origin),
-                   subtree_boxes(d_row, d_col, parent, origin))  # fmt: skip
+                   subtree_boxes(d_row, d_col, parent, origin), reach, start,
+                   nodes[by_key].astype(np.int64))  # fmt: skip
 
     def flat_offsets(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """As :meth:`SubtreeTrie.flat_offsets`: a step's two side cells are the same whichever
@@ -108,6 +128,13 @@ def _arrivals(d_row, d_col, parent):
             b, a = a, parent[a]
         origin[node] = True
     return out_row[:count], out_col[:count], out_parent[:count], origin[:count]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def offset_key(d_row, d_col, reach):
+    """The index of an offset of at most ``reach`` cells in ``(2 reach + 1)²`` slots, row-major
+    (:attr:`ArrivalTrie.origin_start`)."""
+    return (d_row + reach) * (2 * reach + 1) + d_col + reach
 
 
 @numba.njit(cache=True, nogil=True)
@@ -166,53 +193,96 @@ def ray_steps(grid, width, seeds, cap):
     return steps
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _passes(grid, base, node, offset, side_a, side_b, diagonal, parent):
+    """Whether the ray of arrival-trie ``node`` reaches the cell ``base``, by the rule of
+    :func:`seen_from_reachable`: the node and each node above it, up to the root, passes."""
+    while node > 0:
+        if grid[base + offset[node]] != 0:
+            return False
+        if diagonal[node] and grid[base + side_a[node]] == 1 and grid[base + side_b[node]] == 1:
+            return False
+        node = parent[node]
+    return True
+
+
 @numba.njit(cache=True, nogil=True)
-def seen_from_reachable(grid, width, targets, offset, side_a, side_b, diagonal, end, origin,
-                        slack, box, check, steps, robots, out):  # fmt: skip
+def seen_from_reachable(grid, width, targets, offset, side_a, side_b, diagonal, parent, end,
+                        origin, slack, box, check, reach, origin_start, origin_nodes, steps,
+                        robots, witness):  # fmt: skip
     """Whether a ray from some reachable cell reaches each of ``targets``, by the rule of
-    :func:`trace_visible` (``include_blocker``), walked back over an :class:`ArrivalTrie`.
+    :func:`trace_visible` (``include_blocker``), walked back over an :class:`ArrivalTrie`;
+    the answer goes to ``witness``: a reachable cell whose ray reaches the target, or
+    :data:`SEEN_FROM_NONE`.
 
     From a target, a node passes where its cell is free and its step is not a sealed
-    diagonal; a ray's last node must stand on a reachable cell. A subtree is skipped where
-    its node does not pass, or where no ray below it can end on a reachable cell: its cell is
-    more ray steps from every reachable cell (``steps``) than the rays below it still make
-    (``slack``), or, at a node where ``check``, the box of its ``origin`` nodes holds no
-    reachable cell. A target is seen as soon as a passing ``origin`` node stands on a
-    reachable cell.
+    diagonal; a ray's last node must stand on a reachable cell. A target is seen as soon as
+    a passing ``origin`` node stands on a reachable cell. Before the walk, the witnesses of
+    the target's 8 neighbours are tried, each along the rays that join it to the target
+    (:attr:`ArrivalTrie.origin_nodes`): a neighbour is mostly seen from where the target is.
+    The walk skips a subtree where its node does not pass, or where no ray below it can
+    end on a reachable cell: its cell is more ray steps from every reachable cell
+    (``steps``) than the rays below it still make (``slack``), or, at a node where ``check``,
+    the box of its ``origin`` nodes holds no reachable cell, or its cell is seen from none
+    (``witness``): every node ends a ray, so a ray that reached the target through that
+    cell would reach the cell too. The answers are the same in any order of the targets; a
+    target settled before the cells behind it (fewer ``steps`` first) prunes their walks.
 
     Args:
         grid: flat padded grid (:func:`padded_grid`, margin beyond the trie's reach).
         width: the padded grid's columns.
         targets: (m,) int64 flat indices of the cells asked about in ``grid``.
         offset, side_a, side_b, diagonal: :meth:`ArrivalTrie.flat_offsets` of ``width``.
-        end, origin, slack: the :class:`ArrivalTrie` arrays; ``box`` its ``origin_box``.
+        parent, end, origin, slack, reach, origin_start, origin_nodes: the
+            :class:`ArrivalTrie`'s; ``box`` its ``origin_box``.
         check: (n,) bool, the nodes where a box is tested.
         steps: (grid.size,) int64, :func:`ray_steps` from the reachable cells, capped at the
             trie's depth or more (0 exactly at the reachable cells).
         robots: (rows + 1, cols + 1) int64 summed-area table of the padded grid's reachable
             cells (as ``unseen`` of :func:`visible_union`).
-        out: (m,) bool, set to the answers.
+        witness: (grid.size,) int64, what is known of each cell: a reachable cell that sees
+            it, :data:`SEEN_FROM_NONE`, or :data:`UNKNOWN`; the targets' are set.
     """
-    n = offset.shape[0]
     for k in range(targets.shape[0]):
-        base = targets[k]
-        row0 = base // width
-        col0 = base - row0 * width
-        found = False
-        i = 1
-        while i < n:
-            cell = base + offset[i]
-            if grid[cell] != 0 or steps[cell] > slack[i]:
-                i = end[i]
-                continue
-            if check[i] and box_count(robots, row0, col0, box[i]) == 0:
-                i = end[i]
-                continue
-            if diagonal[i] and grid[base + side_a[i]] == 1 and grid[base + side_b[i]] == 1:
-                i = end[i]
-                continue
-            if origin[i] and steps[cell] == 0:
-                found = True
-                break
-            i += 1
-        out[k] = found
+        witness[targets[k]] = _witness_of(grid, width, targets[k], offset, side_a, side_b,
+                                          diagonal, parent, end, origin, slack, box, check,
+                                          reach, origin_start, origin_nodes, steps, robots,
+                                          witness)  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True)
+def _witness_of(grid, width, base, offset, side_a, side_b, diagonal, parent, end, origin, slack,
+                box, check, reach, origin_start, origin_nodes, steps, robots, witness):  # fmt: skip
+    """A reachable cell whose ray reaches ``base``, or :data:`SEEN_FROM_NONE`: the neighbours'
+    witnesses tried, then the walk (:func:`seen_from_reachable`)."""
+    row0 = base // width
+    col0 = base - row0 * width
+    for near in (base - width - 1, base - width, base - width + 1, base - 1, base + 1,
+                 base + width - 1, base + width, base + width + 1):  # fmt: skip
+        robot = witness[near]
+        if robot < 0:
+            continue
+        d_row = robot // width - row0
+        d_col = robot - (robot // width) * width - col0
+        if abs(d_row) > reach or abs(d_col) > reach:
+            continue
+        key = offset_key(d_row, d_col, reach)
+        for j in range(origin_start[key], origin_start[key + 1]):
+            if _passes(grid, base, origin_nodes[j], offset, side_a, side_b, diagonal, parent):
+                return robot
+    i, n = 1, offset.shape[0]
+    while i < n:
+        cell = base + offset[i]
+        if grid[cell] != 0 or steps[cell] > slack[i] or witness[cell] == SEEN_FROM_NONE:
+            i = end[i]
+            continue
+        if check[i] and box_count(robots, row0, col0, box[i]) == 0:
+            i = end[i]
+            continue
+        if diagonal[i] and grid[base + side_a[i]] == 1 and grid[base + side_b[i]] == 1:
+            i = end[i]
+            continue
+        if origin[i] and steps[cell] == 0:
+            return cell
+        i += 1
+    return SEEN_FROM_NONE
