@@ -258,6 +258,7 @@ def tables(args) -> None:
     success_at(study, "high")
     outcomes(study.sort_values(["map", "level", "outcome"], key=_order))
     against_shipped(episodes.sort_values(["map", "level"], key=_order, kind="stable"))
+    over_seeds(episodes)
     binned = Path(args.episodes).with_name(ACCURACY_BY_STEP)
     if binned.is_file():
         accuracy_through_episodes(pd.read_parquet(binned))
@@ -339,6 +340,42 @@ def against_shipped(episodes) -> None:
             print(f"| {map_name} | {level} | {rows['episode'].nunique()} | {steps[label]:.1f} | "
                   f"{ok[label]:.1f} | {steps[shipped]:.1f} | {ok[shipped]:.1f} | "
                   + " | ".join(deltas) + " |")  # fmt: skip
+
+
+def over_seeds(episodes) -> None:
+    """Each group of training seeds of one configuration (``model@<run>`` rows of two or more
+    runs, :func:`beexp.analysis.verdict.seed_groups`: the learner trained under noise over its
+    seeds) per map and level, against the shipped network of its method and the
+    :data:`BASELINES` (:func:`beexp.analysis.verdict.group_verdict`, each seed a row too):
+    the interquartile mean of steps relative to the shipped network's on the same episode,
+    with a 95 % interval that redraws seeds and episodes, and the probability of fewer steps.
+    An episode that the shipped network ends before its first motion step (no reachable
+    frontier in the first scan, the same for every method) has no relative score: left out."""
+    import pandas as pd
+
+    from beexp.analysis.verdict import group_verdict, markdown, seed_groups
+
+    for name, labels in seed_groups(set(episodes["method"])).items():
+        shipped = name.partition("[")[0]
+        baselines = [b for b in (shipped, *BASELINES) if b in set(episodes["method"])]
+        if shipped not in baselines:
+            continue
+        print(f"\n### {name} over its seeds, against the shipped {shipped} (steps: the mean of "
+              f"the seeds' means; IQM of steps / {shipped}'s on the same episode, 95 % "
+              "stratified bootstrap over seeds and episodes)\n")  # fmt: skip
+        cells = []
+        ordered = episodes.sort_values(["map", "level"], key=_order, kind="stable")
+        for (map_name, level), part in ordered.groupby(["map", "level"], sort=False):
+            if not set(labels) <= set(part["method"]) or shipped not in set(part["method"]):
+                continue
+            unmoved = part.loc[(part["method"] == shipped) & (part["steps"] == 0), "episode"]
+            part = part[~part["episode"].isin(unmoved)]
+            played = [b for b in baselines if b in set(part["method"])]
+            table = group_verdict(part, {name: labels}, played, per_seed=True)
+            cells.append(table.drop(columns="env").assign(map=map_name, level=level))
+        if cells:
+            table = pd.concat(cells, ignore_index=True)
+            print(markdown(table[["map", "level", *table.columns[:-2]]]), end="")
 
 
 def accuracy_through_episodes(binned) -> None:

@@ -161,3 +161,43 @@ def test_a_trained_network_is_paired_with_the_shipped_one_of_its_method(tmp_path
     assert cells[2:7] == ["3", "195.0", "66.7", "210.0", "100.0"]
     assert cells[7].startswith("-15.0 [") and cells[8:] == ["—", "—"]  # no baselines played
     assert "| model@" not in out.split("### How the episodes ended")[0]  # not a study row
+
+
+def test_the_seeds_of_a_trained_configuration_are_one_group_against_the_shipped_network(
+    tmp_path,
+):
+    """Two training runs of one configuration: one row for the group (the mean of the seeds'
+    means, the IQM of steps relative to the shipped network on the same episode over both
+    seeds), one per seed, and the shipped network at 1; an episode the shipped network ends
+    at 0 steps is left out."""
+    from scipy import stats
+
+    noise = study()
+    label = compose_job("eval", "method=nearest_frontier", *noise.MAPS["office"],
+                        *noise.LEVELS["moderate"]).env_label  # fmt: skip
+    shipped = [200, 180, 0, 220, 240]  # episode 2 ends before a motion step
+    seeds = {"model@dueling_per_coverage-aaaaaaaaaa": [190, 200, 0, 210, 200],
+             "model@dueling_per_coverage-bbbbbbbbbb": [210, 160, 0, 200, 230]}  # fmt: skip
+    rows = [episode_row("model@shipped", e, env=label, steps=s) for e, s in enumerate(shipped)]
+    rows += [episode_row(m, e, env=label, steps=s)
+             for m, steps in seeds.items() for e, s in enumerate(steps)]  # fmt: skip
+    out = printed_tables(pd.DataFrame(rows), tmp_path)
+    _, heading, section = out.partition("### model[2 seeds] over its seeds")
+    assert heading
+    lines = section.splitlines()
+    header = next(line for line in lines if line.startswith("| map |"))
+    names = [c.strip() for c in header.strip("|").split("|")]
+    table = {}
+    for line in lines:
+        if line.startswith("| office | moderate |"):
+            cells = dict(zip(names, (c.strip() for c in line.strip("|").split("|")), strict=True))
+            table[cells["method"]] = cells
+    kept = [0, 1, 3, 4]
+    ratios = [seeds[m][e] / shipped[e] for m in seeds for e in kept]
+    group = table["model[2 seeds]"]
+    assert group["runs"] == "2" and group["episodes"] == "4"
+    means = [np.mean([seeds[m][e] for e in kept]) for m in seeds]
+    assert float(group["steps"]) == pytest.approx(np.mean(means), abs=0.05)
+    assert float(group["IQM rel."]) == pytest.approx(stats.trim_mean(ratios, 0.25), abs=5e-4)
+    assert group["seed range"] == f"{min(means):.1f}–{max(means):.1f}"
+    assert set(seeds) < set(table) and table["model"]["IQM rel."] == "1.000"
