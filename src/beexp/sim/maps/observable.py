@@ -97,7 +97,7 @@ def compute_observable(occupied: np.ndarray, reachable: np.ndarray, trie: RayTri
     origins = ((rows + margin) * width + cols + margin).astype(np.int64)
     seen = np.zeros(grid.size, np.bool_)
     seen[origins] = True  # a robot cell sees itself
-    unseen = np.zeros((height + 1, width + 1), np.int64)
+    unseen = np.zeros((height + 1, width + 1), np.int32)
     offsets = t.flat_offsets(width)
     traced = np.zeros(len(origins), np.bool_)
     for step in LATTICES:
@@ -106,7 +106,7 @@ def compute_observable(occupied: np.ndarray, reachable: np.ndarray, trie: RayTri
         left = wanted & ~seen.reshape(grid.shape)
         if not left.any():
             break
-        unseen[1:, 1:] = left.cumsum(axis=0).cumsum(axis=1)
+        unseen[1:, 1:] = left.cumsum(axis=0, dtype=np.int32).cumsum(axis=1, dtype=np.int32)
         visible_union(grid.reshape(-1), width, origins[chosen], *offsets, t.end, box, check,
                       unseen, seen)  # fmt: skip
     targets = np.flatnonzero(wanted.reshape(-1) & ~seen)
@@ -116,9 +116,9 @@ def compute_observable(occupied: np.ndarray, reachable: np.ndarray, trie: RayTri
             _arrivals[key] = (a, (a.end - np.arange(len(a.end))) >= CHECKED_SUBTREE)
         a, checked = _arrivals[key]
         steps = ray_steps(grid.reshape(-1), width, origins, margin)
-        robots = np.zeros((height + 1, width + 1), np.int64)
+        robots = np.zeros((height + 1, width + 1), np.int32)
         robots[1:, 1:] = steps.reshape(grid.shape) == 0
-        robots = robots.cumsum(axis=0).cumsum(axis=1)
+        robots = robots.cumsum(axis=0, dtype=np.int32).cumsum(axis=1, dtype=np.int32)
         witness = np.full(grid.size, UNKNOWN, np.int64)
         witness[origins] = origins
         witness[(grid.reshape(-1) == 0) & ~wanted.reshape(-1)] = SEEN_FROM_NONE

@@ -238,7 +238,7 @@ def seen_from_reachable(grid, width, targets, offset, side_a, side_b, diagonal, 
         check: (n,) bool, the nodes where a box is tested.
         steps: (grid.size,) int64, :func:`ray_steps` from the reachable cells, capped at the
             trie's depth or more (0 exactly at the reachable cells).
-        robots: (rows + 1, cols + 1) int64 summed-area table of the padded grid's reachable
+        robots: (rows + 1, cols + 1) integer summed-area table of the padded grid's reachable
             cells (as ``unseen`` of :func:`visible_union`).
         witness: (grid.size,) int64, what is known of each cell: a reachable cell that sees
             it, :data:`SEEN_FROM_NONE`, or :data:`UNKNOWN`; the targets' are set.

@@ -337,7 +337,7 @@ def visible_union(grid, width, origins, offset, side_a, side_b, diagonal, end, b
         offset, side_a, side_b, diagonal: :meth:`SubtreeTrie.flat_offsets` of ``width``.
         end, box: :class:`SubtreeTrie` subtree ends and :meth:`SubtreeTrie.boxes`.
         check: (n,) bool, the nodes where a subtree's box is tested.
-        unseen: (rows + 1, cols + 1) int64 summed-area table of the padded grid's unseen
+        unseen: (rows + 1, cols + 1) integer summed-area table of the padded grid's unseen
             wanted cells (``unseen[r, c]``: those above row r and left of column c).
         seen: (grid.size,) bool, set True at visible cells.
     """
