@@ -55,3 +55,32 @@ def test_a_map_without_an_eval_start_says_so(tmp_path):
         == env.shape
         == env._world.occupied.shape
     )
+
+
+@pytest.mark.parametrize("layout", ["office", "classroom", "fixed"])
+def test_a_synthetic_layout_at_a_finer_resolution_is_the_same_layout_in_its_cells(layout):
+    """Drawn in 0.1 m cells (``layout_cell_m``, the default) and scaled: the 0.1 m map of the
+    same seed, each cell a 4 × 4 block at 0.025 m; ``layout_cell_m=None`` draws in the map's
+    own cells, another layout."""
+    coarse = ExplorationEnv(scorers=["nearest"], layout=layout, map_rows=60, map_cols=80,
+                            observation="none")  # fmt: skip
+    fine = ExplorationEnv(scorers=["nearest"], layout=layout, map_rows=240, map_cols=320,
+                          resolution_m=0.025, observation="none")  # fmt: skip
+    own = ExplorationEnv(scorers=["nearest"], layout=layout, map_rows=240, map_cols=320,
+                         resolution_m=0.025, observation="none", layout_cell_m=None)  # fmt: skip
+    for seed in (0, 3):
+        coarse.reset(seed=seed)
+        fine.reset(seed=seed)
+        own.reset(seed=seed)
+        blocks = np.kron(coarse._world.occupied, np.ones((4, 4), bool)).astype(bool)
+        assert np.array_equal(fine._world.occupied, blocks)
+        assert own._world.occupied.shape == (240, 320)
+        assert not np.array_equal(own._world.occupied, blocks)
+
+
+def test_a_layout_too_small_in_its_own_cells_is_refused_in_one_line():
+    with pytest.raises(BeexpError, match=r"layout_cell_m=0.1: a 60 x 80 map at 0.025 m is "
+                       r"15 x 20 layout cells, and a layout needs >= 40 a side"):  # fmt: skip
+        EnvConfig(layout="office", map_rows=60, map_cols=80, resolution_m=0.025)
+    EnvConfig(layout="office", map_rows=60, map_cols=80, resolution_m=0.025, layout_cell_m=None)
+    EnvConfig(layout="file", map_path="x.png", map_rows=60, map_cols=80, resolution_m=0.025)

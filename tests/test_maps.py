@@ -82,3 +82,19 @@ def test_resample_non_integer_ratio_keeps_a_thin_wall():
 def test_resample_rejects_bad_resolutions(bad):
     with pytest.raises(MapError, match="from_resolution_m"):
         maps.resample(np.zeros((3, 3), bool), bad, 0.1)
+
+
+@settings(max_examples=50, deadline=None, database=None)
+@given(st.integers(0, 2**32 - 1), st.integers(3, 30), st.integers(3, 30), st.integers(3, 90),
+       st.integers(3, 90))  # fmt: skip
+def test_scaled_to_gives_each_cell_the_layout_cell_under_it(seed, rows, cols, to_rows, to_cols):
+    from beexp.sim.maps.resample import scaled_to
+
+    layout = np.random.default_rng(seed).random((rows, cols)) < 0.4
+    out = scaled_to(layout, (to_rows, to_cols))
+    assert out.shape == (to_rows, to_cols)
+    for i in range(to_rows):  # the layout cell whose extent holds the cell's top-left corner
+        for j in range(to_cols):
+            assert out[i, j] == layout[i * rows // to_rows, j * cols // to_cols]
+    assert np.array_equal(scaled_to(layout, (3 * rows, 2 * cols)),
+                          np.kron(layout, np.ones((3, 2), bool)).astype(bool))  # fmt: skip

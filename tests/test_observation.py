@@ -232,9 +232,10 @@ def test_identity_leaves_out_added_settings_at_their_neutral_value():
         **before,
         "observation": "window",
     }
-    # The neutral value is each default, but metric lengths (neutral at the map's resolution).
+    # The neutral value is each default, but metric lengths and layout cells (neutral at the
+    # map's resolution).
     for name, neutral in NEUTRAL_SETTINGS.items():
-        if name != "cells_at_resolution_m":
+        if name not in ("cells_at_resolution_m", "layout_cell_m"):
             assert getattr(EnvConfig(), name) == neutral
 
 

@@ -12,7 +12,7 @@ from beexp.sim.settings import EnvConfig, identity_settings
 
 def test_cell_settings_keep_their_length_at_another_resolution():
     default = EnvConfig().frontier
-    at_0025 = EnvConfig(resolution_m=0.025, cells_at_resolution_m=0.1)
+    at_0025 = EnvConfig(resolution_m=0.025, cells_at_resolution_m=0.1, map_rows=400, map_cols=400)
     f = at_0025.frontier
     assert (f.min_clearance_cells, f.min_component_cells, f.border_cells) == (4, 12, 4)
     assert f.candidate_spacing_cells == 40 and f.dbscan_eps_cells == pytest.approx(6.0)
@@ -21,9 +21,10 @@ def test_cell_settings_keep_their_length_at_another_resolution():
     assert coarse.frontier.candidate_spacing_cells == 5 and coarse.beams(360) == 360  # never fewer
     assert coarse.frontier.min_clearance_cells == 0  # 0.1 m is half a 0.2 m cell: rounds to 0
     # Metric by default: the thesis' cells at 0.1 m, so another resolution converts them.
-    assert EnvConfig(resolution_m=0.025).frontier == f
+    assert EnvConfig(resolution_m=0.025, map_rows=400, map_cols=400).frontier == f
     # Unset (cells of any map), or set to the map's own resolution: the cells as given.
-    assert EnvConfig(resolution_m=0.025, cells_at_resolution_m=None).frontier == default
+    unset = EnvConfig(resolution_m=0.025, cells_at_resolution_m=None, map_rows=400, map_cols=400)
+    assert unset.frontier == default
     same = EnvConfig(cells_at_resolution_m=0.1)
     assert same.frontier == default and same.beams(360) == 360
     assert EnvConfig(resolution_m=0.05, cells_at_resolution_m=0.05).frontier == default
@@ -61,3 +62,32 @@ def test_the_identity_leaves_out_a_reference_equal_to_the_resolution():
 def test_bad_reference_resolution_is_one_line():
     with pytest.raises(BeexpError, match=r"cells_at_resolution_m=0.0: must be > 0, or null"):
         EnvConfig(cells_at_resolution_m=0.0)
+
+
+def test_the_layout_cells_are_in_the_identity_only_where_a_layout_is_scaled():
+    """``layout_cell_m`` names a run only where a synthetic layout is drawn in other cells
+    than the map's: a 0.1 m map, a map file or ``None`` keep the ids made before it; the
+    store's env label names it there too, so the two layouts never share a label."""
+    from support.jobs import compose_job
+
+    base = {"layout": "office", "map_rows": 400}
+    assert identity_settings({**base, "layout_cell_m": 0.1}) == base
+    assert identity_settings({**base, "layout_cell_m": None}) == base
+    fine = {**base, "resolution_m": 0.025}
+    assert identity_settings({**fine, "layout_cell_m": None}) == fine
+    assert identity_settings({**fine, "layout_cell_m": 0.1}) == {**fine, "layout_cell_m": 0.1}
+    loaded = {"map_path": "hall.yaml", "resolution_m": 0.025}
+    assert identity_settings({**loaded, "layout_cell_m": 0.1}) == loaded
+    hall = compose_job("eval", "method=nearest_frontier", "env=ros_hall", "env.resolution_m=0.025")
+    assert hall.env_label == "ros_hall[resolution_m=0.025]"
+    office = ("method=nearest_frontier", "env=office_random", "env.map_rows=400",
+              "env.map_cols=400", "env.resolution_m=0.025")  # fmt: skip
+    scaled = compose_job("eval", *office)
+    own = compose_job("eval", *office, "env.layout_cell_m=null")
+    assert scaled.env_label == (
+        "office_random[layout_cell_m=0.1,map_cols=400,map_rows=400,resolution_m=0.025]"
+    )
+    assert own.env_label != scaled.env_label and own.run_id != scaled.run_id
+    assert compose_job("eval", "method=nearest_frontier", "env=office_random").env_label == (
+        "office_random"
+    )

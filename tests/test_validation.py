@@ -169,7 +169,8 @@ def test_settings_outside_their_physical_range_are_refused(settings, message):
 
 def test_the_ends_of_the_ranges_are_allowed(monkeypatch):
     monkeypatch.setenv(budget.LIMIT_VARIABLE, "1000")
-    EnvConfig(resolution_m=0.001, cells_at_resolution_m=None, n_beams=8, visibility_beams=8,
+    EnvConfig(resolution_m=0.001, cells_at_resolution_m=None, layout_cell_m=None, n_beams=8,
+              visibility_beams=8,
               sensor_range_m=0.01, visibility_range_m=0.01, motion_step_m=0.01,
               robot_radius_m=0.0, inflation_radius_m=0.0, window_m=0.01)  # fmt: skip
     EnvConfig(resolution_m=10.0, map_rows=40, map_cols=40, motion_step_m=1000.0,

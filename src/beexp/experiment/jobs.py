@@ -23,6 +23,7 @@ from beexp.errors import BeexpError
 from beexp.experiment.config import EvalSchema, TrainSchema, register_configs
 from beexp.experiment.seeds import check_seed
 from beexp.sim.observation import OBSERVATION_SETTINGS
+from beexp.sim.settings import scales_layout
 from beexp.sim.uncertainty import UNCERTAINTY_SETTINGS
 
 MAX_EPISODES = 10**7  # per job: ~2 weeks of episodes at 0.1 s; the store's index lists fit
@@ -197,6 +198,17 @@ def noise_overrides(cfg, overrides) -> list[str]:
             if k not in given and cfg.env.get(k, 0.0) != 0.0]  # fmt: skip
 
 
+def layout_overrides(cfg, overrides) -> list[str]:
+    """``env.layout_cell_m`` where the env draws its layout in other cells than the map's
+    (:func:`beexp.sim.settings.scales_layout`) and the command line does not set it: the
+    store's env label names it, so a layout scaled to a finer map and one drawn in the map's
+    own cells never share a label."""
+    given = {o.split("=")[0].removeprefix("env.") for o in overrides if o.startswith("env.")}
+    if "layout_cell_m" in given or not scales_layout(cfg.env):
+        return []
+    return [f"env.layout_cell_m={cfg.env['layout_cell_m']}"]
+
+
 def env_label_overrides(label: str) -> tuple[str, list[str]]:
     """``default[max_steps=15,analysis_alphas=[5.0,1.0]]`` → (``default``,
     [``max_steps=15``, ``analysis_alphas=[5.0,1.0]``]): the inverse of
@@ -221,7 +233,8 @@ def build_job(app: str, cfg, choices: dict, overrides=(), warn: bool = True):
     ``warn``: print the job's warnings (:func:`warn_unused_checkpoint`), only once the job
     validated, so that a refused job ends in its one error line; False leaves them to the
     caller (the CLI warns after every job of a sweep validated)."""
-    label = env_label(choices["env"], [*overrides, *noise_overrides(cfg, overrides)])
+    label = env_label(choices["env"], [*overrides, *noise_overrides(cfg, overrides),
+                                       *layout_overrides(cfg, overrides)])  # fmt: skip
     check_config(app, cfg)
     try:
         if app == "eval":

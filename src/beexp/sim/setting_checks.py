@@ -29,6 +29,7 @@ RETURN_FINITE = " (so that a return stays finite)"
 RANGES = {
     "resolution_m": (*RESOLUTION_RANGE_M, True, " m"),
     "cells_at_resolution_m": (*RESOLUTION_RANGE_M, True, " m, or null"),
+    "layout_cell_m": (*RESOLUTION_RANGE_M, True, " m, or null"),
     "sensor_range_m": (0.0, MAX_LENGTH_M, False, " m"),
     "visibility_range_m": (0.0, MAX_LENGTH_M, False, " m"),
     "robot_radius_m": (0.0, MAX_LENGTH_M, True, " m"),

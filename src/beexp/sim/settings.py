@@ -44,8 +44,9 @@ COVERAGE_COLUMNS = tuple(coverage_column(k) for k in COVERAGE_THRESHOLDS)
 # Settings added after simulation version 2, each with the value that keeps the behaviour from
 # before it existed. A run's identity leaves such a setting out while it holds that value
 # (:func:`identity_settings`), so the run ids and results made before it stay valid.
-# cells_at_resolution_m is also neutral when it equals resolution_m (the cells as given:
-# its default 0.1 on a 0.1 m map), so only maps at another resolution see its default.
+# cells_at_resolution_m is also neutral when it equals resolution_m (the cells as given: its
+# default 0.1 on a 0.1 m map), and layout_cell_m wherever no layout is drawn in other cells
+# than the map's (scales_layout), so only synthetic maps at a finer resolution see its default.
 NEUTRAL_SETTINGS = {
     "observation": "full",
     "window_m": 10.0,
@@ -53,6 +54,7 @@ NEUTRAL_SETTINGS = {
     "candidate_rows": 64,
     "max_steps_per_m2": 0.0,
     "cells_at_resolution_m": None,
+    "layout_cell_m": None,
     "map_sides_m": (),
     "starts": "all",
     **dict.fromkeys(UNCERTAINTY_SETTINGS, 0.0),
@@ -83,6 +85,13 @@ class EnvConfig:
             observation of one size on any map, ``window`` or ``none``); empty (the
             default): every map is map_rows × map_cols.
         resolution_m: cell size in metres (loaded maps are resampled to it).
+        layout_cell_m: the cell size, in metres, that the synthetic layouts (generated and
+            fixed) are drawn at where the map's cells are finer, their walls, doors and rooms
+            counted in those cells; the map is that layout scaled to its cells (each of its
+            cells the layout's cell under it, :func:`beexp.sim.maps.resample.scaled_to`).
+            0.1 (the default: the thesis' map, whose doors are 0.8–1.2 m) keeps the layouts'
+            doors and rooms as wide at finer resolutions; None, or a map at this resolution
+            or coarser, draws them in the map's own cells.
         start_clearance_m: starts are drawn among reachable cells at least this far from
             any obstacle (falls back to any reachable cell).
         starts: which of those starts an episode draws from: ``all`` (the default), or one
@@ -209,6 +218,7 @@ class EnvConfig:
     candidate_rows: int = NEUTRAL_SETTINGS["candidate_rows"]
     max_steps_per_m2: float = NEUTRAL_SETTINGS["max_steps_per_m2"]
     cells_at_resolution_m: float | None = 0.1
+    layout_cell_m: float | None = 0.1
     map_sides_m: tuple = NEUTRAL_SETTINGS["map_sides_m"]
     starts: str = NEUTRAL_SETTINGS["starts"]
 
@@ -276,6 +286,7 @@ class EnvConfig:
         _ = self.sensor, self.thresholds, self.frontier, self.planner
         self._check_entropies()
         budget.check(*self.memory_estimate())
+        self._check_layout_shape()
 
     def _check_entropies(self) -> None:
         """Every entropy the env evaluates (the map's Shannon entropy, the scorers', the
@@ -287,6 +298,21 @@ class EnvConfig:
         entropies += [(BEHAVIORAL, a) for a in self.analysis_alphas]
         for kind, param in dict.fromkeys(entropies):
             check_entropy(kind, param, *clamp)
+
+    def _check_layout_shape(self) -> None:
+        """A synthetic layout is drawn with at least 40 of its cells a side (:meth:`layout_shape`
+        of the smallest map the settings can draw)."""
+        if self.map_path is not None or self.layout == "file":
+            return
+        sides = [round(s / self.resolution_m) for s in self.map_sides_m]
+        rows, cols = (min(sides), min(sides)) if sides else (self.map_rows, self.map_cols)
+        drawn = self.layout_shape((rows, cols))
+        if min(drawn) < 40:
+            raise BeexpError(
+                f"layout_cell_m={self.layout_cell_m}: a {rows} x {cols} map at "
+                f"{self.resolution_m} m is {drawn[0]} x {drawn[1]} layout cells, and a layout "
+                "needs >= 40 a side: use a larger map, or layout_cell_m=null (the map's cells)"
+            )
 
     def _check_largest_budget(self) -> None:
         """The budget on the largest generated map (every cell observable) must stay within
@@ -337,6 +363,15 @@ class EnvConfig:
             dbscan_eps_cells=self.map_cells(part.dbscan_eps_cells),
             candidate_spacing_cells=max(1, round(self.map_cells(part.candidate_spacing_cells))),
         )
+
+    def layout_shape(self, shape: tuple[int, int]) -> tuple[int, int]:
+        """The shape a synthetic layout of a ``shape`` map is drawn at: ``shape`` in cells of
+        layout_cell_m (rounded) where that is coarser than the map's cells
+        (:func:`scales_layout`), else ``shape`` itself."""
+        if not scales_layout(dataclasses.asdict(self)):
+            return tuple(shape)
+        ratio = round(self.resolution_m / self.layout_cell_m, 9)
+        return tuple(max(1, round(side * ratio)) for side in shape)
 
     def map_cells(self, cells: float) -> float:
         """A setting counted in cells, in cells of this map: ``cells`` itself, or the same
@@ -421,14 +456,27 @@ def identity_settings(env_kwargs: dict) -> dict:
     """The env settings that make a run's identity: ``env_kwargs`` without the settings of
     :data:`NEUTRAL_SETTINGS` that hold their neutral value, and without
     ``cells_at_resolution_m`` when it equals the map's resolution (the same episodes as
-    None)."""
+    None), and without ``layout_cell_m`` where no layout is drawn in other cells than the
+    map's (:func:`scales_layout`)."""
     resolution = env_kwargs.get("resolution_m", EnvConfig.resolution_m)
 
     def neutral(key, value) -> bool:
         if key == "cells_at_resolution_m" and value == resolution:
             return True
+        if key == "layout_cell_m":
+            return not scales_layout(env_kwargs)
         if isinstance(value, list):  # a list from a config, a tuple as the default
             value = tuple(value)
         return key in NEUTRAL_SETTINGS and value == NEUTRAL_SETTINGS[key]
 
     return {k: v for k, v in env_kwargs.items() if not neutral(k, v)}
+
+
+def scales_layout(env) -> bool:
+    """Whether the settings ``env`` (by name; the defaults where absent) draw a synthetic
+    layout in other cells than the map's: no map file, and a layout_cell_m coarser than the
+    map's resolution."""
+    cell = env.get("layout_cell_m", EnvConfig.layout_cell_m)
+    synthetic = env.get("map_path") is None and env.get("layout", EnvConfig.layout) != "file"
+    resolution = env.get("resolution_m", EnvConfig.resolution_m)
+    return synthetic and cell is not None and resolution < cell

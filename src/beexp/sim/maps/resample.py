@@ -42,3 +42,18 @@ def resample(occupied, from_resolution_m: float, to_resolution_m: float) -> np.n
             index = np.minimum(np.floor((np.arange(m) + 0.5) * ratio).astype(int), n - 1)
             grid = np.take(grid, index, axis=axis)
     return grid
+
+
+def scaled_to(layout, shape) -> np.ndarray:
+    """A layout drawn in cells of one size, on a grid of ``shape`` (rows, cols) cells covering
+    the same extent: each cell takes the layout's cell under it, row ``i`` the layout's row
+    ``⌊i · layout rows / rows⌋`` (and so for columns). At a whole ratio every layout cell
+    becomes a block of ratio × ratio cells; otherwise the blocks differ by one cell. The
+    layout itself where its shape is ``shape``."""
+    grid = np.asarray(layout, dtype=bool)
+    rows, cols = (int(side) for side in shape)
+    if grid.shape == (rows, cols):
+        return grid.copy()
+    r = np.arange(rows) * grid.shape[0] // rows
+    c = np.arange(cols) * grid.shape[1] // cols
+    return grid[np.ix_(r, c)]

@@ -11,6 +11,7 @@ import numpy as np
 from beexp.errors import BeexpError
 from beexp.sim import maps
 from beexp.sim.budget import announce_map
+from beexp.sim.maps.resample import scaled_to
 from beexp.sim.maps.world import START_MARGIN_M, START_TILE_M, World, start_split
 from beexp.sim.perception.sensing import Lidar
 from beexp.sim.settings import EnvConfig
@@ -59,14 +60,16 @@ class MapSource:
         c = self.config
         if self.fixed:
             if self._fixed_world is None:
-                grid = self._file_map if c.map_path else maps.fixed_office(c.fixed_map, shape)
+                grid = (self._file_map if c.map_path
+                        else scaled_to(maps.fixed_office(c.fixed_map, c.layout_shape(shape)),
+                                       shape))  # fmt: skip
                 announce_map(shape, self.name)
                 self._fixed_world = World.build(np.asarray(grid, bool), c, lidar, self.name)
             return self._fixed_world
         layout = c.layout
         if layout == "random":
             layout = maps.LAYOUTS[int(rng.integers(len(maps.LAYOUTS)))]
-        grid = maps.generate(layout, rng, shape)
+        grid = scaled_to(maps.generate(layout, rng, c.layout_shape(shape)), shape)
         size = f":{shape[0]}x{shape[1]}" if c.map_sides_m else ""  # several sizes
         return World.build(grid, c, lidar, f"generated:{layout}{size}")
 

@@ -225,8 +225,9 @@ def seen_from_reachable(grid, width, targets, offset, side_a, side_b, diagonal, 
     (``steps``) than the rays below it still make (``slack``), or, at a node where ``check``,
     the box of its ``origin`` nodes holds no reachable cell, or its cell is seen from none
     (``witness``): the part of a ray up to any of its cells is a ray of the trie too, so a
-    ray that reached the target through that cell would reach the cell. The answers are the same in any order of the targets; a
-    target settled before the cells behind it (fewer ``steps`` first) prunes their walks.
+    ray that reached the target through that cell would reach the cell. The answers are the
+    same in any order of the targets; a target settled before the cells behind it (fewer
+    ``steps`` first) prunes their walks.
 
     Args:
         grid: flat padded grid (:func:`padded_grid`, margin beyond the trie's reach).
