@@ -227,7 +227,7 @@ def test_train_and_eval_starts_are_disjoint_and_at_least_1_m_apart():
     """starts=train / starts=eval draw from two disjoint sets of the map's start cells, every
     train start at least 1 m (10 cells) from every eval start; starts=all is the default and
     leaves the run identity and the episodes as they were."""
-    from beexp.sim.settings import identity_settings
+    from beexp.sim.identity import identity_settings
 
     draws = {}
     for kind in ("train", "eval"):

@@ -13,8 +13,9 @@ from beexp.agents.checkpoint import check_compatible, load_checkpoint
 from beexp.agents.policy import GreedyQPolicy
 from beexp.errors import BeexpError
 from beexp.sim.env import ExplorationEnv
+from beexp.sim.identity import identity_settings
 from beexp.sim.observation import BlockMean, WindowObservation, block_mean, draw_robot_mask
-from beexp.sim.settings import NEUTRAL_SETTINGS, EnvConfig, identity_settings
+from beexp.sim.settings import NEUTRAL_SETTINGS, EnvConfig
 from support.agents import window_checkpoint
 
 

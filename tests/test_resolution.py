@@ -7,7 +7,8 @@ import pytest
 
 from beexp.errors import BeexpError
 from beexp.sim.env import ExplorationEnv
-from beexp.sim.settings import EnvConfig, identity_settings
+from beexp.sim.identity import identity_settings
+from beexp.sim.settings import EnvConfig
 
 
 def test_cell_settings_keep_their_length_at_another_resolution():

@@ -34,7 +34,7 @@ from beexp.analysis.aggregate import bootstrap_interval, iqm, probability_of_imp
 from beexp.analysis.tables import load_bounds, paired_bound_rows
 from beexp.experiment.model_source import ablation_of
 from beexp.experiment.store import Store
-from beexp.sim.settings import identity_settings
+from beexp.sim.identity import identity_settings
 
 
 def seed_runs(episodes: pd.DataFrame, learned: str) -> list[str]:

@@ -17,7 +17,7 @@ from beexp.experiment.rollout import make_env, policy_rng
 from beexp.experiment.store import check_store_root
 from beexp.files import file_digest
 from beexp.sim.env import SIMULATION_VERSION
-from beexp.sim.settings import identity_settings
+from beexp.sim.identity import identity_settings
 
 
 @dataclass(frozen=True)

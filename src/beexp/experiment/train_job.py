@@ -19,7 +19,7 @@ from beexp.experiment.store import Store, check_store_root
 from beexp.experiment.tensorboard import check_mode
 from beexp.sim import budget
 from beexp.sim.env import SIMULATION_VERSION
-from beexp.sim.settings import identity_settings
+from beexp.sim.identity import identity_settings
 
 
 @dataclass(frozen=True)

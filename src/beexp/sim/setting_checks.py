@@ -149,3 +149,19 @@ def check_map_sides(sides: tuple, generated: bool, layouts: tuple, observation: 
                 f"map_sides_m: {side} m is {round(side / resolution_m)} cells at "
                 f"{resolution_m} m; each side must be >= 40 cells"
             )
+
+
+def check_layout_shape(config) -> None:
+    """A synthetic layout of an :class:`beexp.sim.settings.EnvConfig` is drawn with at least
+    40 of its cells a side (its ``layout_shape`` of the smallest map the settings can draw)."""
+    if config.map_path is not None or config.layout == "file":
+        return
+    sides = [round(s / config.resolution_m) for s in config.map_sides_m]
+    rows, cols = (min(sides), min(sides)) if sides else (config.map_rows, config.map_cols)
+    drawn = config.layout_shape((rows, cols))
+    if min(drawn) < 40:
+        raise BeexpError(
+            f"layout_cell_m={config.layout_cell_m}: a {rows} x {cols} map at "
+            f"{config.resolution_m} m is {drawn[0]} x {drawn[1]} layout cells, and a layout "
+            "needs >= 40 a side: use a larger map, or layout_cell_m=null (the map's cells)"
+        )

@@ -22,6 +22,7 @@ from beexp.sim.scoring.scorers import Scorer
 from beexp.sim.setting_checks import (
     MAX_STEPS,
     RANGES,
+    check_layout_shape,
     check_map_sides,
     check_range,
     check_type,
@@ -43,7 +44,7 @@ def coverage_column(threshold: float) -> str:
 COVERAGE_COLUMNS = tuple(coverage_column(k) for k in COVERAGE_THRESHOLDS)
 # Settings added after simulation version 2, each with the value that keeps the behaviour from
 # before it existed. A run's identity leaves such a setting out while it holds that value
-# (:func:`identity_settings`), so the run ids and results made before it stay valid.
+# (beexp.sim.identity), so the run ids and results made before it stay valid.
 # cells_at_resolution_m is also neutral when it equals resolution_m (the cells as given: its
 # default 0.1 on a 0.1 m map), and layout_cell_m wherever no layout is drawn in other cells
 # than the map's (scales_layout), so only synthetic maps at a finer resolution see its default.
@@ -286,7 +287,7 @@ class EnvConfig:
         _ = self.sensor, self.thresholds, self.frontier, self.planner
         self._check_entropies()
         budget.check(*self.memory_estimate())
-        self._check_layout_shape()
+        check_layout_shape(self)
 
     def _check_entropies(self) -> None:
         """Every entropy the env evaluates (the map's Shannon entropy, the scorers', the
@@ -298,21 +299,6 @@ class EnvConfig:
         entropies += [(BEHAVIORAL, a) for a in self.analysis_alphas]
         for kind, param in dict.fromkeys(entropies):
             check_entropy(kind, param, *clamp)
-
-    def _check_layout_shape(self) -> None:
-        """A synthetic layout is drawn with at least 40 of its cells a side (:meth:`layout_shape`
-        of the smallest map the settings can draw)."""
-        if self.map_path is not None or self.layout == "file":
-            return
-        sides = [round(s / self.resolution_m) for s in self.map_sides_m]
-        rows, cols = (min(sides), min(sides)) if sides else (self.map_rows, self.map_cols)
-        drawn = self.layout_shape((rows, cols))
-        if min(drawn) < 40:
-            raise BeexpError(
-                f"layout_cell_m={self.layout_cell_m}: a {rows} x {cols} map at "
-                f"{self.resolution_m} m is {drawn[0]} x {drawn[1]} layout cells, and a layout "
-                "needs >= 40 a side: use a larger map, or layout_cell_m=null (the map's cells)"
-            )
 
     def _check_largest_budget(self) -> None:
         """The budget on the largest generated map (every cell observable) must stay within
@@ -450,26 +436,6 @@ def _annotations() -> dict:
     if not _ANNOTATIONS:
         _ANNOTATIONS.update(typing.get_type_hints(EnvConfig))
     return _ANNOTATIONS
-
-
-def identity_settings(env_kwargs: dict) -> dict:
-    """The env settings that make a run's identity: ``env_kwargs`` without the settings of
-    :data:`NEUTRAL_SETTINGS` that hold their neutral value, and without
-    ``cells_at_resolution_m`` when it equals the map's resolution (the same episodes as
-    None), and without ``layout_cell_m`` where no layout is drawn in other cells than the
-    map's (:func:`scales_layout`)."""
-    resolution = env_kwargs.get("resolution_m", EnvConfig.resolution_m)
-
-    def neutral(key, value) -> bool:
-        if key == "cells_at_resolution_m" and value == resolution:
-            return True
-        if key == "layout_cell_m":
-            return not scales_layout(env_kwargs)
-        if isinstance(value, list):  # a list from a config, a tuple as the default
-            value = tuple(value)
-        return key in NEUTRAL_SETTINGS and value == NEUTRAL_SETTINGS[key]
-
-    return {k: v for k, v in env_kwargs.items() if not neutral(k, v)}
 
 
 def scales_layout(env) -> bool:
