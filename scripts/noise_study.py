@@ -355,6 +355,7 @@ def over_seeds(episodes) -> None:
 
     from beexp.analysis.verdict import group_verdict, markdown, seed_groups
 
+    ordered = episodes.sort_values(["map", "level"], key=_order, kind="stable")
     for name, labels in seed_groups(set(episodes["method"])).items():
         shipped = name.partition("[")[0]
         baselines = [b for b in (shipped, *BASELINES) if b in set(episodes["method"])]
@@ -364,7 +365,6 @@ def over_seeds(episodes) -> None:
               f"the seeds' means; IQM of steps / {shipped}'s on the same episode, 95 % "
               "stratified bootstrap over seeds and episodes)\n")  # fmt: skip
         cells = []
-        ordered = episodes.sort_values(["map", "level"], key=_order, kind="stable")
         for (map_name, level), part in ordered.groupby(["map", "level"], sort=False):
             if not set(labels) <= set(part["method"]) or shipped not in set(part["method"]):
                 continue

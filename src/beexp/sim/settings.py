@@ -354,7 +354,7 @@ class EnvConfig:
         """The shape a synthetic layout of a ``shape`` map is drawn at: ``shape`` in cells of
         layout_cell_m (rounded) where that is coarser than the map's cells
         (:func:`scales_layout`), else ``shape`` itself."""
-        if not scales_layout(dataclasses.asdict(self)):
+        if not scales_layout(vars(self)):
             return tuple(shape)
         ratio = round(self.resolution_m / self.layout_cell_m, 9)
         return tuple(max(1, round(side * ratio)) for side in shape)

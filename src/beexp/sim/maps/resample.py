@@ -53,7 +53,7 @@ def scaled_to(layout, shape) -> np.ndarray:
     grid = np.asarray(layout, dtype=bool)
     rows, cols = (int(side) for side in shape)
     if grid.shape == (rows, cols):
-        return grid.copy()
+        return grid
     r = np.arange(rows) * grid.shape[0] // rows
     c = np.arange(cols) * grid.shape[1] // cols
     return grid[np.ix_(r, c)]
